@@ -1,0 +1,1 @@
+"""motion-transfer planner library: demonstration → guiding poses → C-frames → plan → checks."""

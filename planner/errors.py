@@ -1,0 +1,64 @@
+"""One exception root for the planner library.
+
+Every error the library raises on purpose is a :class:`PlannerError`. The API maps
+:class:`InvalidInputError` (and subclasses) to HTTP 4xx with the message; anything else that
+escapes is a bug.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "PlannerError",
+    "InvalidInputError",
+    "DemonstrationFormatError",
+    "ContainerError",
+    "UnknownPresetError",
+    "UnreachableError",
+    "JointLimitError",
+]
+
+
+class PlannerError(Exception):
+    """Root of every error raised on purpose by :mod:`planner`."""
+
+
+class InvalidInputError(PlannerError, ValueError):
+    """The caller passed something the planner cannot use (bad shape, NaN, out of range)."""
+
+
+class DemonstrationFormatError(InvalidInputError):
+    """A demonstration file does not follow the recorder layout.
+
+    Attributes:
+        path: The offending file.
+        line: 1-based line number in that file, or ``None`` when the problem is file-wide.
+        problem: What is wrong, in words a person can act on.
+    """
+
+    def __init__(self, path: object, problem: str, line: int | None = None) -> None:
+        self.path = str(path)
+        self.line = line
+        self.problem = problem
+        where = f"{self.path}:{line}" if line is not None else self.path
+        super().__init__(f"{where}: {problem}")
+
+
+class ContainerError(InvalidInputError):
+    """Container geometry outside the supported physical range."""
+
+
+class UnknownPresetError(InvalidInputError):
+    """A preset name that does not exist; the message lists the valid ones."""
+
+    def __init__(self, name: str, choices: list[str]) -> None:
+        self.name = name
+        self.choices = sorted(choices)
+        super().__init__(f"unknown preset {name!r}; choose one of: {', '.join(self.choices)}")
+
+
+class UnreachableError(PlannerError):
+    """The planner could not reach a goal pose (iteration budget or no progress)."""
+
+
+class JointLimitError(PlannerError):
+    """Reaching the goal would need a joint outside its limits."""

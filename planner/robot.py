@@ -1,0 +1,146 @@
+"""The Baxter left arm as a pinocchio model: forward kinematics, Jacobian, joint limits.
+
+The model comes from example-robot-data's ``baxter.urdf`` and is reduced to the seven
+left-arm joints. The world frame is Baxter's ``base`` link (pinocchio's universe).
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+from functools import cache
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin
+
+from planner.errors import InvalidInputError
+
+__all__ = [
+    "JOINT_NAMES",
+    "JOINT_LOWER",
+    "JOINT_UPPER",
+    "VELOCITY_LIMIT",
+    "START_CONFIGURATION",
+    "TABLE_Z_M",
+    "BaxterLeftArm",
+    "baxter_share_dir",
+    "baxter_urdf_path",
+    "load_left_arm",
+]
+
+JOINT_NAMES: tuple[str, ...] = (
+    "left_s0",
+    "left_s1",
+    "left_e0",
+    "left_e1",
+    "left_w0",
+    "left_w1",
+    "left_w2",
+)
+# Limits of the URDF (REFERENCE §3) [rad]; the model's own values are checked against these.
+JOINT_LOWER = np.array([-1.7017, -2.147, -3.0542, -0.05, -3.059, -1.5708, -3.059])
+JOINT_UPPER = np.array([1.7017, 1.047, 3.0542, 2.618, 3.059, 2.094, 3.059])
+VELOCITY_LIMIT = np.array([1.5, 1.5, 1.5, 1.5, 4.0, 4.0, 4.0])  # [rad/s]
+# Typical start with the container already in hand (REFERENCE §3) [rad].
+START_CONFIGURATION = np.array([1.0435, -0.2201, -0.7470, 1.5244, 1.8818, -0.9687, -0.4909])
+TABLE_Z_M = -0.0645  # table surface in base [m]
+
+TOOL_FRAME = "left_gripper"
+HAND_FRAME = "left_hand_link"
+
+
+def baxter_share_dir() -> Path:
+    """Folder that plays the role of ``package://example-robot-data`` for the mesh URIs."""
+    dist = importlib.metadata.distribution("example-robot-data")
+    return Path(str(dist.locate_file("cmeel.prefix/share"))) / "example-robot-data"
+
+
+def baxter_urdf_path() -> Path:
+    return baxter_share_dir() / "robots" / "baxter_description" / "urdf" / "baxter.urdf"
+
+
+class _Kinematics(NamedTuple):
+    model: pin.Model
+    data: pin.Data
+    tool_id: int
+    hand_id: int
+
+
+class BaxterLeftArm:
+    """Kinematics of the left arm, ``q`` of shape (7,) in :data:`JOINT_NAMES` order [rad].
+
+    Not thread-safe (one ``pin.Data`` per instance); make one per thread or process.
+    """
+
+    def __init__(self) -> None:
+        full = pin.buildModelFromUrdf(str(baxter_urdf_path()))
+        keep = set(JOINT_NAMES)
+        lock = [jid for jid in range(1, full.njoints) if full.names[jid] not in keep]
+        model = pin.buildReducedModel(full, lock, pin.neutral(full))
+        names = tuple(model.names[1:])
+        if names != JOINT_NAMES:
+            raise RuntimeError(f"unexpected joint order in the reduced Baxter model: {names}")
+        self._kin = _Kinematics(
+            model, model.createData(), model.getFrameId(TOOL_FRAME), model.getFrameId(HAND_FRAME)
+        )
+        self.lower = np.asarray(model.lowerPositionLimit, dtype=float).copy()
+        self.upper = np.asarray(model.upperPositionLimit, dtype=float).copy()
+
+    @property
+    def model(self) -> pin.Model:
+        return self._kin.model
+
+    def check_q(self, q: np.ndarray) -> np.ndarray:
+        q = np.asarray(q, dtype=float)
+        if q.shape != (7,):
+            raise InvalidInputError(f"joint vector must have shape (7,), got {q.shape}")
+        if not np.all(np.isfinite(q)):
+            raise InvalidInputError("joint vector contains NaN or infinite values")
+        return q
+
+    def within_limits(self, q: np.ndarray, tol: float = 1e-9) -> bool:
+        return bool(np.all(q >= self.lower - tol) and np.all(q <= self.upper + tol))
+
+    def fk(self, q: np.ndarray) -> np.ndarray:
+        """``T_world_gripper`` (4, 4) for joints ``q`` (7,)."""
+        m, d, tool, _ = self._kin
+        pin.forwardKinematics(m, d, q)
+        return pin.updateFramePlacement(m, d, tool).homogeneous
+
+    def fk_hand(self, q: np.ndarray) -> np.ndarray:
+        """``T_world_hand`` (4, 4), the ``left_hand`` link 0.1577 m behind the gripper frame."""
+        m, d, _, hand = self._kin
+        pin.forwardKinematics(m, d, q)
+        return pin.updateFramePlacement(m, d, hand).homogeneous
+
+    def fk_and_jacobian(self, q: np.ndarray) -> tuple[pin.SE3, np.ndarray]:
+        """Tool placement and its (6, 7) LOCAL_WORLD_ALIGNED Jacobian [linear; angular].
+
+        The Jacobian maps joint velocities to the tool origin's linear velocity and the
+        angular velocity, both in world axes.
+        """
+        m, d, tool, _ = self._kin
+        pin.computeJointJacobians(m, d, q)  # also runs forward kinematics
+        placement = pin.updateFramePlacement(m, d, tool)
+        J = pin.getFrameJacobian(m, d, tool, pin.LOCAL_WORLD_ALIGNED)
+        return placement, J
+
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        return self.fk_and_jacobian(q)[1].copy()
+
+    def fk_batch(self, Q: np.ndarray) -> np.ndarray:
+        """``T_world_gripper`` for every row of ``Q`` (N, 7) → (N, 4, 4)."""
+        Q = np.asarray(Q, dtype=float)
+        if Q.ndim != 2 or Q.shape[1] != 7:
+            raise InvalidInputError(f"joint rows must have shape (N, 7), got {Q.shape}")
+        out = np.empty((len(Q), 4, 4))
+        for i, q in enumerate(Q):
+            out[i] = self.fk(q)
+        return out
+
+
+@cache
+def load_left_arm() -> BaxterLeftArm:
+    """Process-wide shared arm model (kinematics only, no meshes)."""
+    return BaxterLeftArm()
