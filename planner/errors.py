@@ -8,13 +8,13 @@ escapes is a bug.
 from __future__ import annotations
 
 __all__ = [
-    "PlannerError",
-    "InvalidInputError",
-    "DemonstrationFormatError",
     "ContainerError",
+    "DemonstrationFormatError",
+    "InvalidInputError",
+    "JointLimitError",
+    "PlannerError",
     "UnknownPresetError",
     "UnreachableError",
-    "JointLimitError",
 ]
 
 

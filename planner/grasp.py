@@ -10,7 +10,7 @@ import pinocchio as pin
 from planner.containers import Container
 from planner.errors import InvalidInputError
 
-__all__ = ["Grasp", "REFERENCE_GRASP"]
+__all__ = ["REFERENCE_GRASP", "Grasp"]
 
 HAND_TO_GRIPPER_M = 0.1577  # left_gripper lies this far along the hand's z axis [m]
 

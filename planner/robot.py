@@ -17,12 +17,12 @@ import pinocchio as pin
 from planner.errors import InvalidInputError
 
 __all__ = [
-    "JOINT_NAMES",
     "JOINT_LOWER",
+    "JOINT_NAMES",
     "JOINT_UPPER",
-    "VELOCITY_LIMIT",
     "START_CONFIGURATION",
     "TABLE_Z_M",
+    "VELOCITY_LIMIT",
     "BaxterLeftArm",
     "baxter_share_dir",
     "baxter_urdf_path",

@@ -1,0 +1,123 @@
+"""Verdicts on a planned path: collisions, pouring in, and tilt while outside the rim.
+
+REFERENCE §1 "Task completion", "Quality metric" and "Collision".
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from planner.collision import PairChecker, swept_samples
+from planner.containers import Container
+from planner.robot import TABLE_Z_M
+from planner.se3 import axis_tilt_rad, invert
+
+__all__ = ["CheckOptions", "PathChecks", "check_path"]
+
+
+@dataclass(frozen=True)
+class CheckOptions:
+    """Attributes:
+    tilt_threshold_deg: Tilt of the primary's axis from vertical at which contents pour [deg].
+    max_point_step_m: Collision checks are sub-sampled so that no point of the primary
+        moves more than this between two checks [m].
+    table_z_m: Height of the table surface [m].
+    """
+
+    tilt_threshold_deg: float = 40.0
+    max_point_step_m: float = 0.005
+    table_z_m: float = TABLE_Z_M
+
+
+@dataclass(frozen=True)
+class PathChecks:
+    """Per-step geometry and the verdicts derived from it.
+
+    Attributes:
+        tilt_deg: Angle of the primary's axis from world +Z at each path step (M,) [deg].
+        cframe_xy_passive: Primary C-frame origin projected on the passive's rim plane, in
+            the passive's frame (M, 2) [m].
+        inside_rim: Whether that projection is inside the opening (M,).
+        colliding_steps: Path steps at or after which the primary hits the passive (sorted).
+        table_steps: Path steps at which the primary hits the table.
+        pour_start_index: First step tilted past the threshold (``i0``), or ``None``.
+        pours_in: Tilted past the threshold at least once, and inside the rim at every step
+            from ``i0`` on at which it is tilted past the threshold.
+        max_tilt_outside_deg: Largest tilt while the C-frame is outside the rim [deg]
+            (0 when it never is).
+        collision_checks: Number of poses given to FCL.
+    """
+
+    tilt_deg: np.ndarray
+    cframe_xy_passive: np.ndarray
+    inside_rim: np.ndarray
+    colliding_steps: tuple[int, ...]
+    table_steps: tuple[int, ...]
+    pour_start_index: int | None
+    pours_in: bool
+    max_tilt_outside_deg: float
+    collision_checks: int
+
+    @property
+    def collision_free(self) -> bool:
+        return not self.colliding_steps
+
+    @property
+    def table_collision_free(self) -> bool:
+        return not self.table_steps
+
+
+def check_path(
+    T_world_primary: np.ndarray,
+    T_primary_cframe: np.ndarray,
+    primary: Container,
+    passive: Container,
+    T_world_passive: np.ndarray,
+    options: CheckOptions | None = None,
+    checker: PairChecker | None = None,
+) -> PathChecks:
+    """Evaluate the primary's base poses along a path (M, 4, 4) against the passive."""
+    opt = options or CheckOptions()
+    tilt = np.degrees(axis_tilt_rad(T_world_primary))
+    cr_world = T_world_primary @ T_primary_cframe[:, 3]
+    cr_passive = np.einsum("ij,mj->mi", invert(T_world_passive), cr_world)
+    xy = cr_passive[:, :2]
+    inside = np.asarray(passive.inside_opening(xy), dtype=bool)
+    tilted = tilt >= opt.tilt_threshold_deg
+    i0 = int(np.argmax(tilted)) if tilted.any() else None
+    pours_in = i0 is not None and bool(np.all(inside[i0:][tilted[i0:]]))
+    outside = ~inside
+    max_tilt_outside = float(tilt[outside].max()) if outside.any() else 0.0
+
+    pair = checker or PairChecker(primary, passive, T_world_passive)
+    dense, step_of = swept_samples(
+        T_world_primary, max_point_step_m=opt.max_point_step_m, radius_m=_reach_m(primary)
+    )
+    hits = np.asarray(pair.first_hits(dense), dtype=bool)
+    table = np.array([pair.table_collides(T, table_z=opt.table_z_m) for T in dense], dtype=bool)
+    return PathChecks(
+        tilt_deg=tilt,
+        cframe_xy_passive=xy,
+        inside_rim=inside,
+        colliding_steps=_steps(hits, step_of, len(T_world_primary)),
+        table_steps=_steps(table, step_of, len(T_world_primary)),
+        pour_start_index=i0,
+        pours_in=pours_in,
+        max_tilt_outside_deg=max_tilt_outside,
+        collision_checks=len(dense),
+    )
+
+
+def _reach_m(container: Container) -> float:
+    """Farthest point of the container from its base origin [m]."""
+    return math.hypot(max(container.a, container.b), container.h)
+
+
+def _steps(hit: np.ndarray, step_of: np.ndarray, count: int) -> tuple[int, ...]:
+    """Map hits on the sub-sampled poses back to path steps (a hit between steps i and i+1
+    flags step i + 1, the step the motion was heading to)."""
+    steps = np.unique(np.minimum(np.asarray(step_of)[hit], count - 1))
+    return tuple(int(s) for s in steps)

@@ -1,0 +1,254 @@
+"""Collision checks of the held primary against the passive container and the table (FCL).
+
+The paper's criterion (REFERENCE §1, "Collision"): the primary, rigidly attached to the
+gripper, must not intersect the passive at any path point, ``β_r(θ_i) ∩ β_s = ∅``. Both
+containers are hollow open cups (:meth:`~planner.containers.Container.cup_mesh`), so a primary
+dipping into the passive's opening is fine as long as it touches no wall.
+
+Poses are 4×4 ``T_world_container`` of a container's base frame (bottom centre, z along the
+axis) [m]. Between path points :func:`swept_samples` adds poses along the SE(3) geodesic so that
+no point of the body moves more than a set distance between two checks.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import fcl
+import numpy as np
+
+from planner.containers import Container
+from planner.errors import InvalidInputError
+from planner.se3 import as_pose, invert, log6, screw_curve
+
+__all__ = [
+    "TABLE_Z_M",
+    "ContainerCollider",
+    "PairChecker",
+    "swept_samples",
+]
+
+TABLE_Z_M = -0.0645  # table surface in Baxter's base frame (REFERENCE §3) [m]
+
+MESH_SECTIONS = 96  # rim vertices of the collision meshes
+
+# Table slab (x, y, thickness) [m]: centred under the robot base, far wider than its reach.
+_TABLE_SLAB_M = (10.0, 10.0, 1.0)
+
+# Bounding spheres are inflated by this much before they may rule out a contact [m].
+_SPHERE_MARGIN_M = 1e-4
+
+
+@functools.cache
+def _bvh_model(container: Container, sections: int) -> fcl.BVHModel:
+    """The container's cup mesh as an fcl BVH, built once and shared by all colliders."""
+    mesh = container.cup_mesh(sections)
+    model = fcl.BVHModel()
+    model.beginModel(len(mesh.vertices), len(mesh.faces))
+    model.addSubModel(
+        np.ascontiguousarray(mesh.vertices, dtype=float),
+        np.ascontiguousarray(mesh.faces, dtype=np.int64),
+    )
+    model.endModel()
+    return model
+
+
+class ContainerCollider:
+    """An fcl collision object for one container's cup mesh, with a settable pose.
+
+    The BVH is cached per (container, sections); every collider owns its own
+    :class:`fcl.CollisionObject` (which carries the pose), so two colliders of equal
+    containers never disturb each other.
+
+    Attributes:
+        container: The container.
+        geometry: The shared fcl BVH of its cup mesh (base frame).
+        object: The fcl collision object placed in the world.
+        sphere_centre_m: Centre of a bounding sphere in the base frame (3,) [m].
+        sphere_radius_m: Its radius [m].
+    """
+
+    def __init__(self, container: Container, sections: int = MESH_SECTIONS) -> None:
+        self.container = container
+        self.geometry = _bvh_model(container, sections)
+        self.object = fcl.CollisionObject(self.geometry, fcl.Transform())
+        self.sphere_centre_m = np.array([0.0, 0.0, 0.5 * container.h])
+        self.sphere_radius_m = math.hypot(container.rim_radius_m, 0.5 * container.h)
+
+    def set_pose(self, T_world_container: np.ndarray) -> None:
+        """Place the container; ``T_world_container`` (4, 4), not re-validated (hot path)."""
+        self.object.setTransform(fcl.Transform(T_world_container[:3, :3], T_world_container[:3, 3]))
+
+    def sphere_centres_world(self, T_world_container: np.ndarray) -> np.ndarray:
+        """World position(s) of the bounding-sphere centre for pose(s) (..., 4, 4) → (..., 3)."""
+        T = np.asarray(T_world_container)
+        return T[..., :3, 2] * self.sphere_centre_m[2] + T[..., :3, 3]
+
+
+class PairChecker:
+    """Collision checks of a held primary against a fixed passive container and the table.
+
+    Args:
+        primary: The held container.
+        passive: The receiving container.
+        T_world_passive: Pose of the passive's base frame (4, 4) [m].
+        sections: Rim vertices of both collision meshes.
+    """
+
+    def __init__(
+        self,
+        primary: Container,
+        passive: Container,
+        T_world_passive: np.ndarray,
+        sections: int = MESH_SECTIONS,
+    ) -> None:
+        self.T_world_passive = as_pose(T_world_passive, "T_world_passive")
+        self.primary = ContainerCollider(primary, sections)
+        self.passive = ContainerCollider(passive, sections)
+        self.passive.set_pose(self.T_world_passive)
+        self._passive_centre = self.passive.sphere_centres_world(self.T_world_passive)
+        self._reach_m = (
+            self.primary.sphere_radius_m + self.passive.sphere_radius_m + _SPHERE_MARGIN_M
+        )
+        # One contact is enough to decide; no contact points needed.
+        self._request = fcl.CollisionRequest(num_max_contacts=1, enable_contact=False)
+        self._distance_request = fcl.DistanceRequest()
+        self._tables: dict[float, fcl.CollisionObject] = {}
+
+    # ------------------------------------------------------------------ primary vs passive
+
+    def collides(self, T_world_primary: np.ndarray) -> bool:
+        """Whether the primary at ``T_world_primary`` (4, 4) intersects the passive."""
+        T = _pose(T_world_primary, "T_world_primary")
+        if self._spheres_apart(T):
+            return False
+        return self._fcl_collides(T)
+
+    def first_hits(self, T_world_primary_seq: np.ndarray) -> np.ndarray:
+        """Per-pose collision flags for poses (M, 4, 4) → bool (M,)."""
+        T_seq = _pose_stack(T_world_primary_seq, "T_world_primary_seq")
+        centres = self.primary.sphere_centres_world(T_seq)
+        near = np.linalg.norm(centres - self._passive_centre, axis=1) <= self._reach_m
+        hits = np.zeros(len(T_seq), dtype=bool)
+        for i in np.flatnonzero(near):
+            hits[i] = self._fcl_collides(T_seq[i])
+        return hits
+
+    def swept_hits(
+        self, T_world_primary_seq: np.ndarray, max_point_step_m: float = 0.005
+    ) -> np.ndarray:
+        """Collision flags per path step, checking between the poses too → bool (M,).
+
+        Entry i is True when the primary collides at pose i or on the geodesic from pose i to
+        pose i + 1 (sampled by :func:`swept_samples` with the primary's bounding radius).
+        """
+        dense, segment = swept_samples(
+            T_world_primary_seq,
+            max_point_step_m,
+            radius_m=self.primary.container.bounding_radius_m,
+        )
+        hits = np.zeros(int(segment[-1]) + 1, dtype=bool)
+        np.logical_or.at(hits, segment, self.first_hits(dense))
+        return hits
+
+    def distance(self, T_world_primary: np.ndarray) -> float:
+        """Minimum distance between the primary's and the passive's meshes [m], 0 if touching."""
+        T = _pose(T_world_primary, "T_world_primary")
+        if self._fcl_collides(T):
+            return 0.0
+        result = fcl.DistanceResult()
+        d = fcl.distance(self.primary.object, self.passive.object, self._distance_request, result)
+        return max(float(d), 0.0)
+
+    # ------------------------------------------------------------------ primary vs table
+
+    def table_collides(self, T_world_primary: np.ndarray, table_z: float = TABLE_Z_M) -> bool:
+        """Whether the primary reaches into the table, the solid below the plane z = ``table_z``.
+
+        The table is a 10 m × 10 m × 1 m slab under the robot, its top at ``table_z`` [m].
+        Only the primary is checked: the passive stands on the table by design.
+        """
+        T = _pose(T_world_primary, "T_world_primary")
+        if not math.isfinite(table_z):
+            raise InvalidInputError(f"table_z must be finite, got {table_z!r}")
+        table = self._tables.get(table_z)
+        if table is None:
+            # A finite slab whose top face is the table plane: fcl.Halfspace gives the same
+            # answers but costs ~10× more against a mesh (no BVH pruning).
+            slab = fcl.Box(_TABLE_SLAB_M[0], _TABLE_SLAB_M[1], _TABLE_SLAB_M[2])
+            centre = np.array([0.0, 0.0, float(table_z) - 0.5 * _TABLE_SLAB_M[2]])
+            table = fcl.CollisionObject(slab, fcl.Transform(centre))
+            self._tables[table_z] = table
+        self.primary.set_pose(T)
+        return fcl.collide(self.primary.object, table, self._request, fcl.CollisionResult()) > 0
+
+    # ------------------------------------------------------------------ internals
+
+    def _spheres_apart(self, T: np.ndarray) -> bool:
+        centre = self.primary.sphere_centres_world(T)
+        return bool(np.linalg.norm(centre - self._passive_centre) > self._reach_m)
+
+    def _fcl_collides(self, T: np.ndarray) -> bool:
+        self.primary.set_pose(T)
+        contacts = fcl.collide(
+            self.primary.object, self.passive.object, self._request, fcl.CollisionResult()
+        )
+        return contacts > 0
+
+
+def swept_samples(
+    T_seq: np.ndarray, max_point_step_m: float = 0.005, *, radius_m: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Dense poses along the SE(3) geodesics between consecutive poses.
+
+    Segment j is ``T_j · exp(τ ξ_j)``, ``ξ_j = log(T_j⁻¹ T_{j+1}) = (v, ω)`` (body twist), for
+    τ = 0, 1/k_j, …, (k_j − 1)/k_j. A body point p (‖p‖ ≤ ``radius_m`` from the frame origin)
+    moves at speed ‖v + ω × p‖ ≤ ‖v‖ + ‖ω‖·radius per unit τ, so
+    ``k_j = ⌈(‖v‖ + ‖ω‖·radius) / max_point_step_m⌉`` bounds every step by
+    ``max_point_step_m``. The original poses are kept exactly.
+
+    Args:
+        T_seq: Poses (M, 4, 4), M ≥ 1.
+        max_point_step_m: Largest allowed displacement of a body point between samples [m].
+        radius_m: Bounding radius of the body about the frame origin [m].
+
+    Returns:
+        ``(dense, segment)``: poses (K, 4, 4) and, for each, the index j of the original pose
+        that starts its segment (the last original pose gets index M − 1), non-decreasing.
+    """
+    T_all = _pose_stack(T_seq, "T_seq")
+    if not (math.isfinite(max_point_step_m) and max_point_step_m > 0.0):
+        raise InvalidInputError(f"max_point_step_m must be > 0, got {max_point_step_m!r}")
+    if not (math.isfinite(radius_m) and radius_m >= 0.0):
+        raise InvalidInputError(f"radius_m must be ≥ 0, got {radius_m!r}")
+    poses = []
+    segments = []
+    for j in range(len(T_all) - 1):
+        xi = log6(invert(T_all[j]) @ T_all[j + 1])
+        bound_m = float(np.linalg.norm(xi[:3]) + np.linalg.norm(xi[3:]) * radius_m)
+        k = max(1, math.ceil(bound_m / max_point_step_m))
+        curve = screw_curve(T_all[j], xi, np.arange(k) / k)
+        curve[0] = T_all[j]
+        poses.append(curve)
+        segments.append(np.full(k, j))
+    poses.append(T_all[-1:])
+    segments.append(np.array([len(T_all) - 1]))
+    return np.concatenate(poses), np.concatenate(segments).astype(np.intp)
+
+
+def _pose(T: np.ndarray, name: str) -> np.ndarray:
+    """Cheap boundary check for the per-pose hot path: shape and finiteness only."""
+    A = np.asarray(T, dtype=float)
+    if A.shape != (4, 4) or not np.isfinite(A).all():
+        raise InvalidInputError(f"{name} must be a finite (4, 4) pose, got shape {A.shape}")
+    return A
+
+
+def _pose_stack(T: np.ndarray, name: str) -> np.ndarray:
+    A = np.asarray(T, dtype=float)
+    if A.ndim != 3 or A.shape[1:] != (4, 4) or len(A) == 0:
+        raise InvalidInputError(f"{name} must have shape (M, 4, 4) with M ≥ 1, got {A.shape}")
+    if not np.isfinite(A).all():
+        raise InvalidInputError(f"{name} contains NaN or infinite values")
+    return A

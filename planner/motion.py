@@ -1,0 +1,293 @@
+"""ScLERP + resolved-rate joint-space planning (REFERENCE §1 Step 2, Sarker et al. 2020).
+
+Between consecutive goal poses the tool follows the constant screw
+``T(τ) = T_a · exp(τ · log(T_a⁻¹ T_b))``. Each iteration advances the reference point along
+that screw by a bounded step and moves the joints with a damped least-squares
+pseudo-inverse of the LOCAL_WORLD_ALIGNED Jacobian towards it. The arm is redundant
+(7 joints for a 6-D task): the null space pushes joints away from their limits, and a joint
+that would still cross a limit is saturated and dropped from the solve for that step.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from enum import StrEnum
+
+import numpy as np
+import pinocchio as pin
+from scipy.linalg.lapack import dposv as _dposv
+
+from planner.errors import InvalidInputError
+from planner.robot import BaxterLeftArm
+from planner.se3 import as_pose, invert, log6
+
+__all__ = ["JointPath", "MotionOptions", "StopReason", "plan_through_poses"]
+
+
+class StopReason(StrEnum):
+    CONVERGED = "converged"
+    JOINT_LIMIT = "joint_limit"
+    ITERATION_LIMIT = "iteration_limit"
+    NO_PROGRESS = "no_progress"
+
+
+@dataclass(frozen=True)
+class MotionOptions:
+    """Parameters of the resolved-rate tracker.
+
+    Attributes:
+        step_m: Largest advance of the reference point along the screw per iteration [m].
+        step_rad: Largest rotation of the reference point per iteration [rad].
+        gain: Fraction of the tracking error corrected per iteration (β of the paper).
+        damping: Damped least-squares λ [m or rad].
+        position_tol_m: Goal reached when the position error is below this [m].
+        rotation_tol_rad: … and the rotation error below this [rad].
+        lag_m: The reference waits while the tool lags behind it by more than this [m].
+        limit_margin_rad: Joints are kept this far inside their limits [rad].
+        nullspace_gain: Weight of the joint-limit avoidance in the null space.
+        iterations_per_step: Budget of iterations per nominal step of the segment
+            (the cap adapts to the segment length instead of being fixed).
+        stall_iterations: Iterations without error reduction at the goal before giving up.
+    """
+
+    step_m: float = 0.01
+    step_rad: float = 0.04
+    gain: float = 1.0
+    damping: float = 0.02
+    position_tol_m: float = 5e-4
+    rotation_tol_rad: float = 3e-3
+    lag_m: float = 0.003
+    limit_margin_rad: float = 0.01
+    nullspace_gain: float = 0.05
+    iterations_per_step: float = 4.0
+    stall_iterations: int = 30
+
+    def __post_init__(self) -> None:
+        for name in ("step_m", "step_rad", "gain", "position_tol_m", "rotation_tol_rad", "lag_m"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise InvalidInputError(f"motion option {name} must be > 0, got {value}")
+
+
+@dataclass(frozen=True)
+class JointPath:
+    """The planned path.
+
+    Attributes:
+        q: Joint rows (M, 7) [rad], first row the start configuration.
+        T_world_gripper: Tool poses (M, 4, 4) along it.
+        segment: For each row, the index of the goal pose it was heading to (M,).
+        goals_reached: Number of goal poses reached (all of them when converged).
+        status: Why planning stopped.
+        message: Details for a person.
+        iterations: Resolved-rate iterations used.
+    """
+
+    q: np.ndarray
+    T_world_gripper: np.ndarray
+    segment: np.ndarray
+    goals_reached: int
+    status: StopReason
+    message: str
+    iterations: int
+    goal_rows: tuple[int, ...] = field(default=())
+
+    @property
+    def converged(self) -> bool:
+        return self.status is StopReason.CONVERGED
+
+
+def _pose_error(T_ref: np.ndarray, placement: pin.SE3) -> np.ndarray:
+    """World-aligned error (position, rotation vector) from the tool to the reference."""
+    e = np.empty(6)
+    T = placement.homogeneous
+    e[:3] = T_ref[:3, 3] - T[:3, 3]
+    e[3:] = pin.log3(T_ref[:3, :3] @ T[:3, :3].T)
+    return e
+
+
+class _Tracker:
+    """The inner resolved-rate loop, one instance per planning call."""
+
+    def __init__(self, arm: BaxterLeftArm, options: MotionOptions) -> None:
+        self.arm = arm
+        self.opt = options
+        margin = options.limit_margin_rad
+        self.lo = arm.lower + margin
+        self.hi = arm.upper - margin
+        self.mid = 0.5 * (arm.lower + arm.upper)
+        self.half = 0.5 * (arm.upper - arm.lower)
+        self.damp2 = options.damping**2
+        self.iterations = 0
+
+    def step(self, q: np.ndarray, J: np.ndarray, e: np.ndarray) -> tuple[np.ndarray, bool]:
+        """One damped least-squares step with null-space limit avoidance and saturation.
+
+        Returns the new joints and whether some joint had to be saturated.
+        """
+        opt = self.opt
+        # Joint-limit avoidance: gradient of Σ ((q − mid)/half)^4 pushes hardest near limits.
+        u = (q - self.mid) / self.half
+        grad = (4.0 * opt.nullspace_gain) * u**3 / self.half
+        dq = self._solve(J, opt.gain * e, grad)
+        trial = q + dq
+        over = (trial < self.lo) | (trial > self.hi)
+        if not over.any():
+            return trial, False
+        # Pin the offending joints at their (margin-shrunk) limits and re-solve the rest.
+        free = np.ones(7, dtype=bool)
+        dq = np.zeros(7)
+        while over.any():
+            dq[over] = np.clip(trial[over], self.lo[over], self.hi[over]) - q[over]
+            free &= ~over
+            if not free.any():
+                break
+            residual = opt.gain * e - J[:, ~free] @ dq[~free]
+            dq[free] = self._solve(J[:, free], residual, grad[free])
+            trial = q + dq
+            over = free & ((trial < self.lo) | (trial > self.hi))
+        return np.clip(q + dq, self.lo, self.hi), True
+
+    def _solve(self, J: np.ndarray, e: np.ndarray, grad: np.ndarray) -> np.ndarray:
+        """``J⁺ e − (I − J⁺J) grad`` with the damped pseudo-inverse ``J⁺ = Jᵀ(JJᵀ + λ²I)⁻¹``."""
+        A = J @ J.T
+        A.flat[::7] += self.damp2
+        rhs = np.empty((6, 2))
+        rhs[:, 0] = e
+        rhs[:, 1] = J @ grad
+        _, x, info = _dposv(A, rhs)  # Cholesky solve: A is symmetric positive definite
+        if info != 0:
+            x = np.linalg.lstsq(A, rhs, rcond=None)[0]
+        sol = J.T @ x
+        return sol[:, 0] - grad + sol[:, 1]
+
+    def segment(
+        self, q: np.ndarray, T_goal: np.ndarray, out_q: list[np.ndarray], out_T: list[np.ndarray]
+    ) -> tuple[np.ndarray, StopReason, str]:
+        """Follow the screw from the current tool pose to ``T_goal``."""
+        arm, opt = self.arm, self.opt
+        placement, J = arm.fk_and_jacobian(q)
+        T_a = placement.homogeneous
+        xi = log6(invert(T_a) @ T_goal)
+        length_m = float(np.linalg.norm(T_goal[:3, 3] - T_a[:3, 3]))
+        angle_rad = float(np.linalg.norm(xi[3:]))
+        steps = max(length_m / opt.step_m, angle_rad / opt.step_rad, 1.0)
+        dtau = 1.0 / steps
+        budget = int(opt.iterations_per_step * steps) + 10 * opt.stall_iterations
+        tau = 0.0
+        T_ref = T_a
+        best = math.inf
+        stall = 0
+        saturated = False
+        lag2 = opt.lag_m**2
+        for _ in range(budget):
+            e = _pose_error(T_ref, placement)
+            if tau < 1.0 and e[:3] @ e[:3] < lag2:
+                tau = min(1.0, tau + dtau)
+                T_ref = T_goal if tau >= 1.0 else self._ref(T_a, xi, tau)
+                e = _pose_error(T_ref, placement)
+            if tau >= 1.0:
+                pos_err = math.sqrt(e[:3] @ e[:3])
+                rot_err = math.sqrt(e[3:] @ e[3:])
+                if pos_err < opt.position_tol_m and rot_err < opt.rotation_tol_rad:
+                    return q, StopReason.CONVERGED, "reached"
+                err = pos_err + 0.1 * rot_err
+                if err < best - 1e-6:
+                    best, stall = err, 0
+                else:
+                    stall += 1
+                    if stall >= opt.stall_iterations:
+                        reason = StopReason.JOINT_LIMIT if saturated else StopReason.NO_PROGRESS
+                        where = f"{pos_err * 1000:.1f} mm / {math.degrees(rot_err):.1f}°"
+                        limits = " with joints at their limits" if saturated else ""
+                        return q, reason, f"stuck {where} from the goal{limits}"
+            q, saturated = self.step(q, J, e)
+            self.iterations += 1
+            placement, J = arm.fk_and_jacobian(q)
+            out_q.append(q)
+            out_T.append(placement.homogeneous)
+        return q, StopReason.ITERATION_LIMIT, f"no convergence within {budget} iterations"
+
+    @staticmethod
+    def _ref(T_a: np.ndarray, xi: np.ndarray, tau: float) -> np.ndarray:
+        return T_a @ pin.exp6(pin.Motion(tau * xi)).homogeneous
+
+
+def plan_through_poses(
+    arm: BaxterLeftArm,
+    q_start: np.ndarray,
+    goals_T_world_gripper: np.ndarray,
+    options: MotionOptions | None = None,
+) -> JointPath:
+    """Plan a joint path from ``q_start`` (7,) through the goal tool poses (K, 4, 4).
+
+    Never raises for a kinematic failure: the returned path says how far it got and why it
+    stopped. Raises :class:`InvalidInputError` for malformed inputs.
+    """
+    opt = options or MotionOptions()
+    q = arm.check_q(q_start)
+    if not arm.within_limits(q, tol=1e-6):
+        raise InvalidInputError("start configuration is outside the joint limits")
+    goals = np.asarray(goals_T_world_gripper, dtype=float)
+    if goals.ndim != 3 or goals.shape[1:] != (4, 4) or len(goals) == 0:
+        raise InvalidInputError(f"goal poses must have shape (K, 4, 4), got {goals.shape}")
+    for k, T in enumerate(goals):
+        as_pose(T, f"goal pose {k}")
+    tracker = _Tracker(arm, opt)
+    q = np.clip(q, tracker.lo, tracker.hi)
+    out_q: list[np.ndarray] = [q]
+    out_T: list[np.ndarray] = [arm.fk(q).copy()]
+    seg_of: list[int] = [0]
+    goal_rows: list[int] = []
+    status, message, reached = StopReason.CONVERGED, "reached every goal pose", 0
+    for k, T_goal in enumerate(goals):
+        before = len(out_q)
+        q, status, message = tracker.segment(q, T_goal, out_q, out_T)
+        seg_of.extend([k] * (len(out_q) - before))
+        if status is not StopReason.CONVERGED:
+            message = f"goal pose {k}: {message}"
+            break
+        goal_rows.append(len(out_q) - 1)
+        reached = k + 1
+    if status is StopReason.CONVERGED:
+        message = "reached every goal pose"
+    return JointPath(
+        q=np.array(out_q),
+        T_world_gripper=np.array(out_T),
+        segment=np.array(seg_of),
+        goals_reached=reached,
+        status=status,
+        message=message,
+        iterations=tracker.iterations,
+        goal_rows=tuple(goal_rows),
+    )
+
+
+def track_pose_sequence(
+    arm: BaxterLeftArm,
+    q_start: np.ndarray,
+    T_world_gripper: np.ndarray,
+    options: MotionOptions | None = None,
+    iterations: int = 4,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Follow a dense pose sequence (N, 4, 4) with a few resolved-rate steps per pose.
+
+    Used to turn a densely sampled tool trajectory into joints (inverse kinematics along a
+    path). Returns the joint rows (N, 7) [rad] and the residual position error per row [m].
+    """
+    opt = options or MotionOptions()
+    tracker = _Tracker(arm, opt)
+    q = np.clip(arm.check_q(q_start), tracker.lo, tracker.hi)
+    Q = np.empty((len(T_world_gripper), 7))
+    residual = np.empty(len(T_world_gripper))
+    for i, T in enumerate(T_world_gripper):
+        for _ in range(iterations):
+            placement, J = arm.fk_and_jacobian(q)
+            e = _pose_error(T, placement)
+            if e[:3] @ e[:3] < 1e-10 and e[3:] @ e[3:] < 1e-8:
+                break
+            q, _ = tracker.step(q, J, e)
+        Q[i] = q
+        residual[i] = float(np.linalg.norm(T[:3, 3] - arm.fk(q)[:3, 3]))
+    return Q, residual

@@ -1,0 +1,151 @@
+"""Rigid-transform helpers on 4×4 homogeneous matrices.
+
+Conventions: ``T_a_b`` is the pose of frame b in frame a, ``T_a_c = T_a_b @ T_b_c``;
+quaternions are (w, x, y, z); twists are (v, ω) as in pinocchio.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from planner.errors import InvalidInputError
+
+__all__ = [
+    "as_pose",
+    "axis_tilt_rad",
+    "exp6",
+    "invert",
+    "log6",
+    "pose_from_xyz_yaw",
+    "quat_chordal_distance",
+    "quat_wxyz",
+    "rot_z",
+    "sclerp",
+    "screw_curve",
+    "screw_curve_positions",
+]
+
+
+def as_pose(T: object, name: str = "pose") -> np.ndarray:
+    """Validate and return ``T`` as a float (4, 4) rigid transform."""
+    A = np.asarray(T, dtype=float)
+    if A.shape != (4, 4):
+        raise InvalidInputError(f"{name} must have shape (4, 4), got {A.shape}")
+    if not np.all(np.isfinite(A)):
+        raise InvalidInputError(f"{name} contains NaN or infinite values")
+    R = A[:3, :3]
+    if not np.allclose(A[3], [0, 0, 0, 1], atol=1e-9) or not np.allclose(
+        R.T @ R, np.eye(3), atol=1e-6
+    ):
+        raise InvalidInputError(f"{name} is not a rigid transform")
+    return A
+
+
+def invert(T: np.ndarray) -> np.ndarray:
+    """Inverse of a rigid transform (4, 4), or of a stack (..., 4, 4)."""
+    R = T[..., :3, :3]
+    Rt = np.swapaxes(R, -1, -2)
+    out = np.zeros_like(T)
+    out[..., :3, :3] = Rt
+    out[..., :3, 3] = -np.einsum("...ij,...j->...i", Rt, T[..., :3, 3])
+    out[..., 3, 3] = 1.0
+    return out
+
+
+def log6(T: np.ndarray) -> np.ndarray:
+    """Twist (v, ω) (6,) with ``exp6(log6(T)) == T``."""
+    return np.asarray(pin.log6(pin.SE3(T)).vector)
+
+
+def exp6(xi: np.ndarray) -> np.ndarray:
+    return pin.exp6(pin.Motion(np.asarray(xi, dtype=float))).homogeneous
+
+
+def sclerp(T0: np.ndarray, T1: np.ndarray, tau: float) -> np.ndarray:
+    """Screw linear interpolation ``T(τ) = T0 · exp(τ · log(T0⁻¹ T1))`` for τ in [0, 1]."""
+    return T0 @ exp6(tau * log6(invert(T0) @ T1))
+
+
+def _skew(w: np.ndarray) -> np.ndarray:
+    S = np.zeros((*w.shape[:-1], 3, 3))
+    S[..., 0, 1], S[..., 0, 2] = -w[..., 2], w[..., 1]
+    S[..., 1, 0], S[..., 1, 2] = w[..., 2], -w[..., 0]
+    S[..., 2, 0], S[..., 2, 1] = -w[..., 1], w[..., 0]
+    return S
+
+
+def _exp_coefficients(w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Skew matrices of rotation vectors (K, 3) and the Rodrigues coefficients a, b, c."""
+    theta = np.linalg.norm(w, axis=1)
+    small = theta < 1e-8
+    th = np.where(small, 1.0, theta)
+    a = np.where(small, 1.0, np.sin(th) / th)
+    b = np.where(small, 0.5, (1.0 - np.cos(th)) / th**2)
+    c = np.where(small, 1.0 / 6.0, (th - np.sin(th)) / th**3)
+    return _skew(w), a[:, None, None], b[:, None, None], c[:, None, None]
+
+
+def screw_curve(T0: np.ndarray, xi: np.ndarray, taus: np.ndarray) -> np.ndarray:
+    """``T0 · exp(τ ξ)`` for many τ at once → (K, 4, 4).
+
+    Vectorised closed form of the SE(3) exponential (the segmenter evaluates thousands of
+    curve points; a pinocchio call per point would dominate its run time):
+    ``R = I + sin θ/θ [ω]× + (1 − cos θ)/θ² [ω]×²``,
+    ``p = (I + (1 − cos θ)/θ² [ω]× + (θ − sin θ)/θ³ [ω]×²) v`` with θ = |τω|.
+    """
+    taus = np.asarray(taus, dtype=float)
+    W, a, b, c = _exp_coefficients(taus[:, None] * xi[None, 3:])
+    W2 = W @ W
+    eye = np.eye(3)[None]
+    E = np.zeros((len(taus), 4, 4))
+    E[:, :3, :3] = eye + a * W + b * W2
+    E[:, :3, 3] = np.einsum("kij,j->ki", eye + b * W + c * W2, xi[:3]) * taus[:, None]
+    E[:, 3, 3] = 1.0
+    return T0[None] @ E
+
+
+def screw_curve_positions(T0: np.ndarray, xi: np.ndarray, taus: np.ndarray) -> np.ndarray:
+    """Positions (K, 3) of ``T0 · exp(τ ξ)``: the translation part of :func:`screw_curve`."""
+    taus = np.asarray(taus, dtype=float)
+    W, _, b, c = _exp_coefficients(taus[:, None] * xi[None, 3:])
+    Wv = W @ xi[:3]  # (K, 3)
+    WWv = np.einsum("kij,kj->ki", W, Wv)
+    p_local = taus[:, None] * (xi[None, :3] + b[:, :, 0] * Wv + c[:, :, 0] * WWv)
+    return p_local @ T0[:3, :3].T + T0[:3, 3]
+
+
+def quat_wxyz(R: np.ndarray) -> np.ndarray:
+    """Unit quaternion (w, x, y, z) of a rotation matrix (3, 3) or stack (..., 3, 3), w ≥ 0."""
+    R = np.asarray(R, dtype=float)
+    flat = R.reshape(-1, 3, 3)
+    out = np.empty((len(flat), 4))
+    for i, Ri in enumerate(flat):
+        q = pin.Quaternion(Ri)  # coeffs() are (x, y, z, w)
+        x, y, z, w = q.coeffs()
+        out[i] = (w, x, y, z) if w >= 0 else (-w, -x, -y, -z)
+    return out.reshape(*R.shape[:-2], 4)
+
+
+def quat_chordal_distance(q1: np.ndarray, q2: np.ndarray) -> np.ndarray:
+    """``min(‖q1 − q2‖, ‖q1 + q2‖)``: the sign-free quaternion distance (REFERENCE §1)."""
+    return np.minimum(np.linalg.norm(q1 - q2, axis=-1), np.linalg.norm(q1 + q2, axis=-1))
+
+
+def axis_tilt_rad(T_world_frame: np.ndarray) -> np.ndarray:
+    """Angle between a frame's z axis and world +Z [rad], for (4, 4) or (..., 4, 4)."""
+    zz = np.asarray(T_world_frame)[..., 2, 2]
+    return np.arccos(np.clip(zz, -1.0, 1.0))
+
+
+def rot_z(yaw: float) -> np.ndarray:
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def pose_from_xyz_yaw(x: float, y: float, z: float, yaw: float) -> np.ndarray:
+    """Upright pose (4, 4) at (x, y, z) [m] turned by ``yaw`` about +Z [rad]."""
+    T = np.eye(4)
+    T[:3, :3] = rot_z(yaw)
+    T[:3, 3] = (x, y, z)
+    return T

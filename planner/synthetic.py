@@ -1,0 +1,235 @@
+"""Synthetic kinesthetic pouring demonstrations in the Rethink recorder format.
+
+The project has no recordings of its own, so it ships demonstrations generated here. Each is
+built like a person's pour (REFERENCE §4): the container is already in the hand (side grasp,
+tool z horizontal); the hand accelerates towards the passive container over a slight arc,
+slows down above it, tilts the container until its lip hangs over the opening (95–115° from
+vertical), pauses while pouring, tilts back and returns near the start. Timing follows
+minimum-jerk profiles with randomised durations; a small smooth tremor (≈1 mm, ≈0.3°) rides
+on top. The tool trajectory is sampled at 100 Hz and turned into joints by the project's own
+resolved-rate tracker, then checked against the joint limits. Everything is reproducible
+from the seed.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from planner.containers import Container
+from planner.demonstration import Demonstration, DemonstrationTask, JointRecording
+from planner.errors import PlannerError
+from planner.grasp import REFERENCE_GRASP, Grasp
+from planner.motion import track_pose_sequence
+from planner.robot import START_CONFIGURATION, TABLE_Z_M, load_left_arm
+from planner.se3 import exp6, invert, log6, pose_from_xyz_yaw
+
+__all__ = ["SHIPPED_SPECS", "SyntheticSpec", "synthesize_demonstration"]
+
+# Right arm parked where Baxter's tuck pose leaves it [rad]; held constant in the recording.
+RIGHT_ARM_PARKED = np.array([-0.0809, -0.9948, 1.1857, 1.9404, -0.6699, 1.0304, 0.4988])
+
+
+@dataclass(frozen=True)
+class SyntheticSpec:
+    """What to demonstrate.
+
+    Attributes:
+        name: Folder name of the demonstration.
+        primary: Held container.
+        passive: Receiving container.
+        passive_xy_yaw: Passive base pose on the table (x [m], y [m], yaw [rad]).
+        seed: Seed of every random choice.
+        description: One line for ``task.json``.
+        grasp: How the primary is held.
+        q_start: Start configuration [rad].
+        gripper_left: Constant left-gripper reading (% open) while holding.
+    """
+
+    name: str
+    primary: Container
+    passive: Container
+    passive_xy_yaw: tuple[float, float, float]
+    seed: int
+    description: str = ""
+    grasp: Grasp = REFERENCE_GRASP
+    q_start: tuple[float, ...] = tuple(START_CONFIGURATION)
+    gripper_left: float = 31.5
+    lip_clearance_m: tuple[float, float] = (0.04, 0.07)
+    lip_offset_m: tuple[float, float] = (0.015, 0.045)
+    extra: dict[str, str] = field(default_factory=dict)
+
+
+SHIPPED_SPECS: dict[str, SyntheticSpec] = {
+    "demo1_soup_can_bowl": SyntheticSpec(
+        name="demo1_soup_can_bowl",
+        primary=Container(0.0325, 0.0325, 2.0, 0.10),
+        passive=Container(0.08, 0.08, 2.0, 0.055),
+        passive_xy_yaw=(0.82, 0.32, 0.0),
+        seed=1,
+        description="Synthetic demonstration #1: tomato soup can poured into a bowl",
+    ),
+    "demo2_cracker_box_plate": SyntheticSpec(
+        name="demo2_cracker_box_plate",
+        primary=Container(0.036, 0.082, 8.0, 0.214),
+        passive=Container(0.129, 0.129, 2.0, 0.024),
+        passive_xy_yaw=(0.86, 0.22, 0.3),
+        seed=2,
+        description="Synthetic demonstration #2: cracker box poured onto a plate",
+        lip_clearance_m=(0.05, 0.08),
+        lip_offset_m=(0.02, 0.06),
+    ),
+}
+
+
+def _min_jerk(s: np.ndarray) -> np.ndarray:
+    return s**3 * (10.0 - 15.0 * s + 6.0 * s**2)
+
+
+def _tremor(rng: np.random.Generator, t: np.ndarray, amplitude: float) -> np.ndarray:
+    """Smooth band-limited noise (a few sines between 0.3 and 8 Hz) of RMS ≈ amplitude."""
+    out = np.zeros_like(t)
+    freqs = rng.uniform(0.3, 8.0, size=6)
+    for f in freqs:
+        out += np.sin(2 * np.pi * f * t + rng.uniform(0, 2 * np.pi)) / math.sqrt(1.0 + f)
+    return amplitude * out / max(1e-12, float(np.std(out)))
+
+
+def _keyframes(
+    spec: SyntheticSpec, rng: np.random.Generator
+) -> tuple[list[np.ndarray], list[float]]:
+    """Tool keyframes and the duration of the motion into each (the first has a hold)."""
+    arm = load_left_arm()
+    grasp_T = spec.grasp.T_gripper_base(spec.primary)
+    T_start = arm.fk(np.asarray(spec.q_start)).copy()
+    x, y, yaw = spec.passive_xy_yaw
+    T_world_passive = pose_from_xyz_yaw(x, y, TABLE_Z_M, yaw)
+    rim_centre = T_world_passive[:3, 3] + np.array([0.0, 0.0, spec.passive.h])
+    T_world_primary0 = T_start @ grasp_T
+    # Pour by rolling the wrist about the horizontal approach axis (tool z).
+    u = T_start[:3, 2].copy()
+    u[2] = 0.0
+    u /= np.linalg.norm(u)
+    tilt = math.radians(rng.uniform(95.0, 115.0))
+    side = 1.0 if rng.uniform() < 0.5 else -1.0
+    R_tilt = exp6(np.r_[0.0, 0.0, 0.0, side * tilt * u])[:3, :3]
+    R_pour = R_tilt @ T_world_primary0[:3, :3]
+    axis = R_pour[:, 2]
+    towards = np.cross(u, [0.0, 0.0, 1.0]) * side
+    lip_dir = math.cos(tilt) * towards - math.sin(tilt) * np.array([0.0, 0.0, 1.0])
+    lip_local = np.array([spec.primary.h * 0 + 0.0, 0.0, spec.primary.h])
+    # Lip target: above the opening, a little off-centre towards the robot, clear of the rim.
+    toward_robot = -T_world_passive[:3, 3] / np.linalg.norm(T_world_passive[:3, 3])
+    toward_robot[2] = 0.0
+    offset = rng.uniform(*spec.lip_offset_m)
+    lip_target = rim_centre + offset * toward_robot / np.linalg.norm(toward_robot)
+    lip_target[2] += rng.uniform(*spec.lip_clearance_m)
+    radius = _rim_radius_along(spec.primary, R_pour, lip_dir)
+    base_pos = lip_target - axis * lip_local[2] - radius * lip_dir
+    T_world_primary_pour = np.eye(4)
+    T_world_primary_pour[:3, :3] = R_pour
+    T_world_primary_pour[:3, 3] = base_pos
+    T_pour = T_world_primary_pour @ invert(grasp_T)
+    # Above the passive, upright, then partly tilted, then fully.
+    T_above = T_start.copy()
+    T_above[:3, 3] = T_pour[:3, 3] + np.array([0.0, 0.0, rng.uniform(0.03, 0.06)])
+    T_above[:3, 3] += 0.02 * toward_robot
+    T_lift = sclerp_mid(T_start, T_above, 0.5)
+    T_lift[2, 3] += rng.uniform(0.03, 0.06)
+    T_partial = T_above @ exp6(0.4 * log6(invert(T_above) @ T_pour))
+    T_back = T_start.copy()
+    T_back[:3, 3] += rng.normal(0.0, 0.01, size=3)
+    frames = [T_start, T_lift, T_above, T_partial, T_pour, T_pour, T_above, T_back, T_back]
+    durations = [
+        rng.uniform(0.6, 1.2),  # hold at the start
+        rng.uniform(1.4, 2.0),  # lift and accelerate
+        rng.uniform(1.6, 2.4),  # slow down above the passive
+        rng.uniform(1.0, 1.6),  # start tilting
+        rng.uniform(1.8, 2.6),  # tilt to the pour angle, slowing
+        rng.uniform(1.8, 3.0),  # pause while pouring
+        rng.uniform(1.8, 2.6),  # tilt back
+        rng.uniform(2.4, 3.4),  # return
+        rng.uniform(0.5, 1.0),  # settle
+    ]
+    return frames, durations
+
+
+def _rim_radius_along(container: Container, R_world_base: np.ndarray, lip_dir: np.ndarray) -> float:
+    """Distance from the axis to the rim in the world direction ``lip_dir`` (in the rim plane)."""
+    d_local = R_world_base.T @ lip_dir
+    s = math.atan2(d_local[1], d_local[0])
+    c, si = math.cos(s), math.sin(s)
+    n = container.n
+    # Radius of |x/a|^n + |y/b|^n = 1 along the direction (cos s, sin s).
+    return float((abs(c / container.a) ** n + abs(si / container.b) ** n) ** (-1.0 / n))
+
+
+def sclerp_mid(T0: np.ndarray, T1: np.ndarray, tau: float) -> np.ndarray:
+    return T0 @ exp6(tau * log6(invert(T0) @ T1))
+
+
+def synthesize_demonstration(spec: SyntheticSpec) -> Demonstration:
+    """Generate the demonstration ``spec`` describes (deterministic in ``spec.seed``).
+
+    Raises:
+        PlannerError: when the generated motion would leave the joint limits or could not
+            be tracked to 1 mm (then change the spec, e.g. the passive's pose).
+    """
+    rng = np.random.default_rng(spec.seed)
+    arm = load_left_arm()
+    frames, durations = _keyframes(spec, rng)
+    rate_hz = 100.0
+    pieces: list[np.ndarray] = [np.repeat(frames[0][None], int(durations[0] * rate_hz), axis=0)]
+    for k in range(1, len(frames)):
+        count = max(2, round(durations[k] * rate_hz))
+        s = _min_jerk(np.arange(1, count + 1) / count)
+        xi = log6(invert(frames[k - 1]) @ frames[k])
+        piece = np.array([frames[k - 1] @ exp6(si * xi) for si in s])
+        # People do not move along screws: bow long moves sideways and let the wrist wander.
+        travel = frames[k][:3, 3] - frames[k - 1][:3, 3]
+        if np.linalg.norm(travel) > 0.05:
+            side = np.cross(travel, rng.normal(size=3))
+            side *= rng.uniform(0.015, 0.04) / np.linalg.norm(side)
+            bump = np.sin(np.pi * s)
+            piece[:, :3, 3] += bump[:, None] * side[None]
+            wobble = rng.normal(0.0, math.radians(6.0), size=3)
+            piece = np.array(
+                [
+                    T @ exp6(np.r_[0.0, 0.0, 0.0, b * wobble])
+                    for T, b in zip(piece, bump, strict=True)
+                ]
+            )
+        pieces.append(piece)
+    T_path = np.concatenate(pieces)
+    t = np.arange(len(T_path)) / rate_hz
+    # Hand tremor: ≈1 mm in position, ≈0.3° in orientation, smooth.
+    for axis in range(3):
+        T_path[:, axis, 3] += _tremor(rng, t, 0.001)
+    rot = np.stack([_tremor(rng, t, math.radians(0.3)) for _ in range(3)], axis=1)
+    T_path = np.array([T @ exp6(np.r_[0.0, 0.0, 0.0, w]) for T, w in zip(T_path, rot, strict=True)])
+    Q, residual = track_pose_sequence(arm, np.asarray(spec.q_start), T_path)
+    if residual.max() > 1e-3:
+        raise PlannerError(
+            f"{spec.name}: synthetic motion not trackable (error {residual.max() * 1000:.1f} mm)"
+        )
+    if not all(arm.within_limits(q, tol=1e-9) for q in Q):
+        raise PlannerError(f"{spec.name}: synthetic motion leaves the joint limits")
+    t0 = 1700.0 + rng.uniform(0.0, 500.0)  # the recorder's clock does not start at 0
+    n = len(Q)
+    recording = JointRecording(
+        time_s=np.round(t0 + t + rng.normal(0.0, 2e-4, size=n).cumsum() * 0.0, 6),
+        q_left=Q,
+        q_right=np.repeat(RIGHT_ARM_PARKED[None], n, axis=0),
+        gripper_left=np.full(n, spec.gripper_left),
+        gripper_right=np.full(n, 100.0),
+    )
+    x, y, yaw = spec.passive_xy_yaw
+    return Demonstration(
+        name=spec.name,
+        recording=recording,
+        T_world_passive=pose_from_xyz_yaw(x, y, TABLE_Z_M, yaw),
+        task=DemonstrationTask(primary=spec.primary, passive=spec.passive, grasp=spec.grasp),
+        source_dir=None,
+    )

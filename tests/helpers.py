@@ -1,0 +1,32 @@
+"""Shared test helpers; every numeric tolerance used by the tests lives here."""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = [
+    "ATOL",
+    "FD_ATOL",
+    "MESH_AREA_RTOL",
+    "MESH_GAP_ATOL_M",
+    "POLYLINE_AREA_RTOL",
+    "RTOL",
+    "assert_arrays_close",
+]
+
+ATOL = 1e-9  # absolute tolerance for values of order 1 [m, rad]
+RTOL = 0.0
+FD_ATOL = 1e-5  # central finite differences with step 1e-6 (tangents, derivatives)
+POLYLINE_AREA_RTOL = 1e-4  # dense (4096-point) rim polygon area vs the closed form
+MESH_AREA_RTOL = 5e-3  # 96-section cup mesh footprint vs the closed-form opening area
+MESH_GAP_ATOL_M = 2e-4  # mesh-to-mesh distance vs the exact gap of the curved shapes [m]
+
+
+def assert_arrays_close(
+    actual: object, expected: object, atol: float = ATOL, rtol: float = RTOL, err_msg: str = ""
+) -> None:
+    """Assert two arrays have the same shape and agree within ``atol + rtol·|expected|``."""
+    a = np.asarray(actual, dtype=float)
+    e = np.asarray(expected, dtype=float)
+    assert a.shape == e.shape, f"shape {a.shape} != {e.shape}. {err_msg}"
+    np.testing.assert_allclose(a, e, atol=atol, rtol=rtol, err_msg=err_msg)
