@@ -5,7 +5,6 @@ REFERENCE §1 "Task completion", "Quality metric" and "Collision".
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -94,7 +93,7 @@ def check_path(
 
     pair = checker or PairChecker(primary, passive, T_world_passive)
     dense, step_of = swept_samples(
-        T_world_primary, max_point_step_m=opt.max_point_step_m, radius_m=_reach_m(primary)
+        T_world_primary, max_point_step_m=opt.max_point_step_m, radius_m=primary.bounding_radius_m
     )
     hits = np.asarray(pair.first_hits(dense), dtype=bool)
     table = np.array([pair.table_collides(T, table_z=opt.table_z_m) for T in dense], dtype=bool)
@@ -109,11 +108,6 @@ def check_path(
         max_tilt_outside_deg=max_tilt_outside,
         collision_checks=len(dense),
     )
-
-
-def _reach_m(container: Container) -> float:
-    """Farthest point of the container from its base origin [m]."""
-    return math.hypot(max(container.a, container.b), container.h)
 
 
 def _steps(hit: np.ndarray, step_of: np.ndarray, count: int) -> tuple[int, ...]:

@@ -181,12 +181,32 @@ class _Tracker:
         stall = 0
         saturated = False
         lag2 = opt.lag_m**2
+        best_lag, lag_stall = math.inf, 0
         for _ in range(budget):
             e = _pose_error(T_ref, placement)
-            if tau < 1.0 and e[:3] @ e[:3] < lag2:
-                tau = min(1.0, tau + dtau)
-                T_ref = T_goal if tau >= 1.0 else self._ref(T_a, xi, tau)
-                e = _pose_error(T_ref, placement)
+            if tau < 1.0:
+                lag = e[:3] @ e[:3]
+                if lag < lag2:
+                    tau = min(1.0, tau + dtau)
+                    T_ref = T_goal if tau >= 1.0 else self._ref(T_a, xi, tau)
+                    e = _pose_error(T_ref, placement)
+                    best_lag, lag_stall = math.inf, 0
+                elif lag < best_lag * (1.0 - 1e-3):
+                    best_lag, lag_stall = lag, 0
+                else:
+                    # The tool cannot catch up with the reference: a limit or a singularity.
+                    lag_stall += 1
+                    if lag_stall >= opt.stall_iterations:
+                        reason = StopReason.JOINT_LIMIT if saturated else StopReason.NO_PROGRESS
+                        limits = " with joints at their limits" if saturated else ""
+                        return (
+                            q,
+                            reason,
+                            (
+                                f"cannot follow the screw {math.sqrt(lag) * 1000:.1f} mm off it, "
+                                f"{100 * tau:.0f}% of the way{limits}"
+                            ),
+                        )
             if tau >= 1.0:
                 pos_err = math.sqrt(e[:3] @ e[:3])
                 rot_err = math.sqrt(e[3:] @ e[3:])

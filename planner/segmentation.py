@@ -32,9 +32,9 @@ class SegmentationOptions:
         position_tol_m: Largest distance of an intermediate pose from the screw curve [m].
         rotation_tol: Largest quaternion chordal distance (≈ 0.3 rad for 0.15) [unitless].
         curve_step_m: Spacing of the 1-D search grid over τ along the curve [m].
-        roi_factor: When set, keep only guiding poses within ``roi_factor`` × the closest
-            approach of the tool to the passive's opening (the lab's region of interest);
-            ``None`` keeps every guiding pose.
+        roi_factor: When set, keep only the guiding poses from the first to the last one
+            within ``roi_factor`` × the closest approach of the tool to the centre of the
+            passive's opening (the lab's region of interest); ``None`` keeps every one.
     """
 
     min_spacing_m: float = 0.005
@@ -201,9 +201,13 @@ def guiding_poses(
         centre = centre + T_world_passive[:3, 3]
         d_path = np.linalg.norm(T_world_gripper[:, :3, 3] - centre, axis=1)
         radius = opt.roi_factor * float(d_path.min())
-        inside = np.linalg.norm(T_world_gripper[rows, :3, 3] - centre, axis=1) <= radius
-        if inside.any():
-            rows = rows[inside]
+        inside = np.flatnonzero(
+            np.linalg.norm(T_world_gripper[rows, :3, 3] - centre, axis=1) <= radius
+        )
+        if len(inside):
+            # From entering the region to leaving it: a pose that briefly strays outside
+            # between two inside ones is part of the interaction and stays.
+            rows = rows[inside[0] : inside[-1] + 1]
     T_sel = np.asarray(T_world_gripper[rows], dtype=float)
     return GuidingPoses(
         rows=rows,

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from planner.collision import PairChecker
 from planner.containers import Container
 from planner.demonstration import Demonstration, DemonstrationTask, JointRecording
 from planner.errors import PlannerError
@@ -113,53 +114,87 @@ def _keyframes(
     u[2] = 0.0
     u /= np.linalg.norm(u)
     tilt = math.radians(rng.uniform(95.0, 115.0))
-    side = 1.0 if rng.uniform() < 0.5 else -1.0
-    R_tilt = exp6(np.r_[0.0, 0.0, 0.0, side * tilt * u])[:3, :3]
-    R_pour = R_tilt @ T_world_primary0[:3, :3]
-    axis = R_pour[:, 2]
-    towards = np.cross(u, [0.0, 0.0, 1.0]) * side
-    lip_dir = math.cos(tilt) * towards - math.sin(tilt) * np.array([0.0, 0.0, 1.0])
-    lip_local = np.array([spec.primary.h * 0 + 0.0, 0.0, spec.primary.h])
+    # Roll so that the lip swings towards the passive, as a person pours.
+    to_passive = T_world_passive[:3, 3] - T_world_primary0[:3, 3]
+    towards = np.cross(u, [0.0, 0.0, 1.0])
+    side = 1.0 if towards @ to_passive > 0 else -1.0
+    towards *= side
+    R0 = T_world_primary0[:3, :3]
+    # The lip is the rim point facing the passive, fixed on the object.
+    lip_dir_local = R0.T @ towards
+    lip_dir_local[2] = 0.0
+    lip_dir_local /= np.linalg.norm(lip_dir_local)
+    radius = _rim_radius_along(spec.primary, lip_dir_local)
+    lip_local = np.r_[radius * lip_dir_local[:2], spec.primary.h]
+
+    def pose_with_lip_at(alpha: float, lip_world: np.ndarray) -> np.ndarray:
+        """Tool pose with the container tilted by ``alpha`` and its lip at ``lip_world``."""
+        R = exp6(np.r_[0.0, 0.0, 0.0, side * alpha * u])[:3, :3] @ R0
+        T_world_primary = np.eye(4)
+        T_world_primary[:3, :3] = R
+        T_world_primary[:3, 3] = lip_world - R @ lip_local
+        return T_world_primary @ invert(grasp_T)
+
     # Lip target: above the opening, a little off-centre towards the robot, clear of the rim.
-    toward_robot = -T_world_passive[:3, 3] / np.linalg.norm(T_world_passive[:3, 3])
+    toward_robot = -T_world_passive[:3, 3].copy()
     toward_robot[2] = 0.0
-    offset = rng.uniform(*spec.lip_offset_m)
-    lip_target = rim_centre + offset * toward_robot / np.linalg.norm(toward_robot)
-    lip_target[2] += rng.uniform(*spec.lip_clearance_m)
-    radius = _rim_radius_along(spec.primary, R_pour, lip_dir)
-    base_pos = lip_target - axis * lip_local[2] - radius * lip_dir
-    T_world_primary_pour = np.eye(4)
-    T_world_primary_pour[:3, :3] = R_pour
-    T_world_primary_pour[:3, 3] = base_pos
-    T_pour = T_world_primary_pour @ invert(grasp_T)
-    # Above the passive, upright, then partly tilted, then fully.
-    T_above = T_start.copy()
-    T_above[:3, 3] = T_pour[:3, 3] + np.array([0.0, 0.0, rng.uniform(0.03, 0.06)])
-    T_above[:3, 3] += 0.02 * toward_robot
+    toward_robot /= np.linalg.norm(toward_robot)
+    lip = rim_centre + rng.uniform(*spec.lip_offset_m) * toward_robot
+    clearance = rng.uniform(*spec.lip_clearance_m)
+    lip[2] += clearance
+    up = np.array([0.0, 0.0, 1.0])
+    # Upright above the passive, the container's bottom clears the passive's rim.
+    z_above = max(rng.uniform(0.08, 0.13), spec.primary.h - clearance + rng.uniform(0.03, 0.05))
+    T_above = pose_with_lip_at(0.0, lip + z_above * up + 0.03 * toward_robot)
     T_lift = sclerp_mid(T_start, T_above, 0.5)
     T_lift[2, 3] += rng.uniform(0.03, 0.06)
-    T_partial = T_above @ exp6(0.4 * log6(invert(T_above) @ T_pour))
+    # Near the passive a person tilts in a few corrective stages while lowering the lip.
+    ring = spec.primary.rim_polyline(64)
+    corners = np.r_[
+        np.c_[ring, np.zeros(len(ring))], np.c_[ring, np.full(len(ring), spec.primary.h)]
+    ]
+
+    def lift_needed(alpha: float) -> float:
+        """Height of the lip above its target that keeps the whole container 2 cm above
+        the lip target (so clear of the passive's rim) at tilt ``alpha``."""
+        R = exp6(np.r_[0.0, 0.0, 0.0, side * alpha * u])[:3, :3] @ R0
+        lowest = float(np.min((corners - lip_local) @ R[2]))
+        return max(0.0, 0.02 - clearance - lowest)
+
+    stages = [(0.1, 0.65), (0.45, 0.35), (0.8, 0.1), (1.0, 0.0)]
+    T_tilting = [
+        pose_with_lip_at(
+            f * tilt,
+            lip + max(h * z_above, lift_needed(f * tilt)) * up + rng.normal(0.0, 0.004, 3),
+        )
+        for f, h in stages
+    ]
+    T_hold = pose_with_lip_at(tilt + math.radians(rng.uniform(2.0, 5.0)), lip - 0.005 * up)
+    T_untilt = pose_with_lip_at(0.5 * tilt, lip + max(0.4 * z_above, lift_needed(0.5 * tilt)) * up)
+    T_away = pose_with_lip_at(0.0, lip + 1.2 * z_above * up + 0.05 * toward_robot)
     T_back = T_start.copy()
     T_back[:3, 3] += rng.normal(0.0, 0.01, size=3)
-    frames = [T_start, T_lift, T_above, T_partial, T_pour, T_pour, T_above, T_back, T_back]
+    frames = [T_start, T_lift, T_above, *T_tilting, T_hold, T_untilt, T_away, T_back, T_back]
     durations = [
         rng.uniform(0.6, 1.2),  # hold at the start
         rng.uniform(1.4, 2.0),  # lift and accelerate
-        rng.uniform(1.6, 2.4),  # slow down above the passive
-        rng.uniform(1.0, 1.6),  # start tilting
-        rng.uniform(1.8, 2.6),  # tilt to the pour angle, slowing
+        rng.uniform(1.4, 2.0),  # slow down above the passive
+        rng.uniform(0.7, 1.0),  # lower, start tilting
+        rng.uniform(0.8, 1.2),  # tilt
+        rng.uniform(0.8, 1.2),  # tilt further, slowing
+        rng.uniform(0.8, 1.2),  # reach the pour angle
         rng.uniform(1.8, 3.0),  # pause while pouring
-        rng.uniform(1.8, 2.6),  # tilt back
-        rng.uniform(2.4, 3.4),  # return
+        rng.uniform(1.2, 1.8),  # tilt back
+        rng.uniform(1.0, 1.4),  # lift away upright
+        rng.uniform(2.0, 3.0),  # return
         rng.uniform(0.5, 1.0),  # settle
     ]
     return frames, durations
 
 
-def _rim_radius_along(container: Container, R_world_base: np.ndarray, lip_dir: np.ndarray) -> float:
-    """Distance from the axis to the rim in the world direction ``lip_dir`` (in the rim plane)."""
-    d_local = R_world_base.T @ lip_dir
-    s = math.atan2(d_local[1], d_local[0])
+def _rim_radius_along(container: Container, direction_local: np.ndarray) -> float:
+    """Distance from the axis to the rim along a direction of the base's x-y plane [m]."""
+    s = math.atan2(direction_local[1], direction_local[0])
     c, si = math.cos(s), math.sin(s)
     n = container.n
     # Radius of |x/a|^n + |y/b|^n = 1 along the direction (cos s, sin s).
@@ -192,6 +227,7 @@ def synthesize_demonstration(spec: SyntheticSpec) -> Demonstration:
         if np.linalg.norm(travel) > 0.05:
             side = np.cross(travel, rng.normal(size=3))
             side *= rng.uniform(0.015, 0.04) / np.linalg.norm(side)
+            side[2] = abs(side[2])  # arcs go over things, not under them
             bump = np.sin(np.pi * s)
             piece[:, :3, 3] += bump[:, None] * side[None]
             wobble = rng.normal(0.0, math.radians(6.0), size=3)
@@ -216,6 +252,14 @@ def synthesize_demonstration(spec: SyntheticSpec) -> Demonstration:
         )
     if not all(arm.within_limits(q, tol=1e-9) for q in Q):
         raise PlannerError(f"{spec.name}: synthetic motion leaves the joint limits")
+    x, y, yaw = spec.passive_xy_yaw
+    T_world_passive = pose_from_xyz_yaw(x, y, TABLE_Z_M, yaw)
+    T_world_primary = arm.fk_batch(Q) @ spec.grasp.T_gripper_base(spec.primary)
+    pair = PairChecker(spec.primary, spec.passive, T_world_passive)
+    if pair.first_hits(T_world_primary).any():
+        raise PlannerError(f"{spec.name}: the synthetic motion makes the containers collide")
+    if any(pair.table_collides(T) for T in T_world_primary):
+        raise PlannerError(f"{spec.name}: the synthetic motion puts the primary into the table")
     t0 = 1700.0 + rng.uniform(0.0, 500.0)  # the recorder's clock does not start at 0
     n = len(Q)
     recording = JointRecording(
@@ -225,11 +269,10 @@ def synthesize_demonstration(spec: SyntheticSpec) -> Demonstration:
         gripper_left=np.full(n, spec.gripper_left),
         gripper_right=np.full(n, 100.0),
     )
-    x, y, yaw = spec.passive_xy_yaw
     return Demonstration(
         name=spec.name,
         recording=recording,
-        T_world_passive=pose_from_xyz_yaw(x, y, TABLE_Z_M, yaw),
+        T_world_passive=T_world_passive,
         task=DemonstrationTask(primary=spec.primary, passive=spec.passive, grasp=spec.grasp),
         source_dir=None,
     )

@@ -39,6 +39,7 @@ __all__ = [
     "transfer_guiding_poses",
 ]
 
+ROI_FACTOR = 1.5  # region of interest: × the tool's closest approach to the passive
 # The passive must stand on the table within this distance of the robot's base axis [m].
 MAX_PASSIVE_DISTANCE_M = 1.4
 
@@ -106,7 +107,14 @@ class TaskInstance:
 class TransferOptions:
     """Everything tunable about a transfer plan."""
 
-    segmentation: SegmentationOptions = field(default_factory=SegmentationOptions)
+    # The lab's region of interest: guiding poses far from the passive (the reach from and
+    # the return to the start, which are not about the containers) are not transferred.
+    segmentation: SegmentationOptions = field(
+        default_factory=lambda: SegmentationOptions(roi_factor=ROI_FACTOR)
+    )
+    # The first guiding pose is the recording's start, where the arm already is in the
+    # demonstration; the plan starts at the instance's own start configuration instead.
+    skip_start_pose: bool = True
     motion: MotionOptions = field(default_factory=MotionOptions)
     checks: CheckOptions = field(default_factory=CheckOptions)
     # Containers identical to the demonstration's keep its observed C-frames (the lip the
@@ -333,7 +341,10 @@ def plan_transfer(
     if not arm.within_limits(q_start, tol=1e-6):
         raise InvalidInputError("start configuration is outside the joint limits")
     moved = transfer_guiding_poses(prepared, instance, method, arm, opt.reuse_demo_cframes)
-    path = plan_through_poses(arm, q_start, moved.T_world_gripper, opt.motion)
+    goals = moved.T_world_gripper
+    if opt.skip_start_pose and prepared.guiding.rows[0] == 0 and len(goals) > 1:
+        goals = goals[1:]
+    path = plan_through_poses(arm, q_start, goals, opt.motion)
     T_world_primary = path.T_world_gripper @ moved.T_gripper_primary
     checks = check_path(
         T_world_primary,

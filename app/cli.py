@@ -1,0 +1,289 @@
+"""The ``motion-transfer`` command line.
+
+Every failure a user can cause ends in one line on stderr and exit status 2; nothing here
+prints a traceback for bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from planner.errors import PlannerError
+
+__all__ = ["build_parser", "main"]
+
+SHIPPED_DEMOS_DIR = Path(__file__).resolve().parents[1] / "assets" / "demonstrations"
+
+
+class CliError(Exception):
+    """A user-facing error: printed as one line, exit status 2."""
+
+
+def _resolve_demo_dir(value: str) -> Path:
+    path = Path(value)
+    if not path.exists() and (SHIPPED_DEMOS_DIR / value).is_dir():
+        return SHIPPED_DEMOS_DIR / value  # a shipped demonstration by name
+    return path
+
+
+def _cmd_demo_inspect(args: argparse.Namespace) -> int:
+    from planner.demonstration import read_demonstration
+    from planner.robot import load_left_arm
+    from planner.se3 import axis_tilt_rad
+    from planner.segmentation import SegmentationOptions, guiding_poses
+
+    demo = read_demonstration(_resolve_demo_dir(args.path))
+    rec = demo.recording
+    arm = load_left_arm()
+    T = arm.fk_batch(rec.q_left)
+    guiding = guiding_poses(T, np.asarray(demo.T_world_passive), SegmentationOptions())
+    roi = guiding_poses(
+        T,
+        np.asarray(demo.T_world_passive),
+        SegmentationOptions(roi_factor=1.5),
+        demo.task.passive.h,
+    )
+    T_primary = T @ demo.task.grasp.T_gripper_base(demo.task.primary)
+    tilt = np.degrees(axis_tilt_rad(T_primary))
+    length = float(np.linalg.norm(np.diff(T[:, :3, 3], axis=0), axis=1).sum())
+    p, c = demo.task.primary, demo.task.passive
+    x, y, z = np.asarray(demo.T_world_passive)[:3, 3]
+    lines = [
+        f"demonstration   {demo.name}  ({demo.source_dir})",
+        f"rows            {rec.n_rows}",
+        f"duration        {rec.duration_s:.2f} s  (t = {rec.time_s[0]:.3f} … {rec.time_s[-1]:.3f})",
+        f"rate            {rec.rate_hz:.1f} Hz",
+        f"tool path       {length:.3f} m",
+        f"max tilt        {tilt.max():.1f}° from vertical (row {int(tilt.argmax())})",
+        f"segments        {guiding.n_segments} constant-screw segments",
+        f"guiding poses   {len(guiding)} (rows {', '.join(str(r) for r in guiding.rows)})",
+        f"  in ROI 1.5×   {len(roi)} (rows {', '.join(str(r) for r in roi.rows)})",
+        f"primary         a={p.a * 100:.2f} b={p.b * 100:.2f} n={p.n:g} h={p.h * 100:.2f} cm",
+        f"passive         a={c.a * 100:.2f} b={c.b * 100:.2f} n={c.n:g} h={c.h * 100:.2f} cm"
+        f"  at ({x:.3f}, {y:.3f}, {z:.3f}) m",
+    ]
+    print("\n".join(lines))
+    return 0
+
+
+def _cmd_demo_synthesize(args: argparse.Namespace) -> int:
+    from planner.demonstration import write_demonstration
+    from planner.synthetic import SHIPPED_SPECS, synthesize_demonstration
+
+    names = args.name or sorted(SHIPPED_SPECS)
+    unknown = [n for n in names if n not in SHIPPED_SPECS]
+    if unknown:
+        raise CliError(f"unknown demonstration {unknown[0]!r}; choose from {sorted(SHIPPED_SPECS)}")
+    out = Path(args.out)
+    for name in names:
+        demo = synthesize_demonstration(SHIPPED_SPECS[name])
+        write_demonstration(out / name, demo)
+        print(
+            f"wrote {out / name}  ({demo.recording.n_rows} rows, {demo.recording.duration_s:.1f} s)"
+        )
+    return 0
+
+
+def _parse_methods(value: str) -> list[str]:
+    if value == "both":
+        return ["cframe", "baseline"]
+    if value not in ("cframe", "baseline"):
+        raise CliError(f"--method must be cframe, baseline or both, got {value!r}")
+    return [value]
+
+
+def _finite(name: str, value: float) -> float:
+    if not math.isfinite(value):
+        raise CliError(f"--{name} must be a finite number, got {value}")
+    return value
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", newline="\n") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _report_table(plans: Sequence[object]) -> str:
+    rows = [
+        ("method", "status", "collision-free", "table-free", "pours in", "max tilt out", "time")
+    ]
+    for plan in plans:
+        r = plan.report  # type: ignore[attr-defined]
+        rows.append(
+            (
+                plan.method.value,  # type: ignore[attr-defined]
+                r.status,
+                "yes" if r.collision_free else f"no ({len(r.colliding_steps)} steps)",
+                "yes" if r.table_collision_free else "no",
+                "yes" if r.pours_in else "no",
+                f"{r.max_tilt_outside_deg:.1f}°",
+                f"{r.planning_time_s * 1000:.1f} ms",
+            )
+        )
+    widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
+    return "\n".join(
+        "  ".join(c.ljust(w) for c, w in zip(row, widths, strict=True)) for row in rows
+    )
+
+
+def _cmd_plan(args: argparse.Namespace) -> int:
+    from planner.checks import CheckOptions
+    from planner.demonstration import read_demonstration
+    from planner.export import plan_to_csv, plan_to_dict
+    from planner.presets import parse_container
+    from planner.transfer import TaskInstance, TransferOptions, plan_transfer, prepare_demonstration
+
+    methods = _parse_methods(args.method)
+    if args.csv and len(methods) > 1:
+        raise CliError("--csv needs a single --method (cframe or baseline)")
+    demo = read_demonstration(_resolve_demo_dir(args.demo_dir))
+    instance = TaskInstance.on_table(
+        parse_container(args.primary),
+        parse_container(args.passive),
+        _finite("x", args.x),
+        _finite("y", args.y),
+        _finite("yaw", args.yaw),
+    )
+    options = TransferOptions(checks=CheckOptions(tilt_threshold_deg=args.tilt_threshold))
+    prepared = prepare_demonstration(demo, options)
+    plans = [plan_transfer(prepared, instance, m, options) for m in methods]
+    print(_report_table(plans))
+    for plan in plans:
+        if not plan.report.reached_goal:
+            print(f"{plan.method.value}: {plan.report.message}")
+    if args.out:
+        if len(plans) == 1:
+            doc: dict[str, object] = plan_to_dict(plans[0])
+        else:
+            doc = {"plans": [plan_to_dict(p) for p in plans]}
+            doc["report"] = {p.method.value: plan_to_dict(p, False)["report"] for p in plans}
+        doc["demonstration"] = demo.name
+        _write_atomic(Path(args.out), json.dumps(doc, indent=1))
+        print(f"wrote {args.out}")
+    if args.csv:
+        _write_atomic(Path(args.csv), plan_to_csv(plans[0], demo.recording))
+        print(f"wrote {args.csv}")
+    return 0
+
+
+def _cmd_serve(args: argparse.Namespace) -> int:
+    from app.server import serve
+
+    return serve(host=args.host, port=args.port, viser_port=args.viser_port, data_dir=args.data_dir)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="motion-transfer",
+        description="Transfer a kinesthetic pouring demonstration on a Baxter to new containers.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    demo = sub.add_parser("demo", help="inspect or generate demonstrations").add_subparsers(
+        dest="demo_command", required=True
+    )
+    inspect = demo.add_parser("inspect", help="one-screen summary of a demonstration folder")
+    inspect.add_argument("path", help="folder with joint_angles.csv, object_poses.csv [task.json]")
+    inspect.set_defaults(func=_cmd_demo_inspect)
+    synth = demo.add_parser("synthesize", help="regenerate the shipped synthetic demonstrations")
+    synth.add_argument("--out", default=str(SHIPPED_DEMOS_DIR), help="output folder")
+    synth.add_argument("--name", action="append", help="only this demonstration (repeatable)")
+    synth.set_defaults(func=_cmd_demo_synthesize)
+
+    plan = sub.add_parser("plan", help="plan a demonstration for new containers")
+    plan.add_argument("demo_dir", help="demonstration folder (or a shipped demonstration's name)")
+    plan.add_argument("--primary", required=True, help="preset name or a,b,n,h in metres")
+    plan.add_argument("--passive", required=True, help="preset name or a,b,n,h in metres")
+    plan.add_argument("--x", type=float, required=True, help="passive x on the table [m]")
+    plan.add_argument("--y", type=float, required=True, help="passive y on the table [m]")
+    plan.add_argument("--yaw", type=float, default=0.0, help="passive yaw [rad]")
+    plan.add_argument("--method", default="cframe", help="cframe | baseline | both")
+    plan.add_argument("--tilt-threshold", type=float, default=40.0, help="pouring tilt [deg]")
+    plan.add_argument("--out", help="write the plan as JSON here")
+    plan.add_argument("--csv", help="write a Baxter playback CSV here")
+    plan.set_defaults(func=_cmd_plan)
+
+    serve = sub.add_parser("serve", help="run the REST API and the 3D scene")
+    serve.add_argument("--host", default=None, help="bind address (default 127.0.0.1)")
+    serve.add_argument("--port", type=int, default=None, help="API port (default 8000)")
+    serve.add_argument("--viser-port", type=int, default=None, help="scene port (default 8080)")
+    serve.add_argument("--data-dir", default=None, help="where the SQLite database lives")
+    serve.set_defaults(func=_cmd_serve)
+
+    _add_experiment(sub)
+    return parser
+
+
+def _add_experiment(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    exp = sub.add_parser("experiment", help="the paper's kinematic-simulation study")
+    cmds = exp.add_subparsers(dest="experiment_command", required=True)
+    run = cmds.add_parser("run", help="run (or resume) a study from a config file")
+    run.add_argument("config", help="JSON config (assets/experiments/paper.json is the default)")
+    run.add_argument("--out", required=True, help="results CSV (resumed if it exists)")
+    run.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    run.add_argument("--no-resume", action="store_true", help="refuse to reuse an existing file")
+    run.set_defaults(func=_cmd_experiment_run)
+    report = cmds.add_parser("report", help="turn a results file into REPORT.md and figures")
+    report.add_argument("results", help="results CSV written by `experiment run`")
+    report.add_argument("--out", required=True, help="output folder")
+    report.add_argument("--config", default=None, help="config (default: the one recorded)")
+    report.set_defaults(func=_cmd_experiment_report)
+
+
+def _cmd_experiment_run(args: argparse.Namespace) -> int:
+    from planner import experiment
+
+    if args.workers is not None and args.workers < 1:
+        raise CliError("--workers must be at least 1")
+    config = experiment.load_config(args.config)
+    experiment.run_experiment(
+        config, Path(args.out), workers=args.workers, resume=not args.no_resume
+    )
+    return 0
+
+
+def _cmd_experiment_report(args: argparse.Namespace) -> int:
+    from planner import experiment, study_report
+
+    config = experiment.load_config(args.config) if args.config else None
+    study_report.write_report(Path(args.results), Path(args.out), config)
+    print(f"wrote {Path(args.out) / 'REPORT.md'}")
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args))
+    except (PlannerError, CliError) as exc:
+        print(f"motion-transfer: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(
+            f"motion-transfer: error: {exc.strerror or exc}: {exc.filename or ''}", file=sys.stderr
+        )
+        return 2
+    except KeyboardInterrupt:
+        print("motion-transfer: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

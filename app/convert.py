@@ -1,0 +1,135 @@
+"""Conversions between the API models (:mod:`app.schemas`) and planner / service types."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from app.schemas import (
+    CFramesOut,
+    CompareRequest,
+    ContainerOut,
+    ContainerSpec,
+    DemonstrationDetail,
+    DemonstrationSummary,
+    GuidingOut,
+    PlanOut,
+    PlanSummary,
+    PoseOut,
+    PresetRef,
+)
+from app.service import DemonstrationRecord, PlanRecord, check_passive_on_table
+from planner.containers import Container
+from planner.export import pose_to_dict
+from planner.presets import get_preset
+from planner.robot import TABLE_Z_M
+from planner.se3 import pose_from_xyz_yaw
+from planner.transfer import PreparedDemonstration, TaskInstance
+
+__all__ = [
+    "container_from_spec",
+    "container_out",
+    "demonstration_detail",
+    "demonstration_summary",
+    "instance_from_request",
+    "plan_out",
+    "plan_summary",
+]
+
+
+def container_out(c: Container) -> ContainerOut:
+    return ContainerOut(a=c.a, b=c.b, n=c.n, h=c.h, wall_m=c.wall_m)
+
+
+def container_from_spec(spec: ContainerSpec) -> Container:
+    """A preset's container, or one built from a, b, n, h (raises ``InvalidInputError``)."""
+    if isinstance(spec, PresetRef):
+        return get_preset(spec.preset).container
+    extra = {} if spec.wall_m is None else {"wall_m": spec.wall_m}
+    return Container(a=spec.a, b=spec.b, n=spec.n, h=spec.h, **extra)
+
+
+def instance_from_request(req: CompareRequest) -> TaskInstance:
+    """The task instance of a plan request; the passive stands on the table.
+
+    Raises:
+        InvalidInputError: Unknown preset, geometry out of range, passive off the table.
+    """
+    primary = container_from_spec(req.primary)
+    passive = container_from_spec(req.passive)
+    pose = req.passive_pose
+    check_passive_on_table(pose_from_xyz_yaw(pose.x, pose.y, TABLE_Z_M, pose.yaw))
+    q_start = None if req.q_start is None else np.asarray(req.q_start, dtype=float)
+    return TaskInstance.on_table(primary, passive, pose.x, pose.y, pose.yaw, q_start=q_start)
+
+
+def _pose(T: np.ndarray) -> PoseOut:
+    return PoseOut.model_validate(pose_to_dict(np.asarray(T)))
+
+
+def demonstration_summary(record: DemonstrationRecord) -> DemonstrationSummary:
+    demo = record.demonstration
+    return DemonstrationSummary(
+        id=record.id,
+        name=record.name,
+        builtin=record.builtin,
+        created_at=record.created_at,  # type: ignore[arg-type]  # ISO text, parsed by pydantic
+        description=demo.task.description,
+        rows=demo.recording.n_rows,
+        duration_s=demo.recording.duration_s,
+        rate_hz=demo.recording.rate_hz,
+        primary=container_out(demo.task.primary),
+        passive=container_out(demo.task.passive),
+        T_world_passive=np.asarray(demo.T_world_passive).tolist(),
+    )
+
+
+def demonstration_detail(
+    record: DemonstrationRecord, prepared: PreparedDemonstration
+) -> DemonstrationDetail:
+    """Summary plus guiding poses and demonstration C-frames."""
+    guiding = prepared.guiding
+    cframes = prepared.cframes
+    return DemonstrationDetail(
+        **demonstration_summary(record).model_dump(),
+        plan_count=record.plan_count,
+        q_start=[float(v) for v in prepared.q_start],
+        guiding=GuidingOut(
+            rows=[int(r) for r in guiding.rows],
+            n_segments=int(guiding.n_segments),
+            T_world_gripper=[_pose(T) for T in guiding.T_world_gripper],
+            T_passive_gripper=[_pose(T) for T in guiding.T_passive_gripper],
+        ),
+        cframes=CFramesOut(
+            T_primary_cframe=_pose(cframes.T_primary_cframe),
+            T_passive_cframe=_pose(cframes.T_passive_cframe),
+            lowest_row=int(cframes.lowest_row),
+            lip_world=[float(v) for v in cframes.lip_world],
+        ),
+        T_gripper_primary=_pose(prepared.T_gripper_primary),
+    )
+
+
+def _links(record: PlanRecord, scene_url: str) -> dict[str, Any]:
+    return {
+        "id": record.id,
+        "demonstration_id": record.demonstration_id,
+        "method": record.method,
+        "created_at": record.created_at,
+        "scene_url": scene_url,
+        "csv_url": f"/api/plans/{record.id}/csv",
+        "report": record.report,
+    }
+
+
+def plan_summary(record: PlanRecord, scene_url: str) -> PlanSummary:
+    return PlanSummary.model_validate(_links(record, scene_url))
+
+
+def plan_out(record: PlanRecord, scene_url: str) -> PlanOut:
+    """The full plan document (path included when the record's document has it)."""
+    doc = dict(record.document or {})
+    doc.pop("method", None)
+    doc.pop("report", None)
+    return PlanOut.model_validate({**doc, **_links(record, scene_url), "request": record.request})

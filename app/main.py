@@ -1,0 +1,79 @@
+"""The FastAPI application: ``create_app(settings)`` and its lifespan.
+
+The lifespan opens the SQLite storage, builds the one :class:`~app.service.PlanningService`
+that the routes and the 3D scene share, starts the scene when ``settings.scene_enabled``, and
+closes everything in reverse order on shutdown. OpenAPI docs are at ``/docs``.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from pathlib import Path
+from typing import Any
+
+from fastapi import FastAPI
+from fastapi.staticfiles import StaticFiles
+
+from app.errors import BodySizeLimitMiddleware, install_error_handlers
+from app.routers import api_router, page_router
+from app.service import PlanningService, app_version
+from app.settings import Settings
+from app.storage import Storage
+
+__all__ = ["STATIC_DIR", "create_app"]
+
+log = logging.getLogger(__name__)
+
+STATIC_DIR = Path(__file__).resolve().parents[1] / "static"
+# Room for the three demonstration files and the multipart framing around them.
+_MULTIPART_OVERHEAD_BYTES = 64 * 1024
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    """A new application; nothing is opened until its lifespan starts."""
+    settings = settings or Settings()
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        storage = Storage(settings.db_path)
+        service = PlanningService(settings, storage)
+        app.state.settings = settings
+        app.state.storage = storage
+        app.state.service = service
+        service.warm_up()
+        scene: Any = None
+        try:
+            if settings.scene_enabled:
+                from app.scene import start_scene  # the scene pulls in viser: only when used
+
+                scene = start_scene(service, settings)
+            yield
+        finally:
+            if scene is not None:
+                try:
+                    scene.stop()
+                except Exception:
+                    log.exception("stopping the 3D scene failed")
+            service.close()
+            storage.close()
+
+    app = FastAPI(
+        title="motion-transfer",
+        version=app_version(),
+        summary="Transfer a kinesthetic pouring demonstration on a Baxter to new containers.",
+        lifespan=lifespan,
+    )
+    app.state.settings = settings
+    install_error_handlers(app)
+    app.add_middleware(
+        BodySizeLimitMiddleware,
+        max_bytes=3 * settings.max_upload_bytes + _MULTIPART_OVERHEAD_BYTES,
+    )
+    app.include_router(api_router)
+    app.include_router(page_router)
+    # Last, so that the API routes win: the landing page and its assets.
+    if (STATIC_DIR / "index.html").is_file():
+        app.mount("/", StaticFiles(directory=STATIC_DIR, html=True), name="static")
+    return app

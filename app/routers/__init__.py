@@ -1,0 +1,19 @@
+"""Every API router, collected in one place (mounted under ``/api`` by :mod:`app.main`)."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter
+
+from app.routers import demonstrations, health, links, objects, plans
+
+__all__ = ["api_router", "page_router"]
+
+api_router = APIRouter(prefix="/api")
+api_router.include_router(health.router)
+api_router.include_router(objects.router)
+api_router.include_router(demonstrations.router)
+api_router.include_router(plans.router)
+
+# Routes outside /api (links for browsers).
+page_router = APIRouter()
+page_router.include_router(links.router)

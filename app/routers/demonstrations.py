@@ -1,0 +1,108 @@
+"""Demonstrations: list, upload (multipart, the recorder's files), get, delete."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from fastapi import APIRouter, Depends, File, Form, Query, UploadFile
+from starlette.concurrency import run_in_threadpool
+
+from app.convert import demonstration_detail, demonstration_summary
+from app.deps import ERRORS, IdPath, ServiceDep, SettingsDep, require_multipart
+from app.errors import PayloadTooLarge
+from app.schemas import DeletedOut, DemonstrationDetail, DemonstrationSummary
+from app.service import MAX_NAME_LENGTH
+from planner.demonstration import JOINT_ANGLES_FILE, OBJECT_POSES_FILE, TASK_FILE
+from planner.errors import DemonstrationFormatError
+
+router = APIRouter(prefix="/demonstrations", tags=["demonstrations"])
+
+
+@router.get("", response_model=list[DemonstrationSummary], summary="List demonstrations")
+def list_demonstrations(service: ServiceDep) -> list[DemonstrationSummary]:
+    return [demonstration_summary(r) for r in service.list_demonstrations()]
+
+
+async def _read_text(upload: UploadFile, filename: str, limit: int) -> str:
+    if upload.size is not None and upload.size > limit:
+        raise PayloadTooLarge(f"{filename} ({upload.size} bytes)", limit)
+    data = await upload.read(limit + 1)
+    if len(data) > limit:
+        raise PayloadTooLarge(filename, limit)
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise DemonstrationFormatError(filename, f"not UTF-8 text ({exc.reason})") from None
+
+
+@router.post(
+    "",
+    status_code=201,
+    response_model=DemonstrationDetail,
+    summary="Upload a demonstration",
+    description=(
+        "Multipart form with the recorder's files: `joint_angles` (joint_angles.csv), "
+        "`object_poses` (object_poses.csv), optional `task` (task.json, as a file or as a "
+        "JSON text field) and a unique `name`. A malformed file is a 422 naming the file "
+        "and line."
+    ),
+    dependencies=[Depends(require_multipart)],
+    responses=ERRORS(409, 413, 415, 422),
+)
+async def upload_demonstration(
+    service: ServiceDep,
+    settings: SettingsDep,
+    joint_angles: Annotated[UploadFile, File(description="joint_angles.csv")],
+    object_poses: Annotated[UploadFile, File(description="object_poses.csv")],
+    name: Annotated[str, Form(min_length=1, max_length=MAX_NAME_LENGTH)],
+    task: Annotated[
+        UploadFile | str | None, File(description="task.json (file or JSON text)")
+    ] = None,
+) -> DemonstrationDetail:
+    limit = settings.max_upload_bytes
+    joints_text = await _read_text(joint_angles, JOINT_ANGLES_FILE, limit)
+    poses_text = await _read_text(object_poses, OBJECT_POSES_FILE, limit)
+    if task is None or isinstance(task, str):
+        task_text = task
+        if task_text is not None and len(task_text.encode("utf-8")) > limit:
+            raise PayloadTooLarge(TASK_FILE, limit)
+    else:
+        task_text = await _read_text(task, TASK_FILE, limit)
+    if task_text is not None and not task_text.strip():
+        task_text = None
+
+    def work() -> DemonstrationDetail:
+        record = service.add_demonstration(joints_text, poses_text, task_text, name)
+        return demonstration_detail(record, service.prepared(record.id))
+
+    return await run_in_threadpool(work)
+
+
+@router.get(
+    "/{demo_id}",
+    response_model=DemonstrationDetail,
+    summary="A demonstration with its guiding poses and C-frames",
+    responses=ERRORS(404, 422),
+)
+def get_demonstration(demo_id: IdPath, service: ServiceDep) -> DemonstrationDetail:
+    record = service.get_demonstration(demo_id)
+    return demonstration_detail(record, service.prepared(demo_id))
+
+
+@router.delete(
+    "/{demo_id}",
+    response_model=DeletedOut,
+    summary="Delete an uploaded demonstration",
+    description=(
+        "Built-in demonstrations cannot be deleted (409). A demonstration with plans is "
+        "refused (409) unless `cascade=true`, which deletes its plans too."
+    ),
+    responses=ERRORS(404, 409, 422),
+)
+def delete_demonstration(
+    demo_id: IdPath,
+    service: ServiceDep,
+    cascade: Annotated[bool, Query(description="also delete its plans")] = False,
+) -> DeletedOut:
+    plans = service.delete_demonstration(demo_id, cascade=cascade)
+    return DeletedOut(id=demo_id, plans_deleted=plans)

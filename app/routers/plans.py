@@ -1,0 +1,116 @@
+"""Plans: create (one method or both), list, get, delete, export as Baxter playback CSV."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from fastapi import APIRouter, Depends, Query, Response
+
+from app.convert import instance_from_request, plan_out, plan_summary
+from app.deps import ERRORS, MAX_ID, IdPath, ServiceDep, require_json
+from app.schemas import CompareRequest, ComparisonOut, DeletedOut, PlanOut, PlanRequest, PlanSummary
+
+router = APIRouter(prefix="/plans", tags=["plans"])
+
+
+@router.post(
+    "",
+    status_code=201,
+    response_model=PlanOut,
+    summary="Transfer a demonstration to a new instance and plan it",
+    description=(
+        "A plan that fails kinematically is a normal result (201) with "
+        "`report.reached_goal = false` and the reason in `report.message`."
+    ),
+    dependencies=[Depends(require_json)],
+    responses=ERRORS(404, 413, 415, 422, 503),
+)
+async def create_plan(body: PlanRequest, service: ServiceDep) -> PlanOut:
+    instance = instance_from_request(body)
+    record = await service.plan_async(
+        body.demonstration_id,
+        instance,
+        body.method,
+        body.options.tilt_threshold_deg,
+        request=body.model_dump(mode="json", exclude_none=True),
+    )
+    return plan_out(record, service.scene_url(record.id))
+
+
+@router.post(
+    "/compare",
+    status_code=201,
+    response_model=ComparisonOut,
+    summary="Plan one instance with both methods (C-frames and baseline)",
+    dependencies=[Depends(require_json)],
+    responses=ERRORS(404, 413, 415, 422, 503),
+)
+async def compare_plans(body: CompareRequest, service: ServiceDep) -> ComparisonOut:
+    instance = instance_from_request(body)
+    records = await service.compare_async(
+        body.demonstration_id,
+        instance,
+        body.options.tilt_threshold_deg,
+        request=body.model_dump(mode="json", exclude_none=True),
+    )
+    return ComparisonOut(
+        cframe=plan_out(records["cframe"], service.scene_url(records["cframe"].id)),
+        baseline=plan_out(records["baseline"], service.scene_url(records["baseline"].id)),
+    )
+
+
+@router.get(
+    "",
+    response_model=list[PlanSummary],
+    summary="Stored plans, newest first",
+    responses=ERRORS(422),
+)
+def list_plans(
+    service: ServiceDep,
+    demonstration_id: Annotated[int | None, Query(ge=1, le=MAX_ID)] = None,
+    limit: Annotated[int, Query(ge=1, le=1000)] = 100,
+    offset: Annotated[int, Query(ge=0, le=MAX_ID)] = 0,
+) -> list[PlanSummary]:
+    records = service.list_plans(demonstration_id, limit=limit, offset=offset)
+    return [plan_summary(r, service.scene_url(r.id)) for r in records]
+
+
+@router.get(
+    "/{plan_id}",
+    response_model=PlanOut,
+    summary="A stored plan (with its joint path unless include_path=false)",
+    responses=ERRORS(404, 422),
+)
+def get_plan(
+    plan_id: IdPath,
+    service: ServiceDep,
+    include_path: Annotated[bool, Query()] = True,
+) -> PlanOut:
+    record = service.get_plan(plan_id, include_path=include_path)
+    return plan_out(record, service.scene_url(plan_id))
+
+
+@router.delete(
+    "/{plan_id}", response_model=DeletedOut, summary="Delete a plan", responses=ERRORS(404, 422)
+)
+def delete_plan(plan_id: IdPath, service: ServiceDep) -> DeletedOut:
+    service.delete_plan(plan_id)
+    return DeletedOut(id=plan_id)
+
+
+@router.get(
+    "/{plan_id}/csv",
+    response_class=Response,
+    summary="The plan as a Baxter playback CSV (joint_recorder layout, 100 Hz)",
+    responses={
+        200: {"content": {"text/csv": {"schema": {"type": "string"}}}, "description": "CSV"},
+        **ERRORS(404, 422),
+    },
+)
+def plan_csv(plan_id: IdPath, service: ServiceDep) -> Response:
+    text = service.plan_csv(plan_id)
+    return Response(
+        content=text,
+        media_type="text/csv",
+        headers={"Content-Disposition": f'attachment; filename="plan_{plan_id}.csv"'},
+    )

@@ -1,0 +1,267 @@
+"""Request and response models of the REST API (separate from the planner's domain types).
+
+Units: metres and radians unless a field name says otherwise (``_deg``, ``_s``). Poses are
+``{"position": [x, y, z], "wxyz": [w, x, y, z]}`` or 4×4 row-major matrices, in Baxter's
+``base`` frame. Every number in a request must be finite: ``NaN`` and ``Infinity`` (which
+Python's JSON reader accepts) are rejected with 422.
+"""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from planner.containers import MAX_EXPONENT, MAX_SIZE_M, MIN_EXPONENT, MIN_SIZE_M
+
+__all__ = [
+    "CompareRequest",
+    "ComparisonOut",
+    "ContainerDims",
+    "ContainerOut",
+    "ContainerSpec",
+    "DeletedOut",
+    "DemonstrationDetail",
+    "DemonstrationSummary",
+    "ErrorOut",
+    "FieldErrorOut",
+    "HealthOut",
+    "MethodName",
+    "ObjectOut",
+    "PassivePose",
+    "PlanOptions",
+    "PlanOut",
+    "PlanPath",
+    "PlanReportOut",
+    "PlanRequest",
+    "PlanSummary",
+    "PoseOut",
+    "PresetRef",
+]
+
+MethodName = Literal["cframe", "baseline"]
+Matrix4 = Annotated[list[list[float]], Field(min_length=4, max_length=4)]
+Vector3 = Annotated[list[float], Field(min_length=3, max_length=3)]
+Vector4 = Annotated[list[float], Field(min_length=4, max_length=4)]
+
+
+class _Request(BaseModel):
+    # allow_inf_nan=False: JSON ``NaN``/``Infinity`` literals parse as floats; refuse them.
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+
+class _Response(BaseModel):
+    model_config = ConfigDict(extra="ignore")
+
+
+# ------------------------------------------------------------------------------- requests
+
+
+class PresetRef(_Request):
+    """A container preset by name (``GET /api/objects`` lists them)."""
+
+    preset: str = Field(min_length=1, max_length=64, examples=["tomato_soup_can", "bowl"])
+
+
+class ContainerDims(_Request):
+    """A super-ellipse container ``|x/a|^n + |y/b|^n = 1``, rim at height ``h`` [m]."""
+
+    a: float = Field(ge=MIN_SIZE_M, le=MAX_SIZE_M, description="half-width along x [m]")
+    b: float = Field(ge=MIN_SIZE_M, le=MAX_SIZE_M, description="half-width along y [m]")
+    n: float = Field(ge=MIN_EXPONENT, le=MAX_EXPONENT, description="exponent (2 = ellipse)")
+    h: float = Field(ge=MIN_SIZE_M, le=MAX_SIZE_M, description="height of the rim [m]")
+    wall_m: float | None = Field(
+        default=None,
+        ge=0.0005,
+        le=0.3,
+        description="wall thickness [m], at most min(a, b)/2; default 0.003",
+    )
+
+
+ContainerSpec = PresetRef | ContainerDims
+
+
+class PassivePose(_Request):
+    """Where the passive stands on the table (z is the table surface, −0.0645 m).
+
+    The base must lie in the workspace x ∈ [0.706, 1.080] m, y ∈ [−0.237, 0.783] m.
+    """
+
+    x: float = Field(ge=-10.0, le=10.0, description="base x in Baxter's base frame [m]")
+    y: float = Field(ge=-10.0, le=10.0, description="base y [m]")
+    yaw: float = Field(default=0.0, ge=-10.0, le=10.0, description="rotation about +Z [rad]")
+
+
+class PlanOptions(_Request):
+    tilt_threshold_deg: float = Field(
+        default=40.0,
+        gt=0.0,
+        lt=180.0,
+        description="tilt of the primary from vertical at which it pours [deg]",
+    )
+
+
+class CompareRequest(_Request):
+    """A new task instance to transfer a demonstration to."""
+
+    demonstration_id: int = Field(ge=1, le=2**62)
+    primary: ContainerSpec = Field(description="held container: a preset or a, b, n, h")
+    passive: ContainerSpec = Field(description="receiving container: a preset or a, b, n, h")
+    passive_pose: PassivePose
+    options: PlanOptions = Field(default_factory=PlanOptions)
+    q_start: list[float] | None = Field(
+        default=None,
+        min_length=7,
+        max_length=7,
+        description="start joints (7,) [rad]; default: where the demonstration started",
+    )
+
+
+class PlanRequest(CompareRequest):
+    method: MethodName = "cframe"
+
+
+# ------------------------------------------------------------------------------- responses
+
+
+class FieldErrorOut(_Response):
+    loc: list[str | int]
+    msg: str
+    type: str
+
+
+class ErrorOut(_Response):
+    detail: str = Field(description="what is wrong, for a person")
+    errors: list[FieldErrorOut] | None = Field(
+        default=None, description="per-field problems (request validation errors only)"
+    )
+
+
+class DeletedOut(_Response):
+    deleted: bool = True
+    id: int
+    plans_deleted: int = 0
+
+
+class HealthOut(_Response):
+    status: Literal["ok"] = "ok"
+    version: str
+    uptime_s: float
+    workers: int
+    running: int
+    queued: int
+    capacity: int
+
+
+class ContainerOut(_Response):
+    a: float
+    b: float
+    n: float
+    h: float
+    wall_m: float
+
+
+class ObjectOut(_Response):
+    name: str
+    display_name: str
+    role: Literal["primary", "passive", "either"]
+    source: str
+    container: ContainerOut
+
+
+class PoseOut(_Response):
+    position: Vector3
+    wxyz: Vector4
+
+
+class DemonstrationSummary(_Response):
+    id: int
+    name: str
+    builtin: bool
+    created_at: datetime
+    description: str
+    rows: int
+    duration_s: float
+    rate_hz: float
+    primary: ContainerOut
+    passive: ContainerOut
+    T_world_passive: Matrix4
+
+
+class GuidingOut(_Response):
+    rows: list[int] = Field(description="recording rows of the guiding poses")
+    n_segments: int
+    T_world_gripper: list[PoseOut]
+    T_passive_gripper: list[PoseOut]
+
+
+class CFramesOut(_Response):
+    T_primary_cframe: PoseOut = Field(description="Cr^d in the primary's base frame")
+    T_passive_cframe: PoseOut = Field(description="Cs^d in the passive's base frame")
+    lowest_row: int
+    lip_world: Vector3
+
+
+class DemonstrationDetail(DemonstrationSummary):
+    plan_count: int
+    q_start: list[float]
+    guiding: GuidingOut
+    cframes: CFramesOut
+    T_gripper_primary: PoseOut
+
+
+class PlanReportOut(_Response):
+    status: str
+    reached_goal: bool
+    message: str
+    collision_free: bool
+    colliding_steps: list[int]
+    table_collision_free: bool
+    pours_in: bool
+    pour_start_index: int | None
+    max_tilt_outside_deg: float
+    tilt_threshold_deg: float
+    planning_time_s: float
+    iterations: int
+    path_steps: int
+
+
+class InstanceOut(_Response):
+    primary: ContainerOut
+    passive: ContainerOut
+    T_world_passive: Matrix4
+
+
+class PlanPath(_Response):
+    q: list[list[float]] = Field(description="joint path (M, 7) [rad]")
+    gripper_position: list[list[float]] = Field(description="tool origin (M, 3) [m]")
+    cframe_position: list[list[float]] = Field(description="primary C-frame origin (M, 3) [m]")
+    tilt_deg: list[float]
+    inside_rim: list[bool]
+    segment: list[int]
+
+
+class PlanSummary(_Response):
+    id: int
+    demonstration_id: int
+    method: MethodName
+    created_at: datetime
+    scene_url: str = Field(description="opens the plan in the 3D scene")
+    csv_url: str
+    report: PlanReportOut
+
+
+class PlanOut(PlanSummary):
+    request: dict[str, Any] = Field(description="the request that produced the plan")
+    instance: InstanceOut
+    T_primary_cframe: Matrix4
+    T_world_passive_cframe: Matrix4
+    T_gripper_primary: Matrix4
+    guiding_poses: list[PoseOut]
+    path: PlanPath | None = None
+
+
+class ComparisonOut(_Response):
+    cframe: PlanOut
+    baseline: PlanOut

@@ -1,0 +1,847 @@
+"""The planning service: the one layer the REST routes and the 3D scene both call.
+
+It owns the storage, the demonstration caches (parsed demonstrations and their
+:class:`~planner.transfer.PreparedDemonstration`), and the bounded planning pool.
+
+Threading model:
+
+* :meth:`PlanningService.plan` and :meth:`PlanningService.compare` are blocking and
+  thread-safe: they plan in the calling thread with that thread's own
+  :class:`~planner.robot.BaxterLeftArm` (the arm model is not thread-safe). Call them from a
+  worker thread (e.g. a viser callback), never from an event loop.
+* :meth:`PlanningService.plan_async` / :meth:`PlanningService.compare_async` run the same work
+  in a pool of ``settings.workers`` threads. At most ``workers + queue_limit`` requests are
+  admitted at a time; one more raises :class:`Overloaded` at once (the API answers 503 with
+  ``Retry-After``). A request not done within ``settings.plan_timeout_s`` raises
+  :class:`PlanTimeout` and its result is discarded, never stored.
+* Everything else is a short SQLite read or write (a plain method; the routes call them from
+  FastAPI's thread pool).
+
+Errors: :class:`NotFound` (unknown id), :class:`Conflict` (name taken, built-in demonstration,
+demonstration still has plans), :class:`Overloaded` / :class:`PlanTimeout` (try again later),
+and :class:`~planner.errors.InvalidInputError` from the planner or from the checks here (a
+passive off the table, a bad name). A plan that fails kinematically is *not* an error: it is
+stored and returned with ``report["reached_goal"] == False`` and the reason.
+
+Deleting a demonstration that still has plans raises :class:`Conflict` unless
+``cascade=True``, which deletes its plans with it; built-in demonstrations cannot be deleted.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import concurrent.futures
+import contextlib
+import importlib.metadata
+import json
+import logging
+import math
+import sqlite3
+import threading
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from app.settings import Settings
+from app.storage import DemonstrationRow, PlanRow, Storage
+from planner.checks import CheckOptions
+from planner.containers import Container
+from planner.demonstration import (
+    JOINT_ANGLES_FILE,
+    OBJECT_POSES_FILE,
+    TASK_FILE,
+    Demonstration,
+    JointRecording,
+    format_joint_angles,
+    load_demonstration_texts,
+)
+from planner.errors import InvalidInputError, PlannerError
+from planner.export import plan_to_dict, time_parametrize
+from planner.presets import Preset, load_presets
+from planner.robot import TABLE_Z_M, BaxterLeftArm
+from planner.transfer import (
+    Method,
+    Plan,
+    PreparedDemonstration,
+    TaskInstance,
+    TransferOptions,
+    plan_transfer,
+    prepare_demonstration,
+)
+
+__all__ = [
+    "BUILTIN_DEMONSTRATIONS_DIR",
+    "DEFAULT_TILT_THRESHOLD_DEG",
+    "MAX_NAME_LENGTH",
+    "PASSIVE_WORKSPACE_X_M",
+    "PASSIVE_WORKSPACE_Y_M",
+    "Conflict",
+    "DemonstrationRecord",
+    "NotFound",
+    "OffTableError",
+    "Overloaded",
+    "PlanRecord",
+    "PlanTimeout",
+    "PlanningService",
+    "ServiceError",
+    "app_version",
+    "check_passive_on_table",
+]
+
+log = logging.getLogger(__name__)
+
+BUILTIN_DEMONSTRATIONS_DIR = Path(__file__).resolve().parents[1] / "assets" / "demonstrations"
+
+# Where the passive may stand (REFERENCE §3), in Baxter's base frame [m].
+PASSIVE_WORKSPACE_X_M: tuple[float, float] = (0.706, 1.080)
+PASSIVE_WORKSPACE_Y_M: tuple[float, float] = (-0.237, 0.783)
+# A passive base this far above or below the table surface is not standing on it [m].
+TABLE_Z_TOLERANCE_M = 0.01
+DEFAULT_TILT_THRESHOLD_DEG = CheckOptions().tilt_threshold_deg
+MAX_NAME_LENGTH = 200
+# Speed of the exported playback, as a fraction of the joint velocity limits.
+CSV_SPEED_FRACTION = 0.3
+
+
+# ------------------------------------------------------------------------------- errors
+
+
+class ServiceError(Exception):
+    """Root of the service's own errors (planner input errors stay :class:`PlannerError`)."""
+
+
+class NotFound(ServiceError):  # noqa: N818 (public API names)
+    """No demonstration or plan with that id."""
+
+
+class Conflict(ServiceError):  # noqa: N818 (public API names)
+    """The request contradicts the stored state (name taken, built-in, still referenced)."""
+
+
+class Overloaded(ServiceError):  # noqa: N818 (public API names)
+    """Every worker is busy and the queue is full; retry after ``retry_after_s`` [s]."""
+
+    def __init__(self, message: str, retry_after_s: int) -> None:
+        super().__init__(message)
+        self.retry_after_s = retry_after_s
+
+
+class PlanTimeout(Overloaded):
+    """The plan was not done within the per-request time limit; nothing was stored."""
+
+
+class OffTableError(InvalidInputError):
+    """The passive container does not stand on the table inside the workspace."""
+
+
+def app_version() -> str:
+    try:
+        return importlib.metadata.version("motion-transfer")
+    except importlib.metadata.PackageNotFoundError:
+        return "0+unknown"
+
+
+def check_passive_on_table(T_world_passive: np.ndarray) -> None:
+    """Raise :class:`OffTableError` unless the passive's base stands on the table in reach.
+
+    The base origin must lie in :data:`PASSIVE_WORKSPACE_X_M` × :data:`PASSIVE_WORKSPACE_Y_M`
+    and within :data:`TABLE_Z_TOLERANCE_M` of the table surface (z = ``TABLE_Z_M``).
+    """
+    T = np.asarray(T_world_passive, dtype=float)
+    x, y, z = (float(v) for v in T[:3, 3])
+    (x0, x1), (y0, y1) = PASSIVE_WORKSPACE_X_M, PASSIVE_WORKSPACE_Y_M
+    if not (x0 <= x <= x1 and y0 <= y <= y1):
+        raise OffTableError(
+            f"passive pose (x, y) = ({x:.3f}, {y:.3f}) m is off the table workspace: "
+            f"x must be in [{x0}, {x1}] m and y in [{y0}, {y1}] m"
+        )
+    if abs(z - TABLE_Z_M) > TABLE_Z_TOLERANCE_M:
+        raise OffTableError(f"passive base z = {z:.3f} m is not on the table (z = {TABLE_Z_M} m)")
+
+
+# ------------------------------------------------------------------------------- records
+
+
+@dataclass(frozen=True)
+class DemonstrationRecord:
+    """A stored demonstration.
+
+    Attributes:
+        id: Database id.
+        name: Unique name.
+        created_at: ISO 8601 UTC time it was stored.
+        builtin: Shipped with the program (cannot be deleted).
+        demonstration: The parsed demonstration.
+        plan_count: Plans stored for it.
+    """
+
+    id: int
+    name: str
+    created_at: str
+    builtin: bool
+    demonstration: Demonstration
+    plan_count: int = 0
+
+
+@dataclass(frozen=True)
+class PlanRecord:
+    """A stored plan.
+
+    Attributes:
+        id: Database id.
+        demonstration_id: The demonstration it was transferred from.
+        method: ``"cframe"`` or ``"baseline"``.
+        created_at: ISO 8601 UTC time it was stored.
+        request: The request that produced it (API request body layout).
+        report: ``plan_to_dict(plan)["report"]``.
+        document: The whole :func:`planner.export.plan_to_dict` document (with ``"path"``
+            unless asked without); ``None`` in :meth:`PlanningService.list_plans`.
+        plan: The in-memory :class:`~planner.transfer.Plan`, only right after planning
+            (``None`` when read back from the database).
+    """
+
+    id: int
+    demonstration_id: int
+    method: str
+    created_at: str
+    request: dict[str, Any]
+    report: dict[str, Any]
+    document: dict[str, Any] | None = None
+    plan: Plan | None = field(default=None, compare=False, repr=False)
+
+    @property
+    def path_q(self) -> np.ndarray | None:
+        """Joint path (M, 7) [rad] from the plan or the document, if present."""
+        if self.plan is not None:
+            return np.asarray(self.plan.q)
+        if self.document is not None and "path" in self.document:
+            return np.asarray(self.document["path"]["q"], dtype=float).reshape(-1, 7)
+        return None
+
+
+@dataclass
+class _Job:
+    """Hand-over between a timed-out waiter and its worker (who may store the result)."""
+
+    lock: threading.Lock = field(default_factory=threading.Lock)
+    abandoned: bool = False
+    committed: bool = False
+
+    def claim(self) -> bool:
+        """Worker side: True if the result may be stored (the waiter is still there)."""
+        with self.lock:
+            if self.abandoned:
+                return False
+            self.committed = True
+            return True
+
+    def abandon(self) -> bool:
+        """Waiter side: True if abandoned in time (nothing will be stored)."""
+        with self.lock:
+            if self.committed:
+                return False
+            self.abandoned = True
+            return True
+
+
+# ------------------------------------------------------------------------------- service
+
+
+class PlanningService:
+    """Demonstrations, plans and the planning pool behind the REST API and the 3D scene.
+
+    Args:
+        settings: Server settings (pool size, queue limit, timeout, database path).
+        storage: An open :class:`~app.storage.Storage`; by default one is opened at
+            ``settings.db_path`` and closed by :meth:`close`.
+        builtin_dir: Folder of shipped demonstrations ensured at start (``None``: none).
+    """
+
+    def __init__(
+        self,
+        settings: Settings | None = None,
+        storage: Storage | None = None,
+        builtin_dir: Path | None = BUILTIN_DEMONSTRATIONS_DIR,
+    ) -> None:
+        self.settings = settings or Settings()
+        self._owns_storage = storage is None
+        self.storage = storage or Storage(self.settings.db_path)
+        self.started_at = time.time()
+        self._started_monotonic = time.monotonic()
+        self._local = threading.local()
+        self._lock = threading.Lock()
+        self._demos: dict[int, DemonstrationRecord] = {}
+        self._prepared: dict[int, PreparedDemonstration] = {}
+        self._prepare_locks: dict[int, threading.Lock] = {}
+        self._admitted = 0
+        self._running = 0
+        self._capacity = self.settings.workers + self.settings.queue_limit
+        self._executor = concurrent.futures.ThreadPoolExecutor(
+            max_workers=self.settings.workers, thread_name_prefix="planner"
+        )
+        self._closed = False
+        if builtin_dir is not None:
+            self.ensure_builtin_demonstrations(builtin_dir)
+
+    # ------------------------------------------------------------------ lifecycle
+
+    def close(self) -> None:
+        """Stop the pool (running plans finish, queued ones are dropped) and the storage."""
+        if self._closed:
+            return
+        self._closed = True
+        self._executor.shutdown(wait=True, cancel_futures=True)
+        if self._owns_storage:
+            self.storage.close()
+
+    def warm_up(self) -> None:
+        """Prepare the built-in demonstrations in the background (first plans are faster)."""
+        ids = [r.id for r in self.storage.list_demonstrations() if r.builtin]
+
+        def work() -> None:
+            for demo_id in ids:
+                try:
+                    self.prepared(demo_id)
+                except Exception:  # a broken demonstration answers on use, not here
+                    log.exception("preparing demonstration %s failed", demo_id)
+
+        with contextlib.suppress(RuntimeError):  # already closed
+            self._executor.submit(work)
+
+    def status(self) -> dict[str, Any]:
+        """``{"uptime_s", "workers", "running", "queued", "capacity"}`` of the pool."""
+        with self._lock:
+            admitted, running = self._admitted, self._running
+        return {
+            "uptime_s": time.monotonic() - self._started_monotonic,
+            "workers": self.settings.workers,
+            "running": running,
+            "queued": max(0, admitted - running),
+            "capacity": self._capacity,
+        }
+
+    def scene_url(self, plan_id: int) -> str:
+        """Relative URL that opens the plan in the 3D scene (``GET /scene`` redirects)."""
+        return f"/scene?plan={plan_id}"
+
+    # ------------------------------------------------------------------ objects
+
+    def list_objects(self) -> list[Preset]:
+        """Container presets, by name."""
+        return sorted(load_presets().values(), key=lambda p: p.name)
+
+    # ------------------------------------------------------------------ demonstrations
+
+    def ensure_builtin_demonstrations(self, folder: Path = BUILTIN_DEMONSTRATIONS_DIR) -> None:
+        """Insert (or refresh) every demonstration folder under ``folder`` as built-in.
+
+        The shipped files are authoritative: a built-in whose files changed is updated. A
+        folder that does not parse is logged and skipped (a packaging bug must not stop the
+        server); an uploaded demonstration holding the same name is left alone.
+        """
+        if not folder.is_dir():
+            log.warning("no shipped demonstrations at %s", folder)
+            return
+        for sub in sorted(p for p in folder.iterdir() if p.is_dir()):
+            try:
+                joints = (sub / JOINT_ANGLES_FILE).read_text(encoding="utf-8")
+                poses = (sub / OBJECT_POSES_FILE).read_text(encoding="utf-8")
+                task_path = sub / TASK_FILE
+                task = task_path.read_text(encoding="utf-8") if task_path.exists() else None
+                load_demonstration_texts(joints, poses, task, sub.name)
+            except (OSError, UnicodeDecodeError, PlannerError) as exc:
+                log.error("skipping shipped demonstration %s: %s", sub, exc)
+                continue
+            row = self.storage.find_demonstration(sub.name)
+            if row is None:
+                self.storage.insert_demonstration(sub.name, joints, poses, task, builtin=True)
+            elif not row.builtin:
+                log.warning("an uploaded demonstration is called %r; not shipping ours", sub.name)
+            elif (row.joint_angles, row.object_poses, row.task_json) != (joints, poses, task):
+                log.info("refreshing shipped demonstration %s", sub.name)
+                self.storage.update_demonstration_texts(row.id, joints, poses, task)
+                self._forget(row.id)
+
+    def _record(self, row: DemonstrationRow) -> DemonstrationRecord:
+        with self._lock:
+            cached = self._demos.get(row.id)
+        if cached is not None:
+            return cached
+        full = row if row.joint_angles is not None else self.storage.get_demonstration(row.id)
+        if full is None:
+            raise NotFound(f"demonstration {row.id} not found")
+        assert full.joint_angles is not None and full.object_poses is not None
+        demo = load_demonstration_texts(
+            full.joint_angles, full.object_poses, full.task_json, full.name
+        )
+        record = DemonstrationRecord(full.id, full.name, full.created_at, full.builtin, demo)
+        with self._lock:
+            self._demos[row.id] = record
+        return record
+
+    def _forget(self, demo_id: int) -> None:
+        with self._lock:
+            self._demos.pop(demo_id, None)
+            self._prepared.pop(demo_id, None)
+
+    def list_demonstrations(self) -> list[DemonstrationRecord]:
+        """Every demonstration, built-in ones first, then uploads in upload order."""
+        rows = self.storage.list_demonstrations()
+        records = [self._record(r) for r in rows]
+        return sorted(records, key=lambda r: (not r.builtin, r.id))
+
+    def get_demonstration(self, demo_id: int) -> DemonstrationRecord:
+        """The demonstration with its plan count.
+
+        Raises:
+            NotFound: No such id.
+        """
+        row = self.storage.get_demonstration(demo_id, texts=False)
+        if row is None:
+            raise NotFound(f"demonstration {demo_id} not found")
+        record = self._record(row)
+        return DemonstrationRecord(
+            record.id,
+            record.name,
+            record.created_at,
+            record.builtin,
+            record.demonstration,
+            plan_count=self.storage.count_plans(demo_id),
+        )
+
+    def prepared(self, demo_id: int) -> PreparedDemonstration:
+        """Guiding poses, replay and C-frames of a demonstration (computed once, cached).
+
+        Raises:
+            NotFound: No such id.
+        """
+        with self._lock:
+            cached = self._prepared.get(demo_id)
+            lock = self._prepare_locks.setdefault(demo_id, threading.Lock())
+        if cached is not None:
+            return cached
+        with lock:  # one thread prepares, the others wait for its result
+            with self._lock:
+                cached = self._prepared.get(demo_id)
+            if cached is not None:
+                return cached
+            record = self.get_demonstration(demo_id)
+            prepared = prepare_demonstration(record.demonstration, arm=self._arm())
+            with self._lock:
+                self._prepared[demo_id] = prepared
+            return prepared
+
+    def add_demonstration(
+        self,
+        joint_angles_text: str,
+        object_poses_text: str,
+        task_json_text: str | None,
+        name: str,
+    ) -> DemonstrationRecord:
+        """Parse, prepare and store an uploaded demonstration.
+
+        Args:
+            joint_angles_text: Content of ``joint_angles.csv`` (recorder layout).
+            object_poses_text: Content of ``object_poses.csv`` (4×4 pose).
+            task_json_text: Content of ``task.json``, or ``None`` for the default task.
+            name: Unique name of the new demonstration.
+
+        Raises:
+            DemonstrationFormatError: A file is malformed (message names file and line).
+            InvalidInputError: Bad name, or the demonstration cannot be prepared.
+            Conflict: The name is taken.
+        """
+        name = name.strip() if isinstance(name, str) else ""
+        if not name or len(name) > MAX_NAME_LENGTH:
+            raise InvalidInputError(
+                f"demonstration name must be 1–{MAX_NAME_LENGTH} characters, got {len(name)}"
+            )
+        if self.storage.find_demonstration(name, texts=False) is not None:
+            raise Conflict(f"a demonstration called {name!r} already exists")
+        demo = load_demonstration_texts(joint_angles_text, object_poses_text, task_json_text, name)
+        prepared = prepare_demonstration(demo, arm=self._arm())
+        try:
+            row = self.storage.insert_demonstration(
+                name, joint_angles_text, object_poses_text, task_json_text
+            )
+        except sqlite3.IntegrityError:
+            raise Conflict(f"a demonstration called {name!r} already exists") from None
+        record = DemonstrationRecord(row.id, row.name, row.created_at, False, demo)
+        with self._lock:
+            self._demos[row.id] = record
+            self._prepared[row.id] = prepared
+        return record
+
+    def delete_demonstration(self, demo_id: int, cascade: bool = False) -> int:
+        """Delete an uploaded demonstration; returns how many plans went with it.
+
+        Raises:
+            NotFound: No such id.
+            Conflict: It is built-in, or it has plans and ``cascade`` is false.
+        """
+        row = self.storage.get_demonstration(demo_id, texts=False)
+        if row is None:
+            raise NotFound(f"demonstration {demo_id} not found")
+        if row.builtin:
+            raise Conflict(
+                f"demonstration {demo_id} ({row.name!r}) is built in and cannot be deleted"
+            )
+        plans = self.storage.count_plans(demo_id)
+        if plans and not cascade:
+            raise Conflict(
+                f"demonstration {demo_id} has {plans} plan(s); delete them first or "
+                "pass cascade=true to delete them with it"
+            )
+        try:
+            if not self.storage.delete_demonstration(demo_id, cascade=cascade):
+                raise NotFound(f"demonstration {demo_id} not found")
+        except sqlite3.IntegrityError:  # a plan was stored meanwhile
+            raise Conflict(
+                f"demonstration {demo_id} got a new plan while being deleted; try again"
+            ) from None
+        self._forget(demo_id)
+        return plans
+
+    # ------------------------------------------------------------------ planning
+
+    def _arm(self) -> BaxterLeftArm:
+        arm: BaxterLeftArm | None = getattr(self._local, "arm", None)
+        if arm is None:
+            arm = BaxterLeftArm()
+            self._local.arm = arm
+        return arm
+
+    def _compute(
+        self,
+        demo_id: int,
+        instance: TaskInstance,
+        methods: tuple[Method, ...],
+        tilt_threshold_deg: float,
+    ) -> list[Plan]:
+        if not isinstance(tilt_threshold_deg, int | float) or not (
+            math.isfinite(tilt_threshold_deg) and 0.0 < tilt_threshold_deg < 180.0
+        ):
+            raise InvalidInputError(
+                "tilt threshold must be a number of degrees in (0, 180), "
+                f"got {tilt_threshold_deg!r}"
+            )
+        check_passive_on_table(np.asarray(instance.T_world_passive))
+        prepared = self.prepared(demo_id)
+        options = TransferOptions(checks=CheckOptions(tilt_threshold_deg=float(tilt_threshold_deg)))
+        arm = self._arm()
+        return [plan_transfer(prepared, instance, m, options, arm=arm) for m in methods]
+
+    def _store(
+        self, demo_id: int, plans: list[Plan], request: Mapping[str, Any] | None
+    ) -> list[PlanRecord]:
+        rows: list[tuple[str, str, str, str]] = []
+        docs: list[tuple[dict[str, Any], dict[str, Any]]] = []
+        for plan in plans:
+            doc = plan_to_dict(plan, include_path=True)
+            req = (
+                dict(request)
+                if request is not None
+                else _request_from_instance(
+                    demo_id, plan.instance, doc["report"]["tilt_threshold_deg"]
+                )
+            )
+            req["method"] = plan.method.value
+            # allow_nan=False: NaN is not JSON; a NaN here is a planner bug, fail loudly.
+            rows.append(
+                (
+                    plan.method.value,
+                    json.dumps(req, allow_nan=False),
+                    json.dumps(doc["report"], allow_nan=False),
+                    json.dumps(doc, allow_nan=False),
+                )
+            )
+            docs.append((req, doc))
+        try:
+            stored = self.storage.insert_plans(demo_id, rows)
+        except sqlite3.IntegrityError:
+            raise NotFound(f"demonstration {demo_id} was deleted while planning") from None
+        return [
+            PlanRecord(row.id, demo_id, row.method, row.created_at, req, doc["report"], doc, plan)
+            for row, (req, doc), plan in zip(stored, docs, plans, strict=True)
+        ]
+
+    def plan(
+        self,
+        demo_id: int,
+        instance: TaskInstance,
+        method: Method | str = Method.CFRAME,
+        tilt_threshold_deg: float = DEFAULT_TILT_THRESHOLD_DEG,
+        request: Mapping[str, Any] | None = None,
+    ) -> PlanRecord:
+        """Transfer, plan, check and store one plan (blocking, thread-safe).
+
+        Args:
+            demo_id: Demonstration to transfer from.
+            instance: The new task (containers, passive pose, optional start joints).
+            method: ``"cframe"`` or ``"baseline"``.
+            tilt_threshold_deg: Tilt from vertical at which the primary pours [deg].
+            request: The API request to store with it; by default one is derived from
+                ``instance`` (containers as a, b, n, h).
+
+        Returns:
+            The stored record, with :attr:`PlanRecord.plan` set. A kinematic failure is a
+            normal result (``record.report["reached_goal"]`` false, with the reason).
+
+        Raises:
+            NotFound: Unknown demonstration.
+            InvalidInputError: Unknown method, passive off the table, bad threshold or start.
+        """
+        plans = self._compute(demo_id, instance, (_method(method),), tilt_threshold_deg)
+        return self._store(demo_id, plans, request)[0]
+
+    def compare(
+        self,
+        demo_id: int,
+        instance: TaskInstance,
+        tilt_threshold_deg: float = DEFAULT_TILT_THRESHOLD_DEG,
+        request: Mapping[str, Any] | None = None,
+    ) -> dict[str, PlanRecord]:
+        """Plan one instance with both methods; ``{"cframe": ..., "baseline": ...}``.
+
+        Blocking and thread-safe like :meth:`plan`; both plans are stored together.
+        """
+        methods = (Method.CFRAME, Method.BASELINE)
+        plans = self._compute(demo_id, instance, methods, tilt_threshold_deg)
+        records = self._store(demo_id, plans, request)
+        return {r.method: r for r in records}
+
+    def _admit(self) -> None:
+        with self._lock:
+            if self._closed:
+                raise Overloaded("the server is shutting down", self.settings.retry_after_s)
+            if self._admitted >= self._capacity:
+                raise Overloaded(
+                    f"all {self.settings.workers} planning workers are busy and "
+                    f"{self.settings.queue_limit} request(s) are waiting; retry later",
+                    self.settings.retry_after_s,
+                )
+            self._admitted += 1
+
+    def _release(self, _: object = None) -> None:
+        with self._lock:
+            self._admitted -= 1
+
+    def _job(
+        self,
+        job: _Job,
+        demo_id: int,
+        instance: TaskInstance,
+        methods: tuple[Method, ...],
+        tilt_threshold_deg: float,
+        request: Mapping[str, Any] | None,
+    ) -> list[PlanRecord] | None:
+        """Worker side of :meth:`_run_pooled`; ``None`` when the waiter gave up."""
+        if job.abandoned:  # the waiter gave up while this was queued
+            return None
+        with self._lock:
+            self._running += 1
+        try:
+            plans = self._compute(demo_id, instance, methods, tilt_threshold_deg)
+            if not job.claim():
+                return None
+            return self._store(demo_id, plans, request)
+        finally:
+            with self._lock:
+                self._running -= 1
+
+    async def _run_pooled(
+        self,
+        demo_id: int,
+        instance: TaskInstance,
+        methods: tuple[Method, ...],
+        tilt_threshold_deg: float,
+        request: Mapping[str, Any] | None,
+    ) -> list[PlanRecord]:
+        self._admit()
+        job = _Job()
+        try:
+            future = self._executor.submit(
+                self._job, job, demo_id, instance, methods, tilt_threshold_deg, request
+            )
+        except RuntimeError:  # executor shut down
+            self._release()
+            raise Overloaded("the server is shutting down", self.settings.retry_after_s) from None
+        future.add_done_callback(self._release)
+        waiter = asyncio.wrap_future(future)
+        try:
+            result = await asyncio.wait_for(
+                asyncio.shield(waiter), timeout=self.settings.plan_timeout_s
+            )
+        except TimeoutError:
+            if job.abandon():
+                raise PlanTimeout(
+                    f"planning took longer than {self.settings.plan_timeout_s:g} s; "
+                    "nothing was stored",
+                    self.settings.retry_after_s,
+                ) from None
+            result = await waiter  # already storing: wait the few ms for it
+        except asyncio.CancelledError:
+            job.abandon()
+            raise
+        assert result is not None
+        records: list[PlanRecord] = result
+        return records
+
+    async def plan_async(
+        self,
+        demo_id: int,
+        instance: TaskInstance,
+        method: Method | str = Method.CFRAME,
+        tilt_threshold_deg: float = DEFAULT_TILT_THRESHOLD_DEG,
+        request: Mapping[str, Any] | None = None,
+    ) -> PlanRecord:
+        """:meth:`plan` in the bounded worker pool, for event-loop callers.
+
+        Raises:
+            Overloaded: The pool and its queue are full (try again in ``retry_after_s``).
+            PlanTimeout: Not done within ``settings.plan_timeout_s`` (nothing stored).
+            NotFound, InvalidInputError: As :meth:`plan`.
+        """
+        methods = (_method(method),)
+        return (await self._run_pooled(demo_id, instance, methods, tilt_threshold_deg, request))[0]
+
+    async def compare_async(
+        self,
+        demo_id: int,
+        instance: TaskInstance,
+        tilt_threshold_deg: float = DEFAULT_TILT_THRESHOLD_DEG,
+        request: Mapping[str, Any] | None = None,
+    ) -> dict[str, PlanRecord]:
+        """:meth:`compare` in the bounded worker pool (one slot for both plans)."""
+        methods = (Method.CFRAME, Method.BASELINE)
+        records = await self._run_pooled(demo_id, instance, methods, tilt_threshold_deg, request)
+        return {r.method: r for r in records}
+
+    # ------------------------------------------------------------------ stored plans
+
+    @staticmethod
+    def _plan_record(row: PlanRow, include_path: bool = True) -> PlanRecord:
+        doc: dict[str, Any] | None = None
+        if row.result_json is not None:
+            doc = json.loads(row.result_json)
+            if not include_path:
+                doc.pop("path", None)
+        return PlanRecord(
+            row.id,
+            row.demonstration_id,
+            row.method,
+            row.created_at,
+            json.loads(row.request_json),
+            json.loads(row.report_json),
+            doc,
+        )
+
+    def get_plan(self, plan_id: int, include_path: bool = True) -> PlanRecord:
+        """A stored plan with its document (joint path ``document["path"]["q"]`` included
+        unless ``include_path`` is false), enough for the scene to replay it.
+
+        Raises:
+            NotFound: No such id.
+        """
+        row = self.storage.get_plan(plan_id)
+        if row is None:
+            raise NotFound(f"plan {plan_id} not found")
+        return self._plan_record(row, include_path)
+
+    def list_plans(
+        self, demonstration_id: int | None = None, limit: int = 100, offset: int = 0
+    ) -> list[PlanRecord]:
+        """Stored plans, newest first, without documents (``document`` is ``None``)."""
+        return [
+            self._plan_record(r)
+            for r in self.storage.list_plans(demonstration_id, limit=limit, offset=offset)
+        ]
+
+    def count_plans(self, demonstration_id: int | None = None) -> int:
+        return self.storage.count_plans(demonstration_id)
+
+    def delete_plan(self, plan_id: int) -> None:
+        """Raises: NotFound: No such id."""
+        if not self.storage.delete_plan(plan_id):
+            raise NotFound(f"plan {plan_id} not found")
+
+    def plan_csv(self, plan_id: int) -> str:
+        """The plan as a Baxter playback CSV (recorder layout, 100 Hz).
+
+        The left arm follows the planned path at :data:`CSV_SPEED_FRACTION` of the velocity
+        limits; the right arm and both grippers hold the demonstration's first recorded row.
+
+        Raises:
+            NotFound: No such plan.
+        """
+        record = self.get_plan(plan_id)
+        q = record.path_q
+        if q is None:  # stored documents always carry the path
+            raise NotFound(f"plan {plan_id} has no joint path")
+        template = self._record_by_id(record.demonstration_id).demonstration.recording
+        return format_joint_angles(_recording_from_path(q, template))
+
+    def _record_by_id(self, demo_id: int) -> DemonstrationRecord:
+        row = self.storage.get_demonstration(demo_id, texts=False)
+        if row is None:
+            raise NotFound(f"demonstration {demo_id} not found")
+        return self._record(row)
+
+
+# ------------------------------------------------------------------------------- helpers
+
+
+def _method(method: Method | str) -> Method:
+    try:
+        return Method(method)
+    except ValueError:
+        choices = ", ".join(m.value for m in Method)
+        raise InvalidInputError(f"unknown method {method!r}; choose one of: {choices}") from None
+
+
+def _container_doc(c: Container) -> dict[str, float]:
+    return {"a": c.a, "b": c.b, "n": c.n, "h": c.h, "wall_m": c.wall_m}
+
+
+def _request_from_instance(
+    demo_id: int, instance: TaskInstance, tilt_threshold_deg: float
+) -> dict[str, Any]:
+    """An API-layout request describing a plan made without one (e.g. from the scene)."""
+    T = np.asarray(instance.T_world_passive)
+    req: dict[str, Any] = {
+        "demonstration_id": demo_id,
+        "primary": _container_doc(instance.primary),
+        "passive": _container_doc(instance.passive),
+        "passive_pose": {
+            "x": float(T[0, 3]),
+            "y": float(T[1, 3]),
+            "yaw": float(math.atan2(T[1, 0], T[0, 0])),
+        },
+        "options": {"tilt_threshold_deg": float(tilt_threshold_deg)},
+    }
+    if instance.q_start is not None:
+        req["q_start"] = [float(v) for v in instance.q_start]
+    return req
+
+
+def _recording_from_path(q: np.ndarray, template: JointRecording) -> JointRecording:
+    """The joint path (M, 7) as a 100 Hz recording; right arm and grippers from ``template``.
+
+    Same as :func:`planner.export.plan_recording`, which needs a whole in-memory ``Plan``.
+    """
+    t, Q = time_parametrize(q, CSV_SPEED_FRACTION)
+    n = len(t)
+    if n < 2:  # a one-row path: the recorder layout needs two samples
+        t, Q = np.array([0.0, 0.01]), np.repeat(Q[:1], 2, axis=0)
+        n = 2
+    return JointRecording(
+        time_s=t,
+        q_left=Q,
+        q_right=np.repeat(np.asarray(template.q_right[:1]), n, axis=0),
+        gripper_left=np.full(n, float(template.gripper_left[0])),
+        gripper_right=np.full(n, float(template.gripper_right[0])),
+    )

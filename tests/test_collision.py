@@ -1,0 +1,218 @@
+"""Tests for planner.collision: primary vs passive, primary vs table, swept sampling."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from helpers import ATOL, MESH_GAP_ATOL_M, assert_arrays_close
+from scipy.spatial.transform import Rotation
+
+from planner.collision import TABLE_Z_M, PairChecker, swept_samples
+from planner.containers import Container
+from planner.errors import InvalidInputError
+from planner.se3 import pose_from_xyz_yaw, sclerp
+
+PRIMARY = Container(0.0325, 0.0325, 2.0, 0.10)  # demo primary (REFERENCE §2)
+PASSIVE = Container(0.08, 0.08, 2.0, 0.055)  # demo passive
+PASSIVE_XYZ = np.array([0.9, 0.2, TABLE_Z_M])
+T_WORLD_PASSIVE = pose_from_xyz_yaw(*PASSIVE_XYZ, 0.3)
+
+
+def pose(xyz: np.ndarray | list[float], rotvec: list[float] | None = None) -> np.ndarray:
+    T = np.eye(4)
+    if rotvec is not None:
+        T[:3, :3] = Rotation.from_rotvec(rotvec).as_matrix()
+    T[:3, 3] = xyz
+    return T
+
+
+def above_passive(dx: float, dy: float, z: float, rotvec: list[float] | None = None) -> np.ndarray:
+    """Primary pose with its base at (dx, dy, z) relative to the passive's base [m]."""
+    return pose(PASSIVE_XYZ + np.array([dx, dy, z]), rotvec)
+
+
+@pytest.fixture(scope="module")
+def checker() -> PairChecker:
+    return PairChecker(PRIMARY, PASSIVE, T_WORLD_PASSIVE)
+
+
+def test_primary_pushed_into_the_wall_collides(checker: PairChecker) -> None:
+    straddling = above_passive(PASSIVE.a, 0.0, 0.02)  # the wall runs through the primary
+    assert checker.collides(straddling)
+    assert checker.distance(straddling) == 0.0
+    # Lowered onto the rim from above: the bottom 2 mm below the rim edge.
+    lowered = above_passive(-PASSIVE.a, 0.0, PASSIVE.h - 0.002)
+    assert checker.collides(lowered)
+
+
+def test_near_misses_by_3_mm_do_not_collide(checker: PairChecker) -> None:
+    hovering = above_passive(0.0, PASSIVE.a, PASSIVE.h + 0.003)
+    assert not checker.collides(hovering)
+    assert checker.distance(hovering) == pytest.approx(0.003, abs=MESH_GAP_ATOL_M)
+
+    u = np.array([math.cos(1.1), math.sin(1.1)])
+    beside_xy = (PASSIVE.a + PRIMARY.a + 0.003) * u
+    beside = above_passive(*beside_xy, 0.0)
+    assert not checker.collides(beside)
+    assert checker.distance(beside) == pytest.approx(0.003, abs=MESH_GAP_ATOL_M)
+    # One more centimetre inwards closes the gap.
+    assert checker.collides(above_passive(*(beside_xy - 0.01 * u), 0.0))
+
+
+def test_primary_inside_the_hollow_passive_does_not_collide() -> None:
+    small = Container(0.02, 0.02, 2.0, 0.04)
+    checker = PairChecker(small, PASSIVE, T_WORLD_PASSIVE)
+    assert not checker.collides(above_passive(0.0, 0.0, PASSIVE.wall_m + 0.005))
+    assert not checker.collides(above_passive(0.01, -0.02, 0.02, [0.5, 0.0, 0.0]))
+    gap = checker.distance(above_passive(0.0, 0.0, PASSIVE.wall_m + 0.005))
+    assert gap == pytest.approx(0.005, abs=MESH_GAP_ATOL_M)
+    # Through the floor, or against the inner wall, it does.
+    assert checker.collides(above_passive(0.0, 0.0, PASSIVE.wall_m - 0.002))
+    inner_wall = PASSIVE.a - PASSIVE.wall_m
+    assert checker.collides(above_passive(inner_wall - small.a + 0.002, 0.0, 0.01))
+    assert not checker.collides(above_passive(inner_wall - small.a - 0.002, 0.0, 0.01))
+
+
+def test_tilted_lip_dipping_into_the_opening_is_free(checker: PairChecker) -> None:
+    # Primary tipped 100° about world y, mouth towards −x, its rim dipping below the passive's.
+    T = above_passive(0.05, 0.0, PASSIVE.h + 0.04, [0.0, -math.radians(100.0), 0.0])
+    world = PRIMARY.cup_mesh().vertices @ T[:3, :3].T + T[:3, 3]
+    assert world[:, 2].min() < PASSIVE_XYZ[2] + PASSIVE.h - 0.005
+    assert not checker.collides(T)
+    # Lowered by 5 cm the lip reaches the passive's floor.
+    lowered = T.copy()
+    lowered[2, 3] -= 0.05
+    assert checker.collides(lowered)
+
+
+def test_first_hits_agree_with_fcl_without_the_sphere_prefilter(checker: PairChecker) -> None:
+    rng = np.random.default_rng(7)
+    M = 400
+    T_seq = np.tile(np.eye(4), (M, 1, 1))
+    T_seq[:, :3, :3] = Rotation.random(M, random_state=8).as_matrix()
+    T_seq[:, :3, 3] = PASSIVE_XYZ + rng.uniform([-0.2, -0.2, -0.05], [0.2, 0.2, 0.2], (M, 3))
+    hits = checker.first_hits(T_seq)
+    assert hits.shape == (M,) and hits.dtype == bool
+    assert 0.1 < hits.mean() < 0.9  # the sample exercises both answers
+    # distance() runs fcl on every pose, with no bounding-sphere shortcut.
+    expected = np.array([checker.distance(T) == 0.0 for T in T_seq])
+    assert np.array_equal(hits, expected)
+    assert [checker.collides(T) for T in T_seq[:50]] == hits[:50].tolist()
+
+
+def test_bad_poses_are_rejected(checker: PairChecker) -> None:
+    with pytest.raises(InvalidInputError):
+        checker.collides(np.eye(3))
+    with pytest.raises(InvalidInputError):
+        checker.first_hits(np.eye(4))
+    with pytest.raises(InvalidInputError):
+        PairChecker(PRIMARY, PASSIVE, np.full((4, 4), np.nan))
+
+
+# ---------------------------------------------------------------------- table
+
+
+def test_table_check_upright_and_lying(checker: PairChecker) -> None:
+    assert not checker.table_collides(pose([0.8, 0.0, TABLE_Z_M + 0.001]))
+    assert checker.table_collides(pose([0.8, 0.0, TABLE_Z_M - 0.001]))
+    lying = [math.pi / 2, 0.0, 0.0]
+    assert not checker.table_collides(pose([0.8, 0.0, TABLE_Z_M + PRIMARY.a + 0.001], lying))
+    assert checker.table_collides(pose([0.8, 0.0, TABLE_Z_M + PRIMARY.a - 0.002], lying))
+    assert not checker.table_collides(pose([0.8, 0.0, 0.0]), table_z=-0.001)
+    assert checker.table_collides(pose([0.8, 0.0, 0.0]), table_z=0.001)
+
+
+def test_table_check_matches_the_lowest_mesh_vertex(checker: PairChecker) -> None:
+    rng = np.random.default_rng(3)
+    vertices = PRIMARY.cup_mesh().vertices
+    M = 300
+    rotations = Rotation.random(M, random_state=4).as_matrix()
+    positions = np.column_stack(
+        [rng.uniform(0.6, 1.0, M), rng.uniform(-0.3, 0.3, M), rng.uniform(-0.2, 0.1, M)]
+    )
+    got, expected = [], []
+    for R, p in zip(rotations, positions, strict=True):
+        lowest = float(np.min(vertices @ R[2] + p[2]))
+        if abs(lowest - TABLE_Z_M) < 1e-6:
+            continue  # touching: either answer is fine
+        T = pose(p)
+        T[:3, :3] = R
+        got.append(checker.table_collides(T))
+        expected.append(lowest < TABLE_Z_M)
+    assert got == expected
+    assert 0.1 < np.mean(expected) < 0.9
+
+
+# ---------------------------------------------------------------------- swept sampling
+
+
+def random_path(seed: int, M: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    T_seq = np.tile(np.eye(4), (M, 1, 1))
+    T_seq[:, :3, :3] = Rotation.random(M, random_state=seed).as_matrix()
+    T_seq[:, :3, 3] = rng.uniform(-0.3, 0.3, (M, 3))
+    return T_seq
+
+
+def test_swept_samples_bound_the_point_step_and_keep_the_poses() -> None:
+    T_seq = random_path(11, 6)
+    step, radius = 0.01, 0.12
+    dense, segment = swept_samples(T_seq, step, radius_m=radius)
+    assert dense.shape[1:] == (4, 4) and len(dense) == len(segment)
+    assert np.all(np.diff(segment) >= 0)
+    assert segment[-1] == len(T_seq) - 1
+    for j in range(len(T_seq)):
+        first = int(np.flatnonzero(segment == j)[0])
+        assert_arrays_close(dense[first], T_seq[j], atol=ATOL)
+    assert_arrays_close(dense[-1], T_seq[-1], atol=ATOL)
+
+    rng = np.random.default_rng(12)
+    body = rng.normal(size=(500, 3))
+    body *= radius * rng.uniform(0.0, 1.0, (500, 1)) / np.linalg.norm(body, axis=1, keepdims=True)
+    body[:100] *= radius / np.linalg.norm(body[:100], axis=1, keepdims=True)  # on the sphere
+    world = np.einsum("kij,pj->kpi", dense[:, :3, :3], body) + dense[:, None, :3, 3]
+    moves = np.linalg.norm(np.diff(world, axis=0), axis=2)
+    assert moves.max() <= step + ATOL
+    assert moves.max() > 0.5 * step  # and not absurdly conservative
+
+
+def test_swept_samples_lie_on_the_screw_geodesic() -> None:
+    T_seq = random_path(21, 3)
+    dense, segment = swept_samples(T_seq, 0.02, radius_m=0.1)
+    for j in range(len(T_seq) - 1):
+        on_segment = dense[segment == j]
+        k = len(on_segment)
+        for i, T in enumerate(on_segment):
+            assert_arrays_close(T, sclerp(T_seq[j], T_seq[j + 1], i / k), atol=1e-9)
+
+
+def test_swept_samples_edge_cases() -> None:
+    T = random_path(5, 1)
+    dense, segment = swept_samples(T, radius_m=0.1)
+    assert_arrays_close(dense, T)
+    assert segment.tolist() == [0]
+    still, segment = swept_samples(np.stack([T[0], T[0]]), radius_m=0.1)
+    assert len(still) == 2
+    assert segment.tolist() == [0, 1]
+    with pytest.raises(InvalidInputError):
+        swept_samples(T, 0.0, radius_m=0.1)
+    with pytest.raises(InvalidInputError):
+        swept_samples(T, radius_m=-1.0)
+    with pytest.raises(InvalidInputError):
+        swept_samples(np.zeros((0, 4, 4)), radius_m=0.1)
+
+
+def test_swept_hits_catch_a_pass_through_the_wall(checker: PairChecker) -> None:
+    # Two clear poses on either side of the passive's wall, 2 cm above its bottom: the straight
+    # move between them crosses the wall although neither end point collides.
+    small = Container(0.015, 0.015, 2.0, 0.03)
+    small_checker = PairChecker(small, PASSIVE, T_WORLD_PASSIVE)
+    outside = above_passive(PASSIVE.a + small.a + 0.01, 0.0, 0.02)
+    inside = above_passive(0.0, 0.0, 0.02)
+    path = np.stack([outside, inside, inside])
+    assert not small_checker.first_hits(path).any()
+    assert small_checker.swept_hits(path).tolist() == [True, False, False]
+    far = np.stack([pose([0.3, -0.5, 0.3]), pose([0.3, -0.4, 0.3])])
+    assert checker.swept_hits(far).tolist() == [False, False]
