@@ -841,11 +841,20 @@ def _scan_results(
     rows: list[ResultRow] = []
     block_start_offset, block_start_row = offset, 0
     seen: set[tuple[int, int]] = set()
+    seen_rows: set[tuple[int, int, int, str]] = set()
     for number, line in enumerate(lines[1:], start=2):
         try:
             row = ResultRow.from_cells(next(csv.reader([line])))
         except (ValueError, StopIteration) as exc:
             raise ResultsFileError(path, f"line {number}: {exc}") from None
+        row_id = (*row.key, row.attempt, row.method)
+        if row_id in seen_rows:
+            raise ResultsFileError(
+                path,
+                f"line {number}: duplicate row for instance {row.key}, attempt "
+                f"{row.attempt}, method {row.method}; the file is damaged",
+            )
+        seen_rows.add(row_id)
         if not rows or row.key != rows[-1].key:
             if row.key in seen:
                 raise ResultsFileError(
@@ -1158,8 +1167,17 @@ def _results_iter(
     if workers == 1:
         _init_worker(config, ignore_sigint=False)
         return (_run_instance(key) for key in todo), None
-    # spawn: workers do not inherit the parent's threads (tqdm's monitor) or locks.
-    pool = mp.get_context("spawn").Pool(workers, initializer=_init_worker, initargs=(config,))
+    # spawn: workers do not inherit the parent's threads (tqdm's monitor) or locks. Children
+    # are born ignoring SIGINT (an ignored signal stays ignored across exec), so a Ctrl-C
+    # while they import is handled by the parent alone.
+    context = mp.get_context("spawn")
+    in_main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if in_main else None
+    try:
+        pool = context.Pool(workers, initializer=_init_worker, initargs=(config,))
+    finally:
+        if in_main:
+            signal.signal(signal.SIGINT, previous)
     return pool.imap_unordered(_run_instance, todo, _chunksize(len(todo), workers)), pool
 
 
@@ -1176,7 +1194,9 @@ def run_experiment(
     Args:
         config: The study.
         results_path: CSV to write; its metadata goes to :func:`meta_path_for`.
-        workers: Processes (default ``os.cpu_count()``); 1 runs in this process.
+        workers: Processes (default ``os.cpu_count()``); 1 runs in this process. Workers
+            are *spawned*, so a script calling this needs the ``if __name__ == "__main__":``
+            guard.
         resume: Continue an existing file made with the same config (skipping complete
             instances); ``False`` overwrites it.
         progress: Show a tqdm bar with ETA on stderr.

@@ -7,10 +7,13 @@ import numpy as np
 __all__ = [
     "ATOL",
     "FD_ATOL",
+    "JACOBIAN_FD_ATOL",
     "MESH_AREA_RTOL",
     "MESH_GAP_ATOL_M",
     "POLYLINE_AREA_RTOL",
+    "REPLAY_ATOL_M",
     "RTOL",
+    "TRACK_ATOL_M",
     "assert_arrays_close",
 ]
 
@@ -30,3 +33,8 @@ def assert_arrays_close(
     e = np.asarray(expected, dtype=float)
     assert a.shape == e.shape, f"shape {a.shape} != {e.shape}. {err_msg}"
     np.testing.assert_allclose(a, e, atol=atol, rtol=rtol, err_msg=err_msg)
+
+
+JACOBIAN_FD_ATOL = 1e-6  # Jacobian vs central differences of FK with step 1e-6 rad
+TRACK_ATOL_M = 0.005  # tool within this of the ScLERP screw at every planner step [m]
+REPLAY_ATOL_M = 0.02  # replay through the guiding poses vs the recorded tool path [m]

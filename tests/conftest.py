@@ -1,0 +1,39 @@
+"""Fixtures shared by the planner tests: the arm model and the shipped demonstrations."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from planner.demonstration import Demonstration, read_demonstration
+from planner.robot import BaxterLeftArm, load_left_arm
+from planner.transfer import PreparedDemonstration, prepare_demonstration
+
+REPO = Path(__file__).resolve().parents[1]
+DEMOS = REPO / "assets" / "demonstrations"
+
+
+@pytest.fixture(scope="session")
+def arm() -> BaxterLeftArm:
+    return load_left_arm()
+
+
+@pytest.fixture(scope="session")
+def demo1() -> Demonstration:
+    return read_demonstration(DEMOS / "demo1_soup_can_bowl")
+
+
+@pytest.fixture(scope="session")
+def demo2() -> Demonstration:
+    return read_demonstration(DEMOS / "demo2_cracker_box_plate")
+
+
+@pytest.fixture(scope="session")
+def prepared1(demo1: Demonstration) -> PreparedDemonstration:
+    return prepare_demonstration(demo1)
+
+
+@pytest.fixture(scope="session")
+def prepared2(demo2: Demonstration) -> PreparedDemonstration:
+    return prepare_demonstration(demo2)

@@ -1,0 +1,144 @@
+"""The ScLERP + resolved-rate planner: tracking, convergence, limits, failures, robustness."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from helpers import REPLAY_ATOL_M, TRACK_ATOL_M
+
+from planner.errors import InvalidInputError
+from planner.motion import MotionOptions, StopReason, plan_through_poses, track_pose_sequence
+from planner.robot import START_CONFIGURATION, BaxterLeftArm
+from planner.se3 import exp6, invert, log6, screw_curve
+from planner.transfer import Method, TaskInstance, transfer_guiding_poses
+
+
+def _demo_goals(prepared) -> np.ndarray:  # type: ignore[no-untyped-def]
+    return prepared.guiding.T_world_gripper
+
+
+def test_tool_stays_on_each_screw_and_ends_at_the_goal(arm: BaxterLeftArm, prepared1) -> None:  # type: ignore[no-untyped-def]
+    goals = _demo_goals(prepared1)
+    opt = MotionOptions()
+    path = plan_through_poses(arm, prepared1.q_start, goals, opt)
+    assert path.status is StopReason.CONVERGED
+    assert len(path.goal_rows) == len(goals)
+    start_row = 0
+    for k, end_row in enumerate(path.goal_rows):
+        T_a = path.T_world_gripper[start_row]
+        xi = log6(invert(T_a) @ goals[k])
+        curve = screw_curve(T_a, xi, np.linspace(0.0, 1.0, 4001))[:, :3, 3]
+        for T in path.T_world_gripper[start_row : end_row + 1]:
+            assert np.min(np.linalg.norm(curve - T[:3, 3], axis=1)) <= TRACK_ATOL_M
+        T_end = path.T_world_gripper[end_row]
+        assert np.linalg.norm(T_end[:3, 3] - goals[k][:3, 3]) <= opt.position_tol_m
+        assert np.linalg.norm(log6(invert(T_end) @ goals[k])[3:]) <= opt.rotation_tol_rad
+        start_row = end_row
+
+
+def test_path_never_leaves_joint_limits_and_has_no_nan(arm: BaxterLeftArm, prepared1) -> None:  # type: ignore[no-untyped-def]
+    rng = np.random.default_rng(4)
+    for _ in range(5):
+        instance = TaskInstance.on_table(
+            prepared1.demo.task.primary,
+            prepared1.demo.task.passive,
+            rng.uniform(0.706, 1.08),
+            rng.uniform(-0.237, 0.783),
+            rng.uniform(-np.pi, np.pi),
+        )
+        goals = transfer_guiding_poses(prepared1, instance, Method.BASELINE).T_world_gripper
+        path = plan_through_poses(arm, prepared1.q_start, goals)
+        assert np.all(np.isfinite(path.q))
+        assert np.all(path.q >= arm.lower - 1e-12) and np.all(path.q <= arm.upper + 1e-12)
+
+
+def test_goal_beyond_the_wrist_roll_limit_is_a_joint_limit_failure(arm: BaxterLeftArm) -> None:
+    q = START_CONFIGURATION.copy()
+    q[6] = 2.9  # w2 0.16 rad below its limit, then ask for a 100° roll about the tool axis
+    goal = arm.fk(q) @ exp6(np.r_[0, 0, 0, 0, 0, np.radians(100)])
+    path = plan_through_poses(arm, q, goal[None], MotionOptions(approach_candidates=0))
+    assert path.status is StopReason.JOINT_LIMIT
+    assert not path.converged and path.goals_reached == 0
+    assert "limit" in path.message
+    # With the fallback the first move flips the wrist in joint space and gets there.
+    rescued = plan_through_poses(arm, q, goal[None])
+    assert rescued.converged and rescued.approach == "joint"
+    assert np.all(rescued.q >= arm.lower) and np.all(rescued.q <= arm.upper)
+    assert np.max(np.abs(np.diff(rescued.q, axis=0))) <= 0.02 + 1e-9  # no jumps
+
+
+def test_out_of_reach_goal_stops_without_progress(arm: BaxterLeftArm) -> None:
+    goal = arm.fk(START_CONFIGURATION).copy()
+    goal[:3, 3] += (1.0, 0.0, 0.0)  # a metre further than the arm can stretch
+    path = plan_through_poses(arm, START_CONFIGURATION, goal[None])
+    assert path.status in (StopReason.NO_PROGRESS, StopReason.JOINT_LIMIT)
+    assert np.all(np.isfinite(path.q))
+
+
+@pytest.mark.parametrize("which", ["prepared1", "prepared2"])
+def test_replay_through_own_guiding_poses_follows_the_recording(
+    arm: BaxterLeftArm, which: str, request: pytest.FixtureRequest
+) -> None:
+    prepared = request.getfixturevalue(which)
+    path = plan_through_poses(arm, prepared.q_start, prepared.guiding.T_world_gripper)
+    assert path.converged
+    recorded = prepared.T_world_gripper[prepared.guiding.rows[0] : prepared.guiding.rows[-1] + 1]
+    planned = path.T_world_gripper[:, :3, 3]
+    gaps = [np.min(np.linalg.norm(planned - T[:3, 3], axis=1)) for T in recorded[::5]]
+    assert max(gaps) <= REPLAY_ATOL_M
+
+
+def _reachable(arm: BaxterLeftArm, T_goal: np.ndarray, rng: np.random.Generator) -> bool:
+    """Independent reachability check: multi-start IK on the pose alone."""
+    for _ in range(40):
+        q0 = rng.uniform(arm.lower, arm.upper)
+        _, residual = track_pose_sequence(arm, q0, np.repeat(T_goal[None], 80, axis=0))
+        if residual[-1] < 5e-4:
+            return True
+    return False
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("which", ["prepared1", "prepared2"])
+def test_replays_relative_to_moved_passive_reach_the_goal(
+    arm: BaxterLeftArm, which: str, request: pytest.FixtureRequest
+) -> None:
+    """Baseline replays over a fixed 5 × 6 grid of passive poses covering the workspace.
+
+    Instances where some transferred guiding pose is out of the arm's reach altogether (no
+    IK solution from 40 random starts) cannot be planned by any planner and are counted
+    apart; of the others at least 95 % must reach the goal within the joint limits.
+    """
+    prepared = request.getfixturevalue(which)
+    rng = np.random.default_rng(0)
+    reached = feasible = 0
+    for x in np.linspace(0.706, 1.08, 5):
+        for y in np.linspace(-0.237, 0.783, 6):
+            instance = TaskInstance.on_table(
+                prepared.demo.task.primary, prepared.demo.task.passive, x, y, 0.0
+            )
+            goals = transfer_guiding_poses(prepared, instance, Method.BASELINE).T_world_gripper
+            path = plan_through_poses(arm, prepared.q_start, goals[1:])
+            if path.converged:
+                reached += 1
+                feasible += 1
+            elif all(_reachable(arm, T, rng) for T in goals[1:]):
+                feasible += 1
+    assert feasible >= 15  # the grid is mostly inside the arm's reach
+    assert reached / feasible >= 0.95, f"{reached}/{feasible} feasible replays reached the goal"
+
+
+def test_track_pose_sequence_follows_a_dense_path(arm: BaxterLeftArm) -> None:
+    T0 = arm.fk(START_CONFIGURATION).copy()
+    path = screw_curve(T0, np.array([0.1, 0.0, -0.05, 0.0, 0.0, 0.8]), np.linspace(0, 1, 200))
+    _, residual = track_pose_sequence(arm, START_CONFIGURATION, path)
+    assert residual.max() < 1e-3
+
+
+def test_bad_inputs_are_rejected(arm: BaxterLeftArm) -> None:
+    with pytest.raises(InvalidInputError):
+        plan_through_poses(arm, START_CONFIGURATION, np.eye(4))
+    with pytest.raises(InvalidInputError):
+        plan_through_poses(arm, START_CONFIGURATION + 10.0, np.eye(4)[None])
+    with pytest.raises(InvalidInputError):
+        MotionOptions(step_m=0.0)
