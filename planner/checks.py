@@ -111,7 +111,12 @@ def check_path(
 
 
 def _steps(hit: np.ndarray, step_of: np.ndarray, count: int) -> tuple[int, ...]:
-    """Map hits on the sub-sampled poses back to path steps (a hit between steps i and i+1
-    flags step i + 1, the step the motion was heading to)."""
-    steps = np.unique(np.minimum(np.asarray(step_of)[hit], count - 1))
-    return tuple(int(s) for s in steps)
+    """Map hits on the sub-sampled poses back to path steps.
+
+    A hit at a path point flags that step; a hit on the motion from step i towards step
+    i + 1 flags step i + 1, the step the motion is heading to.
+    """
+    step_of = np.asarray(step_of)
+    at_point = np.r_[True, step_of[1:] != step_of[:-1]]  # first sample of a segment is its point
+    steps = np.where(at_point, step_of, np.minimum(step_of + 1, count - 1))[hit]
+    return tuple(int(s) for s in np.unique(steps))

@@ -4,14 +4,14 @@ Protocol. Containers fall in categories by size: *thin* when both half-widths a,
 a threshold (else *fat*), *short* when the height h is below a threshold (else *tall*), with
 separate thresholds for the primary and the passive. The 4 passive × 4 primary categories
 give 16 groups. Each group has ``len(n_values) × instances_per_n`` instances; instance ``i``
-uses the exponent ``n_values[i // instances_per_n]``. Its a, b, h are drawn uniformly and
-independently inside the category's ranges, the passive is placed uniformly on the table
-area with a uniform yaw. Every configured method plans every instance. When any method fails
-kinematically (does not reach every guiding pose within the joint limits) the instance is
-*resampled* — same group, index and n, a new draw — up to ``max_attempts`` times; the rows of
-every attempt are kept (``attempt`` column), and only the attempt where all methods reached
-the goal has ``counted = true``. An instance whose attempts are all exhausted has no counted
-row.
+uses the exponent ``n_values[i % len(n_values)]``, so any prefix of a run covers every n.
+Its a, b, h are drawn uniformly and independently inside the category's ranges, the passive
+is placed uniformly on the table area with a uniform yaw. Every configured method plans
+every instance. When any method fails kinematically (does not reach every guiding pose
+within the joint limits) the instance is *resampled* — same group, index and n, a new
+draw — up to ``max_attempts`` times. The rows of every attempt are kept (``attempt``
+column); only the attempt where all methods reached the goal has ``counted = true``. An
+instance whose attempts are all exhausted has no counted row.
 
 Reproducibility. The random generator of instance ``i`` of group ``g`` at attempt ``k`` is
 ``np.random.SeedSequence([seed, g, i, k])``, where ``g`` is the canonical group number
@@ -296,7 +296,7 @@ class ExperimentConfig:
         return [(g, i) for i in range(self.instances_per_group) for g, _, _ in self.groups]
 
     def n_of(self, instance: int) -> float:
-        return self.n_values[instance // self.instances_per_n]
+        return self.n_values[instance % len(self.n_values)]
 
     def with_changes(self, **changes: Any) -> ExperimentConfig:
         """A copy with fields replaced, validated again."""

@@ -325,10 +325,14 @@ def _spread(values: Sequence[float]) -> str:
 def _head_to_head_lines(h: HeadToHead | None, what: str) -> list[str]:
     if h is None:
         return [f"- {what}: no instances."]
-    excess = "never" if math.isnan(h.max_cframe_excess_deg) else f"{h.max_cframe_excess_deg:.1f}°"
+    excess = (
+        "never higher"
+        if math.isnan(h.max_cframe_excess_deg)
+        else f"by at most **{h.max_cframe_excess_deg:.1f}°**"
+    )
     return [
         f"- {what}: {h.compared} instances. C-frame tilt higher in **{h.cframe_higher} of "
-        f"{h.compared}**, by at most **{excess}**; baseline worse by ≥ "
+        f"{h.compared}** ({excess}); baseline worse by ≥ "
         f"{BASELINE_WORSE_DEG:.0f}° in **{h.baseline_worse_by_90}**; median (C-frames − "
         f"baseline) {h.median_difference_deg:.1f}°."
     ]

@@ -23,11 +23,22 @@ from planner.containers import Container
 from planner.demonstration import Demonstration, DemonstrationTask, JointRecording
 from planner.errors import PlannerError
 from planner.grasp import REFERENCE_GRASP, Grasp
-from planner.motion import track_pose_sequence
+from planner.motion import MotionOptions, track_pose_sequence
 from planner.robot import START_CONFIGURATION, TABLE_Z_M, load_left_arm
 from planner.se3 import exp6, invert, log6, pose_from_xyz_yaw
 
 __all__ = ["SHIPPED_SPECS", "SyntheticSpec", "synthesize_demonstration"]
+
+# Inverse kinematics settings of the generator, fixed here so that tuning the planner's
+# defaults does not change the shipped demonstrations.
+SYNTHESIS_MOTION = MotionOptions(
+    gain=1.0,
+    damping=0.02,
+    limit_margin_rad=0.01,
+    nullspace_gain=0.05,
+    nullspace_max_rad=0.01,
+    nullspace_power=4.0,
+)
 
 # Right arm parked where Baxter's tuck pose leaves it [rad]; held constant in the recording.
 RIGHT_ARM_PARKED = np.array([-0.0809, -0.9948, 1.1857, 1.9404, -0.6699, 1.0304, 0.4988])
@@ -245,7 +256,7 @@ def synthesize_demonstration(spec: SyntheticSpec) -> Demonstration:
         T_path[:, axis, 3] += _tremor(rng, t, 0.001)
     rot = np.stack([_tremor(rng, t, math.radians(0.3)) for _ in range(3)], axis=1)
     T_path = np.array([T @ exp6(np.r_[0.0, 0.0, 0.0, w]) for T, w in zip(T_path, rot, strict=True)])
-    Q, residual = track_pose_sequence(arm, np.asarray(spec.q_start), T_path)
+    Q, residual = track_pose_sequence(arm, np.asarray(spec.q_start), T_path, SYNTHESIS_MOTION)
     if residual.max() > 1e-3:
         raise PlannerError(
             f"{spec.name}: synthetic motion not trackable (error {residual.max() * 1000:.1f} mm)"

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -51,7 +53,7 @@ def test_every_segment_satisfies_the_tolerance() -> None:
     path, _ = _path_from_screws()
     opt = SegmentationOptions()
     rows = segment_screws(path, opt)
-    for s, e in zip(rows[:-1], rows[1:], strict=True):
+    for s, e in itertools.pairwise(rows):
         xi = log6(invert(path[s]) @ path[e])
         curve = screw_curve(path[s], xi, np.linspace(0, 1, 2001))
         for T in path[s : e + 1 : 5]:
@@ -82,7 +84,7 @@ def test_guiding_poses_relative_to_passive_and_roi() -> None:
     # Closest approach 5 cm → radius 7.5 cm: only the pose at the first break is that close.
     assert list(roi.rows) == [325]
     wide = guiding_poses(path, T_world_passive, SegmentationOptions(roi_factor=8.0), 0.10)
-    assert 1 < len(wide) and set(wide.rows) <= set(full.rows)
+    assert len(wide) > 1 and set(wide.rows) <= set(full.rows)
     k = list(full.rows).index(wide.rows[0])
     assert list(full.rows[k : k + len(wide)]) == list(wide.rows)  # a contiguous run
 

@@ -1,0 +1,109 @@
+"""C-frames: hand-computed positions for the new-instance rules, and the demonstration's."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from helpers import assert_arrays_close
+
+from planner.cframes import demo_cframes, passive_cframe, primary_cframe
+from planner.containers import Container
+from planner.se3 import pose_from_xyz_yaw
+
+CORNER_8 = 2.0 ** (-1.0 / 8.0)  # |x/a|^8 + |y/b|^8 = 1 on the diagonal x/a = y/b
+
+
+def _cframe_xy(primary: Container, passive_xy: tuple[float, float], yaw: float = 0.0) -> np.ndarray:
+    T_world_primary = pose_from_xyz_yaw(0.5, 0.2, 0.0, yaw)
+    offset = np.array([*passive_xy, 0.0])
+    T_world_passive = pose_from_xyz_yaw(*(T_world_primary[:3, :3] @ offset + [0.5, 0.2, 0]), 0.0)
+    T = primary_cframe(primary, T_world_primary, T_world_passive)
+    assert T[2, 3] == pytest.approx(primary.h)
+    assert_arrays_close(T[:3, 2], [0, 0, 1])  # z along the container's axis
+    return T
+
+
+@pytest.mark.parametrize(
+    ("primary", "passive_xy", "expected_xy", "expected_x_axis"),
+    [
+        # circle: where the line to the passive crosses the rim
+        (Container(0.04, 0.04, 2, 0.1), (0.5, 0.0), (0.04, 0.0), (1, 0)),
+        (Container(0.04, 0.04, 2, 0.1), (0.0, -0.5), (0.0, -0.04), (0, -1)),
+        (
+            Container(0.04, 0.04, 2, 0.1),
+            (0.3, 0.3),
+            (0.04 / np.sqrt(2), 0.04 / np.sqrt(2)),
+            (1 / np.sqrt(2), 1 / np.sqrt(2)),
+        ),
+        # ellipse a ≠ b: the vertex of the longer axis on the passive's side
+        (Container(0.05, 0.03, 2, 0.1), (0.3, 0.5), (0.05, 0.0), (1, 0)),
+        (Container(0.05, 0.03, 2, 0.1), (-0.3, 0.5), (-0.05, 0.0), (-1, 0)),
+        (Container(0.03, 0.05, 2, 0.1), (0.5, -0.1), (0.0, -0.05), (0, -1)),
+        # n = 0.5 (star): nearest vertex
+        (Container(0.04, 0.04, 0.5, 0.1), (0.5, 0.1), (0.04, 0.0), (1, 0)),
+        (Container(0.04, 0.04, 0.5, 0.1), (-0.1, -0.5), (0.0, -0.04), (0, -1)),
+        # n = 8 (box-like): the corner towards the nearest of (±a, ±b)
+        (
+            Container(0.04, 0.04, 8, 0.1),
+            (0.5, 0.45),
+            (0.04 * CORNER_8, 0.04 * CORNER_8),
+            (1 / np.sqrt(2), 1 / np.sqrt(2)),
+        ),
+        (
+            Container(0.04, 0.04, 8, 0.1),
+            (-0.5, -0.4),
+            (-0.04 * CORNER_8, -0.04 * CORNER_8),
+            (-1 / np.sqrt(2), -1 / np.sqrt(2)),
+        ),
+    ],
+)
+def test_new_primary_cframe_hand_computed(
+    primary: Container,
+    passive_xy: tuple[float, float],
+    expected_xy: tuple[float, float],
+    expected_x_axis: tuple[float, float],
+) -> None:
+    T = _cframe_xy(primary, passive_xy)
+    assert_arrays_close(T[:2, 3], expected_xy, atol=1e-9)
+    assert_arrays_close(T[:2, 0], expected_x_axis, atol=1e-6)
+
+
+def test_primary_cframe_turns_with_the_primary() -> None:
+    # The rule works in the primary's own frame: a primary turned by 90° picks the same
+    # world-side rim point, which in its own frame is the y vertex.
+    primary = Container(0.04, 0.04, 2, 0.1)
+    T = _cframe_xy(primary, (0.5, 0.0), yaw=np.pi / 2)
+    assert_arrays_close(T[:2, 3], (0.04, 0.0), atol=1e-9)
+
+
+def test_passive_cframe_is_the_opening_centre_facing_the_primary() -> None:
+    passive = Container(0.08, 0.06, 4, 0.05)
+    T_world_passive = pose_from_xyz_yaw(0.9, 0.1, -0.0645, 0.4)
+    cr_world = np.array([0.9, 0.5, 0.2])  # primary's C-frame straight +y of the passive
+    T = passive_cframe(passive, T_world_passive, cr_world)
+    assert_arrays_close(T[:3, 3], [0, 0, 0.05])
+    world_x = T_world_passive[:3, :3] @ T[:3, 0]
+    assert_arrays_close(world_x, [0, 1, 0], atol=1e-12)
+
+
+def test_demo_cframes_find_the_lowest_rim_point() -> None:
+    primary = Container(0.03, 0.03, 2, 0.1)
+    passive = Container(0.08, 0.08, 2, 0.05)
+    T_world_passive = pose_from_xyz_yaw(1.0, 0.0, 0.0, 0.0)
+    # Primary upright at (1, 0.3), then tilted by 100° about world x so that its rim
+    # point at -y goes lowest, placed over the passive.
+    upright = pose_from_xyz_yaw(1.0, 0.3, 0.2, 0.0)
+    c, s = np.cos(np.radians(100)), np.sin(np.radians(100))
+    tilted = np.eye(4)
+    tilted[:3, :3] = [[1, 0, 0], [0, c, -s], [0, s, c]]
+    tilted[:3, 3] = (1.0, 0.12, 0.15)
+    frames = demo_cframes(np.array([upright, tilted]), primary, passive, T_world_passive)
+    assert frames.lowest_row == 1
+    # the lowest rim point of the tilted can is the one at -y in its own frame
+    assert_arrays_close(frames.T_primary_cframe[:3, 3], [0, -0.03, 0.1], atol=1e-4)
+    assert_arrays_close(frames.T_primary_cframe[:3, 0], [0, -1, 0], atol=1e-3)
+    lip = tilted[:3, :3] @ np.array([0, -0.03, 0.1]) + tilted[:3, 3]
+    assert_arrays_close(frames.lip_world, lip, atol=1e-4)
+    # Cs^d: the lip dropped onto the opening plane, x towards the initial Cr^d (+y)
+    assert_arrays_close(frames.T_passive_cframe[:3, 3], [0, lip[1], 0.05], atol=1e-4)
+    assert_arrays_close(frames.T_passive_cframe[:3, 0], [0, 1, 0], atol=1e-6)

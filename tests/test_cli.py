@@ -1,0 +1,119 @@
+"""The motion-transfer command line: summaries, plans, exports, one-line errors."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from app.cli import main
+from planner.demonstration import parse_joint_angles
+
+
+def test_demo_inspect_prints_a_summary(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["demo", "inspect", "demo1_soup_can_bowl"]) == 0
+    out = capsys.readouterr().out
+    for word in ("rows", "duration", "rate", "guiding poses", "tool path", "max tilt"):
+        assert word in out
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["demo", "inspect", "/nonexistent/demo"], "does not exist"),
+        (
+            [
+                "plan",
+                "demo1_soup_can_bowl",
+                "--primary",
+                "soup",
+                "--passive",
+                "bowl",
+                "--x",
+                "0.9",
+                "--y",
+                "0.2",
+            ],
+            "unknown preset 'soup'",
+        ),
+        (
+            [
+                "plan",
+                "demo1_soup_can_bowl",
+                "--primary",
+                "0.03,0.03,2",
+                "--passive",
+                "bowl",
+                "--x",
+                "0.9",
+                "--y",
+                "0.2",
+            ],
+            "a,b,n,h",
+        ),
+        (
+            [
+                "plan",
+                "demo1_soup_can_bowl",
+                "--primary",
+                "chips_can",
+                "--passive",
+                "bowl",
+                "--x",
+                "nan",
+                "--y",
+                "0.2",
+            ],
+            "finite",
+        ),
+        (
+            [
+                "plan",
+                "demo1_soup_can_bowl",
+                "--primary",
+                "chips_can",
+                "--passive",
+                "bowl",
+                "--x",
+                "0.9",
+                "--y",
+                "0.2",
+                "--method",
+                "magic",
+            ],
+            "--method",
+        ),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(
+    argv: list[str], message: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert message in err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
+def test_plan_writes_json_and_playback_csv(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out, csv = tmp_path / "plan.json", tmp_path / "plan.csv"
+    argv = ["plan", "demo1_soup_can_bowl", "--primary", "master_chef_can", "--passive", "bowl"]
+    argv += ["--x", "0.9", "--y", "0.2", "--yaw", "0.3", "--out", str(out), "--csv", str(csv)]
+    assert main(argv) == 0
+    table = capsys.readouterr().out
+    assert "collision-free" in table and "cframe" in table
+    doc = json.loads(out.read_text())
+    assert {"collision_free", "pours_in", "max_tilt_outside_deg", "status"} <= set(doc["report"])
+    recording = parse_joint_angles(csv.read_text(), str(csv))
+    assert recording.n_rows > 10
+
+
+def test_plan_both_methods_reports_each(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "both.json"
+    argv = ["plan", "demo2_cracker_box_plate", "--primary", "sugar_box", "--passive", "plate"]
+    argv += ["--x", "0.85", "--y", "0.25", "--method", "both", "--out", str(out)]
+    assert main(argv) == 0
+    doc = json.loads(out.read_text())
+    assert set(doc["report"]) == {"cframe", "baseline"} and len(doc["plans"]) == 2
