@@ -226,45 +226,10 @@ def build_parser() -> argparse.ArgumentParser:
     serve.add_argument("--data-dir", default=None, help="where the SQLite database lives")
     serve.set_defaults(func=_cmd_serve)
 
-    _add_experiment(sub)
+    from planner.experiment import add_cli
+
+    add_cli(sub)  # experiment run | report
     return parser
-
-
-def _add_experiment(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    exp = sub.add_parser("experiment", help="the paper's kinematic-simulation study")
-    cmds = exp.add_subparsers(dest="experiment_command", required=True)
-    run = cmds.add_parser("run", help="run (or resume) a study from a config file")
-    run.add_argument("config", help="JSON config (assets/experiments/paper.json is the default)")
-    run.add_argument("--out", required=True, help="results CSV (resumed if it exists)")
-    run.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
-    run.add_argument("--no-resume", action="store_true", help="refuse to reuse an existing file")
-    run.set_defaults(func=_cmd_experiment_run)
-    report = cmds.add_parser("report", help="turn a results file into REPORT.md and figures")
-    report.add_argument("results", help="results CSV written by `experiment run`")
-    report.add_argument("--out", required=True, help="output folder")
-    report.add_argument("--config", default=None, help="config (default: the one recorded)")
-    report.set_defaults(func=_cmd_experiment_report)
-
-
-def _cmd_experiment_run(args: argparse.Namespace) -> int:
-    from planner import experiment
-
-    if args.workers is not None and args.workers < 1:
-        raise CliError("--workers must be at least 1")
-    config = experiment.load_config(args.config)
-    experiment.run_experiment(
-        config, Path(args.out), workers=args.workers, resume=not args.no_resume
-    )
-    return 0
-
-
-def _cmd_experiment_report(args: argparse.Namespace) -> int:
-    from planner import experiment, study_report
-
-    config = experiment.load_config(args.config) if args.config else None
-    study_report.write_report(Path(args.results), Path(args.out), config)
-    print(f"wrote {Path(args.out) / 'REPORT.md'}")
-    return 0
 
 
 def main(argv: Sequence[str] | None = None) -> int:

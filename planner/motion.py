@@ -19,7 +19,7 @@ import pinocchio as pin
 from scipy.linalg.lapack import dposv as _dposv
 
 from planner.errors import InvalidInputError
-from planner.robot import VELOCITY_LIMIT, BaxterLeftArm
+from planner.robot import BaxterLeftArm
 from planner.se3 import as_pose, invert, log6
 
 __all__ = ["JointPath", "MotionOptions", "StopReason", "plan_through_poses"]
@@ -51,13 +51,6 @@ class MotionOptions:
         stall_iterations: Iterations without error reduction at the goal before giving up.
         nullspace_max_rad: Cap on the null-space joint motion per iteration [rad].
         nullspace_power: Exponent p of the limit potential Σ |(q − mid)/half|^p.
-        limit_retries: Retries of a segment blocked by a joint limit, each after a
-            self-motion away from the blocking limits.
-        self_motion_step_rad: Joint step of that self-motion per iteration [rad].
-        self_motion_travel_rad: The self-motion stops once a blocked joint moved this far.
-        self_motion_iterations: … or after this many iterations.
-        approach_candidates: IK seeds tried for a joint-space first move when the screws
-            fail (0 disables the fallback).
     """
 
     step_m: float = 0.015
@@ -71,11 +64,6 @@ class MotionOptions:
     nullspace_gain: float = 0.05
     nullspace_max_rad: float = 0.01
     nullspace_power: float = 4.0
-    limit_retries: int = 2
-    self_motion_step_rad: float = 0.02
-    self_motion_travel_rad: float = 0.8
-    self_motion_iterations: int = 200
-    approach_candidates: int = 8
     iterations_per_step: float = 4.0
     stall_iterations: int = 30
 
@@ -99,7 +87,6 @@ class JointPath:
         message: Details for a person.
         iterations: Resolved-rate iterations used.
         goal_rows: Row at which each reached goal pose was reached.
-        approach: ``"screw"``, or ``"joint"`` when the first move went in joint space.
     """
 
     q: np.ndarray
@@ -110,7 +97,6 @@ class JointPath:
     message: str
     iterations: int
     goal_rows: tuple[int, ...] = field(default=())
-    approach: str = "screw"
 
     @property
     def converged(self) -> bool:
@@ -257,41 +243,6 @@ class _Tracker:
             out_T.append(placement.homogeneous)
         return q, StopReason.ITERATION_LIMIT, f"no convergence within {budget} iterations"
 
-    def self_motion(
-        self,
-        q: np.ndarray,
-        push: np.ndarray,
-        out_q: list[np.ndarray],
-        out_T: list[np.ndarray],
-    ) -> np.ndarray:
-        """Move the joints along the self-motion manifold, the tool held still.
-
-        ``push`` (7,) says which way each joint should go (+1, −1 or 0). Used to back away
-        from a limit that blocked a segment before trying the segment again.
-        """
-        arm, opt = self.arm, self.opt
-        placement, J = arm.fk_and_jacobian(q)
-        T_hold = placement.homogeneous
-        start = q.copy()
-        for _ in range(opt.self_motion_iterations):
-            e = _pose_error(T_hold, placement)
-            dq = self._solve(J, e, -opt.self_motion_step_rad * push)
-            q_new = np.clip(q + dq, self.lo, self.hi)
-            if np.max(np.abs(q_new - q)) < 1e-5:
-                break  # the manifold ends here
-            q = q_new
-            self.iterations += 1
-            placement, J = arm.fk_and_jacobian(q)
-            out_q.append(q)
-            out_T.append(placement.homogeneous)
-            if np.max(np.abs((q - start) * push)) >= opt.self_motion_travel_rad:
-                break
-        return q
-
-    def blocked(self, q: np.ndarray) -> np.ndarray:
-        """+1 for joints at their lower limit, −1 at the upper one, else 0."""
-        return (q <= self.lo + 1e-6).astype(float) - (q >= self.hi - 1e-6).astype(float)
-
     @staticmethod
     def _ref(T_a: np.ndarray, xi: np.ndarray, tau: float) -> np.ndarray:
         return T_a @ pin.exp6(pin.Motion(tau * xi)).homogeneous
@@ -304,14 +255,6 @@ def plan_through_poses(
     options: MotionOptions | None = None,
 ) -> JointPath:
     """Plan a joint path from ``q_start`` (7,) through the goal tool poses (K, 4, 4).
-
-    Every segment follows the constant screw to its goal. If a joint limit blocks it, the
-    first move
-    (from the start configuration to the first goal, which the demonstration does not
-    constrain) is planned again in joint space towards other inverse-kinematics solutions
-    of the first goal — another elbow swivel or the flipped wrist — from which the screws
-    of the remaining segments may stay inside the joint limits. ``JointPath.approach``
-    tells which way the first move went.
 
     Never raises for a kinematic failure: the returned path says how far it got and why it
     stopped. Raises :class:`InvalidInputError` for malformed inputs.
@@ -327,25 +270,12 @@ def plan_through_poses(
         as_pose(T, f"goal pose {k}")
     tracker = _Tracker(arm, opt)
     q = np.clip(q, tracker.lo, tracker.hi)
-    path = _plan_screws(tracker, q, goals)
-    # Only a limit is worth another branch; a stretched (singular) arm is out of reach.
-    if path.status is not StopReason.JOINT_LIMIT or opt.approach_candidates == 0:
-        return path
-    best = path
-    for q_first in _ik_candidates(tracker, goals[0], q, path):
-        rest = _plan_screws(tracker, q_first, goals[1:]) if len(goals) > 1 else None
-        reached = 1 + (rest.goals_reached if rest is not None else 0)
-        if reached <= best.goals_reached:
-            continue
-        best = _join_approach(tracker, q, q_first, rest, tracker.iterations)
-        if best.converged:
-            break
-    return best
+    return _plan_screws(tracker, q, goals)
 
 
 def _plan_screws(tracker: _Tracker, q: np.ndarray, goals: np.ndarray) -> JointPath:
-    """Follow the screws through ``goals`` from ``q``, retrying limit-blocked segments."""
-    arm, opt = tracker.arm, tracker.opt
+    """Follow the screws through ``goals`` from ``q``."""
+    arm = tracker.arm
     out_q: list[np.ndarray] = [q]
     out_T: list[np.ndarray] = [arm.fk(q).copy()]
     seg_of: list[int] = [0]
@@ -353,16 +283,7 @@ def _plan_screws(tracker: _Tracker, q: np.ndarray, goals: np.ndarray) -> JointPa
     status, message, reached = StopReason.CONVERGED, "reached every goal pose", 0
     for k, T_goal in enumerate(goals):
         before = len(out_q)
-        for attempt in range(opt.limit_retries + 1):
-            mark, q_segment = len(out_q), q
-            q, status, message = tracker.segment(q, T_goal, out_q, out_T)
-            if status is not StopReason.JOINT_LIMIT or attempt == opt.limit_retries:
-                break
-            # A limit blocked the screw: drop the attempt, swivel the arm away from that
-            # limit with the tool held still (the redundant seventh joint), and try again.
-            push = tracker.blocked(q)
-            del out_q[mark:], out_T[mark:]
-            q = tracker.self_motion(q_segment, push, out_q, out_T)
+        q, status, message = tracker.segment(q, T_goal, out_q, out_T)
         seg_of.extend([k] * (len(out_q) - before))
         if status is not StopReason.CONVERGED:
             message = f"goal pose {k}: {message}"
@@ -380,87 +301,6 @@ def _plan_screws(tracker: _Tracker, q: np.ndarray, goals: np.ndarray) -> JointPa
         message=message,
         iterations=tracker.iterations,
         goal_rows=tuple(goal_rows),
-    )
-
-
-def _ik_candidates(
-    tracker: _Tracker, T_goal: np.ndarray, q_start: np.ndarray, failed: JointPath
-) -> list[np.ndarray]:
-    """Distinct in-limit IK solutions of ``T_goal`` (7,), nearest to ``q_start`` first.
-
-    Seeds: the start with its wrist flipped (w0 ± π, −w1, w2 ± π), then seeded random
-    configurations; deterministic for a given input.
-    """
-    arm, opt = tracker.arm, tracker.opt
-
-    def flip_wrist(q: np.ndarray) -> np.ndarray:
-        flipped = q.copy()
-        flipped[4] += -np.pi if flipped[4] > 0 else np.pi
-        flipped[5] = -flipped[5]
-        flipped[6] += -np.pi if flipped[6] > 0 else np.pi
-        return flipped
-
-    reached_first = [failed.q[failed.goal_rows[0]]] if failed.goal_rows else []
-    rng = np.random.default_rng(0)
-    seeds = [flip_wrist(q) for q in reached_first] + [flip_wrist(q_start)]
-    seeds += [rng.uniform(tracker.lo, tracker.hi) for _ in range(opt.approach_candidates)]
-    found: list[np.ndarray] = list(reached_first)
-    out: list[np.ndarray] = []
-    for seed in seeds:
-        seed = np.clip(seed, tracker.lo, tracker.hi)
-        Q, residual = track_pose_sequence(arm, seed, np.repeat(T_goal[None], 60, axis=0), opt)
-        q = Q[-1]
-        rot = np.linalg.norm(pin.log3(T_goal[:3, :3] @ arm.fk(q)[:3, :3].T))
-        if residual[-1] > opt.position_tol_m or rot > opt.rotation_tol_rad:
-            continue
-        if any(np.max(np.abs(q - other)) < 0.3 for other in found):
-            continue
-        found.append(q)
-        out.append(q)
-    out.sort(key=lambda q: float(np.max(np.abs(q - q_start) / VELOCITY_LIMIT)))
-    return out
-
-
-def _join_approach(
-    tracker: _Tracker,
-    q_start: np.ndarray,
-    q_first: np.ndarray,
-    rest: JointPath | None,
-    iterations: int,
-) -> JointPath:
-    """Joint-space move from ``q_start`` to ``q_first`` followed by ``rest`` (goals 1…)."""
-    arm = tracker.arm
-    steps = max(2, int(np.ceil(np.max(np.abs(q_first - q_start)) / 0.02)) + 1)
-    move = q_start + np.linspace(0.0, 1.0, steps)[:, None] * (q_first - q_start)[None]
-    T_move = arm.fk_batch(move)
-    if rest is None:
-        return JointPath(
-            q=move,
-            T_world_gripper=T_move,
-            segment=np.zeros(steps, dtype=int),
-            goals_reached=1,
-            status=StopReason.CONVERGED,
-            message="reached every goal pose (first move in joint space)",
-            iterations=iterations,
-            goal_rows=(steps - 1,),
-            approach="joint",
-        )
-    message = rest.message
-    if not rest.converged and message.startswith("goal pose "):
-        index, _, detail = message[len("goal pose ") :].partition(":")
-        message = f"goal pose {int(index) + 1}:{detail}"
-    elif rest.converged:
-        message = "reached every goal pose (first move in joint space)"
-    return JointPath(
-        q=np.concatenate([move, rest.q[1:]]),
-        T_world_gripper=np.concatenate([T_move, rest.T_world_gripper[1:]]),
-        segment=np.concatenate([np.zeros(steps, dtype=int), rest.segment[1:] + 1]),
-        goals_reached=1 + rest.goals_reached,
-        status=rest.status,
-        message=message,
-        iterations=iterations,
-        goal_rows=(steps - 1, *(r + steps - 1 for r in rest.goal_rows)),
-        approach="joint",
     )
 
 

@@ -165,12 +165,16 @@ def _keyframes(
         np.c_[ring, np.zeros(len(ring))], np.c_[ring, np.full(len(ring), spec.primary.h)]
     ]
 
+    # While tilting, the whole container stays a few centimetres above the passive's rim
+    # (the first version kept 2 cm; people keep more, and taller containers need it).
+    rim_clearance = rng.uniform(0.04, 0.06)
+
     def lift_needed(alpha: float) -> float:
-        """Height of the lip above its target that keeps the whole container 2 cm above
-        the lip target (so clear of the passive's rim) at tilt ``alpha``."""
+        """Height of the lip above its target that keeps the whole container
+        ``rim_clearance`` above the passive's rim at tilt ``alpha``."""
         R = exp6(np.r_[0.0, 0.0, 0.0, side * alpha * u])[:3, :3] @ R0
         lowest = float(np.min((corners - lip_local) @ R[2]))
-        return max(0.0, 0.02 - clearance - lowest)
+        return max(0.0, rim_clearance - clearance - lowest)
 
     stages = [(0.1, 0.65), (0.45, 0.35), (0.8, 0.1), (1.0, 0.0)]
     T_tilting = [
