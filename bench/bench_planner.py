@@ -20,7 +20,7 @@ from planner.demonstration import (
 )
 from planner.motion import plan_through_poses
 from planner.presets import load_presets
-from planner.robot import load_left_arm
+from planner.robot import BaxterLeftArm, load_left_arm
 from planner.segmentation import guiding_poses
 from planner.transfer import Method, TaskInstance, plan_transfer, prepare_demonstration
 
@@ -58,37 +58,41 @@ def _resampled(recording: JointRecording, rows: int) -> JointRecording:
     )
 
 
+def _bench_demo(arm: BaxterLeftArm, name: str) -> None:
+    demo = read_demonstration(DEMOS / name)
+    T = arm.fk_batch(demo.recording.q_left)
+    T_passive = np.asarray(demo.T_world_passive)
+    g = guiding_poses(T, T_passive)
+    _line(
+        f"segment {name} ({demo.recording.n_rows} rows)",
+        _timed(lambda: guiding_poses(T, T_passive), 30),
+        f"{len(g)} guiding poses",
+    )
+    long = _resampled(demo.recording, 2000)
+    T_long = arm.fk_batch(long.q_left)
+    _line(
+        f"segment {name} resampled to 2000 rows",
+        _timed(lambda: guiding_poses(T_long, T_passive), 30),
+    )
+    _line("  FK of 2000 rows", _timed(lambda: arm.fk_batch(long.q_left), 30))
+    text = format_joint_angles(long)
+    _line("  parse joint_angles.csv, 2000 rows", _timed(lambda: parse_joint_angles(text), 30))
+    q0 = demo.recording.q_left[0]
+    path = plan_through_poses(arm, q0, g.T_world_gripper)
+    times = _timed(lambda: plan_through_poses(arm, q0, g.T_world_gripper), 50)
+    per_it = statistics.median(times) / max(1, path.iterations) * 1e6
+    _line(
+        f"plan through all guiding poses of {name}",
+        times,
+        f"{path.iterations} iterations, {per_it:.1f} µs/iteration",
+    )
+
+
 def main() -> None:
     arm = load_left_arm()
     print(f"numpy {np.__version__}; times per call on this machine\n")
     for name in sorted(p.name for p in DEMOS.iterdir() if p.is_dir()):
-        demo = read_demonstration(DEMOS / name)
-        T = arm.fk_batch(demo.recording.q_left)
-        T_passive = np.asarray(demo.T_world_passive)
-        g = guiding_poses(T, T_passive)
-        _line(
-            f"segment {name} ({demo.recording.n_rows} rows)",
-            _timed(lambda: guiding_poses(T, T_passive), 30),
-            f"{len(g)} guiding poses",
-        )
-        long = _resampled(demo.recording, 2000)
-        T_long = arm.fk_batch(long.q_left)
-        _line(
-            f"segment {name} resampled to 2000 rows",
-            _timed(lambda: guiding_poses(T_long, T_passive), 30),
-        )
-        _line(f"  FK of 2000 rows", _timed(lambda: arm.fk_batch(long.q_left), 30))
-        text = format_joint_angles(long)
-        _line(f"  parse joint_angles.csv, 2000 rows", _timed(lambda: parse_joint_angles(text), 30))
-        q0 = demo.recording.q_left[0]
-        path = plan_through_poses(arm, q0, g.T_world_gripper)
-        times = _timed(lambda: plan_through_poses(arm, q0, g.T_world_gripper), 50)
-        per_it = statistics.median(times) / max(1, path.iterations) * 1e6
-        _line(
-            f"plan through all guiding poses of {name}",
-            times,
-            f"{path.iterations} iterations, {per_it:.1f} µs/iteration",
-        )
+        _bench_demo(arm, name)
 
     prepared = prepare_demonstration(read_demonstration(DEMOS / "demo1_soup_can_bowl"))
     presets = load_presets()
