@@ -63,6 +63,7 @@ def require_multipart(request: Request) -> None:
 def ERRORS(*codes: int) -> dict[int | str, dict[str, object]]:
     """OpenAPI ``responses`` entries for the error codes a route can return."""
     text = {
+        400: "the body cannot be parsed (not UTF-8, broken multipart)",
         404: "unknown id",
         409: "conflicts with the stored state",
         413: "upload too large",

@@ -19,6 +19,8 @@ from __future__ import annotations
 
 import json
 import logging
+import re
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 from fastapi import FastAPI, Request
@@ -27,6 +29,7 @@ from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
+from app.schemas import UNION_TAGS
 from app.service import Conflict, NotFound, Overloaded
 from planner.errors import InvalidInputError, JointLimitError, PlannerError, UnreachableError
 
@@ -69,14 +72,14 @@ def _error(status: int, detail: str, headers: dict[str, str] | None = None) -> J
     return JSONResponse({"detail": detail}, status_code=status, headers=headers)
 
 
-def _loc(loc: tuple[Any, ...] | list[Any]) -> str:
-    parts = [str(p) for p in loc]
+def _loc(loc: Sequence[Any]) -> str:
+    parts = [str(p) for p in loc if p not in UNION_TAGS]
     if parts and parts[0] in {"body", "query", "path", "header", "cookie"} and len(parts) > 1:
         parts = parts[1:]
     return ".".join(parts) or "request"
 
 
-def validation_message(errors: list[dict[str, Any]]) -> str:
+def validation_message(errors: Sequence[Mapping[str, Any]]) -> str:
     """One line a person can act on: ``"passive_pose.x: Input should be a finite number; …"``."""
     seen: list[str] = []
     for e in errors:
@@ -88,7 +91,7 @@ def validation_message(errors: list[dict[str, Any]]) -> str:
     return "; ".join(seen) or "invalid request"
 
 
-def _safe_errors(errors: list[dict[str, Any]]) -> list[dict[str, Any]]:
+def _safe_errors(errors: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
     # "input"/"ctx" may hold NaN, bytes or exceptions, which are not JSON: keep the rest.
     return [
         {
@@ -133,14 +136,35 @@ def install_error_handlers(app: FastAPI) -> None:
         )
 
     @app.exception_handler(StarletteHTTPException)
-    async def _http(_: Request, exc: StarletteHTTPException) -> JSONResponse:
+    async def _http(request: Request, exc: StarletteHTTPException) -> JSONResponse:
         detail = exc.detail if isinstance(exc.detail, str) else json.dumps(exc.detail)
-        return _error(exc.status_code, detail, dict(exc.headers or {}))
+        headers = dict(exc.headers or {})
+        if exc.status_code == 405:
+            # Starlette lists only the first matching route's methods; list them all.
+            headers["Allow"] = ", ".join(_allowed_methods(app, request))
+        return _error(exc.status_code, detail, headers)
 
     @app.exception_handler(Exception)
     async def _bug(request: Request, exc: Exception) -> JSONResponse:
         log.exception("unhandled error in %s %s", request.method, request.url.path)
         return _error(500, "internal server error (a bug: see the server log)")
+
+
+def _allowed_methods(app: FastAPI, request: Request) -> list[str]:
+    """Every method the OpenAPI document lists for the request's path.
+
+    Path parameters of this API are all integer ids (``{plan_id:int}`` routes).
+    """
+    path = request.url.path
+    methods: set[str] = set()
+    for template, operations in app.openapi().get("paths", {}).items():
+        pattern = re.sub(r"\\\{[^}]+\\\}", "[0-9]+", re.escape(template))
+        if re.fullmatch(pattern, path):
+            methods |= {m.upper() for m in operations if m.upper() in _HTTP_METHODS}
+    return sorted(methods)
+
+
+_HTTP_METHODS = frozenset({"GET", "PUT", "POST", "DELETE", "OPTIONS", "HEAD", "PATCH", "TRACE"})
 
 
 class _BodyTooLarge(PayloadTooLarge):

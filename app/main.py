@@ -15,6 +15,8 @@ from typing import Any
 
 from fastapi import FastAPI
 from fastapi.staticfiles import StaticFiles
+from starlette.exceptions import HTTPException as StarletteHTTPException
+from starlette.types import ASGIApp, Receive, Scope, Send
 
 from app.errors import BodySizeLimitMiddleware, install_error_handlers
 from app.routers import api_router, page_router
@@ -29,6 +31,25 @@ log = logging.getLogger(__name__)
 STATIC_DIR = Path(__file__).resolve().parents[1] / "static"
 # Room for the three demonstration files and the multipart framing around them.
 _MULTIPART_OVERHEAD_BYTES = 64 * 1024
+
+
+class _StaticFallback:
+    """Serve static files for GET/HEAD outside ``/api``; anything else that matched no route
+    is a plain 404 (StaticFiles would answer 405 to other methods)."""
+
+    def __init__(self, static: ASGIApp) -> None:
+        self.static = static
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        path = scope.get("path", "")
+        if (
+            scope["type"] != "http"
+            or scope.get("method") not in {"GET", "HEAD"}
+            or path == "/api"
+            or path.startswith("/api/")
+        ):
+            raise StarletteHTTPException(status_code=404)
+        await self.static(scope, receive, send)
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:
@@ -73,7 +94,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     )
     app.include_router(api_router)
     app.include_router(page_router)
-    # Last, so that the API routes win: the landing page and its assets.
+    # The landing page and its assets at "/", after every route: as the router's fallback
+    # rather than a Mount("/"), which would fully match every path and turn the API's 405
+    # (known path, wrong method) into a 404.
     if (STATIC_DIR / "index.html").is_file():
-        app.mount("/", StaticFiles(directory=STATIC_DIR, html=True), name="static")
+        app.router.default = _StaticFallback(StaticFiles(directory=STATIC_DIR, html=True))
     return app

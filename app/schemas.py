@@ -8,12 +8,24 @@ Python's JSON reader accepts) are rejected with 422.
 
 from __future__ import annotations
 
+import math
 from datetime import datetime
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Discriminator,
+    Field,
+    JsonValue,
+    Tag,
+    field_validator,
+)
 
+from app.service import PASSIVE_WORKSPACE_X_M, PASSIVE_WORKSPACE_Y_M
 from planner.containers import MAX_EXPONENT, MAX_SIZE_M, MIN_EXPONENT, MIN_SIZE_M
+from planner.errors import UnknownPresetError
+from planner.presets import get_preset, load_presets
 
 __all__ = [
     "CompareRequest",
@@ -48,7 +60,8 @@ Vector4 = Annotated[list[float], Field(min_length=4, max_length=4)]
 
 class _Request(BaseModel):
     # allow_inf_nan=False: JSON ``NaN``/``Infinity`` literals parse as floats; refuse them.
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    # strict: no coercion of true/"1.5" into numbers, which the schema does not allow.
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, strict=True)
 
 
 class _Response(BaseModel):
@@ -58,10 +71,27 @@ class _Response(BaseModel):
 # ------------------------------------------------------------------------------- requests
 
 
+_PRESET_NAMES: list[JsonValue] = list(sorted(load_presets()))
+
+
 class PresetRef(_Request):
     """A container preset by name (``GET /api/objects`` lists them)."""
 
-    preset: str = Field(min_length=1, max_length=64, examples=["tomato_soup_can", "bowl"])
+    preset: str = Field(
+        min_length=1,
+        max_length=64,
+        examples=["tomato_soup_can", "bowl"],
+        json_schema_extra={"enum": _PRESET_NAMES},
+    )
+
+    @field_validator("preset")
+    @classmethod
+    def _known(cls, name: str) -> str:
+        try:
+            get_preset(name)
+        except UnknownPresetError as exc:
+            raise ValueError(str(exc)) from None
+        return name
 
 
 class ContainerDims(_Request):
@@ -79,18 +109,38 @@ class ContainerDims(_Request):
     )
 
 
-ContainerSpec = PresetRef | ContainerDims
+def _container_kind(value: Any) -> str:
+    if isinstance(value, dict):
+        return "by_preset" if "preset" in value else "by_dims"
+    return "by_preset" if isinstance(value, PresetRef) else "by_dims"
+
+
+# Tagged so that a bad a, b, n, h reports only the dimension errors, not "preset missing".
+ContainerSpec = Annotated[
+    Annotated[PresetRef, Tag("by_preset")] | Annotated[ContainerDims, Tag("by_dims")],
+    Discriminator(_container_kind),
+]
+UNION_TAGS = frozenset({"by_preset", "by_dims"})
 
 
 class PassivePose(_Request):
-    """Where the passive stands on the table (z is the table surface, −0.0645 m).
-
-    The base must lie in the workspace x ∈ [0.706, 1.080] m, y ∈ [−0.237, 0.783] m.
+    """Where the passive's base stands on the table (z is the table surface, −0.0645 m),
+    inside the workspace x ∈ [0.706, 1.080] m, y ∈ [−0.237, 0.783] m (Baxter's base frame).
     """
 
-    x: float = Field(ge=-10.0, le=10.0, description="base x in Baxter's base frame [m]")
-    y: float = Field(ge=-10.0, le=10.0, description="base y [m]")
-    yaw: float = Field(default=0.0, ge=-10.0, le=10.0, description="rotation about +Z [rad]")
+    x: float = Field(
+        ge=PASSIVE_WORKSPACE_X_M[0],
+        le=PASSIVE_WORKSPACE_X_M[1],
+        description="base x [m]; off the table outside the workspace",
+    )
+    y: float = Field(
+        ge=PASSIVE_WORKSPACE_Y_M[0],
+        le=PASSIVE_WORKSPACE_Y_M[1],
+        description="base y [m]; off the table outside the workspace",
+    )
+    yaw: float = Field(
+        default=0.0, ge=-2 * math.pi, le=2 * math.pi, description="rotation about +Z [rad]"
+    )
 
 
 class PlanOptions(_Request):
@@ -110,7 +160,7 @@ class CompareRequest(_Request):
     passive: ContainerSpec = Field(description="receiving container: a preset or a, b, n, h")
     passive_pose: PassivePose
     options: PlanOptions = Field(default_factory=PlanOptions)
-    q_start: list[float] | None = Field(
+    q_start: list[Annotated[float, Field(ge=-math.pi, le=math.pi)]] | None = Field(
         default=None,
         min_length=7,
         max_length=7,

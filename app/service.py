@@ -36,6 +36,7 @@ import importlib.metadata
 import json
 import logging
 import math
+import multiprocessing
 import sqlite3
 import threading
 import time
@@ -48,6 +49,7 @@ import numpy as np
 
 from app.settings import Settings
 from app.storage import DemonstrationRow, PlanRow, Storage
+from app.worker import WorkerError, compute_plans, init_process, plan_in_process, warm_process
 from planner.checks import CheckOptions
 from planner.containers import Container
 from planner.demonstration import (
@@ -68,8 +70,6 @@ from planner.transfer import (
     Plan,
     PreparedDemonstration,
     TaskInstance,
-    TransferOptions,
-    plan_transfer,
     prepare_demonstration,
 )
 
@@ -223,31 +223,6 @@ class PlanRecord:
         return None
 
 
-@dataclass
-class _Job:
-    """Hand-over between a timed-out waiter and its worker (who may store the result)."""
-
-    lock: threading.Lock = field(default_factory=threading.Lock)
-    abandoned: bool = False
-    committed: bool = False
-
-    def claim(self) -> bool:
-        """Worker side: True if the result may be stored (the waiter is still there)."""
-        with self.lock:
-            if self.abandoned:
-                return False
-            self.committed = True
-            return True
-
-    def abandon(self) -> bool:
-        """Waiter side: True if abandoned in time (nothing will be stored)."""
-        with self.lock:
-            if self.committed:
-                return False
-            self.abandoned = True
-            return True
-
-
 # ------------------------------------------------------------------------------- service
 
 
@@ -278,12 +253,10 @@ class PlanningService:
         self._prepared: dict[int, PreparedDemonstration] = {}
         self._prepare_locks: dict[int, threading.Lock] = {}
         self._admitted = 0
-        self._running = 0
         self._capacity = self.settings.workers + self.settings.queue_limit
-        self._executor = concurrent.futures.ThreadPoolExecutor(
-            max_workers=self.settings.workers, thread_name_prefix="planner"
-        )
         self._closed = False
+        self._threads: list[threading.Thread] = []
+        self._executor = self._new_executor()
         if builtin_dir is not None:
             self.ensure_builtin_demonstrations(builtin_dir)
 
@@ -295,32 +268,61 @@ class PlanningService:
             return
         self._closed = True
         self._executor.shutdown(wait=True, cancel_futures=True)
+        for thread in self._threads:  # they use the storage: finish before it closes
+            thread.join()
         if self._owns_storage:
             self.storage.close()
 
+    def _new_executor(self) -> concurrent.futures.Executor:
+        workers = self.settings.workers
+        if self.settings.executor == "process":
+            # spawn, not fork: the server process has threads (event loop, SQLite, pools).
+            return concurrent.futures.ProcessPoolExecutor(
+                max_workers=workers,
+                mp_context=multiprocessing.get_context("spawn"),
+                initializer=init_process,
+                initargs=(str(self.storage.db_path),),
+            )
+        return concurrent.futures.ThreadPoolExecutor(
+            max_workers=workers, thread_name_prefix="planner"
+        )
+
     def warm_up(self) -> None:
-        """Prepare the built-in demonstrations in the background (first plans are faster)."""
+        """Prepare the built-in demonstrations in the background (first plans are faster):
+        in this process (for :meth:`prepared` and :meth:`plan`) and in the worker processes.
+        """
         ids = [r.id for r in self.storage.list_demonstrations() if r.builtin]
 
         def work() -> None:
             for demo_id in ids:
+                if self._closed:
+                    return
                 try:
                     self.prepared(demo_id)
                 except Exception:  # a broken demonstration answers on use, not here
                     log.exception("preparing demonstration %s failed", demo_id)
 
-        with contextlib.suppress(RuntimeError):  # already closed
-            self._executor.submit(work)
+        thread = threading.Thread(target=work, name="warm-up", daemon=True)
+        self._threads.append(thread)
+        thread.start()
+        if self.settings.executor == "process":
+            with contextlib.suppress(RuntimeError):  # already closed
+                for _ in range(self.settings.workers):
+                    self._executor.submit(warm_process, ids)
 
     def status(self) -> dict[str, Any]:
-        """``{"uptime_s", "workers", "running", "queued", "capacity"}`` of the pool."""
+        """``{"uptime_s", "workers", "running", "queued", "capacity"}`` of the pool.
+
+        ``running`` counts admitted requests up to the worker count, ``queued`` the rest.
+        """
         with self._lock:
-            admitted, running = self._admitted, self._running
+            admitted = self._admitted
+        running = min(admitted, self.settings.workers)
         return {
             "uptime_s": time.monotonic() - self._started_monotonic,
             "workers": self.settings.workers,
             "running": running,
-            "queued": max(0, admitted - running),
+            "queued": admitted - running,
             "capacity": self._capacity,
         }
 
@@ -515,13 +517,8 @@ class PlanningService:
             self._local.arm = arm
         return arm
 
-    def _compute(
-        self,
-        demo_id: int,
-        instance: TaskInstance,
-        methods: tuple[Method, ...],
-        tilt_threshold_deg: float,
-    ) -> list[Plan]:
+    @staticmethod
+    def _check_request(instance: TaskInstance, tilt_threshold_deg: float) -> None:
         if not isinstance(tilt_threshold_deg, int | float) or not (
             math.isfinite(tilt_threshold_deg) and 0.0 < tilt_threshold_deg < 180.0
         ):
@@ -530,10 +527,19 @@ class PlanningService:
                 f"got {tilt_threshold_deg!r}"
             )
         check_passive_on_table(np.asarray(instance.T_world_passive))
-        prepared = self.prepared(demo_id)
-        options = TransferOptions(checks=CheckOptions(tilt_threshold_deg=float(tilt_threshold_deg)))
-        arm = self._arm()
-        return [plan_transfer(prepared, instance, m, options, arm=arm) for m in methods]
+
+    def _compute(
+        self,
+        demo_id: int,
+        instance: TaskInstance,
+        methods: tuple[Method, ...],
+        tilt_threshold_deg: float,
+    ) -> list[Plan]:
+        """Plan in the calling thread (with its own arm model)."""
+        self._check_request(instance, tilt_threshold_deg)
+        return compute_plans(
+            self.prepared(demo_id), instance, methods, tilt_threshold_deg, self._arm()
+        )
 
     def _store(
         self, demo_id: int, plans: list[Plan], request: Mapping[str, Any] | None
@@ -630,28 +636,26 @@ class PlanningService:
         with self._lock:
             self._admitted -= 1
 
-    def _job(
+    def _submit(
         self,
-        job: _Job,
         demo_id: int,
         instance: TaskInstance,
         methods: tuple[Method, ...],
         tilt_threshold_deg: float,
-        request: Mapping[str, Any] | None,
-    ) -> list[PlanRecord] | None:
-        """Worker side of :meth:`_run_pooled`; ``None`` when the waiter gave up."""
-        if job.abandoned:  # the waiter gave up while this was queued
-            return None
+    ) -> concurrent.futures.Future[list[Plan]]:
+        if self.settings.executor == "process":
+            return self._executor.submit(
+                plan_in_process, demo_id, instance, methods, tilt_threshold_deg
+            )
+        return self._executor.submit(self._compute, demo_id, instance, methods, tilt_threshold_deg)
+
+    def _replace_broken_pool(self, broken: concurrent.futures.Executor) -> None:
+        log.error("a planning worker process died; starting a new pool")
         with self._lock:
-            self._running += 1
-        try:
-            plans = self._compute(demo_id, instance, methods, tilt_threshold_deg)
-            if not job.claim():
-                return None
-            return self._store(demo_id, plans, request)
-        finally:
-            with self._lock:
-                self._running -= 1
+            if self._executor is not broken or self._closed:
+                return
+            self._executor = self._new_executor()
+        broken.shutdown(wait=False, cancel_futures=True)
 
     async def _run_pooled(
         self,
@@ -661,35 +665,48 @@ class PlanningService:
         tilt_threshold_deg: float,
         request: Mapping[str, Any] | None,
     ) -> list[PlanRecord]:
+        """Admit, plan in the pool within the time limit, then store (in a thread).
+
+        The result is stored only when it arrived in time, so a timed-out request leaves
+        nothing behind; its worker finishes in the background and frees its slot then.
+        """
+        self._check_request(instance, tilt_threshold_deg)
+        if self.storage.get_demonstration(demo_id, texts=False) is None:
+            raise NotFound(f"demonstration {demo_id} not found")
         self._admit()
-        job = _Job()
+        executor = self._executor
         try:
-            future = self._executor.submit(
-                self._job, job, demo_id, instance, methods, tilt_threshold_deg, request
-            )
-        except RuntimeError:  # executor shut down
+            future = self._submit(demo_id, instance, methods, tilt_threshold_deg)
+        except (RuntimeError, concurrent.futures.BrokenExecutor):  # shut down or broken
             self._release()
-            raise Overloaded("the server is shutting down", self.settings.retry_after_s) from None
+            if isinstance(executor, concurrent.futures.ProcessPoolExecutor):
+                self._replace_broken_pool(executor)
+            raise Overloaded(
+                "the planning pool is restarting; retry", self.settings.retry_after_s
+            ) from None
         future.add_done_callback(self._release)
         waiter = asyncio.wrap_future(future)
+        # Collect the outcome even if nobody awaits it any more (after a timeout).
+        waiter.add_done_callback(lambda f: f.cancelled() or f.exception())
         try:
-            result = await asyncio.wait_for(
+            plans = await asyncio.wait_for(
                 asyncio.shield(waiter), timeout=self.settings.plan_timeout_s
             )
         except TimeoutError:
-            if job.abandon():
-                raise PlanTimeout(
-                    f"planning took longer than {self.settings.plan_timeout_s:g} s; "
-                    "nothing was stored",
-                    self.settings.retry_after_s,
-                ) from None
-            result = await waiter  # already storing: wait the few ms for it
-        except asyncio.CancelledError:
-            job.abandon()
-            raise
-        assert result is not None
-        records: list[PlanRecord] = result
-        return records
+            raise PlanTimeout(
+                f"planning took longer than {self.settings.plan_timeout_s:g} s; nothing was stored",
+                self.settings.retry_after_s,
+            ) from None
+        except WorkerError as exc:
+            if exc.kind == "gone":
+                raise NotFound(exc.message) from None
+            raise exc.original() from None
+        except concurrent.futures.BrokenExecutor:
+            self._replace_broken_pool(executor)
+            raise Overloaded(
+                "a planning worker stopped unexpectedly; retry", self.settings.retry_after_s
+            ) from None
+        return await asyncio.to_thread(self._store, demo_id, plans, request)
 
     async def plan_async(
         self,

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import Literal
 
 from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
@@ -31,7 +32,10 @@ class Settings(BaseSettings):
     port: TCP port of the REST API (0 lets the OS choose; tests and the load script only).
     viser_port: TCP port of the viser 3D scene.
     data_dir: Folder holding the SQLite database; created on first run.
-    workers: Planning worker threads (each owns its own arm model).
+    workers: Planning workers (each owns its own arm model).
+    executor: ``"process"`` (default): workers are processes at a lower CPU priority, so
+        planning never holds the server's GIL; ``"thread"``: threads of the server process
+        (lighter, used by tests that pause the planner).
     queue_limit: Plan requests allowed to wait for a free worker; beyond that → 503.
     plan_timeout_s: Longest a client waits for one plan before a 503 [s].
     retry_after_s: ``Retry-After`` sent with a 503 [s].
@@ -46,6 +50,7 @@ class Settings(BaseSettings):
     viser_port: int = Field(default=8080, ge=0, le=65535)
     data_dir: Path = Field(default_factory=default_data_dir)
     workers: int = Field(default=2, ge=1, le=64)
+    executor: Literal["process", "thread"] = "process"
     queue_limit: int = Field(default=16, ge=0, le=10_000)
     plan_timeout_s: float = Field(default=30.0, gt=0.0, le=3600.0)
     retry_after_s: int = Field(default=2, ge=1, le=3600)

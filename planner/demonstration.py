@@ -81,23 +81,12 @@ __all__ = [
     "write_joint_angles",
 ]
 
+# The recorder's columns: time, the left arm and gripper, then the right arm and gripper.
 RECORDER_HEADER: tuple[str, ...] = (
     "time",
-    "left_s0",
-    "left_s1",
-    "left_e0",
-    "left_e1",
-    "left_w0",
-    "left_w1",
-    "left_w2",
+    *JOINT_NAMES,
     "left_gripper",
-    "right_s0",
-    "right_s1",
-    "right_e0",
-    "right_e1",
-    "right_w0",
-    "right_w1",
-    "right_w2",
+    *(name.replace("left_", "right_") for name in JOINT_NAMES),
     "right_gripper",
 )
 JOINT_ANGLES_FILE = "joint_angles.csv"

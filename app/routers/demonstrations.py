@@ -47,7 +47,7 @@ async def _read_text(upload: UploadFile, filename: str, limit: int) -> str:
         "and line."
     ),
     dependencies=[Depends(require_multipart)],
-    responses=ERRORS(409, 413, 415, 422),
+    responses=ERRORS(400, 409, 413, 415, 422),
 )
 async def upload_demonstration(
     service: ServiceDep,
@@ -79,7 +79,7 @@ async def upload_demonstration(
 
 
 @router.get(
-    "/{demo_id}",
+    "/{demo_id:int}",
     response_model=DemonstrationDetail,
     summary="A demonstration with its guiding poses and C-frames",
     responses=ERRORS(404, 422),
@@ -90,7 +90,7 @@ def get_demonstration(demo_id: IdPath, service: ServiceDep) -> DemonstrationDeta
 
 
 @router.delete(
-    "/{demo_id}",
+    "/{demo_id:int}",
     response_model=DeletedOut,
     summary="Delete an uploaded demonstration",
     description=(

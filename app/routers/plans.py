@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Annotated
 
 from fastapi import APIRouter, Depends, Query, Response
+from pydantic import BaseModel
+from starlette.concurrency import run_in_threadpool
 
 from app.convert import instance_from_request, plan_out, plan_summary
 from app.deps import ERRORS, MAX_ID, IdPath, ServiceDep, require_json
@@ -23,9 +26,9 @@ router = APIRouter(prefix="/plans", tags=["plans"])
         "`report.reached_goal = false` and the reason in `report.message`."
     ),
     dependencies=[Depends(require_json)],
-    responses=ERRORS(404, 413, 415, 422, 503),
+    responses=ERRORS(400, 404, 413, 415, 422, 503),
 )
-async def create_plan(body: PlanRequest, service: ServiceDep) -> PlanOut:
+async def create_plan(body: PlanRequest, service: ServiceDep) -> Response:
     instance = instance_from_request(body)
     record = await service.plan_async(
         body.demonstration_id,
@@ -34,7 +37,7 @@ async def create_plan(body: PlanRequest, service: ServiceDep) -> PlanOut:
         body.options.tilt_threshold_deg,
         request=body.model_dump(mode="json", exclude_none=True),
     )
-    return plan_out(record, service.scene_url(record.id))
+    return await _json_off_loop(lambda: plan_out(record, service.scene_url(record.id)))
 
 
 @router.post(
@@ -43,9 +46,9 @@ async def create_plan(body: PlanRequest, service: ServiceDep) -> PlanOut:
     response_model=ComparisonOut,
     summary="Plan one instance with both methods (C-frames and baseline)",
     dependencies=[Depends(require_json)],
-    responses=ERRORS(404, 413, 415, 422, 503),
+    responses=ERRORS(400, 404, 413, 415, 422, 503),
 )
-async def compare_plans(body: CompareRequest, service: ServiceDep) -> ComparisonOut:
+async def compare_plans(body: CompareRequest, service: ServiceDep) -> Response:
     instance = instance_from_request(body)
     records = await service.compare_async(
         body.demonstration_id,
@@ -53,10 +56,19 @@ async def compare_plans(body: CompareRequest, service: ServiceDep) -> Comparison
         body.options.tilt_threshold_deg,
         request=body.model_dump(mode="json", exclude_none=True),
     )
-    return ComparisonOut(
-        cframe=plan_out(records["cframe"], service.scene_url(records["cframe"].id)),
-        baseline=plan_out(records["baseline"], service.scene_url(records["baseline"].id)),
+    return await _json_off_loop(
+        lambda: ComparisonOut(
+            cframe=plan_out(records["cframe"], service.scene_url(records["cframe"].id)),
+            baseline=plan_out(records["baseline"], service.scene_url(records["baseline"].id)),
+        )
     )
+
+
+async def _json_off_loop(build: Callable[[], BaseModel], status_code: int = 201) -> Response:
+    """Validate and encode a large response in a worker thread, not on the event loop
+    (a plan document with its path is tens of kB; the loop must stay free for health)."""
+    body = await run_in_threadpool(lambda: build().model_dump_json().encode())
+    return Response(content=body, status_code=status_code, media_type="application/json")
 
 
 @router.get(
@@ -76,7 +88,7 @@ def list_plans(
 
 
 @router.get(
-    "/{plan_id}",
+    "/{plan_id:int}",
     response_model=PlanOut,
     summary="A stored plan (with its joint path unless include_path=false)",
     responses=ERRORS(404, 422),
@@ -91,7 +103,7 @@ def get_plan(
 
 
 @router.delete(
-    "/{plan_id}", response_model=DeletedOut, summary="Delete a plan", responses=ERRORS(404, 422)
+    "/{plan_id:int}", response_model=DeletedOut, summary="Delete a plan", responses=ERRORS(404, 422)
 )
 def delete_plan(plan_id: IdPath, service: ServiceDep) -> DeletedOut:
     service.delete_plan(plan_id)
@@ -99,7 +111,7 @@ def delete_plan(plan_id: IdPath, service: ServiceDep) -> DeletedOut:
 
 
 @router.get(
-    "/{plan_id}/csv",
+    "/{plan_id:int}/csv",
     response_class=Response,
     summary="The plan as a Baxter playback CSV (joint_recorder layout, 100 Hz)",
     responses={
