@@ -70,6 +70,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                 from app.scene import start_scene  # the scene pulls in viser: only when used
 
                 scene = start_scene(service, settings)
+                print(f"3D scene: {scene.url}", flush=True)
+            app.state.scene = scene
             yield
         finally:
             if scene is not None:

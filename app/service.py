@@ -10,10 +10,13 @@ Threading model:
   :class:`~planner.robot.BaxterLeftArm` (the arm model is not thread-safe). Call them from a
   worker thread (e.g. a viser callback), never from an event loop.
 * :meth:`PlanningService.plan_async` / :meth:`PlanningService.compare_async` run the same work
-  in a pool of ``settings.workers`` threads. At most ``workers + queue_limit`` requests are
-  admitted at a time; one more raises :class:`Overloaded` at once (the API answers 503 with
-  ``Retry-After``). A request not done within ``settings.plan_timeout_s`` raises
-  :class:`PlanTimeout` and its result is discarded, never stored.
+  in a pool of ``settings.workers`` worker processes (``settings.executor = "process"``, the
+  default: planning never holds this process's GIL and runs at a lower CPU priority, see
+  :mod:`app.worker`) or threads (``"thread"``). At most ``workers + queue_limit`` requests
+  are admitted at a time; one more raises :class:`Overloaded` at once (the API answers 503
+  with ``Retry-After``). A request not done within ``settings.plan_timeout_s`` raises
+  :class:`PlanTimeout`; its result is discarded when it arrives, never stored. A worker
+  process that dies is replaced (the requests it held get :class:`Overloaded`).
 * Everything else is a short SQLite read or write (a plain method; the routes call them from
   FastAPI's thread pool).
 
@@ -49,7 +52,15 @@ import numpy as np
 
 from app.settings import Settings
 from app.storage import DemonstrationRow, PlanRow, Storage
-from app.worker import WorkerError, compute_plans, init_process, plan_in_process, warm_process
+from app.worker import (
+    PlanDocument,
+    WorkerError,
+    compute_plans,
+    documents_in_process,
+    init_process,
+    plan_documents,
+    warm_process,
+)
 from planner.checks import CheckOptions
 from planner.containers import Container
 from planner.demonstration import (
@@ -62,9 +73,9 @@ from planner.demonstration import (
     load_demonstration_texts,
 )
 from planner.errors import InvalidInputError, PlannerError
-from planner.export import plan_to_dict, time_parametrize
+from planner.export import recording_from_joint_path
 from planner.presets import Preset, load_presets
-from planner.robot import TABLE_Z_M, BaxterLeftArm
+from planner.robot import PASSIVE_WORKSPACE_X_M, PASSIVE_WORKSPACE_Y_M, TABLE_Z_M, BaxterLeftArm
 from planner.transfer import (
     Method,
     Plan,
@@ -97,8 +108,6 @@ log = logging.getLogger(__name__)
 BUILTIN_DEMONSTRATIONS_DIR = Path(__file__).resolve().parents[1] / "assets" / "demonstrations"
 
 # Where the passive may stand (REFERENCE §3), in Baxter's base frame [m].
-PASSIVE_WORKSPACE_X_M: tuple[float, float] = (0.706, 1.080)
-PASSIVE_WORKSPACE_Y_M: tuple[float, float] = (-0.237, 0.783)
 # A passive base this far above or below the table surface is not standing on it [m].
 TABLE_Z_TOLERANCE_M = 0.01
 DEFAULT_TILT_THRESHOLD_DEG = CheckOptions().tilt_threshold_deg
@@ -200,8 +209,9 @@ class PlanRecord:
         report: ``plan_to_dict(plan)["report"]``.
         document: The whole :func:`planner.export.plan_to_dict` document (with ``"path"``
             unless asked without); ``None`` in :meth:`PlanningService.list_plans`.
-        plan: The in-memory :class:`~planner.transfer.Plan`, only right after planning
-            (``None`` when read back from the database).
+        plan: The in-memory :class:`~planner.transfer.Plan`, set by the blocking
+            :meth:`PlanningService.plan` and :meth:`PlanningService.compare` only (``None``
+            from the pool and when read back from the database).
     """
 
     id: int
@@ -542,38 +552,53 @@ class PlanningService:
         )
 
     def _store(
-        self, demo_id: int, plans: list[Plan], request: Mapping[str, Any] | None
+        self,
+        demo_id: int,
+        instance: TaskInstance,
+        tilt_threshold_deg: float,
+        documents: list[PlanDocument],
+        request: Mapping[str, Any] | None,
+        plans: list[Plan] | None = None,
     ) -> list[PlanRecord]:
+        """Store plan documents in one transaction; records keep ``plans`` if given."""
+        base = (
+            dict(request)
+            if request is not None
+            else _request_from_instance(demo_id, instance, tilt_threshold_deg)
+        )
         rows: list[tuple[str, str, str, str]] = []
-        docs: list[tuple[dict[str, Any], dict[str, Any]]] = []
-        for plan in plans:
-            doc = plan_to_dict(plan, include_path=True)
-            req = (
-                dict(request)
-                if request is not None
-                else _request_from_instance(
-                    demo_id, plan.instance, doc["report"]["tilt_threshold_deg"]
-                )
-            )
-            req["method"] = plan.method.value
-            # allow_nan=False: NaN is not JSON; a NaN here is a planner bug, fail loudly.
-            rows.append(
-                (
-                    plan.method.value,
-                    json.dumps(req, allow_nan=False),
-                    json.dumps(doc["report"], allow_nan=False),
-                    json.dumps(doc, allow_nan=False),
-                )
-            )
-            docs.append((req, doc))
+        requests: list[dict[str, Any]] = []
+        for doc in documents:
+            req = {**base, "method": doc.method}
+            requests.append(req)
+            rows.append((doc.method, json.dumps(req), doc.report_json, doc.result_json))
         try:
             stored = self.storage.insert_plans(demo_id, rows)
         except sqlite3.IntegrityError:
             raise NotFound(f"demonstration {demo_id} was deleted while planning") from None
+        in_memory: list[Plan | None] = list(plans) if plans is not None else [None] * len(rows)
         return [
-            PlanRecord(row.id, demo_id, row.method, row.created_at, req, doc["report"], doc, plan)
-            for row, (req, doc), plan in zip(stored, docs, plans, strict=True)
+            PlanRecord(
+                row.id,
+                demo_id,
+                row.method,
+                row.created_at,
+                req,
+                json.loads(doc.report_json),
+                json.loads(doc.result_json),
+                plan,
+            )
+            for row, req, doc, plan in zip(stored, requests, documents, in_memory, strict=True)
         ]
+
+    def _compute_documents(
+        self,
+        demo_id: int,
+        instance: TaskInstance,
+        methods: tuple[Method, ...],
+        tilt_threshold_deg: float,
+    ) -> list[PlanDocument]:
+        return plan_documents(self._compute(demo_id, instance, methods, tilt_threshold_deg))
 
     def plan(
         self,
@@ -602,7 +627,8 @@ class PlanningService:
             InvalidInputError: Unknown method, passive off the table, bad threshold or start.
         """
         plans = self._compute(demo_id, instance, (_method(method),), tilt_threshold_deg)
-        return self._store(demo_id, plans, request)[0]
+        documents = plan_documents(plans)
+        return self._store(demo_id, instance, tilt_threshold_deg, documents, request, plans)[0]
 
     def compare(
         self,
@@ -617,7 +643,8 @@ class PlanningService:
         """
         methods = (Method.CFRAME, Method.BASELINE)
         plans = self._compute(demo_id, instance, methods, tilt_threshold_deg)
-        records = self._store(demo_id, plans, request)
+        documents = plan_documents(plans)
+        records = self._store(demo_id, instance, tilt_threshold_deg, documents, request, plans)
         return {r.method: r for r in records}
 
     def _admit(self) -> None:
@@ -642,12 +669,16 @@ class PlanningService:
         instance: TaskInstance,
         methods: tuple[Method, ...],
         tilt_threshold_deg: float,
-    ) -> concurrent.futures.Future[list[Plan]]:
+    ) -> concurrent.futures.Future[list[PlanDocument]]:
+        # The JSON documents are made by the worker: encoding a path is the costliest part of
+        # a plan outside the planner, and in a process it does not take the server's GIL.
         if self.settings.executor == "process":
             return self._executor.submit(
-                plan_in_process, demo_id, instance, methods, tilt_threshold_deg
+                documents_in_process, demo_id, instance, methods, tilt_threshold_deg
             )
-        return self._executor.submit(self._compute, demo_id, instance, methods, tilt_threshold_deg)
+        return self._executor.submit(
+            self._compute_documents, demo_id, instance, methods, tilt_threshold_deg
+        )
 
     def _replace_broken_pool(self, broken: concurrent.futures.Executor) -> None:
         log.error("a planning worker process died; starting a new pool")
@@ -689,7 +720,7 @@ class PlanningService:
         # Collect the outcome even if nobody awaits it any more (after a timeout).
         waiter.add_done_callback(lambda f: f.cancelled() or f.exception())
         try:
-            plans = await asyncio.wait_for(
+            documents = await asyncio.wait_for(
                 asyncio.shield(waiter), timeout=self.settings.plan_timeout_s
             )
         except TimeoutError:
@@ -706,7 +737,9 @@ class PlanningService:
             raise Overloaded(
                 "a planning worker stopped unexpectedly; retry", self.settings.retry_after_s
             ) from None
-        return await asyncio.to_thread(self._store, demo_id, plans, request)
+        return await asyncio.to_thread(
+            self._store, demo_id, instance, tilt_threshold_deg, documents, request
+        )
 
     async def plan_async(
         self,
@@ -846,19 +879,5 @@ def _request_from_instance(
 
 
 def _recording_from_path(q: np.ndarray, template: JointRecording) -> JointRecording:
-    """The joint path (M, 7) as a 100 Hz recording; right arm and grippers from ``template``.
-
-    Same as :func:`planner.export.plan_recording`, which needs a whole in-memory ``Plan``.
-    """
-    t, Q = time_parametrize(q, CSV_SPEED_FRACTION)
-    n = len(t)
-    if n < 2:  # a one-row path: the recorder layout needs two samples
-        t, Q = np.array([0.0, 0.01]), np.repeat(Q[:1], 2, axis=0)
-        n = 2
-    return JointRecording(
-        time_s=t,
-        q_left=Q,
-        q_right=np.repeat(np.asarray(template.q_right[:1]), n, axis=0),
-        gripper_left=np.full(n, float(template.gripper_left[0])),
-        gripper_right=np.full(n, float(template.gripper_right[0])),
-    )
+    """The stored joint path (M, 7) as the playback recording (see planner.export)."""
+    return recording_from_joint_path(q, template, CSV_SPEED_FRACTION)

@@ -40,7 +40,7 @@ _TABLE_SLAB_M = (10.0, 10.0, 1.0)
 _SPHERE_MARGIN_M = 1e-4
 
 
-@functools.cache
+@functools.lru_cache(maxsize=256)
 def _bvh_model(container: Container, sections: int) -> fcl.BVHModel:
     """The container's cup mesh as an fcl BVH, built once and shared by all colliders."""
     mesh = container.cup_mesh(sections)

@@ -25,10 +25,10 @@ from scipy.spatial import cKDTree
 
 from planner.errors import ContainerError, InvalidInputError
 
-__all__ = ["Container", "RimPoint"]
+__all__ = ["MAX_EXPONENT", "MAX_SIZE_M", "MIN_EXPONENT", "MIN_SIZE_M", "Container", "RimPoint"]
 
 # Physical bounds accepted for a container [m]; n is unitless.
-MIN_SIZE_M = 0.005
+MIN_SIZE_M = 0.01  # leaves room for the default 3 mm wall on both sides
 MAX_SIZE_M = 0.6
 MIN_EXPONENT = 0.2
 MAX_EXPONENT = 50.0
@@ -291,7 +291,7 @@ def _quadrant_arcs(container: Container) -> list[tuple[np.ndarray, bool]]:
     return [first, second]
 
 
-@functools.cache
+@functools.lru_cache(maxsize=256)
 def _rim_polyline(container: Container, count: int) -> np.ndarray:
     q = count // 4
     arcs = []
@@ -322,7 +322,7 @@ def _rim_polyline(container: Container, count: int) -> np.ndarray:
     return ring
 
 
-@functools.cache
+@functools.lru_cache(maxsize=256)
 def _rim_radius(container: Container) -> float:
     if container.n <= 2.0:
         # For n ≤ 2: x² + y² ≤ max(a, b)² (|x/a|² + |y/b|²) ≤ max(a, b)² (|x/a|^n + |y/b|^n).
@@ -340,7 +340,7 @@ def _rim_radius(container: Container) -> float:
     return min(r * (1.0 + 1e-9), math.hypot(container.a, container.b))
 
 
-@functools.cache
+@functools.lru_cache(maxsize=256)
 def _cavity_polyline(container: Container, count: int) -> np.ndarray:
     outer = _rim_polyline(container, count)
     # Dense rim samples stand in for the curve in the distance queries; a vertex spacing of
@@ -384,7 +384,7 @@ def _signed_area2(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
     )
 
 
-@functools.cache
+@functools.lru_cache(maxsize=256)
 def _cup_mesh(container: Container, sections: int) -> trimesh.Trimesh:
     N = sections
     outer = _rim_polyline(container, N)

@@ -42,6 +42,10 @@ class DemonstrationFormatError(InvalidInputError):
         where = f"{self.path}:{line}" if line is not None else self.path
         super().__init__(f"{where}: {problem}")
 
+    def __reduce__(self) -> tuple[object, ...]:
+        # Errors cross process boundaries (worker pools); rebuild from the constructor's args.
+        return (type(self), (self.path, self.problem, self.line))
+
 
 class ContainerError(InvalidInputError):
     """Container geometry outside the supported physical range."""
@@ -54,6 +58,9 @@ class UnknownPresetError(InvalidInputError):
         self.name = name
         self.choices = sorted(choices)
         super().__init__(f"unknown preset {name!r}; choose one of: {', '.join(self.choices)}")
+
+    def __reduce__(self) -> tuple[object, ...]:
+        return (type(self), (self.name, self.choices))
 
 
 class UnreachableError(PlannerError):

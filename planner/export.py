@@ -20,20 +20,28 @@ from planner.transfer import Plan
 __all__ = ["plan_recording", "plan_to_csv", "plan_to_dict", "pose_to_dict", "time_parametrize"]
 
 
+def row_times(q: np.ndarray, speed_fraction: float = 0.3) -> np.ndarray:
+    """Time of each row (M,) of a joint path (M, 7) [s] when every step lasts as long as its
+    slowest joint needs at ``speed_fraction`` of the velocity limit."""
+    q = np.asarray(q, dtype=float)
+    if len(q) < 2:
+        return np.zeros(len(q))
+    dt = np.max(np.abs(np.diff(q, axis=0)) / (speed_fraction * VELOCITY_LIMIT), axis=1)
+    return np.r_[0.0, np.cumsum(np.maximum(dt, 1e-6))]
+
+
 def time_parametrize(
     q: np.ndarray, speed_fraction: float = 0.3, rate_hz: float = 100.0
 ) -> tuple[np.ndarray, np.ndarray]:
     """Times [s] and joints (T, 7) resampled at ``rate_hz`` along the joint path (M, 7).
 
-    Each step lasts as long as its slowest joint needs at ``speed_fraction`` of the velocity
-    limit, so the robot moves at a safe pace whatever the planner's step size.
+    The path is paced by :func:`row_times`, so the robot moves at a safe pace whatever the
+    planner's step size.
     """
     q = np.asarray(q, dtype=float)
     if len(q) == 1:
         return np.zeros(1), q.copy()
-    dq = np.abs(np.diff(q, axis=0))
-    dt = np.max(dq / (speed_fraction * VELOCITY_LIMIT), axis=1)
-    t_knots = np.r_[0.0, np.cumsum(np.maximum(dt, 1e-6))]
+    t_knots = row_times(q, speed_fraction)
     t = np.arange(0.0, t_knots[-1] + 1e-9, 1.0 / rate_hz)
     if t[-1] < t_knots[-1]:
         t = np.r_[t, t_knots[-1]]
@@ -41,11 +49,14 @@ def time_parametrize(
     return t, Q
 
 
-def plan_recording(
-    plan: Plan, template: JointRecording, speed_fraction: float = 0.3
+def recording_from_joint_path(
+    q: np.ndarray, template: JointRecording, speed_fraction: float = 0.3
 ) -> JointRecording:
-    """The plan as a recording whose right arm and grippers come from ``template``'s first row."""
-    t, Q = time_parametrize(plan.q, speed_fraction)
+    """A joint path (M, 7) as a 100 Hz recording whose right arm and grippers come from
+    ``template``'s first row (a single-row path is held for one sample)."""
+    t, Q = time_parametrize(q, speed_fraction)
+    if len(t) < 2:  # the recorder layout needs two samples
+        t, Q = np.array([0.0, 0.01]), np.repeat(Q[:1], 2, axis=0)
     n = len(t)
     return JointRecording(
         time_s=t,
@@ -54,6 +65,13 @@ def plan_recording(
         gripper_left=np.full(n, float(template.gripper_left[0])),
         gripper_right=np.full(n, float(template.gripper_right[0])),
     )
+
+
+def plan_recording(
+    plan: Plan, template: JointRecording, speed_fraction: float = 0.3
+) -> JointRecording:
+    """The plan as a recording whose right arm and grippers come from ``template``'s first row."""
+    return recording_from_joint_path(plan.q, template, speed_fraction)
 
 
 def plan_to_csv(plan: Plan, template: JointRecording, speed_fraction: float = 0.3) -> str:

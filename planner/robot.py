@@ -20,6 +20,8 @@ __all__ = [
     "JOINT_LOWER",
     "JOINT_NAMES",
     "JOINT_UPPER",
+    "PASSIVE_WORKSPACE_X_M",
+    "PASSIVE_WORKSPACE_Y_M",
     "START_CONFIGURATION",
     "TABLE_Z_M",
     "VELOCITY_LIMIT",
@@ -45,6 +47,9 @@ VELOCITY_LIMIT = np.array([1.5, 1.5, 1.5, 1.5, 4.0, 4.0, 4.0])  # [rad/s]
 # Typical start with the container already in hand (REFERENCE §3) [rad].
 START_CONFIGURATION = np.array([1.0435, -0.2201, -0.7470, 1.5244, 1.8818, -0.9687, -0.4909])
 TABLE_Z_M = -0.0645  # table surface in base [m]
+# Where the passive container may stand on the table (REFERENCE §3) [m].
+PASSIVE_WORKSPACE_X_M: tuple[float, float] = (0.706, 1.080)
+PASSIVE_WORKSPACE_Y_M: tuple[float, float] = (-0.237, 0.783)
 
 TOOL_FRAME = "left_gripper"
 HAND_FRAME = "left_hand_link"

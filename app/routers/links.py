@@ -26,7 +26,8 @@ def open_scene(
     settings: SettingsDep,
     plan: Annotated[int | None, Query(ge=1, le=MAX_ID)] = None,
 ) -> RedirectResponse:
-    if not settings.scene_enabled:
+    scene = getattr(request.app.state, "scene", None)
+    if not settings.scene_enabled or scene is None:
         raise NotFound("the 3D scene is disabled on this server")
     if plan is not None:
         service.get_plan(plan, include_path=False)  # 404 for an unknown plan
@@ -34,4 +35,4 @@ def open_scene(
     if ":" in host:  # IPv6 literal
         host = f"[{host}]"
     query = "" if plan is None else f"?plan={plan}"
-    return RedirectResponse(f"http://{host}:{settings.viser_port}/{query}", status_code=307)
+    return RedirectResponse(f"http://{host}:{scene.port}/{query}", status_code=307)

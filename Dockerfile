@@ -1,0 +1,30 @@
+# motion-transfer: the REST API (port 8000) and the 3D scene (port 8080) in one process.
+#
+#   docker build -t motion-transfer .
+#   docker run --rm -p 8000:8000 -p 8080:8080 -v motion-transfer-data:/data motion-transfer
+#
+# then open http://localhost:8000/ (landing page, /docs, /scene). The scene link redirects to
+# port 8080 on the same host name, so publish both ports under the same numbers.
+FROM python:3.11-slim
+
+ENV PYTHONDONTWRITEBYTECODE=1 \
+    PYTHONUNBUFFERED=1 \
+    PIP_NO_CACHE_DIR=1 \
+    PIP_DISABLE_PIP_VERSION_CHECK=1 \
+    MOTION_TRANSFER_DATA_DIR=/data
+
+WORKDIR /app
+COPY . .
+# The README's install step. Editable, so the shipped demonstrations, presets (assets/) and
+# the landing page (static/) are read from /app, where they were copied.
+RUN pip install -e . \
+    && useradd --create-home --uid 10001 app \
+    && mkdir -p /data \
+    && chown app /data
+
+USER app
+VOLUME ["/data"]
+EXPOSE 8000 8080
+HEALTHCHECK --interval=30s --timeout=5s --start-period=30s \
+    CMD python -c "import urllib.request; urllib.request.urlopen('http://127.0.0.1:8000/api/health', timeout=4)"
+CMD ["motion-transfer", "serve", "--host", "0.0.0.0"]

@@ -1,0 +1,207 @@
+"""The scene's parts without a browser: plan views, pacing, IK, the robot drawing, the port."""
+
+from __future__ import annotations
+
+import socket
+from pathlib import Path
+
+import numpy as np
+import pytest
+import viser
+from helpers import assert_arrays_close
+
+from app.scene import ScenePortInUseError, start_scene
+from app.scene_client import ClientState, container_slider_bounds_cm
+from app.scene_ik import solve_start
+from app.scene_plan import PlanView, step_times_s, verdict_markdown
+from app.scene_robot import RobotDrawing, load_baxter_urdf, resolve_package_uri
+from app.service import PlanningService, PlanRecord
+from planner.export import time_parametrize
+from planner.presets import get_preset, load_presets
+from planner.robot import START_CONFIGURATION, BaxterLeftArm
+from planner.se3 import invert, log6
+from planner.transfer import TaskInstance
+
+from .conftest import scene_settings
+
+
+@pytest.fixture(scope="module")
+def arm() -> BaxterLeftArm:
+    return BaxterLeftArm()
+
+
+@pytest.fixture(scope="module")
+def both_records(service: PlanningService) -> dict[str, PlanRecord]:
+    instance = TaskInstance.on_table(
+        get_preset("tomato_soup_can").container, get_preset("bowl").container, 0.86, 0.28, 0.2
+    )
+    return dict(service.compare(1, instance))
+
+
+def test_plan_view_is_the_same_fresh_or_read_back(
+    both_records: dict[str, PlanRecord], service: PlanningService, arm: BaxterLeftArm
+) -> None:
+    for record in both_records.values():
+        fresh = PlanView.from_record(record, arm)
+        stored = PlanView.from_record(service.get_plan(fresh.plan_id), arm)
+        for name in ("q", "T_world_gripper", "tilt_deg", "guiding_T_world_gripper"):
+            assert_arrays_close(getattr(stored, name), getattr(fresh, name), atol=1e-12)
+        assert stored.colliding_steps == fresh.colliding_steps
+        assert stored.primary == fresh.primary and stored.passive == fresh.passive
+
+
+def test_plan_view_matches_the_planner(
+    both_records: dict[str, PlanRecord], arm: BaxterLeftArm
+) -> None:
+    for record in both_records.values():
+        plan = record.plan
+        assert plan is not None
+        view = PlanView.from_record(record, arm)
+        assert_arrays_close(view.T_world_gripper, plan.T_world_gripper, atol=1e-9)
+        assert_arrays_close(view.guiding_T_world_gripper, plan.guiding_T_world_gripper, atol=1e-9)
+        assert_arrays_close(
+            view.T_world_primary(view.steps - 1), plan.T_world_primary[-1], atol=1e-9
+        )
+        assert view.tilt_deg.shape == (view.steps,)
+
+
+def test_verdict_has_one_column_per_plan(
+    both_records: dict[str, PlanRecord], arm: BaxterLeftArm
+) -> None:
+    views = [PlanView.from_record(r, arm) for r in both_records.values()]
+    table = verdict_markdown(views)
+    header = table.splitlines()[0]
+    assert "C-frame" in header and "Baseline" in header
+    for label in ("Collision-free", "Pours in", "Max tilt outside rim", "Planning time"):
+        (row,) = [line for line in table.splitlines() if line.startswith(f"| {label} |")]
+        assert row.count("|") == len(views) + 2
+    for view in views:
+        assert f"{view.report['max_tilt_outside_deg']:.1f}°" in table
+    assert "press **Plan**" in verdict_markdown([])
+
+
+def test_replay_lasts_as_long_as_the_exported_csv() -> None:
+    rng = np.random.default_rng(6)
+    q = START_CONFIGURATION + np.cumsum(rng.normal(0.0, 0.01, (200, 7)), axis=0)
+    t = step_times_s(q)
+    assert t[0] == 0.0 and np.all(np.diff(t) > 0)
+    t_csv, _ = time_parametrize(q)
+    assert t[-1] == pytest.approx(t_csv[-1], abs=1e-9)
+
+
+def test_replay_clock_picks_the_row_reached(
+    both_records: dict[str, PlanRecord], arm: BaxterLeftArm
+) -> None:
+    view = PlanView.from_record(both_records["cframe"], arm)
+    rows = np.arange(view.steps)
+    assert [view.step_at(t) for t in view.time_s] == list(rows)
+    halfway = (view.time_s[:-1] + view.time_s[1:]) / 2
+    assert [view.step_at(t) for t in halfway] == list(rows[:-1])
+    assert view.step_at(-1.0) == 0 and view.step_at(view.time_s[-1] + 10.0) == view.steps - 1
+
+
+def test_slider_bounds_hold_every_preset() -> None:
+    presets = load_presets()
+    for role in ("primary", "passive"):
+        bounds = container_slider_bounds_cm(presets, role)
+        for preset in presets.values():
+            if preset.role not in (role, "either"):
+                continue
+            c = preset.container
+            for key, value in (("a", c.a * 100), ("b", c.b * 100), ("h", c.h * 100), ("n", c.n)):
+                lo, hi = bounds[key]
+                assert lo <= value <= hi, (role, preset.name, key)
+        assert bounds["a"][0] >= 1.0  # the 3 mm wall needs a, b ≥ 0.6 cm
+
+
+def test_start_ik_reaches_a_nearby_pose_within_limits(arm: BaxterLeftArm) -> None:
+    T_goal = arm.fk(START_CONFIGURATION)
+    T_goal[:3, 3] += (0.04, -0.06, 0.05)
+    solution = solve_start(arm, START_CONFIGURATION, T_goal)
+    assert solution.reached
+    assert arm.within_limits(solution.q)
+    error = log6(invert(arm.fk(solution.q)) @ T_goal)
+    assert np.linalg.norm(error[:3]) < 1e-3 and np.linalg.norm(error[3:]) < 1e-2
+
+
+def test_start_ik_reports_an_unreachable_pose(arm: BaxterLeftArm) -> None:
+    T_goal = arm.fk(START_CONFIGURATION)
+    T_goal[:3, 3] += (1.5, 0.0, 0.0)  # beyond the arm's reach
+    solution = solve_start(arm, START_CONFIGURATION, T_goal)
+    assert not solution.reached
+    assert solution.position_error_m > 0.1
+    assert arm.within_limits(solution.q)
+
+
+def test_robot_drawing_agrees_with_pinocchio(arm: BaxterLeftArm) -> None:
+    """yourdfpy (the drawing) and pinocchio (the planner) read the same URDF: the left tool
+    frame they compute for a joint vector must coincide."""
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        drawing = RobotDrawing(server, q_right=np.zeros(7))
+        rng = np.random.default_rng(7)
+        urdf = load_baxter_urdf()
+        for _ in range(3):
+            q = rng.uniform(arm.lower, arm.upper)
+            drawing.show(q)
+            assert_arrays_close(urdf.get_transform("left_gripper", "base"), arm.fk(q), atol=1e-9)
+            assert_arrays_close(drawing.q_left, q)
+    finally:
+        server.stop()
+
+
+def test_mesh_uris_resolve_to_files() -> None:
+    urdf = load_baxter_urdf()
+    files = {
+        resolve_package_uri(g.geometry.mesh.filename)
+        for link in urdf.robot.links
+        for g in link.visuals
+        if g.geometry.mesh is not None
+    }
+    assert files and all(Path(f).is_file() for f in files)
+
+
+def test_client_state_instance_is_on_the_table() -> None:
+    bowl = get_preset("bowl").container
+    can = get_preset("tomato_soup_can").container
+    state = ClientState(
+        client_id=0,
+        demonstration_id=1,
+        method="both",
+        primary=can,
+        passive=bowl,
+        passive_xy_yaw=(0.9, 0.3, 0.25),
+        q_start=START_CONFIGURATION,
+        q_shown=START_CONFIGURATION,
+    )
+    assert state.methods == ("cframe", "baseline") and state.driving_plan is None
+    instance = state.instance()
+    assert_arrays_close(instance.T_world_passive, state.T_world_passive)
+    assert instance.T_world_passive[2, 3] == pytest.approx(-0.0645)
+
+
+def test_a_taken_port_is_an_error_not_a_silent_move(tmp_path: Path) -> None:
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        settings = scene_settings(tmp_path, viser_port=port)
+        svc = PlanningService(settings, builtin_dir=None)
+        try:
+            with pytest.raises(ScenePortInUseError, match=f"127.0.0.1:{port}"):
+                start_scene(svc, settings)
+        finally:
+            svc.close()
+
+
+def test_scene_handle_url_and_stop(tmp_path: Path) -> None:
+    settings = scene_settings(tmp_path, host="0.0.0.0")
+    svc = PlanningService(settings, builtin_dir=None)
+    handle = start_scene(svc, settings)
+    try:
+        assert handle.url == f"http://127.0.0.1:{handle.port}"
+        assert handle.port > 0 and dict(handle.clients) == {}
+    finally:
+        handle.stop()
+        handle.stop()  # idempotent
+        svc.close()
