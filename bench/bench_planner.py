@@ -105,7 +105,7 @@ def main() -> None:
             presets[passives[i % len(passives)]].container,
             rng.uniform(0.706, 1.08),
             rng.uniform(-0.237, 0.783),
-            rng.uniform(-np.pi, np.pi),
+            np.radians(rng.uniform(-45.0, 45.0)),  # the study's yaw range
         )
         for i in range(40)
     ]
