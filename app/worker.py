@@ -172,10 +172,10 @@ def documents_in_process(
         raise WorkerError("gone", f"demonstration {demo_id} not found") from None
     except InvalidInputError as exc:
         raise WorkerError("invalid", str(exc)) from None
+    except JointLimitError as exc:  # before its base class UnreachableError
+        raise WorkerError("joint_limit", str(exc)) from None
     except UnreachableError as exc:
         raise WorkerError("unreachable", str(exc)) from None
-    except JointLimitError as exc:
-        raise WorkerError("joint_limit", str(exc)) from None
     except PlannerError as exc:
         raise WorkerError("planner", str(exc)) from None
 

@@ -64,8 +64,19 @@ class UnknownPresetError(InvalidInputError):
 
 
 class UnreachableError(PlannerError):
-    """The planner could not reach a goal pose (iteration budget or no progress)."""
+    """The planner could not reach a goal pose (iteration budget or no progress).
+
+    Planning functions return kinematic failures as results; ``JointPath.raise_for_status``
+    turns them into this for callers that prefer exceptions. ``path`` is the partial path.
+    """
+
+    def __init__(self, message: str, path: object = None) -> None:
+        super().__init__(message)
+        self.path = path
+
+    def __reduce__(self) -> tuple[object, ...]:
+        return (type(self), (str(self), self.path))
 
 
-class JointLimitError(PlannerError):
+class JointLimitError(UnreachableError):
     """Reaching the goal would need a joint outside its limits."""

@@ -18,7 +18,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg.lapack import dposv as _dposv
 
-from planner.errors import InvalidInputError
+from planner.errors import InvalidInputError, JointLimitError, UnreachableError
 from planner.robot import BaxterLeftArm
 from planner.se3 import as_pose, invert, log6
 
@@ -101,6 +101,18 @@ class JointPath:
     @property
     def converged(self) -> bool:
         return self.status is StopReason.CONVERGED
+
+    def raise_for_status(self) -> JointPath:
+        """Return the path if it converged, else raise the matching :class:`PlannerError`.
+
+        Raises:
+            JointLimitError: A joint limit blocked the motion.
+            UnreachableError: Out of reach, singular, or out of iterations.
+        """
+        if self.converged:
+            return self
+        error = JointLimitError if self.status is StopReason.JOINT_LIMIT else UnreachableError
+        raise error(self.message, self)
 
 
 def _pose_error(T_ref: np.ndarray, placement: pin.SE3) -> np.ndarray:

@@ -9,6 +9,7 @@ import pytest
 from planner.errors import (
     DemonstrationFormatError,
     InvalidInputError,
+    JointLimitError,
     PlannerError,
     UnknownPresetError,
 )
@@ -21,6 +22,7 @@ from planner.errors import (
         DemonstrationFormatError("a/object_poses.csv", "not a rigid transform"),
         UnknownPresetError("soup", ["bowl", "plate"]),
         InvalidInputError("bad"),
+        JointLimitError("goal pose 2: stuck", None),
     ],
 )
 def test_errors_survive_pickling(error: PlannerError) -> None:

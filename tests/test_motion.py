@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from helpers import REPLAY_ATOL_M, TRACK_ATOL_M
 
-from planner.errors import InvalidInputError
+from planner.errors import InvalidInputError, JointLimitError, UnreachableError
 from planner.motion import MotionOptions, StopReason, plan_through_poses, track_pose_sequence
 from planner.robot import START_CONFIGURATION, BaxterLeftArm
 from planner.se3 import exp6, invert, log6, screw_curve
@@ -60,6 +60,9 @@ def test_goal_beyond_the_wrist_roll_limit_is_a_joint_limit_failure(arm: BaxterLe
     assert path.status is StopReason.JOINT_LIMIT
     assert not path.converged and path.goals_reached == 0
     assert "limit" in path.message
+    with pytest.raises(JointLimitError, match="limit") as caught:
+        path.raise_for_status()
+    assert caught.value.path is path
 
 
 def test_out_of_reach_goal_stops_without_progress(arm: BaxterLeftArm) -> None:
@@ -68,6 +71,8 @@ def test_out_of_reach_goal_stops_without_progress(arm: BaxterLeftArm) -> None:
     path = plan_through_poses(arm, START_CONFIGURATION, goal[None])
     assert path.status in (StopReason.NO_PROGRESS, StopReason.JOINT_LIMIT)
     assert np.all(np.isfinite(path.q))
+    with pytest.raises(UnreachableError):
+        path.raise_for_status()
 
 
 @pytest.mark.parametrize("which", ["prepared1", "prepared2"])
