@@ -356,7 +356,8 @@ def parse_joint_angles(
 
     Returns:
         The recording; left-arm values within :data:`JOINT_LIMIT_SLACK_RAD` beyond a limit
-        are clipped into :data:`~planner.robot.JOINT_LOWER` / :data:`~planner.robot.JOINT_UPPER`.
+        are clipped into :data:`~planner.robot.JOINT_LOWER` / :data:`~planner.robot.JOINT_UPPER`,
+        and a row repeating the previous row's time stamp is dropped.
 
     Raises:
         DemonstrationFormatError: The text does not follow the recorder layout; carries the
@@ -391,12 +392,12 @@ def parse_joint_angles(
 
     time_s = values[:, _COL_TIME]
     dt = np.diff(time_s)
-    if np.any(dt <= 0.0):
-        k = int(np.argmax(dt <= 0.0)) + 1  # row index of the offending sample
+    if np.any(dt < 0.0):
+        k = int(np.argmax(dt < 0.0)) + 1  # row index of the offending sample
         raise DemonstrationFormatError(
             source,
-            f"time {float(time_s[k])!r} s is not after {float(time_s[k - 1])!r} s on the "
-            "line before; time must be strictly increasing",
+            f"time {float(time_s[k])!r} s is before {float(time_s[k - 1])!r} s on the "
+            "line before; time must be increasing",
             k + 2,
         )
     if len(data_lines) < min_rows:
@@ -431,6 +432,11 @@ def parse_joint_angles(
                 i + 2,
             )
 
+    if np.any(dt == 0.0):
+        # Two samples in one clock tick (the recorder's clock has 1 µs steps, a simulated
+        # /clock coarser ones): the later one carries no time of its own and is dropped.
+        keep = np.r_[True, dt > 0.0]
+        values, q_left, time_s = values[keep], q_left[keep], time_s[keep]
     return JointRecording(
         time_s=time_s,
         q_left=np.clip(q_left, JOINT_LOWER, JOINT_UPPER),
@@ -490,6 +496,8 @@ def parse_object_pose(text: str, source: str = OBJECT_POSES_FILE) -> np.ndarray:
     T = np.empty((4, 4))
     for i, line in enumerate(lines):
         cells = line.split(",")
+        if len(cells) == 5 and not cells[-1].strip():
+            cells = cells[:4]  # a trailing comma, as some writers leave
         if len(cells) != 4:
             raise DemonstrationFormatError(
                 source, f"expected 4 comma-separated numbers, found {len(cells)}", i + 1

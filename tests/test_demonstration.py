@@ -259,8 +259,7 @@ BAD_JOINT_FILES: list[tuple[str, Mutation, int | None, list[str]]] = [
     ("empty cell", _cell(8, "right_e0", " "), 8, ["empty cell", "right_e0"]),
     ("NaN", _cell(8, "left_e1", "nan"), 8, ["NaN", "left_e1"]),
     ("infinity", _cell(12, "time", "inf"), 12, ["infinite"]),
-    ("repeated time", _copy_time_of_previous_line(9), 9, ["strictly increasing"]),
-    ("time going back", _cell(20, "time", "-3.0"), 20, ["strictly increasing"]),
+    ("time going back", _cell(20, "time", "-3.0"), 20, ["must be increasing"]),
     (
         "joint far beyond upper limit",
         _cell(12, "left_e1", "2.9"),
@@ -603,3 +602,19 @@ def test_demonstration_pose_is_read_only_and_checked() -> None:
         Demonstration("d", make_recording(), np.eye(3))
     with pytest.raises(InvalidInputError, match="name"):
         Demonstration("", make_recording(), np.eye(4))
+
+
+def test_row_repeating_a_time_stamp_is_dropped() -> None:
+    lines = csv_lines()
+    text = "\n".join(_copy_time_of_previous_line(9)(lines))
+    parsed = parse_joint_angles(text)
+    reference = parse_joint_angles("\n".join(lines))
+    assert parsed.n_rows == reference.n_rows - 1
+    assert np.array_equal(np.delete(reference.q_left, 7, axis=0), parsed.q_left)  # line 9 = row 7
+
+
+def test_object_pose_tolerates_trailing_commas() -> None:
+    T = np.eye(4)
+    T[:3, 3] = (0.8, 0.3, -0.0645)
+    text = "\r\n".join(",".join(repr(float(v)) for v in row) + "," for row in T) + "\r\n"
+    assert np.array_equal(parse_object_pose(text), T)
