@@ -109,7 +109,7 @@ def test_replays_relative_to_moved_passive_reach_the_goal(
 
     Instances where some transferred guiding pose is out of the arm's reach altogether (no
     IK solution from 40 random starts) cannot be planned by any planner and are counted
-    apart. The issue's target is 95 % of the others; measured 37/39 on this grid and
+    apart. The issue's target is 95 % of the others; measured 38/40 on this grid and
     104/109 (95.4 %) on an 8 × 10 grid, the misses all demonstration #1 with the passive
     in front and to the right, where the pour needs more wrist roll (w2) than Baxter has.
     The test holds the line at 90 % so that a regression shows.
@@ -123,7 +123,7 @@ def test_replays_relative_to_moved_passive_reach_the_goal(
                     prepared.demo.task.primary, prepared.demo.task.passive, x, y, 0.0
                 )
                 moved = transfer_guiding_poses(prepared, instance, Method.BASELINE)
-                goals = moved.T_world_gripper[1:]
+                goals = moved.T_world_gripper
                 path = plan_through_poses(arm, prepared.q_start, goals)
                 if path.converged:
                     reached += 1
