@@ -392,6 +392,8 @@ class SceneSession:
                     return
                 views = {r.method: PlanView.from_record(r, self._arm) for r in records}
                 self._show_plans(views)
+                # Demonstrations uploaded through the API since the tab opened appear now.
+                self._refresh_demo_choices(self._demo_record)
                 self._set_status(
                     "Planned "
                     + ", ".join(f"{v.title} → plan {v.plan_id}" for v in views.values())

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -197,3 +198,22 @@ def test_demonstration_picker_and_auto_replan(open_tab: OpenTab, service: Planni
     assert state.passive_xy_yaw[1] == pytest.approx(0.35)
     assert state.plans["cframe"].demonstration_id == demo2.id
     assert np.asarray(state.plans["cframe"].T_world_passive)[1, 3] == pytest.approx(0.35)
+
+
+@pytest.mark.usefixtures("no_errors_logged")
+def test_demonstration_uploaded_while_the_tab_is_open_can_be_picked(
+    open_tab: OpenTab, service: PlanningService
+) -> None:
+    tab = open_tab()
+    folder = Path(__file__).resolve().parents[2] / "assets" / "demonstrations"
+    source = folder / "demo1_soup_can_bowl"
+    uploaded = service.add_demonstration(
+        (source / "joint_angles.csv").read_text(),
+        (source / "object_poses.csv").read_text(),
+        (source / "task.json").read_text(),
+        "uploaded_while_open",
+    )
+    tab.button("Plan").click()  # the list is refreshed after every plan
+    tab.wait_state(lambda s: s.status.startswith("Planned"), "a plan")
+    tab.choose("Demonstration", "uploaded_while_open")
+    tab.wait_state(lambda s: s.demonstration_id == uploaded.id, "the uploaded demonstration")
