@@ -14,7 +14,7 @@ from the seed.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -25,7 +25,7 @@ from planner.errors import PlannerError
 from planner.grasp import REFERENCE_GRASP, Grasp
 from planner.motion import MotionOptions, track_pose_sequence
 from planner.robot import START_CONFIGURATION, TABLE_Z_M, load_left_arm
-from planner.se3 import exp6, invert, log6, pose_from_xyz_yaw
+from planner.se3 import exp6, invert, log6, pose_from_xyz_yaw, sclerp
 
 __all__ = ["SHIPPED_SPECS", "SyntheticSpec", "synthesize_demonstration"]
 
@@ -58,6 +58,9 @@ class SyntheticSpec:
         grasp: How the primary is held.
         q_start: Start configuration [rad].
         gripper_left: Constant left-gripper reading (% open) while holding.
+        lip_clearance_m: Range of the lip's height above the passive's rim at full tilt [m].
+        lip_offset_m: Range of the lip's offset from the opening's centre towards the
+            robot at full tilt [m].
     """
 
     name: str
@@ -71,7 +74,6 @@ class SyntheticSpec:
     gripper_left: float = 31.5
     lip_clearance_m: tuple[float, float] = (0.04, 0.07)
     lip_offset_m: tuple[float, float] = (0.015, 0.045)
-    extra: dict[str, str] = field(default_factory=dict)
 
 
 SHIPPED_SPECS: dict[str, SyntheticSpec] = {
@@ -157,7 +159,7 @@ def _keyframes(
     # Upright above the passive, the container's bottom clears the passive's rim.
     z_above = max(rng.uniform(0.08, 0.13), spec.primary.h - clearance + rng.uniform(0.03, 0.05))
     T_above = pose_with_lip_at(0.0, lip + z_above * up + 0.03 * toward_robot)
-    T_lift = sclerp_mid(T_start, T_above, 0.5)
+    T_lift = sclerp(T_start, T_above, 0.5)
     T_lift[2, 3] += rng.uniform(0.03, 0.06)
     # Near the passive a person tilts in a few corrective stages while lowering the lip.
     ring = spec.primary.rim_polyline(64)
@@ -214,10 +216,6 @@ def _rim_radius_along(container: Container, direction_local: np.ndarray) -> floa
     n = container.n
     # Radius of |x/a|^n + |y/b|^n = 1 along the direction (cos s, sin s).
     return float((abs(c / container.a) ** n + abs(si / container.b) ** n) ** (-1.0 / n))
-
-
-def sclerp_mid(T0: np.ndarray, T1: np.ndarray, tau: float) -> np.ndarray:
-    return T0 @ exp6(tau * log6(invert(T0) @ T1))
 
 
 def synthesize_demonstration(spec: SyntheticSpec) -> Demonstration:
@@ -278,7 +276,7 @@ def synthesize_demonstration(spec: SyntheticSpec) -> Demonstration:
     t0 = 1700.0 + rng.uniform(0.0, 500.0)  # the recorder's clock does not start at 0
     n = len(Q)
     recording = JointRecording(
-        time_s=np.round(t0 + t + rng.normal(0.0, 2e-4, size=n).cumsum() * 0.0, 6),
+        time_s=np.round(t0 + t, 6),
         q_left=Q,
         q_right=np.repeat(RIGHT_ARM_PARKED[None], n, axis=0),
         gripper_left=np.full(n, spec.gripper_left),
