@@ -286,6 +286,11 @@ def synthesize_demonstration(spec: SyntheticSpec) -> Demonstration:
         name=spec.name,
         recording=recording,
         T_world_passive=T_world_passive,
-        task=DemonstrationTask(primary=spec.primary, passive=spec.passive, grasp=spec.grasp),
+        task=DemonstrationTask(
+            primary=spec.primary,
+            passive=spec.passive,
+            grasp=spec.grasp,
+            description=spec.description,
+        ),
         source_dir=None,
     )
