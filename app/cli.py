@@ -9,15 +9,14 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import sys
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
 from planner.errors import PlannerError
+from planner.files import write_text_atomic
 
 __all__ = ["build_parser", "main"]
 
@@ -107,16 +106,9 @@ def _finite(name: str, value: float) -> float:
     return value
 
 
-def _write_atomic(path: Path, text: str) -> None:
+def _write_output(path: Path, text: str) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", newline="\n") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    write_text_atomic(path, text)
 
 
 def _report_table(plans: Sequence[object]) -> str:
@@ -174,10 +166,10 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             doc = {"plans": [plan_to_dict(p) for p in plans]}
             doc["report"] = {p.method.value: plan_to_dict(p, False)["report"] for p in plans}
         doc["demonstration"] = demo.name
-        _write_atomic(Path(args.out), json.dumps(doc, indent=1))
+        _write_output(Path(args.out), json.dumps(doc, indent=1))
         print(f"wrote {args.out}")
     if args.csv:
-        _write_atomic(Path(args.csv), plan_to_csv(plans[0], demo.recording))
+        _write_output(Path(args.csv), plan_to_csv(plans[0], demo.recording))
         print(f"wrote {args.csv}")
     return 0
 

@@ -43,8 +43,6 @@ from __future__ import annotations
 import contextlib
 import json
 import math
-import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -54,6 +52,7 @@ import numpy as np
 
 from planner.containers import Container
 from planner.errors import ContainerError, DemonstrationFormatError, InvalidInputError
+from planner.files import write_text_atomic
 from planner.grasp import REFERENCE_GRASP, Grasp
 from planner.robot import JOINT_LOWER, JOINT_NAMES, JOINT_UPPER
 
@@ -751,25 +750,9 @@ def load_demonstration_texts(
     return Demonstration(name=name, recording=recording, T_world_passive=T_world_passive, task=task)
 
 
-def _write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` so readers see either the old file or the complete new one."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(tmp, 0o644)  # mkstemp creates 0600
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
-
-
 def write_joint_angles(path: str | Path, recording: JointRecording) -> None:
     """Atomically write ``recording`` to ``path`` in the recorder layout."""
-    _write_atomic(Path(path), format_joint_angles(recording))
+    write_text_atomic(Path(path), format_joint_angles(recording))
 
 
 def write_demonstration(folder: str | Path, demo: Demonstration) -> None:
@@ -780,6 +763,6 @@ def write_demonstration(folder: str | Path, demo: Demonstration) -> None:
     out = Path(folder)
     out.mkdir(parents=True, exist_ok=True)
     task = {"name": demo.name, **task_to_json(demo.task)}
-    _write_atomic(out / JOINT_ANGLES_FILE, format_joint_angles(demo.recording))
-    _write_atomic(out / OBJECT_POSES_FILE, format_object_pose(demo.T_world_passive))
-    _write_atomic(out / TASK_FILE, json.dumps(task, indent=2) + "\n")
+    write_text_atomic(out / JOINT_ANGLES_FILE, format_joint_angles(demo.recording))
+    write_text_atomic(out / OBJECT_POSES_FILE, format_object_pose(demo.T_world_passive))
+    write_text_atomic(out / TASK_FILE, json.dumps(task, indent=2) + "\n")

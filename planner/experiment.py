@@ -61,6 +61,7 @@ from planner.checks import CheckOptions
 from planner.containers import MAX_EXPONENT, MAX_SIZE_M, MIN_EXPONENT, MIN_SIZE_M, Container
 from planner.demonstration import read_demonstration
 from planner.errors import ContainerError, InvalidInputError, PlannerError
+from planner.files import write_text_atomic
 from planner.robot import load_left_arm
 from planner.segmentation import SegmentationOptions
 from planner.transfer import (
@@ -789,16 +790,6 @@ def read_meta(results_path: str | Path) -> dict[str, Any] | None:
     return data
 
 
-def _write_json_atomic(path: Path, data: Any) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    with tmp.open("w", encoding="utf-8") as f:
-        json.dump(data, f, indent=2)
-        f.write("\n")
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-
-
 @dataclass(frozen=True)
 class _Scan:
     rows: list[ResultRow]
@@ -976,7 +967,7 @@ class _ResultsStore:
         self.session["wall_s"] = round(time.perf_counter() - self.started, 3)
         if state is not None:
             self.session["state"] = state
-        _write_json_atomic(self.meta_path, self.meta)
+        write_text_atomic(self.meta_path, json.dumps(self.meta, indent=2) + "\n")
         self.last_meta = time.perf_counter()
 
     def close(self, state: str) -> None:
