@@ -68,6 +68,7 @@ __all__ = [
     "Demonstration",
     "DemonstrationTask",
     "JointRecording",
+    "container_to_json",
     "format_joint_angles",
     "format_object_pose",
     "load_demonstration_texts",
@@ -662,15 +663,16 @@ def task_from_json(obj: Any, source: str = TASK_FILE) -> DemonstrationTask:
     return _task_and_name(obj, source)[0]
 
 
-def _container_to_json(c: Container) -> dict[str, float]:
+def container_to_json(c: Container) -> dict[str, float]:
+    """``{"a", "b", "n", "h", "wall_m"}`` of a container, as in ``task.json`` [m]."""
     return {"a": c.a, "b": c.b, "n": c.n, "h": c.h, "wall_m": c.wall_m}
 
 
 def task_to_json(task: DemonstrationTask) -> dict[str, Any]:
     """The task as a JSON-ready dict that :func:`task_from_json` reads back unchanged."""
     out: dict[str, Any] = {
-        "primary": _container_to_json(task.primary),
-        "passive": _container_to_json(task.passive),
+        "primary": container_to_json(task.primary),
+        "passive": container_to_json(task.passive),
         "grasp": {
             "offset_m": [float(v) for v in task.grasp.offset_m],
             "rpy_rad": [float(v) for v in task.grasp.rpy_rad],

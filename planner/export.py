@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from planner.demonstration import JointRecording, format_joint_angles
+from planner.demonstration import JointRecording, container_to_json, format_joint_angles
 from planner.robot import VELOCITY_LIMIT
 from planner.se3 import quat_wxyz
 from planner.transfer import Plan
@@ -108,8 +108,8 @@ def plan_to_dict(plan: Plan, include_path: bool = True) -> dict[str, Any]:
             "path_steps": r.path_steps,
         },
         "instance": {
-            "primary": _container(inst.primary),
-            "passive": _container(inst.passive),
+            "primary": container_to_json(inst.primary),
+            "passive": container_to_json(inst.passive),
             "T_world_passive": np.asarray(inst.T_world_passive).tolist(),
         },
         "T_primary_cframe": plan.T_primary_cframe.tolist(),
@@ -127,7 +127,3 @@ def plan_to_dict(plan: Plan, include_path: bool = True) -> dict[str, Any]:
             "segment": plan.segment.tolist(),
         }
     return doc
-
-
-def _container(c: Any) -> dict[str, float]:
-    return {"a": c.a, "b": c.b, "n": c.n, "h": c.h, "wall_m": c.wall_m}
