@@ -13,20 +13,11 @@ from pathlib import Path
 import numpy as np
 
 from planner.demonstration import read_demonstration
-from planner.motion import plan_through_poses, track_pose_sequence
-from planner.robot import PASSIVE_WORKSPACE_X_M, PASSIVE_WORKSPACE_Y_M, BaxterLeftArm, load_left_arm
+from planner.motion import plan_through_poses, solve_ik_multistart
+from planner.robot import PASSIVE_WORKSPACE_X_M, PASSIVE_WORKSPACE_Y_M, load_left_arm
 from planner.transfer import Method, TaskInstance, prepare_demonstration, transfer_guiding_poses
 
 DEMOS = Path(__file__).resolve().parents[1] / "assets" / "demonstrations"
-
-
-def reachable(arm: BaxterLeftArm, T: np.ndarray, rng: np.random.Generator) -> bool:
-    for _ in range(40):
-        q0 = rng.uniform(arm.lower, arm.upper)
-        _, residual = track_pose_sequence(arm, q0, np.repeat(T[None], 80, axis=0))
-        if residual[-1] < 5e-4:
-            return True
-    return False
 
 
 def main() -> None:
@@ -48,7 +39,7 @@ def main() -> None:
                 if path.converged:
                     reached += 1
                     feasible += 1
-                elif all(reachable(arm, T, rng) for T in goals):
+                elif all(solve_ik_multistart(arm, T, rng) is not None for T in goals):
                     feasible += 1
                     misses.append(f"  miss at ({x:.3f}, {y:.3f}): {path.message}")
         share = reached / feasible

@@ -22,7 +22,14 @@ from planner.errors import InvalidInputError, JointLimitError, UnreachableError
 from planner.robot import BaxterLeftArm
 from planner.se3 import as_pose, invert, log6
 
-__all__ = ["JointPath", "MotionOptions", "StopReason", "plan_through_poses"]
+__all__ = [
+    "JointPath",
+    "MotionOptions",
+    "StopReason",
+    "plan_through_poses",
+    "solve_ik_multistart",
+    "track_pose_sequence",
+]
 
 
 class StopReason(StrEnum):
@@ -343,3 +350,26 @@ def track_pose_sequence(
         Q[i] = q
         residual[i] = float(np.linalg.norm(T[:3, 3] - arm.fk(q)[:3, 3]))
     return Q, residual
+
+
+def solve_ik_multistart(
+    arm: BaxterLeftArm,
+    T_world_gripper: np.ndarray,
+    rng: np.random.Generator,
+    attempts: int = 40,
+    iterations: int = 80,
+    position_tol_m: float = 5e-4,
+) -> np.ndarray | None:
+    """An in-limit joint vector (7,) that puts the tool at a pose (4, 4), or ``None``.
+
+    Runs the resolved-rate steps towards the fixed pose from ``attempts`` random starts
+    drawn from ``rng``; ``None`` means no start got within ``position_tol_m``, which is how
+    the benchmarks and tests class a pose as out of the arm's reach.
+    """
+    target = np.repeat(np.asarray(T_world_gripper, dtype=float)[None], iterations, axis=0)
+    for _ in range(attempts):
+        q0 = rng.uniform(arm.lower, arm.upper)
+        Q, residual = track_pose_sequence(arm, q0, target)
+        if residual[-1] < position_tol_m:
+            return Q[-1]
+    return None

@@ -7,7 +7,13 @@ import pytest
 from helpers import REPLAY_ATOL_M, TRACK_ATOL_M
 
 from planner.errors import InvalidInputError, JointLimitError, UnreachableError
-from planner.motion import MotionOptions, StopReason, plan_through_poses, track_pose_sequence
+from planner.motion import (
+    MotionOptions,
+    StopReason,
+    plan_through_poses,
+    solve_ik_multistart,
+    track_pose_sequence,
+)
 from planner.robot import START_CONFIGURATION, BaxterLeftArm
 from planner.se3 import exp6, invert, log6, screw_curve
 from planner.transfer import Method, TaskInstance, transfer_guiding_poses
@@ -88,16 +94,6 @@ def test_replay_through_own_guiding_poses_follows_the_recording(
     assert max(gaps) <= REPLAY_ATOL_M
 
 
-def _reachable(arm: BaxterLeftArm, T_goal: np.ndarray, rng: np.random.Generator) -> bool:
-    """Independent reachability check: multi-start IK on the pose alone."""
-    for _ in range(40):
-        q0 = rng.uniform(arm.lower, arm.upper)
-        _, residual = track_pose_sequence(arm, q0, np.repeat(T_goal[None], 80, axis=0))
-        if residual[-1] < 5e-4:
-            return True
-    return False
-
-
 @pytest.mark.slow
 def test_replays_relative_to_moved_passive_reach_the_goal(
     arm: BaxterLeftArm,
@@ -128,7 +124,7 @@ def test_replays_relative_to_moved_passive_reach_the_goal(
                 if path.converged:
                     reached += 1
                     feasible += 1
-                elif all(_reachable(arm, T, rng) for T in goals):
+                elif all(solve_ik_multistart(arm, T, rng) is not None for T in goals):
                     feasible += 1
     assert feasible >= 30  # most of the grid is inside the arm's reach
     assert reached / feasible >= 0.90, f"{reached}/{feasible} feasible replays reached the goal"
@@ -148,3 +144,14 @@ def test_bad_inputs_are_rejected(arm: BaxterLeftArm) -> None:
         plan_through_poses(arm, START_CONFIGURATION + 10.0, np.eye(4)[None])
     with pytest.raises(InvalidInputError):
         MotionOptions(step_m=0.0)
+
+
+def test_multistart_ik_finds_reachable_poses_and_refuses_far_ones(arm: BaxterLeftArm) -> None:
+    rng = np.random.default_rng(3)
+    T = arm.fk(START_CONFIGURATION).copy()
+    q = solve_ik_multistart(arm, T, rng)
+    assert q is not None and arm.within_limits(q)
+    assert np.linalg.norm(arm.fk(q)[:3, 3] - T[:3, 3]) < 5e-4
+    far = T.copy()
+    far[:3, 3] += (1.5, 0.0, 0.0)
+    assert solve_ik_multistart(arm, far, rng, attempts=5) is None
