@@ -38,19 +38,16 @@ def _cmd_demo_inspect(args: argparse.Namespace) -> int:
     from planner.demonstration import read_demonstration
     from planner.robot import load_left_arm
     from planner.se3 import axis_tilt_rad
-    from planner.segmentation import SegmentationOptions, guiding_poses
+    from planner.segmentation import SegmentationOptions, guiding_poses, region_of_interest
+    from planner.transfer import ROI_FACTOR
 
     demo = read_demonstration(_resolve_demo_dir(args.path))
     rec = demo.recording
     arm = load_left_arm()
     T = arm.fk_batch(rec.q_left)
-    guiding = guiding_poses(T, np.asarray(demo.T_world_passive), SegmentationOptions())
-    roi = guiding_poses(
-        T,
-        np.asarray(demo.T_world_passive),
-        SegmentationOptions(roi_factor=1.5),
-        demo.task.passive.h,
-    )
+    T_passive = np.asarray(demo.T_world_passive)
+    guiding = guiding_poses(T, T_passive, SegmentationOptions())
+    roi_rows = region_of_interest(guiding.rows, T, T_passive, ROI_FACTOR, demo.task.passive.h)
     T_primary = T @ demo.task.grasp.T_gripper_base(demo.task.primary)
     tilt = np.degrees(axis_tilt_rad(T_primary))
     length = float(np.linalg.norm(np.diff(T[:, :3, 3], axis=0), axis=1).sum())
@@ -65,7 +62,7 @@ def _cmd_demo_inspect(args: argparse.Namespace) -> int:
         f"max tilt        {tilt.max():.1f}° from vertical (row {int(tilt.argmax())})",
         f"segments        {guiding.n_segments} constant-screw segments",
         f"guiding poses   {len(guiding)} (rows {', '.join(str(r) for r in guiding.rows)})",
-        f"  in ROI 1.5×   {len(roi)} (rows {', '.join(str(r) for r in roi.rows)})",
+        f"  in ROI {ROI_FACTOR:g}×   {len(roi_rows)} (rows {', '.join(str(r) for r in roi_rows)})",
         f"primary         a={p.a * 100:.2f} b={p.b * 100:.2f} n={p.n:g} h={p.h * 100:.2f} cm",
         f"passive         a={c.a * 100:.2f} b={c.b * 100:.2f} n={c.n:g} h={c.h * 100:.2f} cm"
         f"  at ({x:.3f}, {y:.3f}, {z:.3f}) m",

@@ -20,7 +20,14 @@ import numpy as np
 from planner.errors import InvalidInputError
 from planner.se3 import invert, log6, screw_curve, screw_curve_positions
 
-__all__ = ["GuidingPoses", "SegmentationOptions", "guiding_poses", "segment_screws", "thin_path"]
+__all__ = [
+    "GuidingPoses",
+    "SegmentationOptions",
+    "guiding_poses",
+    "region_of_interest",
+    "segment_screws",
+    "thin_path",
+]
 
 
 @dataclass(frozen=True)
@@ -197,17 +204,9 @@ def guiding_poses(
     rows = segment_screws(T_world_gripper, opt)
     n_segments = len(rows) - 1
     if opt.roi_factor is not None:
-        centre = T_world_passive[:3, :3] @ np.array([0.0, 0.0, opening_height_m])
-        centre = centre + T_world_passive[:3, 3]
-        d_path = np.linalg.norm(T_world_gripper[:, :3, 3] - centre, axis=1)
-        radius = opt.roi_factor * float(d_path.min())
-        inside = np.flatnonzero(
-            np.linalg.norm(T_world_gripper[rows, :3, 3] - centre, axis=1) <= radius
+        rows = region_of_interest(
+            rows, T_world_gripper, T_world_passive, opt.roi_factor, opening_height_m
         )
-        if len(inside):
-            # From entering the region to leaving it: a pose that briefly strays outside
-            # between two inside ones is part of the interaction and stays.
-            rows = rows[inside[0] : inside[-1] + 1]
     T_sel = np.asarray(T_world_gripper[rows], dtype=float)
     return GuidingPoses(
         rows=rows,
@@ -215,3 +214,24 @@ def guiding_poses(
         T_passive_gripper=invert(T_world_passive)[None] @ T_sel,
         n_segments=n_segments,
     )
+
+
+def region_of_interest(
+    rows: np.ndarray,
+    T_world_gripper: np.ndarray,
+    T_world_passive: np.ndarray,
+    roi_factor: float,
+    opening_height_m: float = 0.0,
+) -> np.ndarray:
+    """The guiding-pose rows from the first to the last one within ``roi_factor`` × the
+    tool's closest approach to the centre of the passive's opening (all rows if none is).
+
+    A pose that briefly strays outside between two inside ones is part of the interaction
+    and stays.
+    """
+    centre = T_world_passive[:3, :3] @ np.array([0.0, 0.0, opening_height_m])
+    centre = centre + T_world_passive[:3, 3]
+    d_path = np.linalg.norm(T_world_gripper[:, :3, 3] - centre, axis=1)
+    radius = roi_factor * float(d_path.min())
+    inside = np.flatnonzero(np.linalg.norm(T_world_gripper[rows, :3, 3] - centre, axis=1) <= radius)
+    return rows[inside[0] : inside[-1] + 1] if len(inside) else rows
