@@ -135,23 +135,6 @@ class PairChecker:
             hits[i] = self._fcl_collides(T_seq[i])
         return hits
 
-    def swept_hits(
-        self, T_world_primary_seq: np.ndarray, max_point_step_m: float = 0.005
-    ) -> np.ndarray:
-        """Collision flags per path step, checking between the poses too → bool (M,).
-
-        Entry i is True when the primary collides at pose i or on the geodesic from pose i to
-        pose i + 1 (sampled by :func:`swept_samples` with the primary's bounding radius).
-        """
-        dense, segment = swept_samples(
-            T_world_primary_seq,
-            max_point_step_m,
-            radius_m=self.primary.container.bounding_radius_m,
-        )
-        hits = np.zeros(int(segment[-1]) + 1, dtype=bool)
-        np.logical_or.at(hits, segment, self.first_hits(dense))
-        return hits
-
     def distance(self, T_world_primary: np.ndarray) -> float:
         """Minimum distance between the primary's and the passive's meshes [m], 0 if touching."""
         T = _pose(T_world_primary, "T_world_primary")

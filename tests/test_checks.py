@@ -92,3 +92,22 @@ def test_primary_below_the_table_is_reported_separately() -> None:
     sunk = _path([0], [(0.5, 0.5)], height=0.05)  # bottom 5 cm below the passive's base
     checks = check_path(sunk, T_PRIMARY_CFRAME, PRIMARY, PASSIVE, T_WORLD_PASSIVE)
     assert checks.collision_free and not checks.table_collision_free
+
+
+def test_small_cup_moved_through_the_wall_into_the_opening_collides_on_the_way() -> None:
+    # Two clear poses, one beside the passive's wall and one inside it, both 2 cm above its
+    # bottom: the straight move between them crosses the wall though neither end collides.
+    small = Container(0.015, 0.015, 2.0, 0.03)
+    cframe = frame_from_x(np.array([small.a, 0.0, small.h]), np.array([1.0, 0.0, 0.0]))
+
+    def beside(dx: float) -> np.ndarray:
+        T = np.eye(4)
+        T[:3, 3] = T_WORLD_PASSIVE[:3, 3] + np.array([dx, 0.0, 0.02])
+        return T
+
+    outside, inside = beside(PASSIVE.a + small.a + 0.01), beside(0.0)
+    path = np.stack([outside, inside, inside])
+    checks = check_path(path, cframe, small, PASSIVE, T_WORLD_PASSIVE)
+    assert checks.colliding_steps == (1,)
+    far = np.stack([beside(0.6), beside(0.7)])
+    assert check_path(far, cframe, small, PASSIVE, T_WORLD_PASSIVE).collision_free

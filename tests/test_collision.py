@@ -202,17 +202,3 @@ def test_swept_samples_edge_cases() -> None:
         swept_samples(T, radius_m=-1.0)
     with pytest.raises(InvalidInputError):
         swept_samples(np.zeros((0, 4, 4)), radius_m=0.1)
-
-
-def test_swept_hits_catch_a_pass_through_the_wall(checker: PairChecker) -> None:
-    # Two clear poses on either side of the passive's wall, 2 cm above its bottom: the straight
-    # move between them crosses the wall although neither end point collides.
-    small = Container(0.015, 0.015, 2.0, 0.03)
-    small_checker = PairChecker(small, PASSIVE, T_WORLD_PASSIVE)
-    outside = above_passive(PASSIVE.a + small.a + 0.01, 0.0, 0.02)
-    inside = above_passive(0.0, 0.0, 0.02)
-    path = np.stack([outside, inside, inside])
-    assert not small_checker.first_hits(path).any()
-    assert small_checker.swept_hits(path).tolist() == [True, False, False]
-    far = np.stack([pose([0.3, -0.5, 0.3]), pose([0.3, -0.4, 0.3])])
-    assert checker.swept_hits(far).tolist() == [False, False]
