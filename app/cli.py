@@ -12,11 +12,15 @@ import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from planner.errors import PlannerError
 from planner.files import write_text_atomic
+
+if TYPE_CHECKING:  # the planner loads pinocchio: import it only in the commands that plan
+    from planner.transfer import Plan
 
 __all__ = ["build_parser", "main"]
 
@@ -108,15 +112,15 @@ def _write_output(path: Path, text: str) -> None:
     write_text_atomic(path, text)
 
 
-def _report_table(plans: Sequence[object]) -> str:
+def _report_table(plans: Sequence[Plan]) -> str:
     rows = [
         ("method", "status", "collision-free", "table-free", "pours in", "max tilt out", "time")
     ]
     for plan in plans:
-        r = plan.report  # type: ignore[attr-defined]
+        r = plan.report
         rows.append(
             (
-                plan.method.value,  # type: ignore[attr-defined]
+                plan.method.value,
                 r.status,
                 "yes" if r.collision_free else f"no ({len(r.colliding_steps)} steps)",
                 "yes" if r.table_collision_free else "no",

@@ -94,13 +94,15 @@ class TaskInstance:
         y: float,
         yaw: float,
         table_z_m: float = TABLE_Z_M,
-        **kwargs: object,
+        q_start: np.ndarray | None = None,
+        grasp: Grasp | None = None,
     ) -> TaskInstance:
         """Instance with the passive standing on the table at (x, y) [m], turned by yaw [rad]."""
         values = (x, y, yaw)
         if not all(isinstance(v, int | float) and math.isfinite(v) for v in values):
             raise InvalidInputError(f"passive x, y, yaw must be finite numbers, got {values}")
-        return cls(primary, passive, pose_from_xyz_yaw(x, y, table_z_m, yaw), **kwargs)  # type: ignore[arg-type]
+        T_world_passive = pose_from_xyz_yaw(x, y, table_z_m, yaw)
+        return cls(primary, passive, T_world_passive, q_start=q_start, grasp=grasp)
 
 
 @dataclass(frozen=True)
