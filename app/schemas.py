@@ -275,6 +275,11 @@ class PlanReportOut(_Response):
     planning_time_s: float
     iterations: int
     path_steps: int
+    rerouted: bool = Field(
+        default=False,
+        description="the approach to the first guiding pose went through another arm "
+        "configuration instead of along a screw",
+    )
 
 
 class InstanceOut(_Response):

@@ -1,32 +1,50 @@
 """Robustness of baseline replays relative to a passive moved over the workspace.
 
 For each shipped demonstration and each passive pose of an 8 × 10 grid over the workspace,
-plan the baseline transfer from the demonstration's start; a miss is classed as out of reach
-when some transferred guiding pose has no IK solution from 40 random starts. Prints the share
-of feasible replays that reach the goal. Run: ``.venv/bin/python bench/replay_grid.py``.
+plan the baseline transfer from the demonstration's start, once with the planner as shipped
+and once with re-routing off (``MotionOptions(reroute_attempts=0)``); a miss is classed as
+out of reach when some transferred guiding pose has no IK solution from 40 random starts.
+Prints the share of feasible replays that reach the goal and the planning times.
+Run: ``.venv/bin/python bench/replay_grid.py``.
 """
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 import numpy as np
 
 from planner.demonstration import read_demonstration
-from planner.motion import plan_through_poses, solve_ik_multistart
+from planner.motion import JointPath, MotionOptions, plan_through_poses, solve_ik_multistart
 from planner.robot import PASSIVE_WORKSPACE_X_M, PASSIVE_WORKSPACE_Y_M, load_left_arm
 from planner.transfer import Method, TaskInstance, prepare_demonstration, transfer_guiding_poses
 
 DEMOS = Path(__file__).resolve().parents[1] / "assets" / "demonstrations"
+NO_REROUTE = MotionOptions(reroute_attempts=0)
+
+
+def _ms(times: list[float]) -> str:
+    if not times:
+        return "—"
+    return f"median {1000 * np.median(times):.1f} ms, max {1000 * max(times):.1f} ms"
+
+
+def _approach_ratio(path: JointPath) -> float:
+    """Tool path length of the approach to the first guiding pose over the straight line."""
+    P = path.T_world_gripper[: path.goal_rows[0] + 1, :3, 3]
+    return float(np.sum(np.linalg.norm(np.diff(P, axis=0), axis=1)) / np.linalg.norm(P[-1] - P[0]))
 
 
 def main() -> None:
     arm = load_left_arm()
     rng = np.random.default_rng(0)
-    total_reached = total_feasible = 0
+    totals = {"reached": 0, "direct": 0, "feasible": 0}
+    times: dict[str, list[float]] = {"direct": [], "rerouted": [], "failed": []}
+    ratios: list[float] = []
     for name in ("demo1_soup_can_bowl", "demo2_cracker_box_plate"):
         prepared = prepare_demonstration(read_demonstration(DEMOS / name))
-        reached = feasible = count = 0
+        reached = direct_reached = feasible = count = 0
         misses = []
         for x in np.linspace(*PASSIVE_WORKSPACE_X_M, 8):
             for y in np.linspace(*PASSIVE_WORKSPACE_Y_M, 10):
@@ -34,21 +52,47 @@ def main() -> None:
                     prepared.demo.task.primary, prepared.demo.task.passive, x, y, 0.0
                 )
                 goals = transfer_guiding_poses(prepared, instance, Method.BASELINE).T_world_gripper
+                started = time.perf_counter()
                 path = plan_through_poses(arm, prepared.q_start, goals)
+                elapsed = time.perf_counter() - started
+                direct = path if not path.rerouted else None
+                if direct is None:
+                    direct = plan_through_poses(arm, prepared.q_start, goals, NO_REROUTE)
                 count += 1
+                direct_reached += direct.converged
                 if path.converged:
                     reached += 1
                     feasible += 1
-                elif all(solve_ik_multistart(arm, T, rng) is not None for T in goals):
+                    times["rerouted" if path.rerouted else "direct"].append(elapsed)
+                    if path.rerouted:
+                        ratios.append(_approach_ratio(path))
+                        misses.append(f"  re-routed at ({x:.3f}, {y:.3f}): {direct.message}")
+                    continue
+                times["failed"].append(elapsed)
+                if all(solve_ik_multistart(arm, T, rng) is not None for T in goals):
                     feasible += 1
                     misses.append(f"  miss at ({x:.3f}, {y:.3f}): {path.message}")
-        share = reached / feasible
-        print(f"{name}: reached {reached}/{count} poses; {feasible} feasible → {share:.1%}")
+        print(
+            f"{name}: reached {reached}/{count} poses; {feasible} feasible → "
+            f"{reached / feasible:.1%} (without re-routing {direct_reached / feasible:.1%})"
+        )
         print("\n".join(misses))
-        total_reached += reached
-        total_feasible += feasible
-    share = total_reached / total_feasible
-    print(f"both: {total_reached}/{total_feasible} feasible replays reach the goal ({share:.1%})")
+        totals["reached"] += reached
+        totals["direct"] += direct_reached
+        totals["feasible"] += feasible
+    reached, feasible = totals["reached"], totals["feasible"]
+    print(
+        f"both: {reached}/{feasible} feasible replays reach the goal ({reached / feasible:.1%}); "
+        f"without re-routing {totals['direct']}/{feasible} ({totals['direct'] / feasible:.1%})"
+    )
+    print(f"plan time, direct success: {_ms(times['direct'])}")
+    print(f"plan time, re-routed success: {_ms(times['rerouted'])}")
+    print(f"plan time, failure (re-routing tried): {_ms(times['failed'])}")
+    if ratios:
+        print(
+            f"re-routed approach: tool path {min(ratios):.1f}–{max(ratios):.1f} × the straight "
+            "line from the start to the first guiding pose"
+        )
 
 
 if __name__ == "__main__":

@@ -62,6 +62,7 @@ from planner.containers import MAX_EXPONENT, MAX_SIZE_M, MIN_EXPONENT, MIN_SIZE_
 from planner.demonstration import read_demonstration
 from planner.errors import ContainerError, InvalidInputError, PlannerError
 from planner.files import write_text_atomic
+from planner.motion import MotionOptions
 from planner.robot import load_left_arm
 from planner.segmentation import SegmentationOptions
 from planner.transfer import (
@@ -246,6 +247,10 @@ class ExperimentConfig:
         roi_factor: Keep only the guiding poses within this factor of the tool's closest
             approach to the passive (the lab's region of interest); ``None`` keeps all,
             including the demonstration's start and its return.
+        reroute_first_approach: Let the planner re-route the approach to the first guiding
+            pose through another arm configuration when the screws cannot be followed
+            (:mod:`planner.motion`). Off by default: the paper's planner had no such step,
+            and with it every kinematic failure costs ~0.15 s more.
         primary: Thresholds and ranges of the held container.
         passive: Thresholds and ranges of the receiving container.
         table: The passive's placement area.
@@ -271,6 +276,7 @@ class ExperimentConfig:
     passive_categories: tuple[str, ...] = CATEGORIES
     primary_categories: tuple[str, ...] = CATEGORIES
     roi_factor: float | None = None
+    reroute_first_approach: bool = False
     description: str = ""
     source: Path | None = dataclasses.field(default=None, compare=False)
 
@@ -323,6 +329,7 @@ _TOP_KEYS = {
     "primary_categories": False,
     "description": False,
     "roi_factor": False,
+    "reroute_first_approach": False,
 }
 
 
@@ -374,6 +381,11 @@ class _Reader:
         if value < low:
             raise self.error(key, f"must be ≥ {low}, got {value}")
         return int(value)
+
+    def boolean(self, value: Any, key: str) -> bool:
+        if not isinstance(value, bool):
+            raise self.error(key, f"must be true or false, got {value!r}")
+        return value
 
     def string(self, value: Any, key: str) -> str:
         if not isinstance(value, str) or not value.strip():
@@ -513,6 +525,9 @@ def config_from_dict(
         roi_factor=None
         if top.get("roi_factor") is None
         else r.number(top["roi_factor"], "roi_factor", 1.0),
+        reroute_first_approach=r.boolean(
+            top.get("reroute_first_approach", False), "reroute_first_approach"
+        ),
         description=str(top.get("description", "")),
         source=Path(source) if source != "<dict>" else None,
     )
@@ -576,6 +591,7 @@ def config_to_dict(config: ExperimentConfig) -> dict[str, Any]:
         "n_pairing": config.n_pairing,
         "max_attempts": config.max_attempts,
         "roi_factor": config.roi_factor,
+        "reroute_first_approach": config.reroute_first_approach,
         "primary": _sampling_dict(config.primary),
         "passive": _sampling_dict(config.passive),
         "table": {
@@ -602,6 +618,9 @@ def _hashed_view(config: ExperimentConfig) -> dict[str, Any]:
     """What decides the results: the config minus free text, the demo by its content."""
     data = config_to_dict(config)
     del data["description"], data["name"], data["demonstration"]
+    if not data["reroute_first_approach"]:
+        # Results files written before the key existed were all made without re-routing.
+        del data["reroute_first_approach"]
     data["demonstration_sha256"] = _demonstration_digest(config.demonstration_dir)
     return data
 
@@ -995,8 +1014,10 @@ def _init_worker(config: ExperimentConfig, ignore_sigint: bool = True) -> None:
     if ignore_sigint:
         # Ctrl-C reaches the whole process group; only the parent handles it.
         signal.signal(signal.SIGINT, signal.SIG_IGN)
+    motion = MotionOptions() if config.reroute_first_approach else MotionOptions(reroute_attempts=0)
     options = TransferOptions(
         segmentation=SegmentationOptions(roi_factor=config.roi_factor),
+        motion=motion,
         checks=CheckOptions(tilt_threshold_deg=config.tilt_threshold_deg),
     )
     arm = load_left_arm()

@@ -106,6 +106,7 @@ def plan_to_dict(plan: Plan, include_path: bool = True) -> dict[str, Any]:
             "planning_time_s": r.planning_time_s,
             "iterations": r.iterations,
             "path_steps": r.path_steps,
+            "rerouted": r.rerouted,
         },
         "instance": {
             "primary": container_to_json(inst.primary),

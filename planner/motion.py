@@ -6,12 +6,20 @@ that screw by a bounded step and moves the joints with a damped least-squares
 pseudo-inverse of the LOCAL_WORLD_ALIGNED Jacobian towards it. The arm is redundant
 (7 joints for a 6-D task): the null space pushes joints away from their limits, and a joint
 that would still cross a limit is saturated and dropped from the solve for that step.
+
+When the screws from the start cannot be followed (typically: the arm configuration the first
+screw ends in has no room left in the wrist for the pour), the approach to the first goal is
+re-routed: other inverse-kinematics solutions of the first goal pose are sampled, the ones
+from which the remaining screws can be followed are kept, and the arm moves to the nearest of
+them along a joint-space line while the held object keeps its tilt with respect to gravity
+(yaw about the vertical and the tool position are free in that move). The screws are then
+followed from there.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import StrEnum
 
 import numpy as np
@@ -39,6 +47,17 @@ class StopReason(StrEnum):
     NO_PROGRESS = "no_progress"
 
 
+# Re-routing of the approach to the first goal pose (see the module docstring).
+_REROUTE_CANDIDATES = 6  # IK solutions of the first goal pose tried as destinations, nearest first
+_REROUTE_STEP_RAD = 0.01  # advance of the joint-space reference per iteration, largest joint
+_REROUTE_PULL_GAIN = 0.5  # pull of the joints towards the reference
+_REROUTE_PULL_MAX_RAD = 0.03  # cap on that pull per iteration
+_REROUTE_SETTLE_ITERATIONS = 300  # after the reference has arrived
+_REROUTE_REACH_RAD = 0.01  # the destination counts as reached this close
+_REROUTE_MAX_TILT_RAD = math.radians(5.0)  # tilt allowed away from the held direction
+_IK_STEPS = 320  # resolved-rate steps of one IK attempt
+
+
 @dataclass(frozen=True)
 class MotionOptions:
     """Parameters of the resolved-rate tracker.
@@ -58,6 +77,8 @@ class MotionOptions:
         stall_iterations: Iterations without error reduction at the goal before giving up.
         nullspace_max_rad: Cap on the null-space joint motion per iteration [rad].
         nullspace_power: Exponent p of the limit potential Σ |(q − mid)/half|^p.
+        reroute_attempts: Random IK starts tried for the first goal pose when the direct
+            plan fails (0 turns re-routing off).
     """
 
     step_m: float = 0.015
@@ -73,12 +94,17 @@ class MotionOptions:
     nullspace_power: float = 4.0
     iterations_per_step: float = 4.0
     stall_iterations: int = 30
+    reroute_attempts: int = 40
 
     def __post_init__(self) -> None:
         for name in ("step_m", "step_rad", "gain", "position_tol_m", "rotation_tol_rad", "lag_m"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise InvalidInputError(f"motion option {name} must be > 0, got {value}")
+        if self.reroute_attempts < 0:
+            raise InvalidInputError(
+                f"motion option reroute_attempts must be >= 0, got {self.reroute_attempts}"
+            )
 
 
 @dataclass(frozen=True)
@@ -94,6 +120,9 @@ class JointPath:
         message: Details for a person.
         iterations: Resolved-rate iterations used.
         goal_rows: Row at which each reached goal pose was reached.
+        rerouted: The approach to the first goal pose was re-routed through another arm
+            configuration (rows up to the first goal row are then a joint-space move that
+            keeps the tool's tilt, not a screw).
     """
 
     q: np.ndarray
@@ -104,6 +133,7 @@ class JointPath:
     message: str
     iterations: int
     goal_rows: tuple[int, ...] = field(default=())
+    rerouted: bool = False
 
     @property
     def converged(self) -> bool:
@@ -145,13 +175,9 @@ class _Tracker:
         self.damp2 = options.damping**2
         self.iterations = 0
 
-    def step(self, q: np.ndarray, J: np.ndarray, e: np.ndarray) -> tuple[np.ndarray, bool]:
-        """One damped least-squares step with null-space limit avoidance and saturation.
-
-        Returns the new joints and whether some joint had to be saturated.
-        """
+    def limit_gradient(self, q: np.ndarray) -> np.ndarray:
+        """Gradient of the joint-limit potential Σ |(q − mid)/half|^p, bounded in size."""
         opt = self.opt
-        # Joint-limit avoidance: gradient of Σ ((q − mid)/half)^4 pushes hardest near limits.
         u = (q - self.mid) / self.half
         grad = (
             (opt.nullspace_power * opt.nullspace_gain)
@@ -163,6 +189,20 @@ class _Tracker:
         peak = float(np.max(np.abs(grad)))
         if peak > opt.nullspace_max_rad:
             grad *= opt.nullspace_max_rad / peak
+        return grad
+
+    def step(
+        self, q: np.ndarray, J: np.ndarray, e: np.ndarray, grad: np.ndarray | None = None
+    ) -> tuple[np.ndarray, bool]:
+        """One damped least-squares step with null-space descent and saturation.
+
+        ``J`` (m, 7) and ``e`` (m,) are the task rows (the full 6-D pose or fewer); ``grad``
+        is the null-space cost gradient, the joint-limit potential's by default. Returns the
+        new joints and whether some joint had to be saturated.
+        """
+        opt = self.opt
+        if grad is None:
+            grad = self.limit_gradient(q)
         dq = self._solve(J, opt.gain * e, grad)
         trial = q + dq
         over = (trial < self.lo) | (trial > self.hi)
@@ -185,8 +225,8 @@ class _Tracker:
     def _solve(self, J: np.ndarray, e: np.ndarray, grad: np.ndarray) -> np.ndarray:
         """``J⁺ e − (I − J⁺J) grad`` with the damped pseudo-inverse ``J⁺ = Jᵀ(JJᵀ + λ²I)⁻¹``."""
         A = J @ J.T
-        A.flat[::7] += self.damp2
-        rhs = np.empty((6, 2))
+        A.flat[:: len(e) + 1] += self.damp2
+        rhs = np.empty((len(e), 2))
         rhs[:, 0] = e
         rhs[:, 1] = J @ grad
         _, x, info = _dposv(A, rhs)  # Cholesky solve: A is symmetric positive definite
@@ -266,6 +306,71 @@ class _Tracker:
     def _ref(T_a: np.ndarray, xi: np.ndarray, tau: float) -> np.ndarray:
         return T_a @ pin.exp6(pin.Motion(tau * xi)).homogeneous
 
+    def solve_ik(self, q: np.ndarray, T_goal: np.ndarray, steps: int) -> np.ndarray:
+        """Resolved-rate steps from ``q`` towards the fixed pose ``T_goal``; the last joints.
+
+        Stops early at convergence or when the error has not shrunk for
+        ``stall_iterations`` steps (a start stuck against the limits).
+        """
+        best, stall = math.inf, 0
+        for _ in range(steps):
+            placement, J = self.arm.fk_and_jacobian(q)
+            e = _pose_error(T_goal, placement)
+            err = float(e[:3] @ e[:3] + 0.01 * (e[3:] @ e[3:]))
+            if e[:3] @ e[:3] < 1e-10 and e[3:] @ e[3:] < 1e-8:
+                break
+            if err < 0.98 * best:
+                best, stall = err, 0
+            else:
+                stall += 1
+                if stall >= self.opt.stall_iterations:
+                    break
+            q, _ = self.step(q, J, e)
+            self.iterations += 1
+        return q
+
+    def upright_move(
+        self, q: np.ndarray, q_goal: np.ndarray, out_q: list[np.ndarray], out_T: list[np.ndarray]
+    ) -> bool:
+        """Move the joints to ``q_goal`` keeping the tool's tilt with respect to gravity.
+
+        The joints are pulled (in the task's null space) towards a reference that advances
+        along the joint-space line to ``q_goal`` (inside the limits, so the limit potential
+        is left out; saturation still applies); the task is the two components of the
+        tool's rotation that tilt it, so yaw about the vertical and position are free. The
+        tool-frame direction held vertical blends from the start's to the goal's. Returns
+        whether ``q_goal`` was reached without the tilt leaving the blend by more than
+        :data:`_REROUTE_MAX_TILT_RAD`.
+        """
+        arm = self.arm
+        q_from = q
+        up0 = arm.fk(q_from)[:3, :3].T[:, 2]  # world +Z in tool coordinates, start …
+        up1 = arm.fk(q_goal)[:3, :3].T[:, 2]  # … and goal
+        span = float(np.max(np.abs(q_goal - q_from)))
+        ramp = max(1, math.ceil(span / _REROUTE_STEP_RAD))
+        cos_max = math.cos(_REROUTE_MAX_TILT_RAD)
+        for i in range(ramp + _REROUTE_SETTLE_ITERATIONS):
+            s = min(1.0, i / ramp)
+            q_ref = q_from + s * (q_goal - q_from)
+            up = (1.0 - s) * up0 + s * up1
+            up /= np.linalg.norm(up)
+            placement, J = arm.fk_and_jacobian(q)
+            up_world = placement.rotation @ up
+            if up_world[2] < cos_max:
+                return False
+            e = np.cross(up_world, (0.0, 0.0, 1.0))[:2]
+            pull = _REROUTE_PULL_GAIN * (q - q_ref)
+            peak = float(np.max(np.abs(pull)))
+            if peak > _REROUTE_PULL_MAX_RAD:
+                pull *= _REROUTE_PULL_MAX_RAD / peak
+            q, _ = self.step(q, J[3:5], e, pull)
+            self.iterations += 1
+            out_q.append(q)
+            out_T.append(arm.fk(q).copy())
+            if s >= 1.0 and float(np.max(np.abs(q - q_goal))) < _REROUTE_REACH_RAD:
+                return True
+        return False
+
 
 def plan_through_poses(
     arm: BaxterLeftArm,
@@ -289,7 +394,58 @@ def plan_through_poses(
         as_pose(T, f"goal pose {k}")
     tracker = _Tracker(arm, opt)
     q = np.clip(q, tracker.lo, tracker.hi)
-    return _plan_screws(tracker, q, goals)
+    direct = _plan_screws(tracker, q, goals)
+    if direct.converged or opt.reroute_attempts == 0:
+        return direct
+    rerouted = _reroute(tracker, q, goals)
+    if rerouted is None:
+        return replace(direct, message=f"{direct.message}; no other arm configuration helped")
+    return rerouted
+
+
+def _reroute(tracker: _Tracker, q_start: np.ndarray, goals: np.ndarray) -> JointPath | None:
+    """Reach the first goal in another arm configuration, then follow the screws from there.
+
+    Deterministic: the IK starts come from a fixed seed. ``None`` when no sampled IK
+    solution of the first goal both admits the remaining screws and can be reached.
+    """
+    arm, opt = tracker.arm, tracker.opt
+    rng = np.random.default_rng(0)
+    destinations: list[np.ndarray] = []
+    for _ in range(opt.reroute_attempts):
+        q = tracker.solve_ik(rng.uniform(tracker.lo, tracker.hi), goals[0], _IK_STEPS)
+        if np.linalg.norm(arm.fk(q)[:3, 3] - goals[0][:3, 3]) >= opt.position_tol_m:
+            continue
+        if any(np.max(np.abs(q - d)) < 0.05 for d in destinations):
+            continue
+        if len(goals) > 1 and not _plan_screws(tracker, q, goals[1:]).converged:
+            continue
+        destinations.append(q)
+    destinations.sort(key=lambda d: float(np.max(np.abs(d - q_start))))
+    for q_goal in destinations[:_REROUTE_CANDIDATES]:
+        out_q: list[np.ndarray] = [q_start]
+        out_T: list[np.ndarray] = [arm.fk(q_start).copy()]
+        if not tracker.upright_move(q_start, q_goal, out_q, out_T):
+            continue
+        rest = _plan_screws(tracker, out_q[-1], goals)
+        if not rest.converged:
+            continue
+        approach = len(out_q) - 1
+        return JointPath(
+            q=np.concatenate([np.array(out_q[:-1]), rest.q]),
+            T_world_gripper=np.concatenate([np.array(out_T[:-1]), rest.T_world_gripper]),
+            segment=np.concatenate([np.zeros(approach, dtype=int), rest.segment]),
+            goals_reached=rest.goals_reached,
+            status=rest.status,
+            message=(
+                "reached every goal pose after re-routing the approach to the first one "
+                "through another arm configuration"
+            ),
+            iterations=tracker.iterations,
+            goal_rows=tuple(r + approach for r in rest.goal_rows),
+            rerouted=True,
+        )
+    return None
 
 
 def _plan_screws(tracker: _Tracker, q: np.ndarray, goals: np.ndarray) -> JointPath:
@@ -357,19 +513,19 @@ def solve_ik_multistart(
     T_world_gripper: np.ndarray,
     rng: np.random.Generator,
     attempts: int = 40,
-    iterations: int = 80,
+    steps: int = _IK_STEPS,
     position_tol_m: float = 5e-4,
 ) -> np.ndarray | None:
     """An in-limit joint vector (7,) that puts the tool at a pose (4, 4), or ``None``.
 
-    Runs the resolved-rate steps towards the fixed pose from ``attempts`` random starts
-    drawn from ``rng``; ``None`` means no start got within ``position_tol_m``, which is how
-    the benchmarks and tests class a pose as out of the arm's reach.
+    Runs resolved-rate steps towards the fixed pose from ``attempts`` random starts drawn
+    from ``rng``; ``None`` means no start got within ``position_tol_m``, which is how the
+    benchmarks and tests class a pose as out of the arm's reach.
     """
-    target = np.repeat(np.asarray(T_world_gripper, dtype=float)[None], iterations, axis=0)
+    T = as_pose(T_world_gripper, "IK target pose")
+    tracker = _Tracker(arm, MotionOptions())
     for _ in range(attempts):
-        q0 = rng.uniform(arm.lower, arm.upper)
-        Q, residual = track_pose_sequence(arm, q0, target)
-        if residual[-1] < position_tol_m:
-            return Q[-1]
+        q = tracker.solve_ik(rng.uniform(tracker.lo, tracker.hi), T, steps)
+        if np.linalg.norm(arm.fk(q)[:3, 3] - T[:3, 3]) < position_tol_m:
+            return q
     return None

@@ -265,6 +265,8 @@ class PlanReport:
         planning_time_s: Wall time of transfer + planning + checks [s].
         iterations: Resolved-rate iterations.
         path_steps: Rows of the joint path.
+        rerouted: The approach to the first guiding pose went through another arm
+            configuration (see :mod:`planner.motion`), not along a screw.
     """
 
     status: str
@@ -280,6 +282,7 @@ class PlanReport:
     planning_time_s: float
     iterations: int
     path_steps: int
+    rerouted: bool = False
 
     @property
     def success(self) -> bool:
@@ -370,6 +373,7 @@ def plan_transfer(
         planning_time_s=time.perf_counter() - started,
         iterations=path.iterations,
         path_steps=len(path.q),
+        rerouted=path.rerouted,
     )
     return Plan(
         method=method,

@@ -131,6 +131,7 @@ def test_paper_config_follows_the_protocol() -> None:
         (lambda d: d.update(tilt_threshold_deg="40"), "tilt_threshold_deg"),
         (lambda d: d.update(demonstration="no/such/folder"), "demonstration"),
         (lambda d: d.update(primary_categories=["fat_tal"]), "primary_categories"),
+        (lambda d: d.update(reroute_first_approach="yes"), "reroute_first_approach"),
     ],
 )
 def test_bad_config_names_the_key(tmp_path: Path, change: Any, key: str) -> None:
@@ -167,6 +168,11 @@ def test_hash_follows_what_decides_results() -> None:
     base = config_from_dict(tiny_config_dict())
     assert config_hash(base) == config_hash(config_from_dict(tiny_config_dict(name="other")))
     assert config_hash(base) != config_hash(config_from_dict(tiny_config_dict(seed=1)))
+    # Re-routing off is how every results file without the key was made: same hash.
+    off = config_from_dict(tiny_config_dict(reroute_first_approach=False))
+    on = config_from_dict(tiny_config_dict(reroute_first_approach=True))
+    assert not base.reroute_first_approach and on.reroute_first_approach
+    assert config_hash(off) == config_hash(base) != config_hash(on)
 
 
 # -------------------------------------------------------------------------------- sampling

@@ -58,12 +58,15 @@ def test_path_never_leaves_joint_limits_and_has_no_nan(arm: BaxterLeftArm, prepa
         assert np.all(path.q >= arm.lower - 1e-12) and np.all(path.q <= arm.upper + 1e-12)
 
 
+NO_REROUTE = MotionOptions(reroute_attempts=0)
+
+
 def test_goal_beyond_the_wrist_roll_limit_is_a_joint_limit_failure(arm: BaxterLeftArm) -> None:
     q = START_CONFIGURATION.copy()
     q[6] = 2.9  # w2 0.16 rad below its limit, then ask for a 100° roll about the tool axis
     goal = arm.fk(q) @ exp6(np.r_[0, 0, 0, 0, 0, np.radians(100)])
-    path = plan_through_poses(arm, q, goal[None])
-    assert path.status is StopReason.JOINT_LIMIT
+    path = plan_through_poses(arm, q, goal[None], NO_REROUTE)
+    assert path.status is StopReason.JOINT_LIMIT and not path.rerouted
     assert not path.converged and path.goals_reached == 0
     assert "limit" in path.message
     with pytest.raises(JointLimitError, match="limit") as caught:
@@ -76,6 +79,7 @@ def test_out_of_reach_goal_stops_without_progress(arm: BaxterLeftArm) -> None:
     goal[:3, 3] += (1.0, 0.0, 0.0)  # a metre further than the arm can stretch
     path = plan_through_poses(arm, START_CONFIGURATION, goal[None])
     assert path.status in (StopReason.NO_PROGRESS, StopReason.JOINT_LIMIT)
+    assert not path.rerouted and "no other arm configuration helped" in path.message
     assert np.all(np.isfinite(path.q))
     with pytest.raises(UnreachableError):
         path.raise_for_status()
@@ -105,10 +109,10 @@ def test_replays_relative_to_moved_passive_reach_the_goal(
 
     Instances where some transferred guiding pose is out of the arm's reach altogether (no
     IK solution from 40 random starts) cannot be planned by any planner and are counted
-    apart. The issue's target is 95 % of the others; measured 38/40 on this grid and
-    104/109 (95.4 %) on an 8 × 10 grid, the misses all demonstration #1 with the passive
-    in front and to the right, where the pour needs more wrist roll (w2) than Baxter has.
-    The test holds the line at 90 % so that a regression shows.
+    apart. The issue's target is 95 % of the others. Without re-routing this grid gives
+    38/40 (the misses: demonstration #1 with the passive in front and to the right, where
+    the wrist runs out of range during the pour); with it, 40/40, and 115/115 on the 8 × 10
+    grid of ``bench/replay_grid.py``.
     """
     rng = np.random.default_rng(0)
     reached = feasible = 0
@@ -127,7 +131,61 @@ def test_replays_relative_to_moved_passive_reach_the_goal(
                 elif all(solve_ik_multistart(arm, T, rng) is not None for T in goals):
                     feasible += 1
     assert feasible >= 30  # most of the grid is inside the arm's reach
-    assert reached / feasible >= 0.90, f"{reached}/{feasible} feasible replays reached the goal"
+    assert reached / feasible >= 0.95, f"{reached}/{feasible} feasible replays reached the goal"
+
+
+def _container_tilt_deg(T_world_gripper: np.ndarray) -> np.ndarray:
+    """Tilt from vertical of the side-grasped container's axis (tool −x, REFERENCE §3)."""
+    return np.degrees(np.arccos(np.clip(-T_world_gripper[:, 2, 0], -1.0, 1.0)))
+
+
+def test_blocked_pour_is_rerouted_through_another_arm_configuration(
+    arm: BaxterLeftArm,
+    prepared1,  # type: ignore[no-untyped-def]
+) -> None:
+    """Demonstration #1 replayed with the bowl in front and to the right: the screw from the
+    start ends with w1 and w2 at their limits, so the pour cannot be followed. Re-routed,
+    the arm reaches the first guiding pose in another configuration, the container stays as
+    upright as at the start and at the first guiding pose, and the screws are then followed.
+    """
+    instance = TaskInstance.on_table(
+        prepared1.demo.task.primary, prepared1.demo.task.passive, 0.759, -0.124, 0.0
+    )
+    goals = transfer_guiding_poses(prepared1, instance, Method.BASELINE).T_world_gripper
+    direct = plan_through_poses(arm, prepared1.q_start, goals, NO_REROUTE)
+    assert direct.status is StopReason.JOINT_LIMIT and direct.goals_reached < len(goals)
+
+    path = plan_through_poses(arm, prepared1.q_start, goals)
+    assert path.converged and path.rerouted and "re-routing" in path.message
+    assert len(path.goal_rows) == len(goals) and np.all(path.segment[: path.goal_rows[0]] == 0)
+    assert np.all(path.q >= arm.lower) and np.all(path.q <= arm.upper)
+    assert np.max(np.abs(np.diff(path.q, axis=0))) < 0.1  # a continuous path, no jumps
+    np.testing.assert_allclose(path.q[0], prepared1.q_start)
+    # The approach rows: the container's tilt never exceeds its tilt at either end by > 5°.
+    approach = path.T_world_gripper[: path.goal_rows[0] + 1]
+    tilt = _container_tilt_deg(approach)
+    assert tilt.max() <= max(tilt[0], tilt[-1]) + 5.0
+    # From the first guiding pose on, the tool is on the screws again.
+    for k in range(1, len(goals)):
+        a, b = path.goal_rows[k - 1], path.goal_rows[k]
+        xi = log6(invert(path.T_world_gripper[a]) @ goals[k])
+        curve = screw_curve(path.T_world_gripper[a], xi, np.linspace(0.0, 1.0, 2001))[:, :3, 3]
+        for T in path.T_world_gripper[a : b + 1]:
+            assert np.min(np.linalg.norm(curve - T[:3, 3], axis=1)) <= TRACK_ATOL_M
+    # Deterministic: the same request gives the same path.
+    again = plan_through_poses(arm, prepared1.q_start, goals)
+    np.testing.assert_array_equal(again.q, path.q)
+
+
+def test_rerouting_is_not_tried_when_the_direct_plan_converges(
+    arm: BaxterLeftArm,
+    prepared1,  # type: ignore[no-untyped-def]
+) -> None:
+    goals = _demo_goals(prepared1)
+    path = plan_through_poses(arm, prepared1.q_start, goals)
+    direct = plan_through_poses(arm, prepared1.q_start, goals, NO_REROUTE)
+    assert path.converged and not path.rerouted
+    np.testing.assert_array_equal(path.q, direct.q)
 
 
 def test_track_pose_sequence_follows_a_dense_path(arm: BaxterLeftArm) -> None:
@@ -144,6 +202,8 @@ def test_bad_inputs_are_rejected(arm: BaxterLeftArm) -> None:
         plan_through_poses(arm, START_CONFIGURATION + 10.0, np.eye(4)[None])
     with pytest.raises(InvalidInputError):
         MotionOptions(step_m=0.0)
+    with pytest.raises(InvalidInputError, match="reroute_attempts"):
+        MotionOptions(reroute_attempts=-1)
 
 
 def test_multistart_ik_finds_reachable_poses_and_refuses_far_ones(arm: BaxterLeftArm) -> None:
