@@ -121,7 +121,7 @@ def _report_table(plans: Sequence[Plan]) -> str:
         rows.append(
             (
                 plan.method.value,
-                r.status,
+                f"{r.status} (re-routed)" if r.rerouted else r.status,
                 "yes" if r.collision_free else f"no ({len(r.colliding_steps)} steps)",
                 "yes" if r.table_collision_free else "no",
                 "yes" if r.pours_in else "no",
@@ -139,6 +139,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     from planner.checks import CheckOptions
     from planner.demonstration import read_demonstration
     from planner.export import plan_to_csv, plan_to_dict
+    from planner.motion import MotionOptions
     from planner.presets import parse_container
     from planner.transfer import TaskInstance, TransferOptions, plan_transfer, prepare_demonstration
 
@@ -153,7 +154,10 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         _finite("y", args.y),
         _finite("yaw", args.yaw),
     )
-    options = TransferOptions(checks=CheckOptions(tilt_threshold_deg=args.tilt_threshold))
+    options = TransferOptions(
+        motion=MotionOptions(reroute_attempts=0) if args.no_reroute else MotionOptions(),
+        checks=CheckOptions(tilt_threshold_deg=args.tilt_threshold),
+    )
     prepared = prepare_demonstration(demo, options)
     plans = [plan_transfer(prepared, instance, m, options) for m in methods]
     print(_report_table(plans))
@@ -208,6 +212,12 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--yaw", type=float, default=0.0, help="passive yaw [rad]")
     plan.add_argument("--method", default="cframe", help="cframe | baseline | both")
     plan.add_argument("--tilt-threshold", type=float, default=40.0, help="pouring tilt [deg]")
+    plan.add_argument(
+        "--no-reroute",
+        action="store_true",
+        help="fail instead of re-routing the approach to the first guiding pose through "
+        "another arm configuration when the screws cannot be followed",
+    )
     plan.add_argument("--out", help="write the plan as JSON here")
     plan.add_argument("--csv", help="write a Baxter playback CSV here")
     plan.set_defaults(func=_cmd_plan)

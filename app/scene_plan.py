@@ -163,7 +163,14 @@ def verdict_markdown(views: Sequence[PlanView]) -> str:
     row("Planning time", [f"{r['planning_time_s']:.2f} s" for r in reports])
     row(
         "Goal reached",
-        [_yes_no(r["reached_goal"], "yes", f"no: {r['message']}") for r in reports],
+        [
+            _yes_no(
+                r["reached_goal"],
+                "yes, approach re-routed" if r.get("rerouted") else "yes",
+                f"no: {r['message']}",
+            )
+            for r in reports
+        ],
     )
     row("Table clear", [_yes_no(r["table_collision_free"], "yes", "no") for r in reports])
     row("Steps · duration", [f"{v.steps} · {v.time_s[-1]:.1f} s" for v in views])

@@ -111,17 +111,27 @@ def main() -> None:
     ]
     print()
     for method in Method:
-        times, reached = [], 0
+        times: dict[str, list[float]] = {"direct": [], "rerouted": [], "failed": []}
         for inst in instances:
             start = time.perf_counter()
-            plan = plan_transfer(prepared, inst, method)
-            times.append(time.perf_counter() - start)
-            reached += plan.report.reached_goal
+            report = plan_transfer(prepared, inst, method).report
+            outcome = (
+                ("rerouted" if report.rerouted else "direct") if report.reached_goal else "failed"
+            )
+            times[outcome].append(time.perf_counter() - start)
+        reached = len(times["direct"]) + len(times["rerouted"])
         _line(
             f"full transfer plan + checks, {method.value}",
-            times,
-            f"{reached}/{len(instances)} reached the goal",
+            times["direct"] + times["rerouted"] + times["failed"],
+            f"{reached}/{len(instances)} reached the goal, {len(times['rerouted'])} re-routed",
         )
+        for outcome, label in (
+            ("direct", "reached directly"),
+            ("rerouted", "reached after re-routing"),
+            ("failed", "missed (re-routing tried)"),
+        ):
+            if times[outcome]:
+                _line(f"  {label}", times[outcome], f"{len(times[outcome])} plans")
 
 
 if __name__ == "__main__":

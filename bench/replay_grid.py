@@ -1,16 +1,18 @@
 """Robustness of baseline replays relative to a passive moved over the workspace.
 
-For each shipped demonstration and each passive pose of an 8 × 10 grid over the workspace,
-plan the baseline transfer from the demonstration's start, once with the planner as shipped
-and once with re-routing off (``MotionOptions(reroute_attempts=0)``); a miss is classed as
-out of reach when some transferred guiding pose has no IK solution from 40 random starts.
-Prints the share of feasible replays that reach the goal and the planning times.
-Run: ``.venv/bin/python bench/replay_grid.py``.
+For each shipped demonstration and each passive pose of an 8 × 10 grid over the workspace
+(yaw 0), then of 100 poses drawn uniformly over it with a yaw uniform in [−45°, 45°] (the
+study's range), plan the baseline transfer from the demonstration's start with the planner
+as shipped and, where that re-routed, with re-routing off (``MotionOptions(reroute_attempts=0)``).
+A miss is classed as out of reach when some transferred guiding pose has no IK solution
+from 40 random starts. Prints the share of feasible replays that reach the goal and the
+planning times. Run: ``.venv/bin/python bench/replay_grid.py``.
 """
 
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -30,48 +32,79 @@ def _ms(times: list[float]) -> str:
     return f"median {1000 * np.median(times):.1f} ms, max {1000 * max(times):.1f} ms"
 
 
+def _where(x: float, y: float, yaw: float) -> str:
+    return f"({x:.3f}, {y:.3f}, {np.degrees(yaw):+.0f}°)"
+
+
 def _approach_ratio(path: JointPath) -> float:
     """Tool path length of the approach to the first guiding pose over the straight line."""
     P = path.T_world_gripper[: path.goal_rows[0] + 1, :3, 3]
     return float(np.sum(np.linalg.norm(np.diff(P, axis=0), axis=1)) / np.linalg.norm(P[-1] - P[0]))
 
 
+def _grid(seed: int = 0) -> list[tuple[float, float, float]]:
+    return [
+        (float(x), float(y), 0.0)
+        for x in np.linspace(*PASSIVE_WORKSPACE_X_M, 8)
+        for y in np.linspace(*PASSIVE_WORKSPACE_Y_M, 10)
+    ]
+
+
+def _uniform(seed: int, count: int = 100) -> list[tuple[float, float, float]]:
+    rng = np.random.default_rng(seed)
+    return [
+        (
+            float(rng.uniform(*PASSIVE_WORKSPACE_X_M)),
+            float(rng.uniform(*PASSIVE_WORKSPACE_Y_M)),
+            float(rng.uniform(-np.pi / 4, np.pi / 4)),
+        )
+        for _ in range(count)
+    ]
+
+
 def main() -> None:
+    print("8 × 10 grid, yaw 0:")
+    run(_grid)
+    print("\n100 uniform placements per demonstration, yaw in [−45°, 45°]:")
+    run(_uniform)
+
+
+def run(placements_of: Callable[[int], list[tuple[float, float, float]]]) -> None:
     arm = load_left_arm()
     rng = np.random.default_rng(0)
     totals = {"reached": 0, "direct": 0, "feasible": 0}
     times: dict[str, list[float]] = {"direct": [], "rerouted": [], "failed": []}
     ratios: list[float] = []
-    for name in ("demo1_soup_can_bowl", "demo2_cracker_box_plate"):
+    for seed, name in enumerate(("demo1_soup_can_bowl", "demo2_cracker_box_plate")):
         prepared = prepare_demonstration(read_demonstration(DEMOS / name))
+        placements = placements_of(seed)
         reached = direct_reached = feasible = count = 0
         misses = []
-        for x in np.linspace(*PASSIVE_WORKSPACE_X_M, 8):
-            for y in np.linspace(*PASSIVE_WORKSPACE_Y_M, 10):
-                instance = TaskInstance.on_table(
-                    prepared.demo.task.primary, prepared.demo.task.passive, x, y, 0.0
-                )
-                goals = transfer_guiding_poses(prepared, instance, Method.BASELINE).T_world_gripper
-                started = time.perf_counter()
-                path = plan_through_poses(arm, prepared.q_start, goals)
-                elapsed = time.perf_counter() - started
-                direct = path if not path.rerouted else None
-                if direct is None:
-                    direct = plan_through_poses(arm, prepared.q_start, goals, NO_REROUTE)
-                count += 1
-                direct_reached += direct.converged
-                if path.converged:
-                    reached += 1
-                    feasible += 1
-                    times["rerouted" if path.rerouted else "direct"].append(elapsed)
-                    if path.rerouted:
-                        ratios.append(_approach_ratio(path))
-                        misses.append(f"  re-routed at ({x:.3f}, {y:.3f}): {direct.message}")
-                    continue
-                times["failed"].append(elapsed)
-                if all(solve_ik_multistart(arm, T, rng) is not None for T in goals):
-                    feasible += 1
-                    misses.append(f"  miss at ({x:.3f}, {y:.3f}): {path.message}")
+        for x, y, yaw in placements:
+            instance = TaskInstance.on_table(
+                prepared.demo.task.primary, prepared.demo.task.passive, x, y, yaw
+            )
+            goals = transfer_guiding_poses(prepared, instance, Method.BASELINE).T_world_gripper
+            started = time.perf_counter()
+            path = plan_through_poses(arm, prepared.q_start, goals)
+            elapsed = time.perf_counter() - started
+            direct = path if not path.rerouted else None
+            if direct is None:
+                direct = plan_through_poses(arm, prepared.q_start, goals, NO_REROUTE)
+            count += 1
+            direct_reached += direct.converged
+            if path.converged:
+                reached += 1
+                feasible += 1
+                times["rerouted" if path.rerouted else "direct"].append(elapsed)
+                if path.rerouted:
+                    ratios.append(_approach_ratio(path))
+                    misses.append(f"  re-routed at {_where(x, y, yaw)}: {direct.message}")
+                continue
+            times["failed"].append(elapsed)
+            if all(solve_ik_multistart(arm, T, rng) is not None for T in goals):
+                feasible += 1
+                misses.append(f"  miss at {_where(x, y, yaw)}: {path.message}")
         print(
             f"{name}: reached {reached}/{count} poses; {feasible} feasible → "
             f"{reached / feasible:.1%} (without re-routing {direct_reached / feasible:.1%})"
@@ -87,7 +120,7 @@ def main() -> None:
     )
     print(f"plan time, direct success: {_ms(times['direct'])}")
     print(f"plan time, re-routed success: {_ms(times['rerouted'])}")
-    print(f"plan time, failure (re-routing tried): {_ms(times['failed'])}")
+    print(f"plan time, failure: {_ms(times['failed'])}")
     if ratios:
         print(
             f"re-routed approach: tool path {min(ratios):.1f}–{max(ratios):.1f} × the straight "

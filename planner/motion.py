@@ -7,7 +7,7 @@ pseudo-inverse of the LOCAL_WORLD_ALIGNED Jacobian towards it. The arm is redund
 (7 joints for a 6-D task): the null space pushes joints away from their limits, and a joint
 that would still cross a limit is saturated and dropped from the solve for that step.
 
-When the screws from the start cannot be followed (typically: the arm configuration the first
+When joint limits stop the screws from the start (typically: the arm configuration the first
 screw ends in has no room left in the wrist for the pour), the approach to the first goal is
 re-routed: other inverse-kinematics solutions of the first goal pose are sampled, the ones
 from which the remaining screws can be followed are kept, and the arm moves to the nearest of
@@ -55,7 +55,8 @@ _REROUTE_PULL_MAX_RAD = 0.03  # cap on that pull per iteration
 _REROUTE_SETTLE_ITERATIONS = 300  # after the reference has arrived
 _REROUTE_REACH_RAD = 0.01  # the destination counts as reached this close
 _REROUTE_MAX_TILT_RAD = math.radians(5.0)  # tilt allowed away from the held direction
-_IK_STEPS = 320  # resolved-rate steps of one IK attempt
+_IK_STEPS = 320  # resolved-rate steps of one IK attempt …
+_IK_STALL_STEPS = 10  # … given up after this many steps without the error shrinking by 2 %
 
 
 @dataclass(frozen=True)
@@ -310,7 +311,7 @@ class _Tracker:
         """Resolved-rate steps from ``q`` towards the fixed pose ``T_goal``; the last joints.
 
         Stops early at convergence or when the error has not shrunk for
-        ``stall_iterations`` steps (a start stuck against the limits).
+        :data:`_IK_STALL_STEPS` steps (a start stuck against the limits).
         """
         best, stall = math.inf, 0
         for _ in range(steps):
@@ -323,7 +324,7 @@ class _Tracker:
                 best, stall = err, 0
             else:
                 stall += 1
-                if stall >= self.opt.stall_iterations:
+                if stall >= _IK_STALL_STEPS:
                     break
             q, _ = self.step(q, J, e)
             self.iterations += 1
@@ -395,7 +396,10 @@ def plan_through_poses(
     tracker = _Tracker(arm, opt)
     q = np.clip(q, tracker.lo, tracker.hi)
     direct = _plan_screws(tracker, q, goals)
-    if direct.converged or opt.reroute_attempts == 0:
+    # Only a limit (or the iteration cap) is worth re-routing around: over 300 uniform
+    # placements of both shipped demonstrations, re-routing rescued 19 of 34 such misses and
+    # none of 86 where the tool could not follow with every joint free (out of reach).
+    if direct.converged or direct.status is StopReason.NO_PROGRESS or opt.reroute_attempts == 0:
         return direct
     rerouted = _reroute(tracker, q, goals)
     if rerouted is None:

@@ -78,8 +78,10 @@ def test_out_of_reach_goal_stops_without_progress(arm: BaxterLeftArm) -> None:
     goal = arm.fk(START_CONFIGURATION).copy()
     goal[:3, 3] += (1.0, 0.0, 0.0)  # a metre further than the arm can stretch
     path = plan_through_poses(arm, START_CONFIGURATION, goal[None])
-    assert path.status in (StopReason.NO_PROGRESS, StopReason.JOINT_LIMIT)
-    assert not path.rerouted and "no other arm configuration helped" in path.message
+    assert path.status is StopReason.NO_PROGRESS and not path.rerouted
+    # Out of reach with every joint free: re-routing is not even tried.
+    direct = plan_through_poses(arm, START_CONFIGURATION, goal[None], NO_REROUTE)
+    assert path.iterations == direct.iterations and path.message == direct.message
     assert np.all(np.isfinite(path.q))
     with pytest.raises(UnreachableError):
         path.raise_for_status()
