@@ -14,12 +14,14 @@ from app.schemas import (
     DemonstrationDetail,
     DemonstrationSummary,
     GuidingOut,
+    PlanOptions,
     PlanOut,
     PlanSummary,
     PoseOut,
     PresetRef,
 )
 from app.service import DemonstrationRecord, PlanRecord, check_passive_on_table
+from app.worker import PlanningOptions
 from planner.containers import Container
 from planner.export import pose_to_dict
 from planner.presets import get_preset
@@ -35,6 +37,7 @@ __all__ = [
     "instance_from_request",
     "plan_out",
     "plan_summary",
+    "planning_options",
 ]
 
 
@@ -62,6 +65,10 @@ def instance_from_request(req: CompareRequest) -> TaskInstance:
     check_passive_on_table(pose_from_xyz_yaw(pose.x, pose.y, TABLE_Z_M, pose.yaw))
     q_start = None if req.q_start is None else np.asarray(req.q_start, dtype=float)
     return TaskInstance.on_table(primary, passive, pose.x, pose.y, pose.yaw, q_start=q_start)
+
+
+def planning_options(options: PlanOptions) -> PlanningOptions:
+    return PlanningOptions(tilt_threshold_deg=options.tilt_threshold_deg, reroute=options.reroute)
 
 
 def _pose(T: np.ndarray) -> PoseOut:

@@ -150,6 +150,11 @@ class PlanOptions(_Request):
         lt=180.0,
         description="tilt of the primary from vertical at which it pours [deg]",
     )
+    reroute: bool = Field(
+        default=True,
+        description="when joint limits stop the screws, re-route the approach to the first "
+        "guiding pose through another arm configuration (report.rerouted says it happened)",
+    )
 
 
 class CompareRequest(_Request):

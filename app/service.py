@@ -54,6 +54,7 @@ from app.settings import Settings
 from app.storage import DemonstrationRow, PlanRow, Storage
 from app.worker import (
     PlanDocument,
+    PlanningOptions,
     WorkerError,
     compute_plans,
     documents_in_process,
@@ -61,7 +62,6 @@ from app.worker import (
     plan_documents,
     warm_process,
 )
-from planner.checks import CheckOptions
 from planner.containers import Container
 from planner.demonstration import (
     JOINT_ANGLES_FILE,
@@ -86,7 +86,7 @@ from planner.transfer import (
 
 __all__ = [
     "BUILTIN_DEMONSTRATIONS_DIR",
-    "DEFAULT_TILT_THRESHOLD_DEG",
+    "DEFAULT_OPTIONS",
     "MAX_NAME_LENGTH",
     "PASSIVE_WORKSPACE_X_M",
     "PASSIVE_WORKSPACE_Y_M",
@@ -110,7 +110,7 @@ BUILTIN_DEMONSTRATIONS_DIR = Path(__file__).resolve().parents[1] / "assets" / "d
 # Where the passive may stand (REFERENCE §3), in Baxter's base frame [m].
 # A passive base this far above or below the table surface is not standing on it [m].
 TABLE_Z_TOLERANCE_M = 0.01
-DEFAULT_TILT_THRESHOLD_DEG = CheckOptions().tilt_threshold_deg
+DEFAULT_OPTIONS = PlanningOptions()
 MAX_NAME_LENGTH = 200
 # Speed of the exported playback, as a fraction of the joint velocity limits.
 CSV_SPEED_FRACTION = 0.3
@@ -528,13 +528,11 @@ class PlanningService:
         return arm
 
     @staticmethod
-    def _check_request(instance: TaskInstance, tilt_threshold_deg: float) -> None:
-        if not isinstance(tilt_threshold_deg, int | float) or not (
-            math.isfinite(tilt_threshold_deg) and 0.0 < tilt_threshold_deg < 180.0
-        ):
+    def _check_request(instance: TaskInstance, options: PlanningOptions) -> None:
+        tilt = options.tilt_threshold_deg
+        if not isinstance(tilt, int | float) or not (math.isfinite(tilt) and 0.0 < tilt < 180.0):
             raise InvalidInputError(
-                "tilt threshold must be a number of degrees in (0, 180), "
-                f"got {tilt_threshold_deg!r}"
+                f"tilt threshold must be a number of degrees in (0, 180), got {tilt!r}"
             )
         check_passive_on_table(np.asarray(instance.T_world_passive))
 
@@ -543,19 +541,17 @@ class PlanningService:
         demo_id: int,
         instance: TaskInstance,
         methods: tuple[Method, ...],
-        tilt_threshold_deg: float,
+        options: PlanningOptions,
     ) -> list[Plan]:
         """Plan in the calling thread (with its own arm model)."""
-        self._check_request(instance, tilt_threshold_deg)
-        return compute_plans(
-            self.prepared(demo_id), instance, methods, tilt_threshold_deg, self._arm()
-        )
+        self._check_request(instance, options)
+        return compute_plans(self.prepared(demo_id), instance, methods, options, self._arm())
 
     def _store(
         self,
         demo_id: int,
         instance: TaskInstance,
-        tilt_threshold_deg: float,
+        options: PlanningOptions,
         documents: list[PlanDocument],
         request: Mapping[str, Any] | None,
         plans: list[Plan] | None = None,
@@ -564,7 +560,7 @@ class PlanningService:
         base = (
             dict(request)
             if request is not None
-            else _request_from_instance(demo_id, instance, tilt_threshold_deg)
+            else _request_from_instance(demo_id, instance, options)
         )
         rows: list[tuple[str, str, str, str]] = []
         requests: list[dict[str, Any]] = []
@@ -596,16 +592,16 @@ class PlanningService:
         demo_id: int,
         instance: TaskInstance,
         methods: tuple[Method, ...],
-        tilt_threshold_deg: float,
+        options: PlanningOptions,
     ) -> list[PlanDocument]:
-        return plan_documents(self._compute(demo_id, instance, methods, tilt_threshold_deg))
+        return plan_documents(self._compute(demo_id, instance, methods, options))
 
     def plan(
         self,
         demo_id: int,
         instance: TaskInstance,
         method: Method | str = Method.CFRAME,
-        tilt_threshold_deg: float = DEFAULT_TILT_THRESHOLD_DEG,
+        options: PlanningOptions = DEFAULT_OPTIONS,
         request: Mapping[str, Any] | None = None,
     ) -> PlanRecord:
         """Transfer, plan, check and store one plan (blocking, thread-safe).
@@ -614,7 +610,7 @@ class PlanningService:
             demo_id: Demonstration to transfer from.
             instance: The new task (containers, passive pose, optional start joints).
             method: ``"cframe"`` or ``"baseline"``.
-            tilt_threshold_deg: Tilt from vertical at which the primary pours [deg].
+            options: Tilt threshold of the pouring check, re-routing on or off.
             request: The API request to store with it; by default one is derived from
                 ``instance`` (containers as a, b, n, h).
 
@@ -626,15 +622,15 @@ class PlanningService:
             NotFound: Unknown demonstration.
             InvalidInputError: Unknown method, passive off the table, bad threshold or start.
         """
-        plans = self._compute(demo_id, instance, (_method(method),), tilt_threshold_deg)
+        plans = self._compute(demo_id, instance, (_method(method),), options)
         documents = plan_documents(plans)
-        return self._store(demo_id, instance, tilt_threshold_deg, documents, request, plans)[0]
+        return self._store(demo_id, instance, options, documents, request, plans)[0]
 
     def compare(
         self,
         demo_id: int,
         instance: TaskInstance,
-        tilt_threshold_deg: float = DEFAULT_TILT_THRESHOLD_DEG,
+        options: PlanningOptions = DEFAULT_OPTIONS,
         request: Mapping[str, Any] | None = None,
     ) -> dict[str, PlanRecord]:
         """Plan one instance with both methods; ``{"cframe": ..., "baseline": ...}``.
@@ -642,9 +638,9 @@ class PlanningService:
         Blocking and thread-safe like :meth:`plan`; both plans are stored together.
         """
         methods = (Method.CFRAME, Method.BASELINE)
-        plans = self._compute(demo_id, instance, methods, tilt_threshold_deg)
+        plans = self._compute(demo_id, instance, methods, options)
         documents = plan_documents(plans)
-        records = self._store(demo_id, instance, tilt_threshold_deg, documents, request, plans)
+        records = self._store(demo_id, instance, options, documents, request, plans)
         return {r.method: r for r in records}
 
     def _admit(self) -> None:
@@ -668,17 +664,13 @@ class PlanningService:
         demo_id: int,
         instance: TaskInstance,
         methods: tuple[Method, ...],
-        tilt_threshold_deg: float,
+        options: PlanningOptions,
     ) -> concurrent.futures.Future[list[PlanDocument]]:
         # The JSON documents are made by the worker: encoding a path is the costliest part of
         # a plan outside the planner, and in a process it does not take the server's GIL.
         if self.settings.executor == "process":
-            return self._executor.submit(
-                documents_in_process, demo_id, instance, methods, tilt_threshold_deg
-            )
-        return self._executor.submit(
-            self._compute_documents, demo_id, instance, methods, tilt_threshold_deg
-        )
+            return self._executor.submit(documents_in_process, demo_id, instance, methods, options)
+        return self._executor.submit(self._compute_documents, demo_id, instance, methods, options)
 
     def _replace_broken_pool(self, broken: concurrent.futures.Executor) -> None:
         log.error("a planning worker process died; starting a new pool")
@@ -693,7 +685,7 @@ class PlanningService:
         demo_id: int,
         instance: TaskInstance,
         methods: tuple[Method, ...],
-        tilt_threshold_deg: float,
+        options: PlanningOptions,
         request: Mapping[str, Any] | None,
     ) -> list[PlanRecord]:
         """Admit, plan in the pool within the time limit, then store (in a thread).
@@ -701,13 +693,13 @@ class PlanningService:
         The result is stored only when it arrived in time, so a timed-out request leaves
         nothing behind; its worker finishes in the background and frees its slot then.
         """
-        self._check_request(instance, tilt_threshold_deg)
+        self._check_request(instance, options)
         if self.storage.get_demonstration(demo_id, texts=False) is None:
             raise NotFound(f"demonstration {demo_id} not found")
         self._admit()
         executor = self._executor
         try:
-            future = self._submit(demo_id, instance, methods, tilt_threshold_deg)
+            future = self._submit(demo_id, instance, methods, options)
         except (RuntimeError, concurrent.futures.BrokenExecutor):  # shut down or broken
             self._release()
             if isinstance(executor, concurrent.futures.ProcessPoolExecutor):
@@ -737,16 +729,14 @@ class PlanningService:
             raise Overloaded(
                 "a planning worker stopped unexpectedly; retry", self.settings.retry_after_s
             ) from None
-        return await asyncio.to_thread(
-            self._store, demo_id, instance, tilt_threshold_deg, documents, request
-        )
+        return await asyncio.to_thread(self._store, demo_id, instance, options, documents, request)
 
     async def plan_async(
         self,
         demo_id: int,
         instance: TaskInstance,
         method: Method | str = Method.CFRAME,
-        tilt_threshold_deg: float = DEFAULT_TILT_THRESHOLD_DEG,
+        options: PlanningOptions = DEFAULT_OPTIONS,
         request: Mapping[str, Any] | None = None,
     ) -> PlanRecord:
         """:meth:`plan` in the bounded worker pool, for event-loop callers.
@@ -757,18 +747,18 @@ class PlanningService:
             NotFound, InvalidInputError: As :meth:`plan`.
         """
         methods = (_method(method),)
-        return (await self._run_pooled(demo_id, instance, methods, tilt_threshold_deg, request))[0]
+        return (await self._run_pooled(demo_id, instance, methods, options, request))[0]
 
     async def compare_async(
         self,
         demo_id: int,
         instance: TaskInstance,
-        tilt_threshold_deg: float = DEFAULT_TILT_THRESHOLD_DEG,
+        options: PlanningOptions = DEFAULT_OPTIONS,
         request: Mapping[str, Any] | None = None,
     ) -> dict[str, PlanRecord]:
         """:meth:`compare` in the bounded worker pool (one slot for both plans)."""
         methods = (Method.CFRAME, Method.BASELINE)
-        records = await self._run_pooled(demo_id, instance, methods, tilt_threshold_deg, request)
+        records = await self._run_pooled(demo_id, instance, methods, options, request)
         return {r.method: r for r in records}
 
     # ------------------------------------------------------------------ stored plans
@@ -858,7 +848,7 @@ def _container_doc(c: Container) -> dict[str, float]:
 
 
 def _request_from_instance(
-    demo_id: int, instance: TaskInstance, tilt_threshold_deg: float
+    demo_id: int, instance: TaskInstance, options: PlanningOptions
 ) -> dict[str, Any]:
     """An API-layout request describing a plan made without one (e.g. from the scene)."""
     T = np.asarray(instance.T_world_passive)
@@ -871,7 +861,7 @@ def _request_from_instance(
             "y": float(T[1, 3]),
             "yaw": float(math.atan2(T[1, 0], T[0, 0])),
         },
-        "options": {"tilt_threshold_deg": float(tilt_threshold_deg)},
+        "options": options.to_json(),
     }
     if instance.q_start is not None:
         req["q_start"] = [float(v) for v in instance.q_start]

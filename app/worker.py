@@ -21,12 +21,13 @@ import signal
 import sqlite3
 from dataclasses import dataclass
 from pathlib import Path
-from typing import ClassVar
+from typing import Any, ClassVar
 
 from planner.checks import CheckOptions
 from planner.demonstration import load_demonstration_texts
 from planner.errors import InvalidInputError, JointLimitError, PlannerError, UnreachableError
 from planner.export import plan_to_dict
+from planner.motion import MotionOptions
 from planner.robot import BaxterLeftArm
 from planner.transfer import (
     Method,
@@ -82,16 +83,39 @@ class WorkerError(Exception):
         return self._KINDS.get(self.kind, PlannerError)(self.message)
 
 
+@dataclass(frozen=True)
+class PlanningOptions:
+    """What a planning request may tune (the API's ``options``).
+
+    Attributes:
+        tilt_threshold_deg: Tilt from vertical at which the primary pours [deg].
+        reroute: Let the planner re-route the approach to the first guiding pose through
+            another arm configuration when joint limits stop the screws.
+    """
+
+    tilt_threshold_deg: float = CheckOptions().tilt_threshold_deg
+    reroute: bool = True
+
+    def transfer_options(self) -> TransferOptions:
+        return TransferOptions(
+            motion=MotionOptions() if self.reroute else MotionOptions(reroute_attempts=0),
+            checks=CheckOptions(tilt_threshold_deg=float(self.tilt_threshold_deg)),
+        )
+
+    def to_json(self) -> dict[str, Any]:
+        return {"tilt_threshold_deg": float(self.tilt_threshold_deg), "reroute": self.reroute}
+
+
 def compute_plans(
     prepared: PreparedDemonstration,
     instance: TaskInstance,
     methods: tuple[Method, ...],
-    tilt_threshold_deg: float,
+    options: PlanningOptions,
     arm: BaxterLeftArm,
 ) -> list[Plan]:
     """Plan ``instance`` with each method; ``arm`` must belong to the calling thread."""
-    options = TransferOptions(checks=CheckOptions(tilt_threshold_deg=float(tilt_threshold_deg)))
-    return [plan_transfer(prepared, instance, m, options, arm=arm) for m in methods]
+    transfer = options.transfer_options()
+    return [plan_transfer(prepared, instance, m, transfer, arm=arm) for m in methods]
 
 
 @dataclass(frozen=True)
@@ -160,13 +184,13 @@ def _load_prepared(demo_id: int) -> PreparedDemonstration:
 
 
 def documents_in_process(
-    demo_id: int, instance: TaskInstance, methods: tuple[Method, ...], tilt_threshold_deg: float
+    demo_id: int, instance: TaskInstance, methods: tuple[Method, ...], options: PlanningOptions
 ) -> list[PlanDocument]:
     """Worker-process entry point: :func:`compute_plans`, then :func:`plan_documents`."""
     try:
         prepared = _load_prepared(demo_id)
         assert _arm is not None
-        plans = compute_plans(prepared, instance, methods, tilt_threshold_deg, _arm)
+        plans = compute_plans(prepared, instance, methods, options, _arm)
         return plan_documents(plans)
     except MissingDemonstrationError:
         raise WorkerError("gone", f"demonstration {demo_id} not found") from None

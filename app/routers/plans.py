@@ -9,7 +9,7 @@ from fastapi import APIRouter, Depends, Query, Response
 from pydantic import BaseModel
 from starlette.concurrency import run_in_threadpool
 
-from app.convert import instance_from_request, plan_out, plan_summary
+from app.convert import instance_from_request, plan_out, plan_summary, planning_options
 from app.deps import ERRORS, MAX_ID, IdPath, ServiceDep, require_json
 from app.schemas import CompareRequest, ComparisonOut, DeletedOut, PlanOut, PlanRequest, PlanSummary
 
@@ -34,7 +34,7 @@ async def create_plan(body: PlanRequest, service: ServiceDep) -> Response:
         body.demonstration_id,
         instance,
         body.method,
-        body.options.tilt_threshold_deg,
+        planning_options(body.options),
         request=body.model_dump(mode="json", exclude_none=True),
     )
     return await _json_off_loop(lambda: plan_out(record, service.scene_url(record.id)))
@@ -53,7 +53,7 @@ async def compare_plans(body: CompareRequest, service: ServiceDep) -> Response:
     records = await service.compare_async(
         body.demonstration_id,
         instance,
-        body.options.tilt_threshold_deg,
+        planning_options(body.options),
         request=body.model_dump(mode="json", exclude_none=True),
     )
     return await _json_off_loop(

@@ -81,6 +81,23 @@ def test_kinematic_failure_is_a_normal_result(shared_client: TestClient) -> None
     assert shared_client.get(f"/api/plans/{plan['id']}").status_code == 200
 
 
+def test_rerouting_is_reported_and_can_be_turned_off(shared_client: TestClient) -> None:
+    # In front and to the right: the direct baseline replay runs the wrist into its limits.
+    where = {"passive_pose": {"x": 0.759, "y": -0.124, "yaw": 0.0}, "method": "baseline"}
+    rerouted = _create(shared_client, **where)
+    assert rerouted["report"]["reached_goal"] is True
+    assert rerouted["report"]["rerouted"] is True and "re-routing" in rerouted["report"]["message"]
+    assert rerouted["request"]["options"]["reroute"] is True
+
+    direct = _create(shared_client, **where, options={"tilt_threshold_deg": 40.0, "reroute": False})
+    assert direct["report"]["reached_goal"] is False
+    assert direct["report"]["rerouted"] is False and direct["report"]["status"] == "joint_limit"
+    assert direct["request"]["options"] == {"tilt_threshold_deg": 40.0, "reroute": False}
+
+    usual = _create(shared_client)
+    assert usual["report"]["reached_goal"] is True and usual["report"]["rerouted"] is False
+
+
 def test_explicit_start_configuration(shared_client: TestClient) -> None:
     q0 = read_demonstration(DEMO1).recording.q_left[0]
     plan = _create(shared_client, q_start=[float(v) for v in q0])
