@@ -385,7 +385,7 @@ class SceneSession:
                     self._set_status(f"⚠ {exc}")
                 return
             with self._lock:
-                if self._closed.is_set():
+                if self._gone():  # the tab closed while planning: draw nothing
                     return
                 if generation != self._generation:
                     self._set_status("The task was edited while planning: press **Plan** again.")
@@ -643,9 +643,13 @@ class SceneSession:
 
     # ------------------------------------------------------------------ callbacks
 
+    def _gone(self) -> bool:
+        """The tab is closed, or disconnected and about to be closed."""
+        return self._closed.is_set() or not self._connected()
+
     def _guarded(self, fn: Callable[[], None]) -> None:
         """Run a user action; planner and service errors become the status line."""
-        if self._closed.is_set():
+        if self._gone():
             return
         try:
             fn()
@@ -1051,7 +1055,7 @@ class SceneSession:
     def _replay_tick(self, dt_s: float) -> bool:
         """Advance the replay clock by ``dt_s`` [s] × speed; False when the replay is over."""
         view = self._state.driving_plan
-        if self._closed.is_set() or not self._connected():
+        if self._gone():
             return False
         if not self._state.playing or view is None:
             return False

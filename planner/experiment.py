@@ -605,12 +605,23 @@ def config_to_dict(config: ExperimentConfig) -> dict[str, Any]:
 
 
 def _demonstration_digest(folder: Path) -> str:
-    """SHA-256 over the demonstration's files, so the hash follows content, not location."""
+    """SHA-256 over the demonstration's content, so the hash follows content, not location.
+
+    The recordings count byte for byte; ``task.json`` counts by its parsed content without
+    its free-text ``description``.
+    """
     digest = hashlib.sha256()
     for name in ("joint_angles.csv", "object_poses.csv", "task.json"):
         path = folder / name
         digest.update(name.encode())
-        digest.update(path.read_bytes() if path.exists() else b"<missing>")
+        data = path.read_bytes() if path.exists() else b"<missing>"
+        if name == "task.json" and path.exists():
+            with contextlib.suppress(ValueError):
+                task = json.loads(data)
+                if isinstance(task, dict):
+                    task.pop("description", None)
+                data = json.dumps(task, sort_keys=True, separators=(",", ":")).encode()
+        digest.update(data)
     return digest.hexdigest()
 
 
@@ -618,9 +629,6 @@ def _hashed_view(config: ExperimentConfig) -> dict[str, Any]:
     """What decides the results: the config minus free text, the demo by its content."""
     data = config_to_dict(config)
     del data["description"], data["name"], data["demonstration"]
-    if not data["reroute_first_approach"]:
-        # Results files written before the key existed were all made without re-routing.
-        del data["reroute_first_approach"]
     data["demonstration_sha256"] = _demonstration_digest(config.demonstration_dir)
     return data
 

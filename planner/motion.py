@@ -354,7 +354,10 @@ class _Tracker:
             s = min(1.0, i / ramp)
             q_ref = q_from + s * (q_goal - q_from)
             up = (1.0 - s) * up0 + s * up1
-            up /= np.linalg.norm(up)
+            norm = float(np.linalg.norm(up))
+            if norm < 1e-3:  # start and goal hold opposite directions up: nothing to keep
+                return False
+            up /= norm
             placement, J = arm.fk_and_jacobian(q)
             up_world = placement.rotation @ up
             if up_world[2] < cos_max:
@@ -397,8 +400,8 @@ def plan_through_poses(
     q = np.clip(q, tracker.lo, tracker.hi)
     direct = _plan_screws(tracker, q, goals)
     # Only a limit (or the iteration cap) is worth re-routing around: over 300 uniform
-    # placements of both shipped demonstrations, re-routing rescued 19 of 34 such misses and
-    # none of 86 where the tool could not follow with every joint free (out of reach).
+    # placements of both shipped demonstrations, re-routing rescued 17 of 31 misses at joint
+    # limits and none of 86 where the tool could not follow with every joint free.
     if direct.converged or direct.status is StopReason.NO_PROGRESS or opt.reroute_attempts == 0:
         return direct
     rerouted = _reroute(tracker, q, goals)

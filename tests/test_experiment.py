@@ -99,6 +99,18 @@ def tiny(tmp_path_factory: pytest.TempPathFactory) -> tuple[ExperimentConfig, Pa
 # ---------------------------------------------------------------------------------- config
 
 
+@pytest.mark.parametrize(
+    ("config_name", "study"),
+    [("paper", "paper"), ("paper_demo2", "demo2"), ("paper_reroute", "paper_reroute")],
+)
+def test_shipped_results_belong_to_their_config(config_name: str, study: str) -> None:
+    """The shipped study results were made with the shipped config and demonstration (a
+    change to either would make the report describe results it did not produce)."""
+    config = load_config(REPO / "assets" / "experiments" / f"{config_name}.json")
+    meta = json.loads((REPO / "assets" / "studies" / study / "results.meta.json").read_text())
+    assert meta["config_hash"] == config_hash(config)
+
+
 def test_paper_config_follows_the_protocol() -> None:
     config = load_config(PAPER_CONFIG)
     assert len(config.groups) == 16
@@ -168,11 +180,27 @@ def test_hash_follows_what_decides_results() -> None:
     base = config_from_dict(tiny_config_dict())
     assert config_hash(base) == config_hash(config_from_dict(tiny_config_dict(name="other")))
     assert config_hash(base) != config_hash(config_from_dict(tiny_config_dict(seed=1)))
-    # Re-routing off is how every results file without the key was made: same hash.
+    # Re-routing is off unless asked for, and decides the results.
     off = config_from_dict(tiny_config_dict(reroute_first_approach=False))
     on = config_from_dict(tiny_config_dict(reroute_first_approach=True))
     assert not base.reroute_first_approach and on.reroute_first_approach
     assert config_hash(off) == config_hash(base) != config_hash(on)
+
+
+def test_hash_ignores_the_demonstration_description(tmp_path: Path) -> None:
+    demo = tmp_path / "demo"
+    demo.mkdir()
+    for f in (REPO / "assets" / "demonstrations" / "demo1_soup_can_bowl").iterdir():
+        (demo / f.name).write_bytes(f.read_bytes())
+    config = load_config(write_config(tmp_path, tiny_config_dict(demonstration="demo")))
+    before = config_hash(config)
+    task = json.loads((demo / "task.json").read_text(encoding="utf-8"))
+    task["description"] = "renamed"
+    (demo / "task.json").write_text(json.dumps(task, indent=4), encoding="utf-8")
+    assert config_hash(config) == before  # free text and layout do not count
+    task["primary"]["h"] = task["primary"]["h"] + 0.01
+    (demo / "task.json").write_text(json.dumps(task), encoding="utf-8")
+    assert config_hash(config) != before  # geometry does
 
 
 # -------------------------------------------------------------------------------- sampling
