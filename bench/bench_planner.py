@@ -128,7 +128,7 @@ def main() -> None:
         for outcome, label in (
             ("direct", "reached directly"),
             ("rerouted", "reached after re-routing"),
-            ("failed", "missed (re-routing tried)"),
+            ("failed", "missed"),
         ):
             if times[outcome]:
                 _line(f"  {label}", times[outcome], f"{len(times[outcome])} plans")
