@@ -153,6 +153,14 @@ class JointPath:
         raise error(self.message, self)
 
 
+def _capped(v: np.ndarray, largest: float) -> np.ndarray:
+    """``v`` scaled down (in place) so that no component exceeds ``largest`` in size."""
+    peak = float(np.max(np.abs(v)))
+    if peak > largest:
+        v *= largest / peak
+    return v
+
+
 def _pose_error(T_ref: np.ndarray, placement: pin.SE3) -> np.ndarray:
     """World-aligned error (position, rotation vector) from the tool to the reference."""
     e = np.empty(6)
@@ -187,10 +195,7 @@ class _Tracker:
             / self.half
         )
         # Bound the null-space motion: it must steer the redundancy, never swamp the task.
-        peak = float(np.max(np.abs(grad)))
-        if peak > opt.nullspace_max_rad:
-            grad *= opt.nullspace_max_rad / peak
-        return grad
+        return _capped(grad, opt.nullspace_max_rad)
 
     def step(
         self, q: np.ndarray, J: np.ndarray, e: np.ndarray, grad: np.ndarray | None = None
@@ -350,6 +355,7 @@ class _Tracker:
         span = float(np.max(np.abs(q_goal - q_from)))
         ramp = max(1, math.ceil(span / _REROUTE_STEP_RAD))
         cos_max = math.cos(_REROUTE_MAX_TILT_RAD)
+        placement, J = arm.fk_and_jacobian(q)
         for i in range(ramp + _REROUTE_SETTLE_ITERATIONS):
             s = min(1.0, i / ramp)
             q_ref = q_from + s * (q_goal - q_from)
@@ -358,19 +364,16 @@ class _Tracker:
             if norm < 1e-3:  # start and goal hold opposite directions up: nothing to keep
                 return False
             up /= norm
-            placement, J = arm.fk_and_jacobian(q)
             up_world = placement.rotation @ up
             if up_world[2] < cos_max:
                 return False
             e = np.cross(up_world, (0.0, 0.0, 1.0))[:2]
-            pull = _REROUTE_PULL_GAIN * (q - q_ref)
-            peak = float(np.max(np.abs(pull)))
-            if peak > _REROUTE_PULL_MAX_RAD:
-                pull *= _REROUTE_PULL_MAX_RAD / peak
+            pull = _capped(_REROUTE_PULL_GAIN * (q - q_ref), _REROUTE_PULL_MAX_RAD)
             q, _ = self.step(q, J[3:5], e, pull)
             self.iterations += 1
+            placement, J = arm.fk_and_jacobian(q)
             out_q.append(q)
-            out_T.append(arm.fk(q).copy())
+            out_T.append(placement.homogeneous)
             if s >= 1.0 and float(np.max(np.abs(q - q_goal))) < _REROUTE_REACH_RAD:
                 return True
         return False
