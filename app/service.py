@@ -622,9 +622,7 @@ class PlanningService:
             NotFound: Unknown demonstration.
             InvalidInputError: Unknown method, passive off the table, bad threshold or start.
         """
-        plans = self._compute(demo_id, instance, (_method(method),), options)
-        documents = plan_documents(plans)
-        return self._store(demo_id, instance, options, documents, request, plans)[0]
+        return self._run_here(demo_id, instance, (_method(method),), options, request)[0]
 
     def compare(
         self,
@@ -638,10 +636,20 @@ class PlanningService:
         Blocking and thread-safe like :meth:`plan`; both plans are stored together.
         """
         methods = (Method.CFRAME, Method.BASELINE)
-        plans = self._compute(demo_id, instance, methods, options)
-        documents = plan_documents(plans)
-        records = self._store(demo_id, instance, options, documents, request, plans)
+        records = self._run_here(demo_id, instance, methods, options, request)
         return {r.method: r for r in records}
+
+    def _run_here(
+        self,
+        demo_id: int,
+        instance: TaskInstance,
+        methods: tuple[Method, ...],
+        options: PlanningOptions,
+        request: Mapping[str, Any] | None,
+    ) -> list[PlanRecord]:
+        """Plan in the calling thread, then store; the blocking twin of :meth:`_run_pooled`."""
+        plans = self._compute(demo_id, instance, methods, options)
+        return self._store(demo_id, instance, options, plan_documents(plans), request, plans)
 
     def _admit(self) -> None:
         with self._lock:
