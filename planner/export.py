@@ -8,6 +8,7 @@ and both grippers held at the demonstration's first recorded values.
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
@@ -92,22 +93,7 @@ def plan_to_dict(plan: Plan, include_path: bool = True) -> dict[str, Any]:
     inst = plan.instance
     doc: dict[str, Any] = {
         "method": plan.method.value,
-        "report": {
-            "status": r.status,
-            "reached_goal": r.reached_goal,
-            "message": r.message,
-            "collision_free": r.collision_free,
-            "colliding_steps": list(r.colliding_steps),
-            "table_collision_free": r.table_collision_free,
-            "pours_in": r.pours_in,
-            "pour_start_index": r.pour_start_index,
-            "max_tilt_outside_deg": r.max_tilt_outside_deg,
-            "tilt_threshold_deg": r.tilt_threshold_deg,
-            "planning_time_s": r.planning_time_s,
-            "iterations": r.iterations,
-            "path_steps": r.path_steps,
-            "rerouted": r.rerouted,
-        },
+        "report": {**dataclasses.asdict(r), "colliding_steps": list(r.colliding_steps)},
         "instance": {
             "primary": container_to_json(inst.primary),
             "passive": container_to_json(inst.passive),
