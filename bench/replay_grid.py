@@ -88,9 +88,11 @@ def run(placements_of: Callable[[int], list[tuple[float, float, float]]]) -> Non
             started = time.perf_counter()
             path = plan_through_poses(arm, prepared.q_start, goals)
             elapsed = time.perf_counter() - started
-            direct = path if not path.rerouted else None
-            if direct is None:
-                direct = plan_through_poses(arm, prepared.q_start, goals, NO_REROUTE)
+            direct = (
+                plan_through_poses(arm, prepared.q_start, goals, NO_REROUTE)
+                if path.rerouted
+                else path
+            )
             count += 1
             direct_reached += direct.converged
             if path.converged:

@@ -18,70 +18,18 @@ def test_demo_inspect_prints_a_summary(capsys: pytest.CaptureFixture[str]) -> No
         assert word in out
 
 
+PLAN = "plan demo1_soup_can_bowl"
+
+
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
         (["demo", "inspect", "/nonexistent/demo"], "does not exist"),
+        (f"{PLAN} --primary soup --passive bowl --x 0.9 --y 0.2".split(), "unknown preset 'soup'"),
+        (f"{PLAN} --primary 0.03,0.03,2 --passive bowl --x 0.9 --y 0.2".split(), "a,b,n,h"),
+        (f"{PLAN} --primary chips_can --passive bowl --x nan --y 0.2".split(), "finite"),
         (
-            [
-                "plan",
-                "demo1_soup_can_bowl",
-                "--primary",
-                "soup",
-                "--passive",
-                "bowl",
-                "--x",
-                "0.9",
-                "--y",
-                "0.2",
-            ],
-            "unknown preset 'soup'",
-        ),
-        (
-            [
-                "plan",
-                "demo1_soup_can_bowl",
-                "--primary",
-                "0.03,0.03,2",
-                "--passive",
-                "bowl",
-                "--x",
-                "0.9",
-                "--y",
-                "0.2",
-            ],
-            "a,b,n,h",
-        ),
-        (
-            [
-                "plan",
-                "demo1_soup_can_bowl",
-                "--primary",
-                "chips_can",
-                "--passive",
-                "bowl",
-                "--x",
-                "nan",
-                "--y",
-                "0.2",
-            ],
-            "finite",
-        ),
-        (
-            [
-                "plan",
-                "demo1_soup_can_bowl",
-                "--primary",
-                "chips_can",
-                "--passive",
-                "bowl",
-                "--x",
-                "0.9",
-                "--y",
-                "0.2",
-                "--method",
-                "magic",
-            ],
+            f"{PLAN} --primary chips_can --passive bowl --x 0.9 --y 0.2 --method magic".split(),
             "--method",
         ),
     ],

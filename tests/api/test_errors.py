@@ -198,20 +198,21 @@ def _bad_header() -> dict:
     return {"joint_angles": _joined(lines)}
 
 
-def _bad_cell() -> dict:
+def _with_cell(line: int, column: int, value: str) -> dict:
+    """``joint_angles.csv`` with one cell replaced."""
     lines = _lines("joint_angles.csv")
-    cells = lines[7].split(",")
-    cells[3] = "oops"
-    lines[7] = ",".join(cells)
+    cells = lines[line].split(",")
+    cells[column] = value
+    lines[line] = ",".join(cells)
     return {"joint_angles": _joined(lines)}
+
+
+def _bad_cell() -> dict:
+    return _with_cell(7, 3, "oops")
 
 
 def _nan_cell() -> dict:
-    lines = _lines("joint_angles.csv")
-    cells = lines[4].split(",")
-    cells[2] = "nan"
-    lines[4] = ",".join(cells)
-    return {"joint_angles": _joined(lines)}
+    return _with_cell(4, 2, "nan")
 
 
 def _short_row() -> dict:
