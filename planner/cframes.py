@@ -15,6 +15,7 @@ upright) and its x axis in the rim plane:
 from __future__ import annotations
 
 from dataclasses import dataclass
+from enum import StrEnum
 
 import numpy as np
 
@@ -22,9 +23,28 @@ from planner.containers import Container
 from planner.errors import InvalidInputError
 from planner.se3 import invert
 
-__all__ = ["DemoCFrames", "demo_cframes", "frame_from_x", "passive_cframe", "primary_cframe"]
+__all__ = [
+    "DemoCFrames",
+    "LipRule",
+    "demo_cframes",
+    "frame_from_x",
+    "passive_cframe",
+    "primary_cframe",
+]
 
 RIM_SAMPLES = 720
+
+
+class LipRule(StrEnum):
+    """How the new primary's C-frame (its pouring lip) is chosen.
+
+    ``paper``: the rim point the paper's rule gives from the passive's position.
+    ``demonstration``: among the paper's geometrically valid lips, the one placed relative to
+    the grasp like the demonstrated lip (least turn of the grasp about the container's axis).
+    """
+
+    DEMONSTRATION = "demonstration"
+    PAPER = "paper"
 
 
 def frame_from_x(origin: np.ndarray, x_dir: np.ndarray) -> np.ndarray:

@@ -16,7 +16,13 @@ from enum import StrEnum
 
 import numpy as np
 
-from planner.cframes import DemoCFrames, demo_cframes, passive_cframe, primary_cframe
+from planner.cframes import (
+    DemoCFrames,
+    LipRule,
+    demo_cframes,
+    passive_cframe,
+    primary_cframe,
+)
 from planner.checks import CheckOptions, PathChecks, check_path
 from planner.containers import Container
 from planner.demonstration import Demonstration
@@ -123,6 +129,10 @@ class TransferOptions:
     # demonstration actually poured from); with that the transfer onto the demonstration's
     # own instance is exactly the identity.
     reuse_demo_cframes: bool = True
+    # Which rim point of a new primary is its lip (see :class:`LipRule`).
+    lip_rule: LipRule = LipRule.DEMONSTRATION
+    # When the first candidate plan fails a check, try the other lips and lifts of the pour.
+    candidate_search: bool = True
 
 
 @dataclass(frozen=True)
@@ -267,6 +277,11 @@ class PlanReport:
         path_steps: Rows of the joint path.
         rerouted: The approach to the first guiding pose went through another arm
             configuration (see :mod:`planner.motion`), not along a screw.
+        lip_rule: Rule that chose the primary's lip (:class:`LipRule` value).
+        lip_angle_deg: Angle of the lip about the primary's axis in its base frame, from
+            its +x axis (fingers → centre) [deg].
+        lift_m: Vertical lift added to the transferred pour by the candidate search [m].
+        candidates_tried: Candidate plans computed to get this one (1 = the first).
     """
 
     status: str
@@ -283,6 +298,10 @@ class PlanReport:
     iterations: int
     path_steps: int
     rerouted: bool = False
+    lip_rule: str = LipRule.PAPER.value
+    lip_angle_deg: float = 0.0
+    lift_m: float = 0.0
+    candidates_tried: int = 1
 
     @property
     def success(self) -> bool:
