@@ -7,27 +7,35 @@ upright) and its x axis in the rim plane:
   demonstration (the pouring lip), x along the outward rim normal, fixed to the object;
 * demonstration passive ``Cs^d``: where that lowest point, dropped vertically, meets the
   plane of the passive's opening; x towards the initial position of ``Cr^d``;
-* new primary ``Cr^n``: the rim "corner" chosen by :meth:`Container.corner_point` from the
-  passive's position; x along the outward rim normal there;
+* new primary ``Cr^n``: one of the geometrically valid lips of the paper (corners for n ≠ 2,
+  the longer axis' vertices for ellipses, any rim point for circles), chosen by a
+  :class:`LipRule`: the paper's (the candidate towards the passive, :meth:`Container.corner_point`)
+  or the demonstration's (the candidate whose outward normal is turned least about the axis
+  from the demonstrated lip's, so the grasp keeps its relation to the lip); x along the outward
+  rim normal there;
 * new passive ``Cs^n``: the centre of the opening; x towards ``Cr^n``.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from enum import StrEnum
 
 import numpy as np
 
-from planner.containers import Container
+from planner.containers import SHAPE_RTOL, Container
 from planner.errors import InvalidInputError
 from planner.se3 import invert
 
 __all__ = [
     "DemoCFrames",
+    "LipCandidate",
     "LipRule",
     "demo_cframes",
     "frame_from_x",
+    "heading_rad",
+    "lip_candidates",
     "passive_cframe",
     "primary_cframe",
 ]
@@ -138,3 +146,109 @@ def passive_cframe(
     origin = np.array([xy[0], xy[1], passive.h])
     cr_local = invert(T_world_passive) @ np.r_[cr_world, 1.0]
     return frame_from_x(origin, cr_local[:3] - origin)
+
+
+@dataclass(frozen=True)
+class LipCandidate:
+    """A rim point that may serve as the new primary's lip.
+
+    Attributes:
+        T_primary_cframe: ``Cr^n`` in the primary's base frame (4, 4).
+        label: Where it is, for people ("demonstration side", "corner (+,−)", …).
+        turn_deg: Turn of the grasp about the container's axis that this lip asks for,
+            relative to the demonstrated lip (signed, in (−180, 180]) [deg].
+    """
+
+    T_primary_cframe: np.ndarray
+    label: str
+    turn_deg: float
+
+
+def heading_rad(T_primary_cframe: np.ndarray) -> float:
+    """Heading of a C-frame's x axis (the lip's outward normal) about the primary's axis,
+    from the base's +x (fingers → centre) [rad]."""
+    return float(np.arctan2(T_primary_cframe[1, 0], T_primary_cframe[0, 0]))
+
+
+def _wrap(angle: float) -> float:
+    return float((angle + np.pi) % (2.0 * np.pi) - np.pi)
+
+
+def _discrete_lips(primary: Container) -> list[tuple[str, np.ndarray, np.ndarray]]:
+    """The paper's finite lip set of a non-circular rim: (label, point (2,), normal (2,))."""
+    round_exponent = abs(primary.n - 2.0) <= SHAPE_RTOL * 2.0
+    equal_axes = abs(primary.a - primary.b) <= SHAPE_RTOL * max(primary.a, primary.b)
+    if primary.n > 2.0 and not round_exponent:
+        s = np.array([1.0, 3.0, 5.0, 7.0]) * (np.pi / 4.0)
+        labels = ["corner (+,+)", "corner (−,+)", "corner (−,−)", "corner (+,−)"]
+        points, normals = primary.rim_point(s), primary.rim_normal(s)
+        return [(lab, p, n) for lab, p, n in zip(labels, points, normals, strict=True)]
+    vertices = [
+        ("vertex +x", np.array([primary.a, 0.0]), np.array([1.0, 0.0])),
+        ("vertex +y", np.array([0.0, primary.b]), np.array([0.0, 1.0])),
+        ("vertex −x", np.array([-primary.a, 0.0]), np.array([-1.0, 0.0])),
+        ("vertex −y", np.array([0.0, -primary.b]), np.array([0.0, -1.0])),
+    ]
+    if equal_axes:
+        return vertices
+    return [vertices[i] for i in ((0, 2) if primary.a > primary.b else (1, 3))]
+
+
+def lip_candidates(
+    primary: Container,
+    demo_heading: float,
+    passive_in_primary_xy: np.ndarray,
+    rule: LipRule = LipRule.DEMONSTRATION,
+) -> list[LipCandidate]:
+    """Lips of a new primary in the order they should be tried.
+
+    Args:
+        primary: The new primary container.
+        demo_heading: Heading of the demonstrated lip's normal in the demonstration
+            primary's base frame (:func:`heading_rad`) [rad].
+        passive_in_primary_xy: The passive's base position in the new primary's base frame at
+            the start (2,) [m], for the paper's rule.
+        rule: Which lip comes first. ``paper``: the paper's rule, then the rest; the
+            ``demonstration`` rule orders by the grasp turn each lip asks for.
+
+    Returns:
+        The candidates, first the one the rule picks; for a circular rim: the demonstrated
+        heading, its mirror about the fingers' axis (the other side) and the paper's lip.
+    """
+    paper = primary.corner_point(np.asarray(passive_in_primary_xy, dtype=float))
+    raw: list[tuple[str, np.ndarray, np.ndarray]]
+    round_exponent = abs(primary.n - 2.0) <= SHAPE_RTOL * 2.0
+    equal_axes = abs(primary.a - primary.b) <= SHAPE_RTOL * max(primary.a, primary.b)
+    if round_exponent and equal_axes:
+        raw = []
+        for label, heading in (("demonstration side", demo_heading), ("other side", -demo_heading)):
+            u = np.array([np.cos(heading), np.sin(heading)])
+            raw.append((label, primary.a * u, u))
+    else:
+        raw = _discrete_lips(primary)
+    candidates = [
+        LipCandidate(
+            frame_from_x(np.array([p[0], p[1], primary.h]), np.r_[n, 0.0]),
+            label,
+            math.degrees(_wrap(math.atan2(n[1], n[0]) - demo_heading)),
+        )
+        for label, p, n in raw
+    ]
+    paper_lip = LipCandidate(
+        frame_from_x(np.array([paper.point[0], paper.point[1], primary.h]), np.r_[paper.normal, 0]),
+        "towards the passive (paper)",
+        math.degrees(_wrap(math.atan2(paper.normal[1], paper.normal[0]) - demo_heading)),
+    )
+    if rule is LipRule.PAPER:
+        ordered = [paper_lip, *sorted(candidates, key=lambda c: abs(c.turn_deg))]
+    elif round_exponent and equal_axes:
+        # Circle: the demonstrated heading, then the other side, then the paper's point.
+        ordered = [*candidates, paper_lip]
+    else:
+        # The paper's lip is one of the discrete candidates: order them by the turn.
+        ordered = sorted(candidates, key=lambda c: abs(c.turn_deg))
+    unique: list[LipCandidate] = []
+    for c in ordered:
+        if not any(np.allclose(c.T_primary_cframe, u.T_primary_cframe, atol=1e-9) for u in unique):
+            unique.append(c)
+    return unique

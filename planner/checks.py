@@ -14,7 +14,12 @@ from planner.containers import Container
 from planner.robot import TABLE_Z_M
 from planner.se3 import axis_tilt_rad, invert
 
-__all__ = ["CheckOptions", "PathChecks", "check_path"]
+__all__ = ["POUR_NEAR_MARGIN_M", "CheckOptions", "PathChecks", "check_path", "pour_rows"]
+
+
+# A tilted primary counts as pouring "near" the passive while its rim centre is within the
+# passive's half-width + the primary's width + this margin of the passive's axis [m].
+POUR_NEAR_MARGIN_M = 0.05
 
 
 @dataclass(frozen=True)
@@ -120,3 +125,28 @@ def _steps(hit: np.ndarray, step_of: np.ndarray, count: int) -> tuple[int, ...]:
     at_point = np.r_[True, step_of[1:] != step_of[:-1]]  # first sample of a segment is its point
     steps = np.where(at_point, step_of, np.minimum(step_of + 1, count - 1))[hit]
     return tuple(int(s) for s in np.unique(steps))
+
+
+def pour_rows(
+    T_world_primary: np.ndarray,
+    primary: Container,
+    passive: Container,
+    T_world_passive: np.ndarray,
+    tilt_threshold_deg: float,
+) -> np.ndarray:
+    """Steps of a path (M, 4, 4) at which the primary pours near the passive (M,) bool.
+
+    Pouring: the primary's axis is tilted past ``tilt_threshold_deg`` from vertical. Near:
+    the centre of its rim is within ``max(a, b)`` of the passive + ``2 max(a, b)`` of the
+    primary + :data:`POUR_NEAR_MARGIN_M` of the passive's axis, horizontally, and below
+    the passive's rim + the primary's height + that margin. This does not depend on which
+    rim point is the lip, so it can be computed before the C-frames are known.
+    """
+    T = np.asarray(T_world_primary, dtype=float)
+    tilted = np.degrees(axis_tilt_rad(T)) >= tilt_threshold_deg
+    rim_centre = T[:, :3, :3] @ np.array([0.0, 0.0, primary.h]) + T[:, :3, 3]
+    local = (rim_centre - T_world_passive[:3, 3]) @ T_world_passive[:3, :3]
+    reach = max(passive.a, passive.b) + 2.0 * max(primary.a, primary.b) + POUR_NEAR_MARGIN_M
+    near = np.hypot(local[:, 0], local[:, 1]) <= reach
+    low = local[:, 2] <= passive.h + primary.h + POUR_NEAR_MARGIN_M
+    return np.asarray(tilted & near & low)

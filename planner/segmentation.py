@@ -191,6 +191,7 @@ def guiding_poses(
     T_world_passive: np.ndarray,
     options: SegmentationOptions | None = None,
     opening_height_m: float = 0.0,
+    keep_rows: np.ndarray | None = None,
 ) -> GuidingPoses:
     """Guiding poses of a tool path, also expressed relative to the passive (Step 1).
 
@@ -199,13 +200,15 @@ def guiding_poses(
         T_world_passive: Passive container's base frame (4, 4).
         options: Segmenter thresholds and the optional region of interest.
         opening_height_m: Height of the passive's rim, the centre of the region of interest [m].
+        keep_rows: Recording rows the region of interest must cover (N,) bool, e.g. the
+            pour (:func:`planner.checks.pour_rows`); ``None`` covers no rows in particular.
     """
     opt = options or SegmentationOptions()
     rows = segment_screws(T_world_gripper, opt)
     n_segments = len(rows) - 1
     if opt.roi_factor is not None:
         rows = region_of_interest(
-            rows, T_world_gripper, T_world_passive, opt.roi_factor, opening_height_m
+            rows, T_world_gripper, T_world_passive, opt.roi_factor, opening_height_m, keep_rows
         )
     T_sel = np.asarray(T_world_gripper[rows], dtype=float)
     return GuidingPoses(
@@ -222,16 +225,32 @@ def region_of_interest(
     T_world_passive: np.ndarray,
     roi_factor: float,
     opening_height_m: float = 0.0,
+    keep_rows: np.ndarray | None = None,
 ) -> np.ndarray:
     """The guiding-pose rows from the first to the last one within ``roi_factor`` × the
-    tool's closest approach to the centre of the passive's opening (all rows if none is).
+    tool's closest approach to the centre of the passive's opening (all rows if none is),
+    widened so that the segments covering every row flagged in ``keep_rows`` (N,) stay.
 
     A pose that briefly strays outside between two inside ones is part of the interaction
-    and stays.
+    and stays. The lab's rule alone can cut a quick approach into the pour out, since the
+    radius comes from the closest approach of the tool, not from where the pour starts;
+    ``keep_rows`` (the pour) is what must never be dropped.
     """
     centre = T_world_passive[:3, :3] @ np.array([0.0, 0.0, opening_height_m])
     centre = centre + T_world_passive[:3, 3]
     d_path = np.linalg.norm(T_world_gripper[:, :3, 3] - centre, axis=1)
     radius = roi_factor * float(d_path.min())
     inside = np.flatnonzero(np.linalg.norm(T_world_gripper[rows, :3, 3] - centre, axis=1) <= radius)
-    return rows[inside[0] : inside[-1] + 1] if len(inside) else rows
+    bounds = [(int(inside[0]), int(inside[-1]))] if len(inside) else []
+    if keep_rows is not None:
+        flagged = np.flatnonzero(np.asarray(keep_rows, dtype=bool))
+        if len(flagged):
+            # The guiding pose at or before the first flagged row starts the segment into
+            # it; the one at or after the last flagged row ends the segment out of it.
+            lo = int(np.searchsorted(rows, flagged[0], side="right")) - 1
+            hi = int(np.searchsorted(rows, flagged[-1], side="left"))
+            bounds.append((max(lo, 0), min(hi, len(rows) - 1)))
+    if not bounds:
+        return rows
+    lo, hi = min(b[0] for b in bounds), max(b[1] for b in bounds)
+    return rows[lo : hi + 1]

@@ -61,6 +61,12 @@ class SyntheticSpec:
         lip_clearance_m: Range of the lip's height above the passive's rim at full tilt [m].
         lip_offset_m: Range of the lip's offset from the opening's centre towards the
             robot at full tilt [m].
+        pour_side: ``None``: roll the wrist so that the lip swings towards the passive (the
+            first two demonstrations). ``+1`` / ``−1``: the passive stands ahead of the
+            hand and the person rolls the wrist to the left / right, pouring from the side
+            of the container, a quarter turn from the fingers (as in real recordings,
+            REFERENCE §4), after a quick approach that starts tilting before the lip is over
+            the opening.
     """
 
     name: str
@@ -74,6 +80,11 @@ class SyntheticSpec:
     gripper_left: float = 31.5
     lip_clearance_m: tuple[float, float] = (0.04, 0.07)
     lip_offset_m: tuple[float, float] = (0.015, 0.045)
+    pour_side: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.pour_side not in (None, 1, -1):
+            raise PlannerError(f"pour_side must be None, 1 or -1, got {self.pour_side!r}")
 
 
 SHIPPED_SPECS: dict[str, SyntheticSpec] = {
@@ -95,6 +106,32 @@ SHIPPED_SPECS: dict[str, SyntheticSpec] = {
         lip_clearance_m=(0.05, 0.08),
         lip_offset_m=(0.02, 0.06),
     ),
+    "demo3_soup_can_bowl_side_left": SyntheticSpec(
+        name="demo3_soup_can_bowl_side_left",
+        primary=Container(0.0325, 0.0325, 2.0, 0.10),
+        passive=Container(0.08, 0.08, 2.0, 0.055),
+        passive_xy_yaw=(1.02, 0.08, 0.0),
+        seed=3,
+        description=(
+            "Synthetic demonstration #3: soup can into a bowl ahead of the hand, poured "
+            "sideways (wrist rolled left) after a quick approach"
+        ),
+        lip_clearance_m=(0.025, 0.06),
+        pour_side=1,
+    ),
+    "demo4_soup_can_bowl_side_right": SyntheticSpec(
+        name="demo4_soup_can_bowl_side_right",
+        primary=Container(0.0325, 0.0325, 2.0, 0.10),
+        passive=Container(0.08, 0.08, 2.0, 0.055),
+        passive_xy_yaw=(0.96, 0.3, 0.4),
+        seed=4,
+        description=(
+            "Synthetic demonstration #4: soup can into a bowl ahead of the hand, poured "
+            "sideways (wrist rolled right) after a quick approach"
+        ),
+        lip_clearance_m=(0.025, 0.06),
+        pour_side=-1,
+    ),
 }
 
 
@@ -115,6 +152,8 @@ def _keyframes(
     spec: SyntheticSpec, rng: np.random.Generator
 ) -> tuple[list[np.ndarray], list[float]]:
     """Tool keyframes and the duration of the motion into each (the first has a hold)."""
+    if spec.pour_side is not None:
+        return _sideways_keyframes(spec, rng, spec.pour_side)
     arm = load_left_arm()
     grasp_T = spec.grasp.T_gripper_base(spec.primary)
     T_start = arm.fk(np.asarray(spec.q_start)).copy()
@@ -205,6 +244,118 @@ def _keyframes(
         rng.uniform(1.0, 1.4),  # lift away upright
         rng.uniform(2.0, 3.0),  # return
         rng.uniform(0.5, 1.0),  # settle
+    ]
+    return frames, durations
+
+
+def _sideways_keyframes(
+    spec: SyntheticSpec, rng: np.random.Generator, side: int
+) -> tuple[list[np.ndarray], list[float]]:
+    """Keyframes of a quick sideways pour (REFERENCE §4, what real recordings do).
+
+    The hand carries the upright container quickly to the passive, yawing the wrist by
+    15–35° on the way; the wrist then rolls about the horizontal approach axis to ``side``
+    (+1 left, −1 right), so the lip is the rim point a quarter turn from the fingers. The lip
+    comes in from the side of the passive it started on, already tilted 25–35° while outside
+    the rim (below the default 40° pour threshold, so the recorded path pours in as real
+    recordings do), passes 2–6 cm above the rim and pours at 89–114° (a pause at 2–5° more
+    than 89–109°) before the container is
+    tilted back and brought home. Durations are short and uneven: 8–12 s in all.
+    """
+    arm = load_left_arm()
+    grasp_T = spec.grasp.T_gripper_base(spec.primary)
+    T_start = arm.fk(np.asarray(spec.q_start)).copy()
+    x, y, yaw = spec.passive_xy_yaw
+    T_world_passive = pose_from_xyz_yaw(x, y, TABLE_Z_M, yaw)
+    rim_centre = T_world_passive[:3, 3] + np.array([0.0, 0.0, spec.passive.h])
+    # People turn the wrist towards where they go: yaw about the vertical.
+    T_yaw = pose_from_xyz_yaw(0.0, 0.0, 0.0, rng.uniform(-0.6, -0.25))
+    R0 = T_yaw[:3, :3] @ (T_start @ grasp_T)[:3, :3]
+    u = T_yaw[:3, :3] @ T_start[:3, 2]
+    u[2] = 0.0
+    u /= np.linalg.norm(u)
+    # Rolling by +alpha about u lowers the rim point on the side u × z (the right, for u
+    # pointing away from the robot): roll the other way to pour from the left.
+    roll = -side
+    lip_dir_world = roll * np.cross(u, [0.0, 0.0, 1.0])
+    lip_dir_local = R0.T @ lip_dir_world
+    lip_dir_local[2] = 0.0
+    lip_dir_local /= np.linalg.norm(lip_dir_local)
+    radius = _rim_radius_along(spec.primary, lip_dir_local)
+    lip_local = np.r_[radius * lip_dir_local[:2], spec.primary.h]
+    ring = spec.primary.rim_polyline(64)
+    corners = np.r_[
+        np.c_[ring, np.zeros(len(ring))], np.c_[ring, np.full(len(ring), spec.primary.h)]
+    ]
+    rim_clearance = rng.uniform(0.02, 0.035)
+
+    def rotation(alpha: float) -> np.ndarray:
+        return exp6(np.r_[0.0, 0.0, 0.0, roll * alpha * u])[:3, :3] @ R0
+
+    def pose(alpha: float, lip_world: np.ndarray) -> np.ndarray:
+        T_world_primary = np.eye(4)
+        T_world_primary[:3, :3] = R = rotation(alpha)
+        T_world_primary[:3, 3] = lip_world - R @ lip_local
+        return T_world_primary @ invert(grasp_T)
+
+    def lip_height(alpha: float, clearance: float) -> float:
+        """Lip height above the passive's rim: ``clearance``, or more if another part of
+        the container would come closer than ``rim_clearance`` to the rim plane."""
+        lowest = float(np.min((corners - lip_local) @ rotation(alpha)[2]))
+        return max(clearance, rim_clearance - lowest)
+
+    up = np.array([0.0, 0.0, 1.0])
+    # The lip comes in from where it starts: the passive's side facing the start pose.
+    lip_start = (T_start @ grasp_T)[:3, :3] @ lip_local + (T_start @ grasp_T)[:3, 3]
+    w = lip_start - rim_centre
+    w[2] = 0.0
+    w /= np.linalg.norm(w)
+    r_rim = _rim_radius_along(spec.passive, w[:2])  # passive upright, yaw only matters for n≠2
+    tilt = math.radians(rng.uniform(89.0, 109.0))
+    t_outside = math.radians(rng.uniform(25.0, 35.0))
+    clear = rng.uniform(*spec.lip_clearance_m)
+    lip_begin = rim_centre + (r_rim + rng.uniform(0.003, 0.012)) * w
+    lip_begin[2] += lip_height(t_outside, clear + rng.uniform(0.03, 0.05))
+    lip_over = rim_centre + rng.uniform(0.5, 0.7) * r_rim * w
+    lip_over[2] += lip_height(0.45 * tilt, clear + 0.01)
+    lip_pour = rim_centre + rng.uniform(0.3, 0.75) * r_rim * w
+    lip_pour[2] += lip_height(tilt, clear)
+    T_above = pose(math.radians(rng.uniform(4.0, 12.0)), lip_begin + rng.uniform(0.05, 0.09) * up)
+    T_approach = sclerp(T_start, T_above, 0.5)
+    T_approach[2, 3] += rng.uniform(0.02, 0.05)
+    T_begin = pose(t_outside, lip_begin)
+    T_over = pose(0.45 * tilt, lip_over + rng.normal(0.0, 0.003, 3))
+    T_pour = pose(tilt, lip_pour)
+    T_hold = pose(tilt + math.radians(rng.uniform(2.0, 5.0)), lip_pour - 0.004 * up)
+    T_untilt = pose(0.3 * tilt, lip_pour + lip_height(0.3 * tilt, clear + 0.04) * up)
+    T_away = pose(0.0, lip_pour + rng.uniform(0.12, 0.18) * up + 0.08 * w)
+    T_back = T_start.copy()
+    T_back[:3, 3] += rng.normal(0.0, 0.01, size=3)
+    frames = [
+        T_start,
+        T_approach,
+        T_above,
+        T_begin,
+        T_over,
+        T_pour,
+        T_hold,
+        T_untilt,
+        T_away,
+        T_back,
+        T_back,
+    ]
+    durations = [
+        rng.uniform(0.3, 0.8),  # hold at the start
+        rng.uniform(0.8, 1.2),  # quick move towards the passive
+        rng.uniform(0.8, 1.2),  # slowing down beside it
+        rng.uniform(0.5, 0.8),  # lower, tilting on the way in
+        rng.uniform(0.4, 0.7),  # over the opening
+        rng.uniform(0.4, 0.7),  # pour angle
+        rng.uniform(1.0, 3.0),  # pause while pouring
+        rng.uniform(0.8, 1.2),  # tilt back
+        rng.uniform(0.8, 1.2),  # lift away upright
+        rng.uniform(1.4, 2.2),  # return
+        rng.uniform(0.3, 0.6),  # settle
     ]
     return frames, durations
 

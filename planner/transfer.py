@@ -11,35 +11,41 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import StrEnum
 
 import numpy as np
 
 from planner.cframes import (
     DemoCFrames,
+    LipCandidate,
     LipRule,
     demo_cframes,
+    heading_rad,
+    lip_candidates,
     passive_cframe,
-    primary_cframe,
 )
-from planner.checks import CheckOptions, PathChecks, check_path
+from planner.checks import CheckOptions, PathChecks, check_path, pour_rows
 from planner.containers import Container
 from planner.demonstration import Demonstration
 from planner.errors import InvalidInputError
 from planner.grasp import Grasp
 from planner.motion import JointPath, MotionOptions, StopReason, plan_through_poses
 from planner.robot import TABLE_Z_M, BaxterLeftArm, load_left_arm
-from planner.se3 import as_pose, invert, pose_from_xyz_yaw
+from planner.se3 import as_pose, axis_tilt_rad, invert, pose_from_xyz_yaw
 from planner.segmentation import GuidingPoses, SegmentationOptions, guiding_poses
 
 __all__ = [
+    "LIFTS_M",
+    "MAX_CANDIDATES",
     "Method",
     "Plan",
     "PlanReport",
     "PreparedDemonstration",
+    "Repair",
     "TaskInstance",
     "TransferOptions",
+    "lip_options",
     "plan_transfer",
     "prepare_demonstration",
     "transfer_guiding_poses",
@@ -48,6 +54,15 @@ __all__ = [
 ROI_FACTOR = 1.5  # region of interest: × the tool's closest approach to the passive
 # The passive must stand on the table within this distance of the robot's base axis [m].
 MAX_PASSIVE_DISTANCE_M = 1.4
+# Candidate search: when a plan reaches the goal but its primary hits the passive or the
+# table, it is tried again lifted (a) pose by pose to the demonstration's clearance over the
+# passive's rim (see :func:`clearance_lift`), (b) that plus each of LIFTS_M, (c) uniformly by
+# each of LIFTS_M [m]; at most MAX_CANDIDATES plans in all per request (each costs one plan
+# with its checks: ~5–30 ms, more when the approach is re-routed).
+LIFTS_M = (0.03, 0.06)
+MAX_CANDIDATES = 8
+# Points of a container's hull sampled for its lowest point (per rim ring, top and bottom).
+_HULL_RING = 32
 
 
 class Method(StrEnum):
@@ -131,8 +146,27 @@ class TransferOptions:
     reuse_demo_cframes: bool = True
     # Which rim point of a new primary is its lip (see :class:`LipRule`).
     lip_rule: LipRule = LipRule.DEMONSTRATION
-    # When the first candidate plan fails a check, try the other lips and lifts of the pour.
+    # When the first candidate plan fails a check, try the other lips and lifts of the pour
+    # (C-frame method only: the baseline stays the published one).
     candidate_search: bool = True
+    lifts_m: tuple[float, ...] = LIFTS_M
+    max_candidates: int = MAX_CANDIDATES
+    # The region of interest always covers the demonstrated pour (tilted past the checks'
+    # threshold near the passive), however short the approach was.
+    roi_keeps_pour: bool = True
+
+    def __post_init__(self) -> None:
+        try:
+            object.__setattr__(self, "lip_rule", LipRule(self.lip_rule))
+        except ValueError:
+            choices = ", ".join(r.value for r in LipRule)
+            raise InvalidInputError(
+                f"unknown lip rule {self.lip_rule!r}; choose one of: {choices}"
+            ) from None
+        if self.max_candidates < 1:
+            raise InvalidInputError(f"max_candidates must be ≥ 1, got {self.max_candidates}")
+        if not all(math.isfinite(v) and 0.0 < v <= 0.3 for v in self.lifts_m):
+            raise InvalidInputError(f"lifts_m must be in (0, 0.3] m, got {self.lifts_m}")
 
 
 @dataclass(frozen=True)
@@ -146,6 +180,10 @@ class PreparedDemonstration:
         replay: Plan through Γᵈ from the recorded start (used to find the lip).
         cframes: Demonstration C-frames.
         T_gripper_primary: Grasp of the demonstration's primary (4, 4).
+        segmentation: Segmenter settings used.
+        pour_rows: Recording rows at which the primary pours near the passive (N,) bool.
+        recorded: Checks of the recorded path itself (the demonstration's own lip and
+            passive): did the person pour in, without touching the passive or the table?
     """
 
     demo: Demonstration
@@ -155,6 +193,8 @@ class PreparedDemonstration:
     cframes: DemoCFrames
     T_gripper_primary: np.ndarray
     segmentation: SegmentationOptions
+    pour_rows: np.ndarray
+    recorded: PathChecks
 
     @property
     def q_start(self) -> np.ndarray:
@@ -166,22 +206,42 @@ def prepare_demonstration(
     options: TransferOptions | None = None,
     arm: BaxterLeftArm | None = None,
 ) -> PreparedDemonstration:
-    """Forward kinematics, guiding poses, replay and C-frames of a demonstration."""
+    """Forward kinematics, guiding poses, replay, C-frames and checks of a demonstration."""
     opt = options or TransferOptions()
     arm = arm or load_left_arm()
     Q = np.asarray(demo.recording.q_left, dtype=float)
     T_path = arm.fk_batch(Q)
+    T_W_Bs = np.asarray(demo.T_world_passive)
+    T_grip_primary = demo.task.grasp.T_gripper_base(demo.task.primary)
+    T_path_primary = T_path @ T_grip_primary
+    pouring = pour_rows(
+        T_path_primary,
+        demo.task.primary,
+        demo.task.passive,
+        T_W_Bs,
+        opt.checks.tilt_threshold_deg,
+    )
     guiding = guiding_poses(
-        T_path, np.asarray(demo.T_world_passive), opt.segmentation, demo.task.passive.h
+        T_path,
+        T_W_Bs,
+        opt.segmentation,
+        demo.task.passive.h,
+        keep_rows=pouring if opt.roi_keeps_pour else None,
     )
     replay = plan_through_poses(arm, Q[0], guiding.T_world_gripper, opt.motion)
-    T_grip_primary = demo.task.grasp.T_gripper_base(demo.task.primary)
     # The lip is searched on the replay (the reconstruction through Γᵈ, Step 3) and, should
     # that stop early, on the recording itself.
     source = replay.T_world_gripper if replay.converged else T_path
-    cframes = demo_cframes(
-        source @ T_grip_primary, demo.task.primary, demo.task.passive, demo.T_world_passive
+    cframes = demo_cframes(source @ T_grip_primary, demo.task.primary, demo.task.passive, T_W_Bs)
+    recorded = check_path(
+        T_path_primary,
+        cframes.T_primary_cframe,
+        demo.task.primary,
+        demo.task.passive,
+        T_W_Bs,
+        opt.checks,
     )
+    pouring.flags.writeable = False
     return PreparedDemonstration(
         demo=demo,
         T_world_gripper=T_path,
@@ -190,7 +250,38 @@ def prepare_demonstration(
         cframes=cframes,
         T_gripper_primary=T_grip_primary,
         segmentation=opt.segmentation,
+        pour_rows=pouring,
+        recorded=recorded,
     )
+
+
+def lip_options(
+    prepared: PreparedDemonstration,
+    instance: TaskInstance,
+    rule: LipRule | str = LipRule.DEMONSTRATION,
+    arm: BaxterLeftArm | None = None,
+    reuse_demo_cframes: bool = True,
+) -> list[LipCandidate]:
+    """The new primary's lips in the order the candidate search tries them.
+
+    The demonstration's own primary keeps its observed lip (first) when
+    ``reuse_demo_cframes``; otherwise :func:`planner.cframes.lip_candidates` orders them.
+    """
+    arm = arm or load_left_arm()
+    demo = prepared.demo
+    grasp = instance.grasp or demo.task.grasp
+    q_start = prepared.q_start if instance.q_start is None else instance.q_start
+    T_world_primary0 = arm.fk(arm.check_q(q_start)) @ grasp.T_gripper_base(instance.primary)
+    passive_in_primary = invert(T_world_primary0) @ np.asarray(instance.T_world_passive)[:, 3]
+    demo_heading = heading_rad(prepared.cframes.T_primary_cframe)
+    lips = lip_candidates(instance.primary, demo_heading, passive_in_primary[:2], LipRule(rule))
+    if reuse_demo_cframes and instance.primary == demo.task.primary:
+        own = LipCandidate(prepared.cframes.T_primary_cframe, "demonstrated lip", 0.0)
+        lips = [
+            own,
+            *(c for c in lips if not np.allclose(c.T_primary_cframe, own.T_primary_cframe)),
+        ]
+    return lips
 
 
 @dataclass(frozen=True)
@@ -216,8 +307,22 @@ def transfer_guiding_poses(
     method: Method,
     arm: BaxterLeftArm | None = None,
     reuse_demo_cframes: bool = True,
+    lip: LipCandidate | None = None,
+    lift_m: float | np.ndarray = 0.0,
+    lip_rule: LipRule | str = LipRule.DEMONSTRATION,
+    pour_scale: float = 1.0,
+    tilt_threshold_deg: float = 40.0,
 ) -> TransferredPoses:
-    """Map Γᵈ to the instance (REFERENCE Step 4, or the baseline)."""
+    """Map Γᵈ to the instance (REFERENCE Step 4, or the baseline).
+
+    Args:
+        lip: The new primary's C-frame; ``None`` takes the first of :func:`lip_options`
+            under ``lip_rule``.
+        lift_m: Raise the transferred poses by this much [m] (collision repair): one value
+            for all, or one per guiding pose (K,).
+        pour_scale: C-frames only: scale the lip's horizontal offset from ``Cs`` at the
+            guiding poses tilted past ``tilt_threshold_deg`` (blended in from half of it).
+    """
     arm = arm or load_left_arm()
     demo = prepared.demo
     grasp = instance.grasp or demo.task.grasp
@@ -227,13 +332,10 @@ def transfer_guiding_poses(
     T_W_Bs = np.asarray(instance.T_world_passive)
     T_Bs_E = prepared.guiding.T_passive_gripper
 
-    same_primary = reuse_demo_cframes and instance.primary == demo.task.primary
+    if lip is None:
+        lip = lip_options(prepared, instance, lip_rule, arm, reuse_demo_cframes)[0]
+    T_Br_Cr = lip.T_primary_cframe
     same_passive = reuse_demo_cframes and instance.passive == demo.task.passive
-    T_Br_Cr = (
-        prepared.cframes.T_primary_cframe
-        if same_primary
-        else primary_cframe(instance.primary, T_world_primary0, T_W_Bs)
-    )
     cr_world0 = (T_world_primary0 @ T_Br_Cr)[:3, 3]
     cs_xy = prepared.cframes.T_passive_cframe[:2, 3] if same_passive else None
     T_W_Cs = T_W_Bs @ passive_cframe(instance.passive, T_W_Bs, cr_world0, cs_xy)
@@ -247,14 +349,101 @@ def transfer_guiding_poses(
             @ T_Bs_E
             @ (prepared.T_gripper_primary @ prepared.cframes.T_primary_cframe)[None]
         )
+        if pour_scale != 1.0:
+            T_Cs_Cr = T_Cs_Cr.copy()
+            T_demo_primary = prepared.guiding.T_world_gripper @ prepared.T_gripper_primary
+            tilt = np.degrees(axis_tilt_rad(T_demo_primary))
+            half = 0.5 * tilt_threshold_deg
+            weight = np.clip((tilt - half) / half, 0.0, 1.0)
+            T_Cs_Cr[:, :2, 3] *= (1.0 - weight * (1.0 - pour_scale))[:, None]
         # T_W_E^n(i) = T_W_Cs^n T_Cs_Cr(i) inv(T_E_Br^n T_Br_Cr^n)
         T_new = T_W_Cs[None] @ T_Cs_Cr @ invert(T_grip_primary @ T_Br_Cr)[None]
+    if np.any(lift_m):
+        T_new = T_new.copy()
+        T_new[:, 2, 3] += lift_m
     return TransferredPoses(
         T_world_gripper=T_new,
         T_primary_cframe=T_Br_Cr,
         T_world_passive_cframe=T_W_Cs,
         T_gripper_primary=T_grip_primary,
     )
+
+
+@dataclass(frozen=True)
+class Repair:
+    """A change to the transferred poses tried by the candidate search.
+
+    Attributes:
+        lift_m: Raise the poses by this much (one value, or one per guiding pose) [m].
+        pour_scale: Scale of the lip's horizontal offset from the passive's C-frame at the
+            tilted guiding poses (1 = as demonstrated); see :func:`pour_scale`.
+    """
+
+    lift_m: float | np.ndarray = 0.0
+    pour_scale: float = 1.0
+
+    @property
+    def lifted(self) -> bool:
+        return bool(np.any(self.lift_m))
+
+
+# The narrowed pour keeps the lip within this fraction of the opening's inscribed radius.
+POUR_FIT_FRACTION = 0.6
+
+
+def pour_scale(prepared: PreparedDemonstration, passive: Container) -> float:
+    """Scale (≤ 1) that fits the demonstrated lip's wander around ``Cs^d`` during the pour
+    into :data:`POUR_FIT_FRACTION` of ``passive``'s inscribed radius.
+
+    A demonstration into a wide plate may let the lip wander 5–7 cm while tilted; carried
+    over unchanged into a narrow can it spills. Narrowing the wander around the C-frame keeps
+    the demonstrated tilt and timing and only draws the lip closer to the opening's centre.
+    """
+    rec = prepared.recorded
+    pouring = np.asarray(prepared.pour_rows, dtype=bool)
+    if not pouring.any():
+        return 1.0
+    offsets = rec.cframe_xy_passive[pouring] - prepared.cframes.T_passive_cframe[:2, 3]
+    wander = float(np.max(np.hypot(offsets[:, 0], offsets[:, 1])))
+    inscribed = float(np.min(np.hypot(*passive.rim_polyline(256).T)))
+    return min(1.0, POUR_FIT_FRACTION * inscribed / max(wander, 1e-9))
+
+
+def _hull_points(container: Container) -> np.ndarray:
+    ring = container.rim_polyline(_HULL_RING)
+    return np.r_[np.c_[ring, np.zeros(len(ring))], np.c_[ring, np.full(len(ring), container.h)]]
+
+
+def _clearance_over_rim(
+    T_world_primary: np.ndarray, primary: Container, passive: Container, T_world_passive: np.ndarray
+) -> np.ndarray:
+    """Height of the primary's lowest point above the passive's rim plane (K,) [m]."""
+    pts = _hull_points(primary)
+    z = np.einsum("kj,pj->kp", T_world_primary[:, 2, :3], pts) + T_world_primary[:, 2, 3:4]
+    return np.asarray(z.min(axis=1) - (T_world_passive[2, 3] + passive.h))
+
+
+def clearance_lift(
+    prepared: PreparedDemonstration, instance: TaskInstance, moved: TransferredPoses
+) -> np.ndarray:
+    """Per guiding pose, how much to raise the new primary so that its lowest point is as
+    high above the passive's rim as the demonstration's primary was (K,) [m], never < 0.
+
+    The C-frame transfer keeps the lip's path; a taller primary (or one held lower) then
+    hangs its body below where the demonstration's was, through the passive or the table.
+    Matching the demonstrated clearance pose by pose lifts it while upright and leaves the
+    deep tilt of the pour (where the lip is the lowest point of both) nearly unchanged.
+    """
+    demo = prepared.demo
+    T_demo = prepared.guiding.T_world_gripper @ prepared.T_gripper_primary
+    z_demo = _clearance_over_rim(
+        T_demo, demo.task.primary, demo.task.passive, np.asarray(demo.T_world_passive)
+    )
+    T_new = moved.T_world_gripper @ moved.T_gripper_primary
+    z_new = _clearance_over_rim(
+        T_new, instance.primary, instance.passive, np.asarray(instance.T_world_passive)
+    )
+    return np.maximum(z_demo - z_new, 0.0)
 
 
 @dataclass(frozen=True)
@@ -280,8 +469,12 @@ class PlanReport:
         lip_rule: Rule that chose the primary's lip (:class:`LipRule` value).
         lip_angle_deg: Angle of the lip about the primary's axis in its base frame, from
             its +x axis (fingers → centre) [deg].
-        lift_m: Vertical lift added to the transferred pour by the candidate search [m].
+        lift_m: Largest vertical lift added to the transferred poses by the candidate
+            search [m].
         candidates_tried: Candidate plans computed to get this one (1 = the first).
+        lip_label: Which candidate lip it is, for people.
+        pour_scale: Scale of the lip's horizontal wander around the passive's C-frame
+            during the pour set by the candidate search (1 = as demonstrated).
     """
 
     status: str
@@ -302,6 +495,8 @@ class PlanReport:
     lip_angle_deg: float = 0.0
     lift_m: float = 0.0
     candidates_tried: int = 1
+    lip_label: str = ""
+    pour_scale: float = 1.0
 
     @property
     def success(self) -> bool:
@@ -352,7 +547,14 @@ def plan_transfer(
     options: TransferOptions | None = None,
     arm: BaxterLeftArm | None = None,
 ) -> Plan:
-    """Transfer, plan and check one instance. Kinematic failure is a normal result."""
+    """Transfer, plan and check one instance. Kinematic failure is a normal result.
+
+    With ``options.candidate_search`` (C-frames only) the lips of :func:`lip_options` are
+    tried in order, and a plan that reaches the goal but hits the passive or the table is
+    tried again with the pour lifted by each of ``options.lifts_m``; the first plan that
+    passes every check is returned, else the best one (reached and clear of collisions
+    first), at most ``options.max_candidates`` plans in all. The report says what was tried.
+    """
     started = time.perf_counter()
     opt = options or TransferOptions()
     arm = arm or load_left_arm()
@@ -364,7 +566,93 @@ def plan_transfer(
     q_start = prepared.q_start if instance.q_start is None else arm.check_q(instance.q_start)
     if not arm.within_limits(q_start, tol=1e-6):
         raise InvalidInputError("start configuration is outside the joint limits")
-    moved = transfer_guiding_poses(prepared, instance, method, arm, opt.reuse_demo_cframes)
+    lips = lip_options(prepared, instance, opt.lip_rule, arm, opt.reuse_demo_cframes)
+    search = opt.candidate_search and method is Method.CFRAME
+    best: Plan | None = None
+    tried = 0
+    for lip in lips if search else lips[:1]:
+        queue = [Repair()]
+        while queue:
+            repair = queue.pop(0)
+            plan = _plan_candidate(prepared, instance, method, opt, arm, q_start, lip, repair)
+            tried += 1
+            if best is None or _rank(plan.report) > _rank(best.report):
+                best = plan
+            r = plan.report
+            if _passes(r) or tried >= opt.max_candidates:
+                return _finish(best, tried, started)
+            if not search or not r.reached_goal:
+                break  # another lip, if any: repairs only help a plan that got there
+            clear = r.collision_free and r.table_collision_free
+            if not clear and not repair.lifted:
+                queue = _lifts(prepared, instance, method, arm, opt, lip)
+            elif clear and not r.pours_in and repair.pour_scale == 1.0:
+                scale = pour_scale(prepared, instance.passive)
+                queue = [replace(repair, pour_scale=scale)] if scale < 1.0 else []
+            elif clear:
+                break
+    assert best is not None
+    return _finish(best, tried, started)
+
+
+def _lifts(
+    prepared: PreparedDemonstration,
+    instance: TaskInstance,
+    method: Method,
+    arm: BaxterLeftArm,
+    opt: TransferOptions,
+    lip: LipCandidate,
+) -> list[Repair]:
+    """Lifts of the transferred poses to try, in order, after the unlifted plan."""
+    moved = transfer_guiding_poses(prepared, instance, method, arm, opt.reuse_demo_cframes, lip=lip)
+    clearance = clearance_lift(prepared, instance, moved)
+    lifts: list[float | np.ndarray] = []
+    if clearance.max() > 1e-3:
+        lifts += [clearance, *(clearance + extra for extra in opt.lifts_m)]
+    lifts += list(opt.lifts_m)
+    return [Repair(lift_m=lift) for lift in lifts]
+
+
+def _passes(r: PlanReport) -> bool:
+    return r.reached_goal and r.collision_free and r.table_collision_free and r.pours_in
+
+
+def _rank(r: PlanReport) -> tuple[bool, ...]:
+    clear = r.collision_free and r.table_collision_free
+    return (_passes(r), r.reached_goal and clear, r.reached_goal and r.pours_in, r.reached_goal)
+
+
+def _finish(plan: Plan, tried: int, started: float) -> Plan:
+    report = replace(
+        plan.report,
+        candidates_tried=tried,
+        planning_time_s=time.perf_counter() - started,
+    )
+    return replace(plan, report=report)
+
+
+def _plan_candidate(
+    prepared: PreparedDemonstration,
+    instance: TaskInstance,
+    method: Method,
+    opt: TransferOptions,
+    arm: BaxterLeftArm,
+    q_start: np.ndarray,
+    lip: LipCandidate,
+    repair: Repair,
+) -> Plan:
+    """One transfer with a given lip and repair, planned and checked."""
+    moved = transfer_guiding_poses(
+        prepared,
+        instance,
+        method,
+        arm,
+        opt.reuse_demo_cframes,
+        lip=lip,
+        lift_m=repair.lift_m,
+        pour_scale=repair.pour_scale,
+        tilt_threshold_deg=opt.checks.tilt_threshold_deg,
+    )
     goals = moved.T_world_gripper
     if opt.skip_start_pose and prepared.guiding.rows[0] == 0 and len(goals) > 1:
         goals = goals[1:]
@@ -389,10 +677,15 @@ def plan_transfer(
         pour_start_index=checks.pour_start_index,
         max_tilt_outside_deg=checks.max_tilt_outside_deg,
         tilt_threshold_deg=opt.checks.tilt_threshold_deg,
-        planning_time_s=time.perf_counter() - started,
+        planning_time_s=0.0,
         iterations=path.iterations,
         path_steps=len(path.q),
         rerouted=path.rerouted,
+        lip_rule=opt.lip_rule.value,
+        lip_angle_deg=math.degrees(heading_rad(moved.T_primary_cframe)),
+        lift_m=float(np.max(repair.lift_m)),
+        lip_label=lip.label,
+        pour_scale=repair.pour_scale,
     )
     return Plan(
         method=method,

@@ -6,7 +6,15 @@ import numpy as np
 import pytest
 from helpers import assert_arrays_close
 
-from planner.cframes import demo_cframes, passive_cframe, primary_cframe
+from planner.cframes import (
+    LipCandidate,
+    LipRule,
+    demo_cframes,
+    heading_rad,
+    lip_candidates,
+    passive_cframe,
+    primary_cframe,
+)
 from planner.containers import Container
 from planner.se3 import pose_from_xyz_yaw
 
@@ -107,3 +115,86 @@ def test_demo_cframes_find_the_lowest_rim_point() -> None:
     # Cs^d: the lip dropped onto the opening plane, x towards the initial Cr^d (+y)
     assert_arrays_close(frames.T_passive_cframe[:3, 3], [0, lip[1], 0.05], atol=1e-4)
     assert_arrays_close(frames.T_passive_cframe[:3, 0], [0, 1, 0], atol=1e-6)
+
+
+# ---------------------------------------------------------------- lip candidates (LipRule)
+
+
+def _headings(candidates: list[LipCandidate]) -> list[float]:
+    return [round(np.degrees(heading_rad(c.T_primary_cframe)), 6) for c in candidates]
+
+
+def test_circle_demonstration_rule_keeps_the_demonstrated_heading_then_mirrors_it() -> None:
+    can = Container(0.035, 0.035, 2, 0.12)
+    demo_heading = np.radians(78.0)
+    lips = lip_candidates(can, demo_heading, np.array([0.3, -0.4]), LipRule.DEMONSTRATION)
+    # the demonstrated side, the other side, then the paper's point towards the passive
+    assert _headings(lips) == pytest.approx([78.0, -78.0, np.degrees(np.arctan2(-0.4, 0.3))])
+    assert [c.turn_deg for c in lips[:2]] == pytest.approx([0.0, -156.0])
+    first = lips[0].T_primary_cframe
+    assert_arrays_close(
+        first[:2, 3], 0.035 * np.array([np.cos(demo_heading), np.sin(demo_heading)])
+    )
+    assert first[2, 3] == pytest.approx(can.h)
+    assert lips[0].label == "demonstration side"
+
+
+@pytest.mark.parametrize(
+    ("primary", "expected_headings"),
+    [
+        # squircle: the four corners; ellipse: the longer axis' vertices; star a = b: 4 vertices
+        (Container(0.04, 0.04, 6, 0.1), 4),
+        (Container(0.05, 0.03, 2, 0.1), 2),
+        (Container(0.03, 0.05, 2, 0.1), 2),
+        (Container(0.04, 0.04, 0.7, 0.1), 4),
+        (Container(0.03, 0.05, 0.7, 0.1), 2),
+    ],
+)
+def test_discrete_candidates_are_the_papers_and_ordered_by_the_grasp_turn(
+    primary: Container, expected_headings: int
+) -> None:
+    demo_heading = np.radians(-80.0)
+    lips = lip_candidates(primary, demo_heading, np.array([0.4, 0.1]), LipRule.DEMONSTRATION)
+    assert len(lips) == expected_headings
+    turns = [abs(c.turn_deg) for c in lips]
+    assert turns == sorted(turns)
+    for c in lips:  # each turn is the heading difference, wrapped to (−180, 180]
+        diff = np.degrees(heading_rad(c.T_primary_cframe)) + 80.0
+        assert c.turn_deg == pytest.approx((diff + 180.0) % 360.0 - 180.0)
+        # and each candidate is a point of the rim with x along the outward normal
+        xy = c.T_primary_cframe[:2, 3]
+        level = abs(xy[0] / primary.a) ** primary.n + abs(xy[1] / primary.b) ** primary.n
+        assert level == pytest.approx(1.0)
+    # the paper's own choice is among them
+    paper = primary.corner_point(np.array([0.4, 0.1]))
+    assert any(np.allclose(c.T_primary_cframe[:2, 3], paper.point) for c in lips)
+
+
+def test_longer_axis_vertices_of_an_ellipse_face_the_demonstrated_side() -> None:
+    # b > a: the vertices lie on ±y, a quarter turn from the fingers, like a sideways pour
+    lips = lip_candidates(Container(0.03, 0.05, 2, 0.1), np.radians(70.0), np.array([0.5, -0.2]))
+    assert _headings(lips) == pytest.approx([90.0, -90.0])
+
+
+def test_paper_rule_puts_the_papers_lip_first_whatever_the_demonstration_did() -> None:
+    can = Container(0.035, 0.035, 2, 0.12)
+    towards = np.array([0.5, 0.0])
+    lips = lip_candidates(can, np.radians(85.0), towards, LipRule.PAPER)
+    assert_arrays_close(lips[0].T_primary_cframe[:2, 3], [0.035, 0.0])
+    assert lips[0].turn_deg == pytest.approx(-85.0)
+    box = Container(0.04, 0.06, 8, 0.15)
+    lips = lip_candidates(box, np.radians(85.0), np.array([-0.2, -0.5]), LipRule.PAPER)
+    paper = box.corner_point(np.array([-0.2, -0.5]))
+    assert_arrays_close(lips[0].T_primary_cframe[:2, 3], paper.point)
+    assert len(lips) == 4  # the paper's corner is not repeated
+
+
+def test_paper_rule_frame_equals_primary_cframe() -> None:
+    """The paper rule's first candidate is exactly what ``primary_cframe`` gave before."""
+    box = Container(0.045, 0.03, 5, 0.14)
+    T_world_primary = pose_from_xyz_yaw(0.5, 0.2, 0.1, 0.4)
+    T_world_passive = pose_from_xyz_yaw(0.9, -0.1, -0.06, 0.0)
+    expected = primary_cframe(box, T_world_primary, T_world_passive)
+    towards = (np.linalg.inv(T_world_primary) @ T_world_passive[:, 3])[:2]
+    first = lip_candidates(box, 0.3, towards, LipRule.PAPER)[0]
+    assert_arrays_close(first.T_primary_cframe, expected)
