@@ -550,10 +550,12 @@ def plan_transfer(
     """Transfer, plan and check one instance. Kinematic failure is a normal result.
 
     With ``options.candidate_search`` (C-frames only) the lips of :func:`lip_options` are
-    tried in order, and a plan that reaches the goal but hits the passive or the table is
-    tried again with the pour lifted by each of ``options.lifts_m``; the first plan that
-    passes every check is returned, else the best one (reached and clear of collisions
-    first), at most ``options.max_candidates`` plans in all. The report says what was tried.
+    tried in order. A plan that reaches the goal but hits the passive or the table is tried
+    again lifted (:func:`clearance_lift`, then ``options.lifts_m``); one that reaches, is
+    clear and still spills is tried with its pour narrowed (:func:`pour_scale`). The first
+    plan that passes every check is returned, else the best one (reached and clear first),
+    at most ``options.max_candidates`` plans in all; only plans that reach the goal are
+    checked during the search. The report says what was tried and changed.
     """
     started = time.perf_counter()
     opt = options or TransferOptions()
@@ -568,30 +570,38 @@ def plan_transfer(
         raise InvalidInputError("start configuration is outside the joint limits")
     lips = lip_options(prepared, instance, opt.lip_rule, arm, opt.reuse_demo_cframes)
     search = opt.candidate_search and method is Method.CFRAME
-    best: Plan | None = None
+    best: Plan | None = None  # the best candidate that reached the goal, checked
+    first_miss: _Candidate | None = None  # checked only if no candidate reaches
     tried = 0
     for lip in lips if search else lips[:1]:
         queue = [Repair()]
         while queue:
-            repair = queue.pop(0)
-            plan = _plan_candidate(prepared, instance, method, opt, arm, q_start, lip, repair)
+            candidate = _plan_candidate(
+                prepared, instance, method, opt, arm, q_start, lip, queue.pop(0)
+            )
             tried += 1
+            if not candidate.reached:
+                first_miss = first_miss or candidate
+                break  # another lip, if any: repairs only help a plan that got there
+            plan = _checked(candidate, instance, method, opt)
             if best is None or _rank(plan.report) > _rank(best.report):
                 best = plan
             r = plan.report
-            if _passes(r) or tried >= opt.max_candidates:
+            if _passes(r) or tried >= opt.max_candidates or not search:
                 return _finish(best, tried, started)
-            if not search or not r.reached_goal:
-                break  # another lip, if any: repairs only help a plan that got there
             clear = r.collision_free and r.table_collision_free
-            if not clear and not repair.lifted:
+            if not clear and not candidate.repair.lifted:
                 queue = _lifts(prepared, instance, method, arm, opt, lip)
-            elif clear and not r.pours_in and repair.pour_scale == 1.0:
+            elif clear and not r.pours_in and candidate.repair.pour_scale == 1.0:
                 scale = pour_scale(prepared, instance.passive)
-                queue = [replace(repair, pour_scale=scale)] if scale < 1.0 else []
+                queue = [replace(candidate.repair, pour_scale=scale)] if scale < 1.0 else []
             elif clear:
                 break
-    assert best is not None
+        if tried >= opt.max_candidates:
+            break
+    if best is None:
+        assert first_miss is not None
+        best = _checked(first_miss, instance, method, opt)
     return _finish(best, tried, started)
 
 
@@ -631,6 +641,20 @@ def _finish(plan: Plan, tried: int, started: float) -> Plan:
     return replace(plan, report=report)
 
 
+@dataclass(frozen=True)
+class _Candidate:
+    """A transferred and planned candidate, not checked yet."""
+
+    lip: LipCandidate
+    repair: Repair
+    moved: TransferredPoses
+    path: JointPath
+
+    @property
+    def reached(self) -> bool:
+        return self.path.status is StopReason.CONVERGED
+
+
 def _plan_candidate(
     prepared: PreparedDemonstration,
     instance: TaskInstance,
@@ -640,8 +664,8 @@ def _plan_candidate(
     q_start: np.ndarray,
     lip: LipCandidate,
     repair: Repair,
-) -> Plan:
-    """One transfer with a given lip and repair, planned and checked."""
+) -> _Candidate:
+    """One transfer with a given lip and repair, planned (the checks come later)."""
     moved = transfer_guiding_poses(
         prepared,
         instance,
@@ -657,6 +681,14 @@ def _plan_candidate(
     if opt.skip_start_pose and prepared.guiding.rows[0] == 0 and len(goals) > 1:
         goals = goals[1:]
     path = plan_through_poses(arm, q_start, goals, opt.motion)
+    return _Candidate(lip, repair, moved, path)
+
+
+def _checked(
+    candidate: _Candidate, instance: TaskInstance, method: Method, opt: TransferOptions
+) -> Plan:
+    """The checks of a planned candidate and the plan with its report."""
+    moved, path, repair = candidate.moved, candidate.path, candidate.repair
     T_world_primary = path.T_world_gripper @ moved.T_gripper_primary
     checks = check_path(
         T_world_primary,
@@ -668,7 +700,7 @@ def _plan_candidate(
     )
     report = PlanReport(
         status=path.status.value,
-        reached_goal=path.status is StopReason.CONVERGED,
+        reached_goal=candidate.reached,
         message=path.message,
         collision_free=checks.collision_free,
         colliding_steps=checks.colliding_steps,
@@ -684,7 +716,7 @@ def _plan_candidate(
         lip_rule=opt.lip_rule.value,
         lip_angle_deg=math.degrees(heading_rad(moved.T_primary_cframe)),
         lift_m=float(np.max(repair.lift_m)),
-        lip_label=lip.label,
+        lip_label=candidate.lip.label,
         pour_scale=repair.pour_scale,
     )
     return Plan(

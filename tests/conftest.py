@@ -37,3 +37,25 @@ def prepared1(demo1: Demonstration) -> PreparedDemonstration:
 @pytest.fixture(scope="session")
 def prepared2(demo2: Demonstration) -> PreparedDemonstration:
     return prepare_demonstration(demo2)
+
+
+@pytest.fixture(scope="session")
+def demo3() -> Demonstration:
+    """Sideways pour after a quick approach, wrist rolled left (lip at +90°)."""
+    return read_demonstration(DEMOS / "demo3_soup_can_bowl_side_left")
+
+
+@pytest.fixture(scope="session")
+def demo4() -> Demonstration:
+    """Sideways pour after a quick approach, wrist rolled right (lip at −90°)."""
+    return read_demonstration(DEMOS / "demo4_soup_can_bowl_side_right")
+
+
+@pytest.fixture(scope="session")
+def prepared3(demo3: Demonstration) -> PreparedDemonstration:
+    return prepare_demonstration(demo3)
+
+
+@pytest.fixture(scope="session")
+def prepared4(demo4: Demonstration) -> PreparedDemonstration:
+    return prepare_demonstration(demo4)

@@ -89,6 +89,28 @@ def test_guiding_poses_relative_to_passive_and_roi() -> None:
     assert list(full.rows[k : k + len(wide)]) == list(wide.rows)  # a contiguous run
 
 
+def test_region_of_interest_never_drops_the_rows_it_must_keep() -> None:
+    """The lab's rule keeps one pose here; the pour (rows 200–520) widens it to the segments
+    that cover it: the guiding pose at or before row 200 through the one at or after 520."""
+    path, _ = _path_from_screws()
+    T_world_passive = np.eye(4)
+    T_world_passive[:3, 3] = path[325, :3, 3] - np.array([0, 0, 0.15])
+    full = guiding_poses(path, T_world_passive)
+    keep = np.zeros(len(path), dtype=bool)
+    keep[200:521] = True
+    roi = guiding_poses(path, T_world_passive, SegmentationOptions(roi_factor=1.5), 0.10, keep)
+    assert roi.rows[0] <= 200 and roi.rows[-1] >= 520
+    k = list(full.rows).index(roi.rows[0])
+    assert list(full.rows[k : k + len(roi)]) == list(roi.rows)  # still a contiguous run
+    # nothing more than needed: the next guiding poses outward are beyond the pour
+    assert full.rows[k + 1] > 200 and (k + len(roi) == len(full) or roi.rows[-2] < 520)
+    # with no row to keep it is the lab's rule
+    none = guiding_poses(
+        path, T_world_passive, SegmentationOptions(roi_factor=1.5), 0.10, np.zeros(len(path), bool)
+    )
+    assert list(none.rows) == [325]
+
+
 def test_segmentation_of_shipped_demonstration_is_realistic(demo1, arm) -> None:  # type: ignore[no-untyped-def]
     path = arm.fk_batch(demo1.recording.q_left)
     g = guiding_poses(path, np.asarray(demo1.T_world_passive))

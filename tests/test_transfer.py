@@ -6,13 +6,19 @@ import numpy as np
 import pytest
 from helpers import assert_arrays_close
 
+from planner.cframes import heading_rad, primary_cframe
 from planner.containers import Container
 from planner.errors import InvalidInputError
 from planner.presets import parse_container
+from planner.robot import load_left_arm
 from planner.transfer import (
     Method,
+    PlanReport,
     TaskInstance,
+    TransferOptions,
+    clearance_lift,
     plan_transfer,
+    pour_scale,
     transfer_guiding_poses,
 )
 
@@ -96,3 +102,130 @@ def test_unknown_method_and_bad_instances_are_rejected(prepared1) -> None:  # ty
         TaskInstance(demo.task.primary, demo.task.passive, tilted)
     with pytest.raises(InvalidInputError, match="q_start"):
         TaskInstance(demo.task.primary, demo.task.passive, demo.T_world_passive, np.zeros(3))
+
+
+# ------------------------------------------------------------ lips, search and repairs (#10)
+
+ALL_PREPARED = ["prepared1", "prepared2", "prepared3", "prepared4"]
+
+
+def _passes(r: PlanReport) -> bool:
+    return r.reached_goal and r.collision_free and r.table_collision_free and r.pours_in
+
+
+@pytest.mark.parametrize("which", ALL_PREPARED)
+def test_identity_transfer_reproduces_the_recorded_pour(
+    which: str, request: pytest.FixtureRequest
+) -> None:
+    """Onto its own objects and pose, every method pours in without collisions whenever the
+    recorded path itself does (the shipped recordings all do)."""
+    prepared = request.getfixturevalue(which)
+    rec = prepared.recorded
+    assert rec.pours_in and rec.collision_free and rec.table_collision_free
+    demo = prepared.demo
+    instance = TaskInstance(demo.task.primary, demo.task.passive, demo.T_world_passive)
+    for options in (TransferOptions(), TransferOptions(lip_rule="paper", candidate_search=False)):
+        for method in Method:
+            report = plan_transfer(prepared, instance, method, options).report
+            assert _passes(report), (method, options.lip_rule, report)
+            assert report.candidates_tried == 1 and report.lift_m == 0.0
+
+
+@pytest.mark.parametrize("which", ALL_PREPARED)
+def test_region_of_interest_covers_the_recorded_pour(
+    which: str, request: pytest.FixtureRequest
+) -> None:
+    prepared = request.getfixturevalue(which)
+    pouring = np.flatnonzero(prepared.pour_rows)
+    assert len(pouring) > 50  # the shipped demonstrations all pour near their passive
+    rows = prepared.guiding.rows
+    assert rows[0] <= pouring[0] and rows[-1] >= pouring[-1]
+
+
+def test_demonstrated_lip_is_a_quarter_turn_from_the_fingers(prepared3, prepared4) -> None:  # type: ignore[no-untyped-def]
+    """The sideways demonstrations pour from ±90° about the can (REFERENCE §4)."""
+    left = np.degrees(heading_rad(prepared3.cframes.T_primary_cframe))
+    right = np.degrees(heading_rad(prepared4.cframes.T_primary_cframe))
+    assert 60.0 <= left <= 120.0 and -120.0 <= right <= -60.0
+
+
+def test_demonstration_lip_rule_keeps_the_grasp_where_the_paper_rule_turns_it(prepared3) -> None:  # type: ignore[no-untyped-def]
+    """A slightly different can ahead of the hand: the paper puts the lip on the line to the
+    bowl, a large turn from where the person poured; the demonstration rule keeps it, and only
+    that plan gets there."""
+    instance = TaskInstance.on_table(
+        Container(0.034, 0.034, 2, 0.105), parse_container("bowl"), 0.95, 0.05, 0.0
+    )
+    demo_heading = np.degrees(heading_rad(prepared3.cframes.T_primary_cframe))
+    paper = plan_transfer(
+        prepared3, instance, "cframe", TransferOptions(lip_rule="paper", candidate_search=False)
+    ).report
+    ours = plan_transfer(prepared3, instance, "cframe").report
+    assert ours.lip_rule == "demonstration" and paper.lip_rule == "paper"
+    assert abs(ours.lip_angle_deg - demo_heading) < 1e-6
+    assert abs((paper.lip_angle_deg - demo_heading + 180) % 360 - 180) > 60.0
+    assert _passes(ours) and ours.candidates_tried == 1
+    assert not paper.reached_goal
+
+
+def test_paper_rule_without_search_is_the_published_transfer(prepared1) -> None:  # type: ignore[no-untyped-def]
+    """Step 4 with the paper's Crⁿ, recomputed here from ``primary_cframe`` directly."""
+    primary = Container(0.045, 0.03, 5, 0.14)
+    instance = TaskInstance.on_table(primary, Container(0.06, 0.1, 0.7, 0.08), 0.95, 0.1, 0.7)
+    moved = transfer_guiding_poses(prepared1, instance, Method.CFRAME, lip_rule="paper")
+    grasp = prepared1.demo.task.grasp.T_gripper_base(primary)
+    T_world_primary0 = load_left_arm().fk(prepared1.q_start) @ grasp
+    expected = primary_cframe(primary, T_world_primary0, np.asarray(instance.T_world_passive))
+    assert_arrays_close(moved.T_primary_cframe, expected)
+    plan = plan_transfer(
+        prepared1, instance, "cframe", TransferOptions(lip_rule="paper", candidate_search=False)
+    )
+    assert_arrays_close(plan.T_primary_cframe, expected)
+    assert plan.report.candidates_tried == 1
+
+
+def test_clearance_lift_repairs_a_tall_primary_over_a_short_bowl(prepared1) -> None:  # type: ignore[no-untyped-def]
+    """A chips can (24 cm) carried along the soup can's lip path hangs its body through the
+    bowl; lifting each pose to the demonstrated clearance clears it and still pours in."""
+    instance = TaskInstance.on_table(
+        parse_container("chips_can"), parse_container("bowl"), 0.79, 0.07, 0.59
+    )
+    plain = plan_transfer(prepared1, instance, "cframe", TransferOptions(candidate_search=False))
+    assert plain.report.reached_goal
+    assert not (plain.report.collision_free and plain.report.table_collision_free)
+    moved = transfer_guiding_poses(prepared1, instance, Method.CFRAME)
+    lift = clearance_lift(prepared1, instance, moved)
+    # the can is 14 cm taller: upright poses need about that, the deepest tilt much less
+    assert 0.10 <= lift.max() <= 0.16
+    repaired = plan_transfer(prepared1, instance, "cframe")
+    assert _passes(repaired.report)
+    assert repaired.report.lift_m > 0.05 and repaired.report.candidates_tried >= 2
+
+
+def test_narrowed_pour_fits_a_sloppy_plate_pour_into_a_narrow_can(prepared2) -> None:  # type: ignore[no-untyped-def]
+    """Demonstration #2 lets the lip wander ~9 cm over a plate; into a 5 cm can that spills
+    unless the wander around the C-frame is narrowed."""
+    passive = parse_container("master_chef_can")
+    scale = pour_scale(prepared2, passive)
+    assert 0.3 < scale < 0.8
+    assert pour_scale(prepared2, Container(0.2, 0.2, 2, 0.03)) == 1.0  # wide enough as it is
+    instance = TaskInstance.on_table(parse_container("tomato_soup_can"), passive, 0.79, 0.07, 0.59)
+    plain = plan_transfer(prepared2, instance, "cframe", TransferOptions(candidate_search=False))
+    assert plain.report.reached_goal and not plain.report.pours_in
+    repaired = plan_transfer(prepared2, instance, "cframe").report
+    assert _passes(repaired) and repaired.pour_scale == pytest.approx(scale)
+
+
+def test_search_is_bounded_and_reports_what_it_tried(prepared4) -> None:  # type: ignore[no-untyped-def]
+    """An instance no candidate solves: the search stops at its budget with the best plan."""
+    instance = TaskInstance.on_table(
+        parse_container("chips_can"), parse_container("bowl"), 0.94, 0.68, 0.43
+    )
+    options = TransferOptions(max_candidates=3)
+    report = plan_transfer(prepared4, instance, "cframe", options).report
+    assert 1 <= report.candidates_tried <= 3
+    assert not _passes(report)
+    with pytest.raises(InvalidInputError, match="lip rule"):
+        TransferOptions(lip_rule="sideways")
+    with pytest.raises(InvalidInputError, match="max_candidates"):
+        TransferOptions(max_candidates=0)
