@@ -12,6 +12,7 @@ __all__ = [
     "DemonstrationFormatError",
     "InvalidInputError",
     "JointLimitError",
+    "NotAPourError",
     "PlannerError",
     "UnknownPresetError",
     "UnreachableError",
@@ -80,3 +81,24 @@ class UnreachableError(PlannerError):
 
 class JointLimitError(UnreachableError):
     """Reaching the goal would need a joint outside its limits."""
+
+
+class NotAPourError(InvalidInputError):
+    """The demonstration does not look like a pour into its recorded passive container.
+
+    Attributes:
+        demonstration: Its name.
+        warnings: What the recording does instead, one sentence each.
+    """
+
+    def __init__(self, demonstration: str, warnings: tuple[str, ...]) -> None:
+        self.demonstration = demonstration
+        self.warnings = tuple(warnings)
+        super().__init__(
+            f"demonstration {demonstration!r} is not a pour into its passive: "
+            + " ".join(self.warnings)
+            + " (plan anyway with allow_non_pour)"
+        )
+
+    def __reduce__(self) -> tuple[object, ...]:
+        return (type(self), (self.demonstration, self.warnings))

@@ -28,9 +28,10 @@ from planner.cframes import (
 from planner.checks import CheckOptions, PathChecks, check_path, pour_rows
 from planner.containers import Container
 from planner.demonstration import Demonstration
-from planner.errors import InvalidInputError
+from planner.errors import InvalidInputError, NotAPourError
 from planner.grasp import Grasp
 from planner.motion import JointPath, MotionOptions, StopReason, plan_through_poses
+from planner.pour_check import pour_warnings
 from planner.robot import TABLE_Z_M, BaxterLeftArm, load_left_arm
 from planner.se3 import as_pose, axis_tilt_rad, invert, pose_from_xyz_yaw
 from planner.segmentation import GuidingPoses, SegmentationOptions, guiding_poses
@@ -154,6 +155,9 @@ class TransferOptions:
     # The region of interest always covers the demonstrated pour (tilted past the checks'
     # threshold near the passive), however short the approach was.
     roi_keeps_pour: bool = True
+    # Plan even if the demonstration does not look like a pour into its passive
+    # (:attr:`PreparedDemonstration.warnings`); otherwise planning raises NotAPourError.
+    allow_non_pour: bool = False
 
     def __post_init__(self) -> None:
         try:
@@ -184,6 +188,8 @@ class PreparedDemonstration:
         pour_rows: Recording rows at which the primary pours near the passive (N,) bool.
         recorded: Checks of the recorded path itself (the demonstration's own lip and
             passive): did the person pour in, without touching the passive or the table?
+        warnings: Why the recording may not be a pour into its passive (empty if it is;
+            :func:`planner.pour_check.pour_warnings`).
     """
 
     demo: Demonstration
@@ -195,6 +201,7 @@ class PreparedDemonstration:
     segmentation: SegmentationOptions
     pour_rows: np.ndarray
     recorded: PathChecks
+    warnings: tuple[str, ...] = ()
 
     @property
     def q_start(self) -> np.ndarray:
@@ -242,6 +249,14 @@ def prepare_demonstration(
         opt.checks,
     )
     pouring.flags.writeable = False
+    warnings = pour_warnings(
+        T_path_primary,
+        demo.task.primary,
+        demo.task.passive,
+        T_W_Bs,
+        recorded,
+        opt.checks.tilt_threshold_deg,
+    )
     return PreparedDemonstration(
         demo=demo,
         T_world_gripper=T_path,
@@ -252,6 +267,7 @@ def prepare_demonstration(
         segmentation=opt.segmentation,
         pour_rows=pouring,
         recorded=recorded,
+        warnings=warnings,
     )
 
 
@@ -565,6 +581,8 @@ def plan_transfer(
     except ValueError:
         choices = ", ".join(m.value for m in Method)
         raise InvalidInputError(f"unknown method {method!r}; choose one of: {choices}") from None
+    if prepared.warnings and not opt.allow_non_pour:
+        raise NotAPourError(prepared.demo.name, prepared.warnings)
     q_start = prepared.q_start if instance.q_start is None else arm.check_q(instance.q_start)
     if not arm.within_limits(q_start, tol=1e-6):
         raise InvalidInputError("start configuration is outside the joint limits")
