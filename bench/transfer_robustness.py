@@ -126,7 +126,9 @@ def _identity(folder: str) -> list[str]:
     for name, (method, options) in VARIANTS.items():
         r = plan_transfer(prepared, instance, method, options).report
         ok = r.reached_goal and r.collision_free and r.table_collision_free and r.pours_in
-        lines.append(f"    identity {name:<13} {'passes every check' if ok else 'FAILS: ' + _why(r)}")
+        lines.append(
+            f"    identity {name:<13} {'passes every check' if ok else 'FAILS: ' + _why(r)}"
+        )
     return lines
 
 
@@ -221,14 +223,26 @@ def main() -> None:
     times = sorted(r.planning_time_s * 1000.0 for r in cf_reports)
     p95 = times[min(len(times) - 1, int(0.95 * len(times)))]
     tried = Counter(r.candidates_tried for r in cf_reports)
-    lifts = Counter(r.lift_m for r in cf_reports if _passes(r))
+
+    def bucket(lift_m: float) -> str:
+        edges = [(0.0, "none"), (0.03, "≤ 3 cm"), (0.06, "3–6 cm"), (0.10, "6–10 cm")]
+        return next((name for edge, name in edges if lift_m <= edge + 1e-9), "> 10 cm")
+
+    passing = [r for r in cf_reports if _passes(r)]
+    lifts = Counter(bucket(r.lift_m) for r in passing)
+    narrowed = sum(r.pour_scale < 1.0 for r in passing)
     print(
         f"\nC-frame plan time with the candidate search (all checks): median "
         f"{statistics.median(times):.1f} ms, p95 {p95:.1f} ms, max {times[-1]:.1f} ms "
         f"over {len(times)} plans"
     )
     print("  candidates tried: " + ", ".join(f"{k}: {v}" for k, v in sorted(tried.items())))
-    print("  lift of the passing plans [m]: " + ", ".join(f"{k:g}: {v}" for k, v in sorted(lifts.items())))
+    print(
+        f"  of {len(passing)} passing plans: lifted "
+        + ", ".join(f"{k}: {v}" for k, v in lifts.items())
+        + f"; pour narrowed: {narrowed}; other lip than the first: "
+        + str(sum(r.lip_label not in ("demonstrated lip", "demonstration side") for r in passing))
+    )
     print("\nIdentity transfers (each demonstration onto its own objects and pose):")
     for folder in folders:
         print("\n".join(_identity(folder)))

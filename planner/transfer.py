@@ -594,8 +594,10 @@ def plan_transfer(
     for lip in lips if search else lips[:1]:
         queue = [Repair()]
         while queue:
+            # Re-routing costs ~10× a direct plan: only the first candidate may re-route.
+            motion = opt.motion if tried == 0 else replace(opt.motion, reroute_attempts=0)
             candidate = _plan_candidate(
-                prepared, instance, method, opt, arm, q_start, lip, queue.pop(0)
+                prepared, instance, method, opt, arm, q_start, lip, queue.pop(0), motion
             )
             tried += 1
             if not candidate.reached:
@@ -682,6 +684,7 @@ def _plan_candidate(
     q_start: np.ndarray,
     lip: LipCandidate,
     repair: Repair,
+    motion: MotionOptions,
 ) -> _Candidate:
     """One transfer with a given lip and repair, planned (the checks come later)."""
     moved = transfer_guiding_poses(
@@ -698,7 +701,7 @@ def _plan_candidate(
     goals = moved.T_world_gripper
     if opt.skip_start_pose and prepared.guiding.rows[0] == 0 and len(goals) > 1:
         goals = goals[1:]
-    path = plan_through_poses(arm, q_start, goals, opt.motion)
+    path = plan_through_poses(arm, q_start, goals, motion)
     return _Candidate(lip, repair, moved, path)
 
 
