@@ -240,9 +240,10 @@ def main() -> None:
     print(
         f"  of {len(passing)} passing plans: lifted "
         + ", ".join(f"{k}: {v}" for k, v in lifts.items())
-        + f"; pour narrowed: {narrowed}; other lip than the first: "
-        + str(sum(r.lip_label not in ("demonstrated lip", "demonstration side") for r in passing))
+        + f"; pour narrowed: {narrowed}"
     )
+    labels = Counter(r.lip_label for r in passing)
+    print("  lips of the passing plans: " + ", ".join(f"{k}: {v}" for k, v in labels.most_common()))
     print("\nIdentity transfers (each demonstration onto its own objects and pose):")
     for folder in folders:
         print("\n".join(_identity(folder)))
