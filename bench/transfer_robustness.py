@@ -10,8 +10,8 @@ poses drawn uniformly over the workspace with a yaw in [−45°, 45°] (seeded),
 * ``baseline``: the baseline of Mahalingam et al. (lip for the checks: demonstration rule),
 
 and print, per demonstration and variant: reached the goal, collision-free, table clear,
-pours in, every check passed, and how often no plan can exist at all (a transferred guiding
-pose that 40-start IK cannot reach); then the issue's targets, plan times with the
+pours in, every check passed, and how often a plan that misses had a transferred guiding pose
+that 40-start IK cannot reach (for C-frames: with the first candidate's frames); then the issue's targets, plan times with the
 candidate search and the identity transfer of every demonstration.
 
 Run: ``.venv/bin/python bench/transfer_robustness.py [--poses 10] [--demo DIR ...]``
@@ -186,7 +186,7 @@ def main() -> None:
     )
     header = (
         f"{'demonstration':<34} {'variant':<13} {'reached':>16} {'collision-free':>16} "
-        f"{'table clear':>16} {'pours in':>16} {'every check':>16} {'no plan exists':>16}"
+        f"{'table clear':>16} {'pours in':>16} {'every check':>16} {'IK-unreachable':>16}"
     )
     print(header)
     for demo in [Path(f).name for f in folders]:

@@ -32,6 +32,7 @@ __all__ = [
     "DemoCFrames",
     "LipCandidate",
     "LipRule",
+    "PassiveHeading",
     "demo_cframes",
     "frame_from_x",
     "heading_rad",
@@ -53,6 +54,18 @@ class LipRule(StrEnum):
 
     DEMONSTRATION = "demonstration"
     PAPER = "paper"
+
+
+class PassiveHeading(StrEnum):
+    """Which way the new passive C-frame's x axis points (it fixes the pour's heading).
+
+    ``towards_primary``: towards the new primary's C-frame at the start (the paper).
+    ``demonstration``: the demonstrated passive C-frame's heading in the world, so the pour
+    keeps the direction it had in the demonstration (the arm's reach depends on it).
+    """
+
+    TOWARDS_PRIMARY = "towards_primary"
+    DEMONSTRATION = "demonstration"
 
 
 def frame_from_x(origin: np.ndarray, x_dir: np.ndarray) -> np.ndarray:

@@ -13,6 +13,7 @@ import math
 import time
 from dataclasses import dataclass, field, replace
 from enum import StrEnum
+from typing import NamedTuple
 
 import numpy as np
 
@@ -20,6 +21,7 @@ from planner.cframes import (
     DemoCFrames,
     LipCandidate,
     LipRule,
+    PassiveHeading,
     demo_cframes,
     heading_rad,
     lip_candidates,
@@ -328,6 +330,7 @@ def transfer_guiding_poses(
     lip_rule: LipRule | str = LipRule.DEMONSTRATION,
     pour_scale: float = 1.0,
     tilt_threshold_deg: float = 40.0,
+    passive_heading: PassiveHeading | str = PassiveHeading.TOWARDS_PRIMARY,
 ) -> TransferredPoses:
     """Map Γᵈ to the instance (REFERENCE Step 4, or the baseline).
 
@@ -338,6 +341,7 @@ def transfer_guiding_poses(
             for all, or one per guiding pose (K,).
         pour_scale: C-frames only: scale the lip's horizontal offset from ``Cs`` at the
             guiding poses tilted past ``tilt_threshold_deg`` (blended in from half of it).
+        passive_heading: Where ``Cs^n``'s x axis points (:class:`PassiveHeading`).
     """
     arm = arm or load_left_arm()
     demo = prepared.demo
@@ -355,6 +359,12 @@ def transfer_guiding_poses(
     cr_world0 = (T_world_primary0 @ T_Br_Cr)[:3, 3]
     cs_xy = prepared.cframes.T_passive_cframe[:2, 3] if same_passive else None
     T_W_Cs = T_W_Bs @ passive_cframe(instance.passive, T_W_Bs, cr_world0, cs_xy)
+    if PassiveHeading(passive_heading) is PassiveHeading.DEMONSTRATION:
+        # Keep the demonstrated pour's heading in the world instead of turning it towards
+        # where the new primary starts (the paper's x towards Crⁿ).
+        T_W_Cs_demo = np.asarray(demo.T_world_passive) @ prepared.cframes.T_passive_cframe
+        T_W_Cs = T_W_Cs.copy()
+        T_W_Cs[:3, :3] = T_W_Cs_demo[:3, :3]
 
     if method is Method.BASELINE:
         T_new = T_W_Bs[None] @ T_Bs_E
@@ -491,6 +501,8 @@ class PlanReport:
         lip_label: Which candidate lip it is, for people.
         pour_scale: Scale of the lip's horizontal wander around the passive's C-frame
             during the pour set by the candidate search (1 = as demonstrated).
+        passive_heading: Where the passive C-frame's x axis points
+            (:class:`~planner.cframes.PassiveHeading` value).
     """
 
     status: str
@@ -513,6 +525,7 @@ class PlanReport:
     candidates_tried: int = 1
     lip_label: str = ""
     pour_scale: float = 1.0
+    passive_heading: str = PassiveHeading.TOWARDS_PRIMARY.value
 
     @property
     def success(self) -> bool:
@@ -591,18 +604,20 @@ def plan_transfer(
     best: Plan | None = None  # the best candidate that reached the goal, checked
     first_miss: _Candidate | None = None  # checked only if no candidate reaches
     tried = 0
-    for lip in lips if search else lips[:1]:
+    headings = list(PassiveHeading) if search else [PassiveHeading.TOWARDS_PRIMARY]
+    frames = [_Frames(lip, h) for lip in (lips if search else lips[:1]) for h in headings]
+    for frame in frames:
         queue = [Repair()]
         while queue:
             # Re-routing costs ~10× a direct plan: only the first candidate may re-route.
             motion = opt.motion if tried == 0 else replace(opt.motion, reroute_attempts=0)
             candidate = _plan_candidate(
-                prepared, instance, method, opt, arm, q_start, lip, queue.pop(0), motion
+                prepared, instance, method, opt, arm, q_start, frame, queue.pop(0), motion
             )
             tried += 1
             if not candidate.reached:
                 first_miss = first_miss or candidate
-                break  # another lip, if any: repairs only help a plan that got there
+                break  # other frames, if any: repairs only help a plan that got there
             plan = _checked(candidate, instance, method, opt)
             if best is None or _rank(plan.report) > _rank(best.report):
                 best = plan
@@ -611,7 +626,7 @@ def plan_transfer(
                 return _finish(best, tried, started)
             clear = r.collision_free and r.table_collision_free
             if not clear and not candidate.repair.lifted:
-                queue = _lifts(prepared, instance, method, arm, opt, lip)
+                queue = _lifts(prepared, instance, method, arm, opt, frame)
             elif clear and not r.pours_in and candidate.repair.pour_scale == 1.0:
                 scale = pour_scale(prepared, instance.passive)
                 queue = [replace(candidate.repair, pour_scale=scale)] if scale < 1.0 else []
@@ -631,10 +646,18 @@ def _lifts(
     method: Method,
     arm: BaxterLeftArm,
     opt: TransferOptions,
-    lip: LipCandidate,
+    frame: _Frames,
 ) -> list[Repair]:
     """Lifts of the transferred poses to try, in order, after the unlifted plan."""
-    moved = transfer_guiding_poses(prepared, instance, method, arm, opt.reuse_demo_cframes, lip=lip)
+    moved = transfer_guiding_poses(
+        prepared,
+        instance,
+        method,
+        arm,
+        opt.reuse_demo_cframes,
+        lip=frame.lip,
+        passive_heading=frame.heading,
+    )
     clearance = clearance_lift(prepared, instance, moved)
     lifts: list[float | np.ndarray] = []
     if clearance.max() > 1e-3:
@@ -661,11 +684,18 @@ def _finish(plan: Plan, tried: int, started: float) -> Plan:
     return replace(plan, report=report)
 
 
+class _Frames(NamedTuple):
+    """The C-frame choice of a candidate: the primary's lip and the passive frame's heading."""
+
+    lip: LipCandidate
+    heading: PassiveHeading
+
+
 @dataclass(frozen=True)
 class _Candidate:
     """A transferred and planned candidate, not checked yet."""
 
-    lip: LipCandidate
+    frame: _Frames
     repair: Repair
     moved: TransferredPoses
     path: JointPath
@@ -682,18 +712,19 @@ def _plan_candidate(
     opt: TransferOptions,
     arm: BaxterLeftArm,
     q_start: np.ndarray,
-    lip: LipCandidate,
+    frame: _Frames,
     repair: Repair,
     motion: MotionOptions,
 ) -> _Candidate:
-    """One transfer with a given lip and repair, planned (the checks come later)."""
+    """One transfer with given C-frames and repair, planned (the checks come later)."""
     moved = transfer_guiding_poses(
         prepared,
         instance,
         method,
         arm,
         opt.reuse_demo_cframes,
-        lip=lip,
+        lip=frame.lip,
+        passive_heading=frame.heading,
         lift_m=repair.lift_m,
         pour_scale=repair.pour_scale,
         tilt_threshold_deg=opt.checks.tilt_threshold_deg,
@@ -702,7 +733,7 @@ def _plan_candidate(
     if opt.skip_start_pose and prepared.guiding.rows[0] == 0 and len(goals) > 1:
         goals = goals[1:]
     path = plan_through_poses(arm, q_start, goals, motion)
-    return _Candidate(lip, repair, moved, path)
+    return _Candidate(frame, repair, moved, path)
 
 
 def _checked(
@@ -737,7 +768,8 @@ def _checked(
         lip_rule=opt.lip_rule.value,
         lip_angle_deg=math.degrees(heading_rad(moved.T_primary_cframe)),
         lift_m=float(np.max(repair.lift_m)),
-        lip_label=candidate.lip.label,
+        lip_label=candidate.frame.lip.label,
+        passive_heading=candidate.frame.heading.value,
         pour_scale=repair.pour_scale,
     )
     return Plan(
