@@ -11,8 +11,9 @@ poses drawn uniformly over the workspace with a yaw in [−45°, 45°] (seeded),
 
 and print, per demonstration and variant: reached the goal, collision-free, table clear,
 pours in, every check passed, and how often a plan that misses had a transferred guiding pose
-that 40-start IK cannot reach (for C-frames: with the first candidate's frames); then the issue's targets, plan times with the
-candidate search and the identity transfer of every demonstration.
+that 40-start IK cannot reach (for C-frames: with the first candidate's frames); then the
+issue's targets, plan times with the candidate search and the identity transfer of every
+demonstration.
 
 Run: ``.venv/bin/python bench/transfer_robustness.py [--poses 10] [--demo DIR ...]``
 (``make bench-transfer``). Ctrl-C stops it; nothing is written.

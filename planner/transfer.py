@@ -64,6 +64,9 @@ MAX_PASSIVE_DISTANCE_M = 1.4
 # with its checks: ~5–30 ms, more when the approach is re-routed).
 LIFTS_M = (0.03, 0.06)
 MAX_CANDIDATES = 8
+# A candidate that misses the goal is retried at the demonstrated clearance when that lifts
+# some pose by more than this [m].
+CLEARANCE_RETRY_M = 0.03
 # Points of a container's hull sampled for its lowest point (per rim ring, top and bottom).
 _HULL_RING = 32
 
@@ -617,7 +620,14 @@ def plan_transfer(
             tried += 1
             if not candidate.reached:
                 first_miss = first_miss or candidate
-                break  # other frames, if any: repairs only help a plan that got there
+                # A primary much taller than the demonstration's can miss only because its
+                # body is carried too low: try it at the demonstrated clearance once.
+                if search and not candidate.repair.lifted and tried < opt.max_candidates:
+                    lift = clearance_lift(prepared, instance, candidate.moved)
+                    if lift.max() > CLEARANCE_RETRY_M:
+                        queue = [Repair(lift_m=lift)]
+                        continue
+                break  # other frames, if any
             plan = _checked(candidate, instance, method, opt)
             if best is None or _rank(plan.report) > _rank(best.report):
                 best = plan
