@@ -229,3 +229,30 @@ def test_search_is_bounded_and_reports_what_it_tried(prepared4) -> None:  # type
         TransferOptions(lip_rule="sideways")
     with pytest.raises(InvalidInputError, match="max_candidates"):
         TransferOptions(max_candidates=0)
+
+
+def test_demonstrated_heading_keeps_the_pour_turned_as_in_the_world(prepared3) -> None:  # type: ignore[no-untyped-def]
+    """With ``passive_heading = demonstration`` Csⁿ has the demonstrated Cs's world rotation,
+    and Step 4's invariant T_Cs_Cr(i) still holds."""
+    instance = TaskInstance.on_table(
+        parse_container("master_chef_can"), parse_container("bowl"), 0.8, 0.6, 0.3
+    )
+    moved = transfer_guiding_poses(
+        prepared3, instance, Method.CFRAME, passive_heading="demonstration"
+    )
+    T_demo_cs = np.asarray(prepared3.demo.T_world_passive) @ prepared3.cframes.T_passive_cframe
+    assert_arrays_close(moved.T_world_passive_cframe[:3, :3], T_demo_cs[:3, :3])
+    assert_arrays_close(
+        moved.T_world_passive_cframe[:3, 3],
+        np.asarray(instance.T_world_passive)[:3, 3] + [0, 0, instance.passive.h],
+    )
+    T_demo_cr = prepared3.guiding.T_world_gripper @ prepared3.T_gripper_primary
+    T_demo_cr = T_demo_cr @ prepared3.cframes.T_primary_cframe
+    T_new_cr = moved.T_world_gripper @ moved.T_gripper_primary @ moved.T_primary_cframe
+    assert_arrays_close(
+        np.linalg.inv(moved.T_world_passive_cframe)[None] @ T_new_cr,
+        np.linalg.inv(T_demo_cs)[None] @ T_demo_cr,
+        atol=1e-9,
+    )
+    towards = transfer_guiding_poses(prepared3, instance, Method.CFRAME)
+    assert not np.allclose(towards.T_world_passive_cframe[:3, :3], T_demo_cs[:3, :3])
