@@ -205,9 +205,22 @@ def swept_samples(
         raise InvalidInputError(f"max_point_step_m must be > 0, got {max_point_step_m!r}")
     if not (math.isfinite(radius_m) and radius_m >= 0.0):
         raise InvalidInputError(f"radius_m must be ≥ 0, got {radius_m!r}")
+    # Most consecutive poses of a dense path are closer than one step: decide those without
+    # the logarithm. For a rotation angle θ ≤ 0.5 rad the body twist's ‖v‖ ≤ 1.1 ‖Δt‖ (the
+    # inverse of the SE(3) left Jacobian differs from the identity by O(θ), < 5 % there), so
+    # 1.1 ‖Δt‖ + θ·radius ≤ step proves k = 1 exactly as the bound below would.
+    R0, R1 = T_all[:-1, :3, :3], T_all[1:, :3, :3]
+    cos_theta = np.clip((np.einsum("mij,mij->m", R0, R1) - 1.0) / 2.0, -1.0, 1.0)
+    theta = np.arccos(cos_theta)
+    shift = np.linalg.norm(T_all[1:, :3, 3] - T_all[:-1, :3, 3], axis=1)
+    single = (theta <= 0.5) & (1.1 * shift + theta * radius_m <= max_point_step_m)
     poses = []
     segments = []
     for j in range(len(T_all) - 1):
+        if single[j]:
+            poses.append(T_all[j : j + 1])
+            segments.append(np.array([j]))
+            continue
         xi = log6(invert(T_all[j]) @ T_all[j + 1])
         bound_m = float(np.linalg.norm(xi[:3]) + np.linalg.norm(xi[3:]) * radius_m)
         k = max(1, math.ceil(bound_m / max_point_step_m))

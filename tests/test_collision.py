@@ -12,7 +12,7 @@ from scipy.spatial.transform import Rotation
 from planner.collision import TABLE_Z_M, PairChecker, swept_samples
 from planner.containers import Container
 from planner.errors import InvalidInputError
-from planner.se3 import pose_from_xyz_yaw, sclerp
+from planner.se3 import exp6, invert, log6, pose_from_xyz_yaw, sclerp, screw_curve
 
 PRIMARY = Container(0.0325, 0.0325, 2.0, 0.10)  # demo primary (REFERENCE §2)
 PASSIVE = Container(0.08, 0.08, 2.0, 0.055)  # demo passive
@@ -202,3 +202,29 @@ def test_swept_samples_edge_cases() -> None:
         swept_samples(T, radius_m=-1.0)
     with pytest.raises(InvalidInputError):
         swept_samples(np.zeros((0, 4, 4)), radius_m=0.1)
+
+
+def test_swept_samples_skip_the_logarithm_only_where_it_would_give_one_sample() -> None:
+    """Dense and sparse steps mixed: the fast path for close poses gives exactly the samples
+    of the per-pair screw bound (an independent loop over log6 here)."""
+    rng = np.random.default_rng(3)
+    T = [np.eye(4)]
+    for k in range(300):
+        step = 0.0005 if k % 7 else 0.03  # mostly sub-millimetre, now and then 3 cm
+        twist = np.r_[rng.normal(0.0, step, 3), rng.normal(0.0, 20 * step, 3)]
+        T.append(T[-1] @ exp6(twist))
+    T_all = np.array(T)
+    radius = 0.12
+    dense, segment = swept_samples(T_all, 0.005, radius_m=radius)
+    expected, expected_segment = [], []
+    for j in range(len(T_all) - 1):
+        xi = log6(invert(T_all[j]) @ T_all[j + 1])
+        k = max(1, math.ceil((np.linalg.norm(xi[:3]) + np.linalg.norm(xi[3:]) * radius) / 0.005))
+        curve = screw_curve(T_all[j], xi, np.arange(k) / k)
+        curve[0] = T_all[j]
+        expected.append(curve)
+        expected_segment.append(np.full(k, j))
+    expected.append(T_all[-1:])
+    expected_segment.append(np.array([len(T_all) - 1]))
+    assert_arrays_close(dense, np.concatenate(expected), atol=1e-12)
+    assert np.array_equal(segment, np.concatenate(expected_segment))
