@@ -19,9 +19,10 @@ from collections.abc import Mapping
 import numpy as np
 import viser
 
+from app.errors import ScenePortInUseError
+from app.net import port_is_free
 from app.scene_client import ClientState, SceneSession
 from app.scene_robot import load_baxter_urdf
-from app.server import port_is_free
 from app.service import PASSIVE_WORKSPACE_X_M, PASSIVE_WORKSPACE_Y_M, PlanningService
 from app.settings import Settings
 from planner.robot import TABLE_Z_M
@@ -37,10 +38,6 @@ TABLE_THICKNESS_M = 0.04
 TABLE_RGB = (214, 190, 160)
 LEG_RGB = (120, 104, 88)
 WORKSPACE_RGB = (150, 120, 90)
-
-
-class ScenePortInUseError(OSError):
-    """The scene's port is taken; viser would otherwise silently move to the next one."""
 
 
 class SceneHandle:

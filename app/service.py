@@ -40,7 +40,6 @@ import json
 import logging
 import math
 import multiprocessing
-import sqlite3
 import threading
 import time
 from collections.abc import Mapping
@@ -50,25 +49,27 @@ from typing import Any
 
 import numpy as np
 
+from app.errors import Conflict, NotFound, Overloaded, PlanTimeout, ServiceError
+from app.options import PlanningOptions
 from app.settings import Settings
 from app.storage import DemonstrationRow, PlanRow, Storage
 from app.worker import (
     PlanDocument,
-    PlanningOptions,
-    WorkerError,
     compute_plans,
     documents_in_process,
     init_process,
     plan_documents,
     warm_process,
 )
-from planner.containers import Container
+from planner.data import DEMONSTRATIONS_DIR
+from planner.defaults import PLAYBACK_SPEED_FRACTION
 from planner.demonstration import (
     JOINT_ANGLES_FILE,
     OBJECT_POSES_FILE,
     TASK_FILE,
     Demonstration,
     JointRecording,
+    container_to_json,
     format_joint_angles,
     load_demonstration_texts,
 )
@@ -76,6 +77,7 @@ from planner.errors import InvalidInputError, PlannerError
 from planner.export import recording_from_joint_path
 from planner.presets import Preset, load_presets
 from planner.robot import PASSIVE_WORKSPACE_X_M, PASSIVE_WORKSPACE_Y_M, TABLE_Z_M, BaxterLeftArm
+from planner.se3 import yaw_of
 from planner.transfer import (
     Method,
     Plan,
@@ -105,7 +107,7 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
-BUILTIN_DEMONSTRATIONS_DIR = Path(__file__).resolve().parents[1] / "assets" / "demonstrations"
+BUILTIN_DEMONSTRATIONS_DIR = DEMONSTRATIONS_DIR
 
 # Where the passive may stand (REFERENCE §3), in Baxter's base frame [m].
 # A passive base this far above or below the table surface is not standing on it [m].
@@ -113,34 +115,10 @@ TABLE_Z_TOLERANCE_M = 0.01
 DEFAULT_OPTIONS = PlanningOptions()
 MAX_NAME_LENGTH = 200
 # Speed of the exported playback, as a fraction of the joint velocity limits.
-CSV_SPEED_FRACTION = 0.3
+CSV_SPEED_FRACTION = PLAYBACK_SPEED_FRACTION
 
 
 # ------------------------------------------------------------------------------- errors
-
-
-class ServiceError(Exception):
-    """Root of the service's own errors (planner input errors stay :class:`PlannerError`)."""
-
-
-class NotFound(ServiceError):  # noqa: N818 (public API names)
-    """No demonstration or plan with that id."""
-
-
-class Conflict(ServiceError):  # noqa: N818 (public API names)
-    """The request contradicts the stored state (name taken, built-in, still referenced)."""
-
-
-class Overloaded(ServiceError):  # noqa: N818 (public API names)
-    """Every worker is busy and the queue is full; retry after ``retry_after_s`` [s]."""
-
-    def __init__(self, message: str, retry_after_s: int) -> None:
-        super().__init__(message)
-        self.retry_after_s = retry_after_s
-
-
-class PlanTimeout(Overloaded):
-    """The plan was not done within the per-request time limit; nothing was stored."""
 
 
 class OffTableError(InvalidInputError):
@@ -476,12 +454,9 @@ class PlanningService:
             raise Conflict(f"a demonstration called {name!r} already exists")
         demo = load_demonstration_texts(joint_angles_text, object_poses_text, task_json_text, name)
         prepared = prepare_demonstration(demo, arm=self._arm())
-        try:
-            row = self.storage.insert_demonstration(
-                name, joint_angles_text, object_poses_text, task_json_text
-            )
-        except sqlite3.IntegrityError:
-            raise Conflict(f"a demonstration called {name!r} already exists") from None
+        row = self.storage.insert_demonstration(
+            name, joint_angles_text, object_poses_text, task_json_text
+        )
         record = DemonstrationRecord(row.id, row.name, row.created_at, False, demo)
         with self._lock:
             self._demos[row.id] = record
@@ -508,13 +483,8 @@ class PlanningService:
                 f"demonstration {demo_id} has {plans} plan(s); delete them first or "
                 "pass cascade=true to delete them with it"
             )
-        try:
-            if not self.storage.delete_demonstration(demo_id, cascade=cascade):
-                raise NotFound(f"demonstration {demo_id} not found")
-        except sqlite3.IntegrityError:  # a plan was stored meanwhile
-            raise Conflict(
-                f"demonstration {demo_id} got a new plan while being deleted; try again"
-            ) from None
+        if not self.storage.delete_demonstration(demo_id, cascade=cascade):
+            raise NotFound(f"demonstration {demo_id} not found")
         self._forget(demo_id)
         return plans
 
@@ -543,8 +513,7 @@ class PlanningService:
         methods: tuple[Method, ...],
         options: PlanningOptions,
     ) -> list[Plan]:
-        """Plan in the calling thread (with its own arm model)."""
-        self._check_request(instance, options)
+        """Plan in the calling thread (with its own arm model); the request is checked."""
         return compute_plans(self.prepared(demo_id), instance, methods, options, self._arm())
 
     def _store(
@@ -568,10 +537,7 @@ class PlanningService:
             req = {**base, "method": doc.method}
             requests.append(req)
             rows.append((doc.method, json.dumps(req), doc.report_json, doc.result_json))
-        try:
-            stored = self.storage.insert_plans(demo_id, rows)
-        except sqlite3.IntegrityError:
-            raise NotFound(f"demonstration {demo_id} was deleted while planning") from None
+        stored = self.storage.insert_plans(demo_id, rows)  # NotFound if deleted meanwhile
         in_memory: list[Plan | None] = list(plans) if plans is not None else [None] * len(rows)
         return [
             PlanRecord(
@@ -622,7 +588,7 @@ class PlanningService:
             NotFound: Unknown demonstration.
             InvalidInputError: Unknown method, passive off the table, bad threshold or start.
         """
-        return self._run_here(demo_id, instance, (_method(method),), options, request)[0]
+        return self._run_here(demo_id, instance, (Method.parse(method),), options, request)[0]
 
     def compare(
         self,
@@ -648,6 +614,7 @@ class PlanningService:
         request: Mapping[str, Any] | None,
     ) -> list[PlanRecord]:
         """Plan in the calling thread, then store; the blocking twin of :meth:`_run_pooled`."""
+        self._check_request(instance, options)
         plans = self._compute(demo_id, instance, methods, options)
         return self._store(demo_id, instance, options, plan_documents(plans), request, plans)
 
@@ -728,10 +695,6 @@ class PlanningService:
                 f"planning took longer than {self.settings.plan_timeout_s:g} s; nothing was stored",
                 self.settings.retry_after_s,
             ) from None
-        except WorkerError as exc:
-            if exc.kind == "gone":
-                raise NotFound(exc.message) from None
-            raise exc.original() from None
         except concurrent.futures.BrokenExecutor:
             self._replace_broken_pool(executor)
             raise Overloaded(
@@ -754,7 +717,7 @@ class PlanningService:
             PlanTimeout: Not done within ``settings.plan_timeout_s`` (nothing stored).
             NotFound, InvalidInputError: As :meth:`plan`.
         """
-        methods = (_method(method),)
+        methods = (Method.parse(method),)
         return (await self._run_pooled(demo_id, instance, methods, options, request))[0]
 
     async def compare_async(
@@ -843,18 +806,6 @@ class PlanningService:
 # ------------------------------------------------------------------------------- helpers
 
 
-def _method(method: Method | str) -> Method:
-    try:
-        return Method(method)
-    except ValueError:
-        choices = ", ".join(m.value for m in Method)
-        raise InvalidInputError(f"unknown method {method!r}; choose one of: {choices}") from None
-
-
-def _container_doc(c: Container) -> dict[str, float]:
-    return {"a": c.a, "b": c.b, "n": c.n, "h": c.h, "wall_m": c.wall_m}
-
-
 def _request_from_instance(
     demo_id: int, instance: TaskInstance, options: PlanningOptions
 ) -> dict[str, Any]:
@@ -862,13 +813,9 @@ def _request_from_instance(
     T = np.asarray(instance.T_world_passive)
     req: dict[str, Any] = {
         "demonstration_id": demo_id,
-        "primary": _container_doc(instance.primary),
-        "passive": _container_doc(instance.passive),
-        "passive_pose": {
-            "x": float(T[0, 3]),
-            "y": float(T[1, 3]),
-            "yaw": float(math.atan2(T[1, 0], T[0, 0])),
-        },
+        "primary": container_to_json(instance.primary),
+        "passive": container_to_json(instance.passive),
+        "passive_pose": {"x": float(T[0, 3]), "y": float(T[1, 3]), "yaw": yaw_of(T)},
         "options": options.to_json(),
     }
     if instance.q_start is not None:

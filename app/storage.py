@@ -10,6 +10,10 @@ SQLite serialises the writers, ``busy_timeout`` makes them wait instead of faili
 Schema versions are tracked in ``PRAGMA user_version``; :data:`MIGRATIONS` are applied in
 order on open. Deleting a demonstration that still has plans is refused by a foreign key
 (``ON DELETE RESTRICT``); :meth:`Storage.delete_demonstration` can cascade explicitly.
+
+All SQL of the program is in this module. Constraint violations leave it as the service's
+errors (:class:`~app.errors.Conflict`, :class:`~app.errors.NotFound`), never as
+``sqlite3.IntegrityError``.
 """
 
 from __future__ import annotations
@@ -22,11 +26,14 @@ from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
 
+from app.errors import Conflict, NotFound, StorageError
+
 __all__ = [
     "MIGRATIONS",
     "DemonstrationRow",
     "PlanRow",
     "Storage",
+    "read_demonstration_texts",
     "utc_now",
 ]
 
@@ -110,7 +117,7 @@ class Storage:
         if conn is not None:
             return conn
         if self._closed:
-            raise RuntimeError("storage is closed")
+            raise StorageError("storage is closed")
         # isolation_level=None: we issue BEGIN/COMMIT ourselves.
         conn = sqlite3.connect(
             self.db_path, timeout=30.0, isolation_level=None, check_same_thread=False
@@ -150,7 +157,7 @@ class Storage:
         conn = self._connect()
         version = int(conn.execute("PRAGMA user_version").fetchone()[0])
         if version > len(MIGRATIONS):
-            raise RuntimeError(
+            raise StorageError(
                 f"{self.db_path}: database schema version {version} is newer than this "
                 f"program's ({len(MIGRATIONS)}); upgrade motion-transfer"
             )
@@ -194,17 +201,20 @@ class Storage:
         """Store a demonstration.
 
         Raises:
-            sqlite3.IntegrityError: The name is taken.
+            Conflict: The name is taken.
         """
         created = utc_now()
-        with self._write() as conn:
-            cur = conn.execute(
-                "INSERT INTO demonstrations "
-                "(name, created_at, builtin, joint_angles, object_poses, task_json) "
-                "VALUES (?, ?, ?, ?, ?, ?)",
-                (name, created, int(builtin), joint_angles, object_poses, task_json),
-            )
-            demo_id = int(cur.lastrowid or 0)
+        try:
+            with self._write() as conn:
+                cur = conn.execute(
+                    "INSERT INTO demonstrations "
+                    "(name, created_at, builtin, joint_angles, object_poses, task_json) "
+                    "VALUES (?, ?, ?, ?, ?, ?)",
+                    (name, created, int(builtin), joint_angles, object_poses, task_json),
+                )
+                demo_id = int(cur.lastrowid or 0)
+        except sqlite3.IntegrityError:
+            raise Conflict(f"a demonstration called {name!r} already exists") from None
         return DemonstrationRow(
             demo_id, name, created, builtin, joint_angles, object_poses, task_json
         )
@@ -246,13 +256,19 @@ class Storage:
         """Delete a demonstration (and with ``cascade`` its plans); ``False`` if absent.
 
         Raises:
-            sqlite3.IntegrityError: It still has plans and ``cascade`` is false.
+            Conflict: It still has plans and ``cascade`` is false.
         """
-        with self._write() as conn:
-            if cascade:
-                conn.execute("DELETE FROM plans WHERE demonstration_id = ?", (demo_id,))
-            cur = conn.execute("DELETE FROM demonstrations WHERE id = ?", (demo_id,))
-            return cur.rowcount > 0
+        try:
+            with self._write() as conn:
+                if cascade:
+                    conn.execute("DELETE FROM plans WHERE demonstration_id = ?", (demo_id,))
+                cur = conn.execute("DELETE FROM demonstrations WHERE id = ?", (demo_id,))
+                return cur.rowcount > 0
+        except sqlite3.IntegrityError:
+            raise Conflict(
+                f"demonstration {demo_id} has plans (one may have been stored meanwhile); "
+                "delete them first or cascade"
+            ) from None
 
     # ------------------------------------------------------------------ plans
 
@@ -276,28 +292,31 @@ class Storage:
         """Store plans ``(method, request_json, report_json, result_json)`` in one transaction.
 
         Raises:
-            sqlite3.IntegrityError: The demonstration does not exist (any more).
+            NotFound: The demonstration does not exist (any more).
         """
         created = utc_now()
         out: list[PlanRow] = []
-        with self._write() as conn:
-            for method, request_json, report_json, result_json in plans:
-                cur = conn.execute(
-                    "INSERT INTO plans (demonstration_id, method, request_json, report_json, "
-                    "result_json, created_at) VALUES (?, ?, ?, ?, ?, ?)",
-                    (demonstration_id, method, request_json, report_json, result_json, created),
-                )
-                out.append(
-                    PlanRow(
-                        int(cur.lastrowid or 0),
-                        demonstration_id,
-                        method,
-                        request_json,
-                        report_json,
-                        created,
-                        result_json,
+        try:
+            with self._write() as conn:
+                for method, request_json, report_json, result_json in plans:
+                    cur = conn.execute(
+                        "INSERT INTO plans (demonstration_id, method, request_json, "
+                        "report_json, result_json, created_at) VALUES (?, ?, ?, ?, ?, ?)",
+                        (demonstration_id, method, request_json, report_json, result_json, created),
                     )
-                )
+                    out.append(
+                        PlanRow(
+                            int(cur.lastrowid or 0),
+                            demonstration_id,
+                            method,
+                            request_json,
+                            report_json,
+                            created,
+                            result_json,
+                        )
+                    )
+        except sqlite3.IntegrityError:
+            raise NotFound(f"demonstration {demonstration_id} not found (deleted?)") from None
         return out
 
     def get_plan(self, plan_id: int, result: bool = True) -> PlanRow | None:
@@ -340,3 +359,19 @@ class Storage:
     def delete_plan(self, plan_id: int) -> bool:
         with self._write() as conn:
             return conn.execute("DELETE FROM plans WHERE id = ?", (plan_id,)).rowcount > 0
+
+
+def read_demonstration_texts(db_path: Path, demo_id: int) -> DemonstrationRow | None:
+    """One demonstration with its texts, read through a short read-only connection.
+
+    For worker processes, which read the server's database but never write it.
+    """
+    conn = sqlite3.connect(f"file:{db_path}?mode=ro", uri=True, timeout=30.0)
+    conn.row_factory = sqlite3.Row
+    try:
+        row = conn.execute(
+            f"SELECT {Storage._DEMO_ALL} FROM demonstrations WHERE id = ?", (demo_id,)
+        ).fetchone()
+    finally:
+        conn.close()
+    return None if row is None else Storage._demo(row)

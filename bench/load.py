@@ -56,7 +56,7 @@ def start_server(port: int, data_dir: Path, workers: int) -> subprocess.Popen[by
         PYTHONPATH=str(REPO),
     )
     code = (
-        "import sys; from app.server import serve; "
+        "import sys; from app.cli.serve import serve; "
         f"sys.exit(serve(host={HOST!r}, port={port}, data_dir={str(data_dir)!r}, "
         "log_level='warning'))"
     )

@@ -11,6 +11,7 @@ import numpy as np
 
 from planner.collision import PairChecker, swept_samples
 from planner.containers import Container
+from planner.defaults import TILT_THRESHOLD_DEG
 from planner.robot import TABLE_Z_M
 from planner.se3 import axis_tilt_rad, invert
 
@@ -26,7 +27,7 @@ class CheckOptions:
     table_z_m: Height of the table surface [m].
     """
 
-    tilt_threshold_deg: float = 40.0
+    tilt_threshold_deg: float = TILT_THRESHOLD_DEG
     max_point_step_m: float = 0.005
     table_z_m: float = TABLE_Z_M
 

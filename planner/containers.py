@@ -23,6 +23,7 @@ import trimesh
 from scipy.optimize import minimize_scalar
 from scipy.spatial import cKDTree
 
+from planner.defaults import WALL_M
 from planner.errors import ContainerError, InvalidInputError
 
 __all__ = ["MAX_EXPONENT", "MAX_SIZE_M", "MIN_EXPONENT", "MIN_SIZE_M", "Container", "RimPoint"]
@@ -64,7 +65,7 @@ class Container:
     b: float
     n: float
     h: float
-    wall_m: float = 0.003
+    wall_m: float = WALL_M
 
     def __post_init__(self) -> None:
         for name in ("a", "b", "h"):

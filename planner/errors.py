@@ -7,6 +7,8 @@ escapes is a bug.
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Sequence
+
 __all__ = [
     "ContainerError",
     "DemonstrationFormatError",
@@ -79,4 +81,70 @@ class UnreachableError(PlannerError):
 
 
 class JointLimitError(UnreachableError):
-    """Reaching the goal would need a joint outside its limits."""
+    """Reaching the goal would need a joint outside its limits.
+
+    Attributes:
+        joint: Name of the joint at its limit (``left_w1``; the first in arm order when
+            several are), or ``None`` when unknown.
+        value: Its angle where the motion stopped [rad].
+        limits: Its ``(lower, upper)`` limits [rad].
+        joints: Names of every joint at a limit there, ``joint`` first.
+        path: The partial path (as :class:`UnreachableError`).
+    """
+
+    # Joints within this of the one closest to its limit are at their limits too [rad].
+    AT_LIMIT_TOL_RAD = 1e-3
+
+    def __init__(
+        self,
+        message: str,
+        path: object = None,
+        joint: str | None = None,
+        value: float | None = None,
+        limits: tuple[float, float] | None = None,
+        joints: tuple[str, ...] = (),
+    ) -> None:
+        super().__init__(message, path)
+        self.joint = joint
+        self.value = value
+        self.limits = limits
+        self.joints = joints or ((joint,) if joint is not None else ())
+
+    @classmethod
+    def at_limits(
+        cls,
+        message: str,
+        q: Iterable[float],
+        names: Sequence[str],
+        lower: Iterable[float],
+        upper: Iterable[float],
+        path: object = None,
+    ) -> JointLimitError:
+        """The error for configuration ``q`` (7,) [rad]: names the joints closest to a limit.
+
+        ``names``, ``lower`` and ``upper`` [rad] are per joint, in the order of ``q``.
+        """
+        rows = [(float(v), float(lo), float(hi)) for v, lo, hi in zip(q, lower, upper, strict=True)]
+        margins = [min(v - lo, hi - v) for v, lo, hi in rows]
+        tightest = min(margins)
+        at = [i for i, m in enumerate(margins) if m <= tightest + cls.AT_LIMIT_TOL_RAD]
+        detail = "; ".join(
+            f"{names[i]} = {rows[i][0]:.3f} rad is at its limit "
+            f"[{rows[i][1]:.3f}, {rows[i][2]:.3f}] rad"
+            for i in at
+        )
+        first = at[0]
+        return cls(
+            f"{message} ({detail})",
+            path,
+            names[first],
+            rows[first][0],
+            (rows[first][1], rows[first][2]),
+            tuple(names[i] for i in at),
+        )
+
+    def __reduce__(self) -> tuple[object, ...]:
+        return (
+            type(self),
+            (str(self), self.path, self.joint, self.value, self.limits, self.joints),
+        )

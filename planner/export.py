@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from planner.defaults import PLAYBACK_RATE_HZ, PLAYBACK_SPEED_FRACTION
 from planner.demonstration import JointRecording, container_to_json, format_joint_angles
 from planner.robot import VELOCITY_LIMIT
 from planner.se3 import quat_wxyz
@@ -21,7 +22,7 @@ from planner.transfer import Plan
 __all__ = ["plan_recording", "plan_to_csv", "plan_to_dict", "pose_to_dict", "time_parametrize"]
 
 
-def row_times(q: np.ndarray, speed_fraction: float = 0.3) -> np.ndarray:
+def row_times(q: np.ndarray, speed_fraction: float = PLAYBACK_SPEED_FRACTION) -> np.ndarray:
     """Time of each row (M,) of a joint path (M, 7) [s] when every step lasts as long as its
     slowest joint needs at ``speed_fraction`` of the velocity limit."""
     q = np.asarray(q, dtype=float)
@@ -32,7 +33,9 @@ def row_times(q: np.ndarray, speed_fraction: float = 0.3) -> np.ndarray:
 
 
 def time_parametrize(
-    q: np.ndarray, speed_fraction: float = 0.3, rate_hz: float = 100.0
+    q: np.ndarray,
+    speed_fraction: float = PLAYBACK_SPEED_FRACTION,
+    rate_hz: float = PLAYBACK_RATE_HZ,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Times [s] and joints (T, 7) resampled at ``rate_hz`` along the joint path (M, 7).
 
@@ -51,7 +54,7 @@ def time_parametrize(
 
 
 def recording_from_joint_path(
-    q: np.ndarray, template: JointRecording, speed_fraction: float = 0.3
+    q: np.ndarray, template: JointRecording, speed_fraction: float = PLAYBACK_SPEED_FRACTION
 ) -> JointRecording:
     """A joint path (M, 7) as a 100 Hz recording whose right arm and grippers come from
     ``template``'s first row (a single-row path is held for one sample)."""
@@ -69,13 +72,15 @@ def recording_from_joint_path(
 
 
 def plan_recording(
-    plan: Plan, template: JointRecording, speed_fraction: float = 0.3
+    plan: Plan, template: JointRecording, speed_fraction: float = PLAYBACK_SPEED_FRACTION
 ) -> JointRecording:
     """The plan as a recording whose right arm and grippers come from ``template``'s first row."""
     return recording_from_joint_path(plan.q, template, speed_fraction)
 
 
-def plan_to_csv(plan: Plan, template: JointRecording, speed_fraction: float = 0.3) -> str:
+def plan_to_csv(
+    plan: Plan, template: JointRecording, speed_fraction: float = PLAYBACK_SPEED_FRACTION
+) -> str:
     return format_joint_angles(plan_recording(plan, template, speed_fraction))
 
 

@@ -27,7 +27,7 @@ import pinocchio as pin
 from scipy.linalg.lapack import dposv as _dposv
 
 from planner.errors import InvalidInputError, JointLimitError, UnreachableError
-from planner.robot import BaxterLeftArm
+from planner.robot import JOINT_LOWER, JOINT_NAMES, JOINT_UPPER, BaxterLeftArm
 from planner.se3 import as_pose, invert, log6
 
 __all__ = [
@@ -149,8 +149,11 @@ class JointPath:
         """
         if self.converged:
             return self
-        error = JointLimitError if self.status is StopReason.JOINT_LIMIT else UnreachableError
-        raise error(self.message, self)
+        if self.status is StopReason.JOINT_LIMIT:
+            raise JointLimitError.at_limits(
+                self.message, self.q[-1], JOINT_NAMES, JOINT_LOWER, JOINT_UPPER, self
+            )
+        raise UnreachableError(self.message, self)
 
 
 def _capped(v: np.ndarray, largest: float) -> np.ndarray:

@@ -6,6 +6,8 @@ quaternions are (w, x, y, z); twists are (v, ω) as in pinocchio.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pinocchio as pin
 
@@ -24,6 +26,7 @@ __all__ = [
     "sclerp",
     "screw_curve",
     "screw_curve_positions",
+    "yaw_of",
 ]
 
 
@@ -149,3 +152,11 @@ def pose_from_xyz_yaw(x: float, y: float, z: float, yaw: float) -> np.ndarray:
     T[:3, :3] = rot_z(yaw)
     T[:3, 3] = (x, y, z)
     return T
+
+
+def yaw_of(T: np.ndarray) -> float:
+    """Rotation about +Z [rad] of a pose (4, 4) or rotation (3, 3): the heading of its x axis
+    in the world's x-y plane, so ``yaw_of(pose_from_xyz_yaw(x, y, z, a)) == a`` for a in
+    (-π, π]."""
+    R = np.asarray(T, dtype=float)
+    return float(math.atan2(R[1, 0], R[0, 0]))

@@ -54,6 +54,19 @@ class Method(StrEnum):
     CFRAME = "cframe"
     BASELINE = "baseline"
 
+    @classmethod
+    def parse(cls, value: Method | str) -> Method:
+        """The method called ``value``.
+
+        Raises:
+            InvalidInputError: No such method; the message lists the valid ones.
+        """
+        try:
+            return cls(value)
+        except ValueError:
+            choices = ", ".join(m.value for m in cls)
+            raise InvalidInputError(f"unknown method {value!r}; choose one of: {choices}") from None
+
 
 @dataclass(frozen=True)
 class TaskInstance:
@@ -356,11 +369,7 @@ def plan_transfer(
     started = time.perf_counter()
     opt = options or TransferOptions()
     arm = arm or load_left_arm()
-    try:
-        method = Method(method)
-    except ValueError:
-        choices = ", ".join(m.value for m in Method)
-        raise InvalidInputError(f"unknown method {method!r}; choose one of: {choices}") from None
+    method = Method.parse(method)
     q_start = prepared.q_start if instance.q_start is None else arm.check_q(instance.q_start)
     if not arm.within_limits(q_start, tol=1e-6):
         raise InvalidInputError("start configuration is outside the joint limits")

@@ -14,7 +14,7 @@ from planner.motion import (
     solve_ik_multistart,
     track_pose_sequence,
 )
-from planner.robot import START_CONFIGURATION, BaxterLeftArm
+from planner.robot import JOINT_LOWER, JOINT_NAMES, JOINT_UPPER, START_CONFIGURATION, BaxterLeftArm
 from planner.se3 import exp6, invert, log6, screw_curve
 from planner.transfer import Method, TaskInstance, transfer_guiding_poses
 
@@ -71,7 +71,17 @@ def test_goal_beyond_the_wrist_roll_limit_is_a_joint_limit_failure(arm: BaxterLe
     assert "limit" in path.message
     with pytest.raises(JointLimitError, match="limit") as caught:
         path.raise_for_status()
-    assert caught.value.path is path
+    error = caught.value
+    assert error.path is path
+    # The wrist roll ends at its limit (w0 with it): the error names it, its angle, its limits.
+    assert "left_w2" in error.joints
+    w2 = path.q[-1, 6]
+    assert w2 > 2.9 and JOINT_UPPER[6] - w2 < 0.05
+    assert f"left_w2 = {w2:.3f} rad is at its limit" in str(error)
+    assert f"[{JOINT_LOWER[6]:.3f}, {JOINT_UPPER[6]:.3f}] rad" in str(error)
+    first = JOINT_NAMES.index(error.joint)  # type: ignore[arg-type]
+    assert error.value == path.q[-1, first]
+    assert error.limits == (JOINT_LOWER[first], JOINT_UPPER[first])
 
 
 def test_out_of_reach_goal_stops_without_progress(arm: BaxterLeftArm) -> None:

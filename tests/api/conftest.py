@@ -16,7 +16,7 @@ with warnings.catch_warnings():
     from fastapi.testclient import TestClient
 
 from api.support import make_settings
-from app.main import create_app
+from app.api.main import create_app
 from app.settings import Settings
 
 

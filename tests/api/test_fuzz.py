@@ -20,7 +20,7 @@ from hypothesis import HealthCheck, settings
 from schemathesis.specs.openapi.checks import positive_data_acceptance
 
 from api.support import make_settings
-from app.main import create_app
+from app.api.main import create_app
 from app.storage import Storage
 
 MAX_EXAMPLES = 25

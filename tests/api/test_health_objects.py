@@ -11,8 +11,8 @@ import pytest
 from fastapi.testclient import TestClient
 
 from api.support import make_settings
-from app import main as app_main
-from app.main import create_app
+from app.api import main as app_main
+from app.api.main import create_app
 from planner.presets import load_presets
 
 

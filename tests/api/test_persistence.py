@@ -47,7 +47,7 @@ def test_acknowledged_plan_survives_sigkill(tmp_path: Path) -> None:
         sys.path.insert(0, {str(REPO / "tests")!r})
         from fastapi.testclient import TestClient
         from api.support import demo_files, make_settings, plan_body
-        from app.main import create_app
+        from app.api.main import create_app
         from pathlib import Path
         client = TestClient(create_app(make_settings(Path({str(data)!r}))))
         client.__enter__()
@@ -71,7 +71,7 @@ def test_acknowledged_plan_survives_sigkill(tmp_path: Path) -> None:
     assert (up_status, plan_status) == ("201", "201")
 
     from api.support import make_settings
-    from app.main import create_app
+    from app.api.main import create_app
 
     with TestClient(create_app(make_settings(data))) as client:
         assert client.get(f"/api/demonstrations/{demo_id}").json()["name"] == "k"

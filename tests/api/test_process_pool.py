@@ -3,22 +3,26 @@
 from __future__ import annotations
 
 import os
-import pickle
 from collections.abc import Callable, Iterator
 
 import pytest
 from fastapi.testclient import TestClient
 
 from api.support import plan_body
+from app.errors import NotFound
+from app.options import PlanningOptions
 from app.service import PlanningService
-from app.worker import WorkerError
-from planner.errors import InvalidInputError, PlannerError, UnreachableError
+from app.worker import documents_in_process
+from planner.demonstration import parse_joint_angles
+from planner.errors import DemonstrationFormatError, UnknownPresetError
+from planner.presets import get_preset
+from planner.transfer import Method, TaskInstance
 
 
 @pytest.fixture(scope="module")
 def process_client(tmp_path_factory: pytest.TempPathFactory) -> Iterator[TestClient]:
     from api.support import make_settings
-    from app.main import create_app
+    from app.api.main import create_app
 
     settings = make_settings(tmp_path_factory.mktemp("proc"), executor="process", workers=2)
     with TestClient(create_app(settings)) as c:
@@ -70,15 +74,26 @@ def test_a_crashed_worker_is_replaced(process_client: TestClient) -> None:
     assert set(statuses) <= {201, 503}
 
 
-@pytest.mark.parametrize(
-    ("kind", "cls"),
-    [("invalid", InvalidInputError), ("unreachable", UnreachableError), ("other", PlannerError)],
-)
-def test_worker_errors_survive_pickling(kind: str, cls: type[Exception]) -> None:
-    err = pickle.loads(pickle.dumps(WorkerError(kind, "why")))
-    assert (err.kind, err.message) == (kind, "why")
-    original = err.original()
-    assert type(original) is cls and str(original) == "why"
+def test_errors_raised_in_a_worker_arrive_with_their_attributes(
+    process_client: TestClient,
+) -> None:
+    service: PlanningService = process_client.app.state.service  # type: ignore[attr-defined]
+    with pytest.raises(UnknownPresetError) as preset:
+        service._executor.submit(get_preset, "teapot").result(timeout=60)
+    assert preset.value.name == "teapot" and "bowl" in preset.value.choices
+    with pytest.raises(DemonstrationFormatError) as csv:
+        service._executor.submit(parse_joint_angles, "time\n", "up/joint_angles.csv").result(
+            timeout=60
+        )
+    assert csv.value.path == "up/joint_angles.csv" and csv.value.line == 1
+    with pytest.raises(NotFound, match="demonstration 999999 not found"):
+        instance = TaskInstance.on_table(
+            get_preset("chips_can").container, get_preset("bowl").container, 0.9, 0.0, 0.0
+        )
+        future = service._executor.submit(
+            documents_in_process, 999999, instance, (Method.CFRAME,), PlanningOptions()
+        )
+        future.result(timeout=60)
 
 
 def test_plan_requests_of_both_pools_are_admitted_alike(

@@ -9,7 +9,9 @@ from pathlib import Path
 
 import pytest
 
-from app.server import port_is_free, serve
+from app.cli.serve import serve
+from app.errors import Conflict, NotFound, StorageError
+from app.net import port_is_free
 from app.settings import DB_FILENAME, Settings, default_data_dir
 from app.storage import MIGRATIONS, Storage
 
@@ -36,7 +38,7 @@ def test_reopening_keeps_data_and_does_not_migrate_again(tmp_path: Path) -> None
     try:
         assert [d.name for d in again.list_demonstrations()] == ["d"]
         assert again.count_plans(row.id) == 1
-        with pytest.raises(sqlite3.IntegrityError):  # plans hold their demonstration
+        with pytest.raises(Conflict, match="has plans"):  # plans hold their demonstration
             again.delete_demonstration(row.id)
         assert again.delete_demonstration(row.id, cascade=True)
         assert again.count_plans() == 0
@@ -47,7 +49,10 @@ def test_reopening_keeps_data_and_does_not_migrate_again(tmp_path: Path) -> None
 def test_plan_for_a_missing_demonstration_is_refused(tmp_path: Path) -> None:
     storage = Storage(tmp_path / "x.sqlite3")
     try:
-        with pytest.raises(sqlite3.IntegrityError):
+        with pytest.raises(Conflict, match="already exists"):
+            storage.insert_demonstration("d", "j", "p", None)
+            storage.insert_demonstration("d", "j", "p", None)
+        with pytest.raises(NotFound, match="demonstration 42"):
             storage.insert_plans(42, [("cframe", "{}", "{}", "{}")])
         assert storage.count_plans() == 0  # the transaction rolled back
     finally:
@@ -59,7 +64,7 @@ def test_newer_schema_is_refused(tmp_path: Path) -> None:
     conn = sqlite3.connect(path)
     conn.execute(f"PRAGMA user_version = {len(MIGRATIONS) + 1}")
     conn.close()
-    with pytest.raises(RuntimeError, match="newer"):
+    with pytest.raises(StorageError, match="newer"):
         Storage(path)
 
 

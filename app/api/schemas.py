@@ -4,6 +4,10 @@ Units: metres and radians unless a field name says otherwise (``_deg``, ``_s``).
 ``{"position": [x, y, z], "wxyz": [w, x, y, z]}`` or 4×4 row-major matrices, in Baxter's
 ``base`` frame. Every number in a request must be finite: ``NaN`` and ``Infinity`` (which
 Python's JSON reader accepts) are rejected with 422.
+
+:class:`PlanReportOut` has the fields of :class:`planner.transfer.PlanReport`, in its order
+(``tests/api/test_schemas.py`` holds them to it); :data:`MethodName` the values of
+:class:`planner.transfer.Method`.
 """
 
 from __future__ import annotations
@@ -22,10 +26,12 @@ from pydantic import (
     field_validator,
 )
 
-from app.service import PASSIVE_WORKSPACE_X_M, PASSIVE_WORKSPACE_Y_M
+from planner.cframes import LipRule
 from planner.containers import MAX_EXPONENT, MAX_SIZE_M, MIN_EXPONENT, MIN_SIZE_M
+from planner.defaults import TILT_THRESHOLD_DEG, WALL_M
 from planner.errors import UnknownPresetError
 from planner.presets import get_preset, load_presets
+from planner.robot import PASSIVE_WORKSPACE_X_M, PASSIVE_WORKSPACE_Y_M
 
 __all__ = [
     "CompareRequest",
@@ -71,7 +77,9 @@ class _Response(BaseModel):
 # ------------------------------------------------------------------------------- requests
 
 
-_PRESET_NAMES: list[JsonValue] = list(sorted(load_presets()))
+def _preset_enum(schema: dict[str, JsonValue]) -> None:
+    # Called when the OpenAPI document is built, so importing this module reads no file.
+    schema["enum"] = list(sorted(load_presets()))
 
 
 class PresetRef(_Request):
@@ -81,7 +89,7 @@ class PresetRef(_Request):
         min_length=1,
         max_length=64,
         examples=["tomato_soup_can", "bowl"],
-        json_schema_extra={"enum": _PRESET_NAMES},
+        json_schema_extra=_preset_enum,
     )
 
     @field_validator("preset")
@@ -105,7 +113,7 @@ class ContainerDims(_Request):
         default=None,
         ge=0.0005,
         le=0.3,
-        description="wall thickness [m], at most min(a, b)/2; default 0.003",
+        description=f"wall thickness [m], at most min(a, b)/2; default {WALL_M}",
     )
 
 
@@ -145,7 +153,7 @@ class PassivePose(_Request):
 
 class PlanOptions(_Request):
     tilt_threshold_deg: float = Field(
-        default=40.0,
+        default=TILT_THRESHOLD_DEG,
         gt=0.0,
         lt=180.0,
         description="tilt of the primary from vertical at which it pours [deg]",
@@ -284,6 +292,19 @@ class PlanReportOut(_Response):
         default=False,
         description="the approach to the first guiding pose went through another arm "
         "configuration instead of along a screw",
+    )
+    lip_rule: str = Field(
+        default=LipRule.PAPER.value, description="rule that chose the primary's lip"
+    )
+    lip_angle_deg: float = Field(
+        default=0.0,
+        description="angle of the lip about the primary's axis, from its +x axis [deg]",
+    )
+    lift_m: float = Field(
+        default=0.0, description="vertical lift added to the pour by the candidate search [m]"
+    )
+    candidates_tried: int = Field(
+        default=1, description="candidate plans computed to get this one (1 = the first)"
     )
 
 

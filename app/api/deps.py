@@ -6,8 +6,8 @@ from typing import Annotated
 
 from fastapi import Depends, Path, Request
 
-from app.errors import UnsupportedMediaType
-from app.schemas import ErrorOut
+from app.api.errors import UnsupportedMediaType
+from app.api.schemas import ErrorOut
 from app.service import PlanningService
 from app.settings import Settings
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from fastapi import APIRouter
 
-from app.deps import ServiceDep
-from app.schemas import HealthOut
+from app.api.deps import ServiceDep
+from app.api.schemas import HealthOut
 from app.service import app_version
 
 router = APIRouter(tags=["health"])

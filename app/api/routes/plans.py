@@ -9,9 +9,16 @@ from fastapi import APIRouter, Depends, Query, Response
 from pydantic import BaseModel
 from starlette.concurrency import run_in_threadpool
 
-from app.convert import instance_from_request, plan_out, plan_summary, planning_options
-from app.deps import ERRORS, MAX_ID, IdPath, ServiceDep, require_json
-from app.schemas import CompareRequest, ComparisonOut, DeletedOut, PlanOut, PlanRequest, PlanSummary
+from app.api.convert import instance_from_request, plan_out, plan_summary, planning_options
+from app.api.deps import ERRORS, MAX_ID, IdPath, ServiceDep, require_json
+from app.api.schemas import (
+    CompareRequest,
+    ComparisonOut,
+    DeletedOut,
+    PlanOut,
+    PlanRequest,
+    PlanSummary,
+)
 
 router = APIRouter(prefix="/plans", tags=["plans"])
 

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from fastapi import APIRouter
 
-from app.convert import container_out
-from app.deps import ServiceDep
-from app.schemas import ObjectOut
+from app.api.convert import container_out
+from app.api.deps import ServiceDep
+from app.api.schemas import ObjectOut
 
 router = APIRouter(tags=["objects"])
 

@@ -7,10 +7,10 @@ from typing import Annotated
 from fastapi import APIRouter, Depends, File, Form, Query, UploadFile
 from starlette.concurrency import run_in_threadpool
 
-from app.convert import demonstration_detail, demonstration_summary
-from app.deps import ERRORS, IdPath, ServiceDep, SettingsDep, require_multipart
-from app.errors import PayloadTooLarge
-from app.schemas import DeletedOut, DemonstrationDetail, DemonstrationSummary
+from app.api.convert import demonstration_detail, demonstration_summary
+from app.api.deps import ERRORS, IdPath, ServiceDep, SettingsDep, require_multipart
+from app.api.errors import PayloadTooLarge
+from app.api.schemas import DeletedOut, DemonstrationDetail, DemonstrationSummary
 from app.service import MAX_NAME_LENGTH
 from planner.demonstration import JOINT_ANGLES_FILE, OBJECT_POSES_FILE, TASK_FILE
 from planner.errors import DemonstrationFormatError

@@ -1,4 +1,4 @@
-"""Conversions between the API models (:mod:`app.schemas`) and planner / service types."""
+"""Conversions between the API models (:mod:`app.api.schemas`) and planner / service types."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-from app.schemas import (
+from app.api.schemas import (
     CFramesOut,
     CompareRequest,
     ContainerOut,
@@ -20,13 +20,12 @@ from app.schemas import (
     PoseOut,
     PresetRef,
 )
-from app.service import DemonstrationRecord, PlanRecord, check_passive_on_table
-from app.worker import PlanningOptions
+from app.options import PlanningOptions
+from app.service import DemonstrationRecord, PlanRecord
 from planner.containers import Container
+from planner.demonstration import container_to_json
 from planner.export import pose_to_dict
 from planner.presets import get_preset
-from planner.robot import TABLE_Z_M
-from planner.se3 import pose_from_xyz_yaw
 from planner.transfer import PreparedDemonstration, TaskInstance
 
 __all__ = [
@@ -42,7 +41,7 @@ __all__ = [
 
 
 def container_out(c: Container) -> ContainerOut:
-    return ContainerOut(a=c.a, b=c.b, n=c.n, h=c.h, wall_m=c.wall_m)
+    return ContainerOut.model_validate(container_to_json(c))
 
 
 def container_from_spec(spec: ContainerSpec) -> Container:
@@ -56,13 +55,14 @@ def container_from_spec(spec: ContainerSpec) -> Container:
 def instance_from_request(req: CompareRequest) -> TaskInstance:
     """The task instance of a plan request; the passive stands on the table.
 
+    The service checks that it stands inside the workspace (once, for every caller).
+
     Raises:
-        InvalidInputError: Unknown preset, geometry out of range, passive off the table.
+        InvalidInputError: Unknown preset, geometry out of range.
     """
     primary = container_from_spec(req.primary)
     passive = container_from_spec(req.passive)
     pose = req.passive_pose
-    check_passive_on_table(pose_from_xyz_yaw(pose.x, pose.y, TABLE_Z_M, pose.yaw))
     q_start = None if req.q_start is None else np.asarray(req.q_start, dtype=float)
     return TaskInstance.on_table(primary, passive, pose.x, pose.y, pose.yaw, q_start=q_start)
 

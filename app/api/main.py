@@ -10,7 +10,6 @@ from __future__ import annotations
 import logging
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
-from pathlib import Path
 from typing import Any
 
 from fastapi import FastAPI
@@ -18,17 +17,17 @@ from fastapi.staticfiles import StaticFiles
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.types import ASGIApp, Receive, Scope, Send
 
-from app.errors import BodySizeLimitMiddleware, install_error_handlers
-from app.routers import api_router, page_router
+from app.api.errors import BodySizeLimitMiddleware, install_error_handlers
+from app.api.routes import api_router, page_router
 from app.service import PlanningService, app_version
 from app.settings import Settings
 from app.storage import Storage
+from planner.data import STATIC_DIR
 
 __all__ = ["STATIC_DIR", "create_app"]
 
 log = logging.getLogger(__name__)
 
-STATIC_DIR = Path(__file__).resolve().parents[1] / "static"
 # Room for the three demonstration files and the multipart framing around them.
 _MULTIPART_OVERHEAD_BYTES = 64 * 1024
 
@@ -69,8 +68,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             if settings.scene_enabled:
                 from app.scene import start_scene  # the scene pulls in viser: only when used
 
-                scene = start_scene(service, settings)
-                print(f"3D scene: {scene.url}", flush=True)
+                scene = start_scene(service, settings)  # logs its URL
             app.state.scene = scene
             yield
         finally:

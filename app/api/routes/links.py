@@ -7,8 +7,9 @@ from typing import Annotated
 from fastapi import APIRouter, Query, Request
 from fastapi.responses import RedirectResponse
 
-from app.deps import ERRORS, MAX_ID, ServiceDep, SettingsDep
-from app.service import NotFound
+from app.api.deps import ERRORS, MAX_ID, ServiceDep, SettingsDep
+from app.errors import NotFound
+from app.net import browser_host
 
 router = APIRouter(tags=["scene"])
 
@@ -31,8 +32,6 @@ def open_scene(
         raise NotFound("the 3D scene is disabled on this server")
     if plan is not None:
         service.get_plan(plan, include_path=False)  # 404 for an unknown plan
-    host = request.url.hostname or settings.host
-    if ":" in host:  # IPv6 literal
-        host = f"[{host}]"
+    host = browser_host(request.url.hostname or settings.host)
     query = "" if plan is None else f"?plan={plan}"
     return RedirectResponse(f"http://{host}:{scene.port}/{query}", status_code=307)

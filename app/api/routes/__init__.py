@@ -1,10 +1,10 @@
-"""Every API router, collected in one place (mounted under ``/api`` by :mod:`app.main`)."""
+"""Every API router, collected in one place (mounted under ``/api`` by :mod:`app.api.main`)."""
 
 from __future__ import annotations
 
 from fastapi import APIRouter
 
-from app.routers import demonstrations, health, links, objects, plans
+from app.api.routes import demonstrations, health, links, objects, plans
 
 __all__ = ["api_router", "page_router"]
 

@@ -7,37 +7,24 @@ and exit status 2; the server never moves to another port on its own.
 
 from __future__ import annotations
 
+import argparse
 import gc
-import socket
+import logging
 import sys
 from pathlib import Path
+from typing import Any
 
 from pydantic import ValidationError
 
-from app.errors import validation_message
+from app.net import browser_host, port_is_free
 from app.settings import Settings
 
-__all__ = ["port_is_free", "serve"]
+__all__ = ["add_parser", "serve"]
+
+log = logging.getLogger(__name__)
 
 EXIT_USAGE = 2
 GIL_SWITCH_INTERVAL_S = 0.001  # CPython's default is 0.005 s
-
-
-def port_is_free(host: str, port: int) -> bool:
-    """Whether a server could listen on ``host:port`` now (same socket options as uvicorn)."""
-    try:
-        infos = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM, flags=socket.AI_PASSIVE)
-    except socket.gaierror:
-        return False
-    for family, kind, proto, _, address in infos:
-        with socket.socket(family, kind, proto) as sock:
-            # uvicorn sets SO_REUSEADDR, so a port in TIME_WAIT is free for it too.
-            sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-            try:
-                sock.bind(address)
-            except OSError:
-                return False
-    return True
 
 
 def _error(message: str) -> int:
@@ -62,6 +49,8 @@ def serve(
         data_dir: Folder of the database (default: per-user data directory).
         log_level: uvicorn log level.
     """
+    from app.api.errors import validation_message  # the web stack: only when serving
+
     overrides = {
         key: value
         for key, value in {
@@ -93,14 +82,12 @@ def serve(
 
     import uvicorn
 
-    from app.main import create_app
+    from app.api.main import create_app
 
-    host = "127.0.0.1" if settings.host == "0.0.0.0" else settings.host
-    shown = f"[{host}]" if ":" in host else host
-    base = f"http://{shown}:{settings.port}"
-    print(f"motion-transfer API: {base}/  (docs: {base}/docs; data: {settings.data_dir})")
-    # The scene prints its own URL once it is listening (app lifespan).
-    sys.stdout.flush()
+    _log_to_stdout()
+    base = f"http://{browser_host(settings.host)}:{settings.port}"
+    log.info("motion-transfer API: %s/  (docs: %s/docs; data: %s)", base, base, settings.data_dir)
+    # The scene logs its own URL once it is listening (app lifespan).
     # Planning threads hold the GIL for long stretches; a shorter switch interval hands it
     # to the event loop sooner, so /api/health stays quick while plans are computed.
     sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
@@ -122,3 +109,29 @@ def serve(
     except KeyboardInterrupt:
         pass
     return 0
+
+
+def _log_to_stdout() -> None:
+    """Messages of ``app.*`` loggers at INFO and above on stdout, one line each (uvicorn
+    configures only its own loggers)."""
+    logger = logging.getLogger("app")
+    if not any(getattr(h, "_motion_transfer", False) for h in logger.handlers):
+        handler = logging.StreamHandler(sys.stdout)
+        handler.setFormatter(logging.Formatter("%(message)s"))
+        handler._motion_transfer = True  # type: ignore[attr-defined]
+        logger.addHandler(handler)
+    logger.setLevel(logging.INFO)
+
+
+def _cmd_serve(args: argparse.Namespace) -> int:
+    return serve(host=args.host, port=args.port, viser_port=args.viser_port, data_dir=args.data_dir)
+
+
+def add_parser(subparsers: Any) -> None:
+    """Register ``serve``."""
+    serve = subparsers.add_parser("serve", help="run the REST API and the 3D scene")
+    serve.add_argument("--host", default=None, help="bind address (default 127.0.0.1)")
+    serve.add_argument("--port", type=int, default=None, help="API port (default 8000)")
+    serve.add_argument("--viser-port", type=int, default=None, help="scene port (default 8080)")
+    serve.add_argument("--data-dir", default=None, help="where the SQLite database lives")
+    serve.set_defaults(func=_cmd_serve)

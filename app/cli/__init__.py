@@ -1,0 +1,56 @@
+"""The ``motion-transfer`` command line: one module per command group.
+
+=============  =====================================================================
+``demo``       :mod:`app.cli.demo`: inspect a demonstration folder, regenerate the shipped ones
+``plan``       :mod:`app.cli.plan`: transfer a demonstration to new containers, export it
+``experiment`` :mod:`app.cli.experiment`: the paper's study (run, report)
+``serve``      :mod:`app.cli.serve`: the REST API and the 3D scene
+=============  =====================================================================
+
+Every failure a user can cause ends in one line on stderr and exit status 2; nothing here
+prints a traceback for bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from app.cli import demo, experiment, plan, serve
+from planner.errors import PlannerError
+
+__all__ = ["build_parser", "main"]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="motion-transfer",
+        description="Transfer a kinesthetic pouring demonstration on a Baxter to new containers.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+    for group in (demo, plan, serve, experiment):
+        group.add_parser(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args))
+    except PlannerError as exc:  # CliError and every other error of app/ included
+        print(f"motion-transfer: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(
+            f"motion-transfer: error: {exc.strerror or exc}: {exc.filename or ''}", file=sys.stderr
+        )
+        return 2
+    except KeyboardInterrupt:
+        print("motion-transfer: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
