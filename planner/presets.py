@@ -1,27 +1,37 @@
 """Container presets for real (YCB) objects, loaded from ``assets/objects.json``.
 
 The JSON file is the single source of truth (sizes in metres, REFERENCE §5); this module only
-reads and validates it, and turns user strings into :class:`~planner.containers.Container`.
+reads it (the pydantic model :class:`ObjectsFile`) and turns user strings into
+:class:`~planner.containers.Container`.
 """
 
 from __future__ import annotations
 
 import functools
 import json
-import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal, cast, get_args
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from planner.containers import Container
+from planner.data import OBJECTS_PATH
+from planner.defaults import WALL_M
 from planner.errors import InvalidInputError, PlannerError, UnknownPresetError
+from planner.jsonfile import Number, Text, problem
 
-__all__ = ["OBJECTS_PATH", "Preset", "Role", "get_preset", "load_presets", "parse_container"]
-
-OBJECTS_PATH = Path(__file__).resolve().parents[1] / "assets" / "objects.json"
+__all__ = [
+    "OBJECTS_PATH",
+    "ObjectsFile",
+    "Preset",
+    "Role",
+    "get_preset",
+    "load_presets",
+    "parse_container",
+]
 
 Role = Literal["primary", "passive", "either"]
-_ROLES: tuple[str, ...] = get_args(Role)
 
 
 @dataclass(frozen=True)
@@ -104,31 +114,45 @@ def parse_container(spec: str) -> Container:
     return Container(a=a, b=b, n=n, h=h)
 
 
+class PresetJson(BaseModel):
+    """One entry of ``objects.json`` (sizes in metres)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    display_name: Text = Field(description="a string")
+    a: Number = Field(description="a finite number")
+    b: Number = Field(description="a finite number")
+    n: Number = Field(description="a finite number")
+    h: Number = Field(description="a finite number")
+    wall_m: Number = Field(default=WALL_M, description="a finite number")
+    role: Role = Field(description="one of 'primary', 'passive', 'either'")
+    source: Text = Field(description="a string")
+
+
+class ObjectsFile(BaseModel):
+    """``assets/objects.json``: a description, the units, and the presets by name."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    description: Text = Field(default="", description="a string")
+    units: Literal["m"] = Field(default="m", description="'m'")
+    objects: dict[str, PresetJson] = Field(min_length=1, description="a non-empty object")
+
+
 def _read_presets(path: Path) -> dict[str, Preset]:
     try:
         raw = json.loads(path.read_text(encoding="utf-8"))
-        objects = raw["objects"]
-    except (OSError, ValueError, KeyError, TypeError) as exc:
+    except (OSError, ValueError) as exc:
         raise PlannerError(f"{path}: cannot read the container presets ({exc})") from exc
-    if not isinstance(objects, dict) or not objects:
-        raise PlannerError(f"{path}: 'objects' must be a non-empty mapping")
+    try:
+        parsed = ObjectsFile.model_validate(raw)
+    except ValidationError as exc:
+        raise PlannerError(f"{path}: {problem(exc, ObjectsFile, raw, path.name)}") from None
     presets: dict[str, Preset] = {}
-    for name, entry in objects.items():
+    for name, entry in parsed.objects.items():
         try:
-            role = entry["role"]
-            if role not in _ROLES:
-                raise ValueError(f"role {role!r} is not one of {', '.join(_ROLES)}")
-            sizes = {key: float(entry[key]) for key in ("a", "b", "n", "h")}
-            if not all(math.isfinite(v) for v in sizes.values()):
-                raise ValueError("sizes must be finite")
-            wall = {"wall_m": float(entry["wall_m"])} if "wall_m" in entry else {}
-            presets[name] = Preset(
-                name=name,
-                display_name=str(entry["display_name"]),
-                container=Container(**sizes, **wall),
-                role=cast(Role, role),
-                source=str(entry["source"]),
-            )
-        except (KeyError, TypeError, ValueError) as exc:
-            raise PlannerError(f"{path}: preset {name!r} is malformed ({exc})") from exc
+            container = Container(a=entry.a, b=entry.b, n=entry.n, h=entry.h, wall_m=entry.wall_m)
+        except InvalidInputError as exc:
+            raise PlannerError(f"{path}: bad value in 'objects.{name}': {exc}") from None
+        presets[name] = Preset(name, entry.display_name, container, entry.role, entry.source)
     return presets

@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
 
 import pytest
 
 from planner.containers import Container
-from planner.errors import ContainerError, InvalidInputError, UnknownPresetError
-from planner.presets import OBJECTS_PATH, get_preset, load_presets, parse_container
+from planner.errors import ContainerError, InvalidInputError, PlannerError, UnknownPresetError
+from planner.presets import OBJECTS_PATH, _read_presets, get_preset, load_presets, parse_container
 
 NAMES = [
     "tomato_soup_can",
@@ -123,3 +126,44 @@ def test_parse_container_numbers_and_names() -> None:
 def test_parse_container_rejects_bad_specs(spec: str, error: type[Exception], match: str) -> None:
     with pytest.raises(error, match=match):
         parse_container(spec)
+
+
+BAD_OBJECTS: list[tuple[str, Callable[[dict[str, Any]], None], str]] = [
+    ("missing role", lambda d: d["objects"]["bowl"].pop("role"), "'objects.bowl.role' is missing"),
+    (
+        "unknown role",
+        lambda d: d["objects"]["bowl"].update(role="lid"),
+        "'objects.bowl.role' must be one of 'primary', 'passive', 'either', got 'lid'",
+    ),
+    (
+        "string size",
+        lambda d: d["objects"]["bowl"].update(a="big"),
+        "'objects.bowl.a' must be a finite number, got 'big'",
+    ),
+    (
+        "misspelt key",
+        lambda d: d["objects"]["bowl"].update(wal_m=0.01),
+        "unknown key(s) 'objects.bowl.wal_m' in 'objects.bowl'; allowed: display_name, a,",
+    ),
+    (
+        "size out of range",
+        lambda d: d["objects"]["bowl"].update(h=5),
+        "bad value in 'objects.bowl': container h = 5.0 m",
+    ),
+    ("no presets", lambda d: d.update(objects={}), "'objects' must be a non-empty object"),
+]
+
+
+@pytest.mark.parametrize(
+    ("change", "message"), [c[1:] for c in BAD_OBJECTS], ids=[c[0] for c in BAD_OBJECTS]
+)
+def test_a_broken_objects_file_names_file_key_and_problem(
+    change: Callable[[dict[str, Any]], None], message: str, tmp_path: Path
+) -> None:
+    data = json.loads(OBJECTS_PATH.read_text(encoding="utf-8"))
+    change(data)
+    path = tmp_path / "objects.json"
+    path.write_text(json.dumps(data), encoding="utf-8")
+    with pytest.raises(PlannerError) as info:
+        _read_presets(path)
+    assert str(info.value).startswith(f"{path}: ") and message in str(info.value)

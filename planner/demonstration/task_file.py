@@ -1,0 +1,180 @@
+"""``task.json``: the objects of a demonstration (optional; missing means :data:`DEFAULT_TASK`).
+
+Read by the pydantic model :class:`TaskFile`: every key is optional and keeps the value of
+:data:`DEFAULT_TASK` when missing; an unknown key, a value of the wrong type or out of range
+is a :class:`~planner.errors.DemonstrationFormatError` naming the file and the key.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from planner.containers import Container
+from planner.errors import ContainerError, DemonstrationFormatError, InvalidInputError
+from planner.grasp import REFERENCE_GRASP, Grasp
+from planner.jsonfile import Number, Text, problem
+
+__all__ = [
+    "DEFAULT_TASK",
+    "TASK_FILE",
+    "DemonstrationTask",
+    "TaskFile",
+    "container_to_json",
+    "decode_task_json",
+    "task_from_json",
+    "task_to_json",
+]
+
+TASK_FILE = "task.json"
+
+
+@dataclass(frozen=True)
+class DemonstrationTask:
+    """The objects a demonstration was recorded with.
+
+    Attributes:
+        primary: Container held in the left gripper (poured from).
+        passive: Container standing on the table (poured into).
+        grasp: How the primary sits in the gripper.
+        description: Free text from ``task.json``.
+    """
+
+    primary: Container
+    passive: Container
+    grasp: Grasp
+    description: str = ""
+
+
+DEFAULT_TASK = DemonstrationTask(
+    primary=Container(0.0325, 0.0325, 2, 0.10),  # YCB tomato soup can (REFERENCE §5)
+    passive=Container(0.08, 0.08, 2, 0.055),  # YCB bowl
+    grasp=REFERENCE_GRASP,
+)
+
+
+_NUMBER = "a finite number"
+_UNSET = math.nan  # "not in the file": a model default, never the value of a valid key
+Vector3 = tuple[Number, Number, Number]
+
+
+def _over(default: object, given: BaseModel) -> dict[str, Any]:
+    """The fields of ``given``'s model taken from ``default``, except those the file set."""
+    values = {name: getattr(default, name) for name in type(given).model_fields}
+    return values | {name: getattr(given, name) for name in given.model_fields_set}
+
+
+class ContainerJson(BaseModel):
+    """A container in ``task.json``: any of ``a``, ``b``, ``n``, ``h``, ``wall_m`` [m]."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    a: Number = Field(default=_UNSET, description=_NUMBER)
+    b: Number = Field(default=_UNSET, description=_NUMBER)
+    n: Number = Field(default=_UNSET, description=_NUMBER)
+    h: Number = Field(default=_UNSET, description=_NUMBER)
+    wall_m: Number = Field(default=_UNSET, description=_NUMBER)
+
+    def container(self, default: Container, key: str, source: str) -> Container:
+        """``default`` with the keys given here replaced."""
+        try:
+            return Container(**_over(default, self))
+        except ContainerError as exc:
+            raise DemonstrationFormatError(source, f"bad value in '{key}': {exc}") from None
+
+
+class GraspJson(BaseModel):
+    """The grasp in ``task.json``: ``offset_m`` [m] and ``rpy_rad`` [rad], 3 numbers each."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    offset_m: Vector3 = Field(default=(_UNSET,) * 3, description="a list of 3 numbers")
+    rpy_rad: Vector3 = Field(default=(_UNSET,) * 3, description="a list of 3 numbers")
+
+    def grasp(self, default: Grasp, source: str) -> Grasp:
+        """``default`` with the keys given here replaced."""
+        try:
+            return Grasp(**_over(default, self))
+        except InvalidInputError as exc:
+            raise DemonstrationFormatError(source, f"bad value in 'grasp': {exc}") from None
+
+
+class TaskFile(BaseModel):
+    """The whole of ``task.json`` (layout in :mod:`planner.demonstration`)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    name: Text | None = Field(default=None, pattern=r"\S", description="a non-empty string")
+    description: Text = Field(default=DEFAULT_TASK.description, description="a string")
+    primary: ContainerJson = ContainerJson()
+    passive: ContainerJson = ContainerJson()
+    grasp: GraspJson = GraspJson()
+
+    @classmethod
+    def read(cls, obj: Any, source: str) -> TaskFile:
+        """Validate the decoded JSON ``obj``.
+
+        Raises:
+            DemonstrationFormatError: Naming ``source`` and the key that is wrong.
+        """
+        try:
+            return cls.model_validate(obj)
+        except ValidationError as exc:
+            raise DemonstrationFormatError(source, problem(exc, cls, obj, TASK_FILE)) from None
+
+    def task(self, source: str) -> DemonstrationTask:
+        """The task: :data:`DEFAULT_TASK` with the keys of the file replaced."""
+        return DemonstrationTask(
+            primary=self.primary.container(DEFAULT_TASK.primary, "primary", source),
+            passive=self.passive.container(DEFAULT_TASK.passive, "passive", source),
+            grasp=self.grasp.grasp(DEFAULT_TASK.grasp, source),
+            description=self.description,
+        )
+
+
+def decode_task_json(text: str, source: str) -> tuple[DemonstrationTask, str | None]:
+    """The task and the ``"name"`` (if any) of the text of a ``task.json``."""
+    try:
+        obj = json.loads(text.removeprefix("\ufeff"))
+    except json.JSONDecodeError as exc:
+        raise DemonstrationFormatError(source, f"not valid JSON: {exc.msg}", exc.lineno) from None
+    parsed = TaskFile.read(obj, source)
+    return parsed.task(source), parsed.name
+
+
+def task_from_json(obj: Any, source: str = TASK_FILE) -> DemonstrationTask:
+    """Build a task from the decoded content of ``task.json`` (layout in the module docstring).
+
+    Args:
+        obj: The decoded JSON object (a dict). A ``"name"`` key is checked but not kept here;
+            :func:`~planner.demonstration.read_demonstration` uses it.
+        source: File name used in error messages.
+
+    Raises:
+        DemonstrationFormatError: Unknown keys or invalid values; the message names the key.
+    """
+    return TaskFile.read(obj, source).task(source)
+
+
+def container_to_json(c: Container) -> dict[str, float]:
+    """``{"a", "b", "n", "h", "wall_m"}`` of a container, as in ``task.json`` [m]."""
+    return {"a": c.a, "b": c.b, "n": c.n, "h": c.h, "wall_m": c.wall_m}
+
+
+def task_to_json(task: DemonstrationTask) -> dict[str, Any]:
+    """The task as a JSON-ready dict that :func:`task_from_json` reads back unchanged."""
+    out: dict[str, Any] = {
+        "primary": container_to_json(task.primary),
+        "passive": container_to_json(task.passive),
+        "grasp": {
+            "offset_m": [float(v) for v in task.grasp.offset_m],
+            "rpy_rad": [float(v) for v in task.grasp.rpy_rad],
+        },
+    }
+    if task.description:
+        out["description"] = task.description
+    return out
