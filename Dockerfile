@@ -13,14 +13,16 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
     PIP_DISABLE_PIP_VERSION_CHECK=1 \
     MOTION_TRANSFER_DATA_DIR=/data
 
-WORKDIR /app
-COPY . .
-# The README's install step. Editable, so the shipped demonstrations, presets (assets/) and
-# the landing page (static/) are read from /app, where they were copied.
-RUN pip install -e . \
+COPY . /src
+# A regular install: the shipped demonstrations, presets (assets/) and the landing page
+# (static/) go to /usr/local/share/motion-transfer with the package, so the source can go.
+RUN pip install /src \
+    && rm -rf /src \
     && useradd --create-home --uid 10001 app \
     && mkdir -p /data \
     && chown app /data
+
+WORKDIR /home/app
 
 USER app
 VOLUME ["/data"]

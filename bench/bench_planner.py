@@ -8,10 +8,10 @@ from __future__ import annotations
 import statistics
 import time
 from collections.abc import Callable
-from pathlib import Path
 
 import numpy as np
 
+from planner.data import DEMONSTRATIONS_DIR as DEMOS
 from planner.demonstration import (
     JointRecording,
     format_joint_angles,
@@ -23,8 +23,6 @@ from planner.presets import load_presets
 from planner.robot import BaxterLeftArm, load_left_arm
 from planner.segmentation import guiding_poses
 from planner.transfer import Method, TaskInstance, plan_transfer, prepare_demonstration
-
-DEMOS = Path(__file__).resolve().parents[1] / "assets" / "demonstrations"
 
 
 def _timed(fn: Callable[[], object], repeat: int) -> list[float]:

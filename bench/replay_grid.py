@@ -13,16 +13,15 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from pathlib import Path
 
 import numpy as np
 
+from planner.data import DEMONSTRATIONS_DIR as DEMOS
 from planner.demonstration import read_demonstration
 from planner.motion import JointPath, MotionOptions, plan_through_poses, solve_ik_multistart
 from planner.robot import PASSIVE_WORKSPACE_X_M, PASSIVE_WORKSPACE_Y_M, load_left_arm
 from planner.transfer import Method, TaskInstance, prepare_demonstration, transfer_guiding_poses
 
-DEMOS = Path(__file__).resolve().parents[1] / "assets" / "demonstrations"
 NO_REROUTE = MotionOptions(reroute_attempts=0)
 
 

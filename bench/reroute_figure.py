@@ -8,18 +8,16 @@ and the held container's tilt from vertical. Run: ``.venv/bin/python bench/rerou
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 from matplotlib.figure import Figure
 
+from planner.data import ASSETS_DIR, DATA_ROOT, DEMONSTRATIONS_DIR
 from planner.demonstration import read_demonstration
 from planner.motion import JointPath, MotionOptions, plan_through_poses
 from planner.robot import load_left_arm
 from planner.transfer import Method, TaskInstance, prepare_demonstration, transfer_guiding_poses
 
-ROOT = Path(__file__).resolve().parents[1]
-OUT = ROOT / "assets" / "figures" / "reroute_example.png"
+OUT = ASSETS_DIR / "figures" / "reroute_example.png"
 PASSIVE_XY = (0.759, -0.124)
 
 
@@ -30,9 +28,7 @@ def _tilt_deg(path: JointPath) -> np.ndarray:
 
 def main() -> None:
     arm = load_left_arm()
-    prepared = prepare_demonstration(
-        read_demonstration(ROOT / "assets" / "demonstrations" / "demo1_soup_can_bowl")
-    )
+    prepared = prepare_demonstration(read_demonstration(DEMONSTRATIONS_DIR / "demo1_soup_can_bowl"))
     task = prepared.demo.task
     instance = TaskInstance.on_table(task.primary, task.passive, *PASSIVE_XY, 0.0)
     goals = transfer_guiding_poses(prepared, instance, Method.BASELINE).T_world_gripper
@@ -96,7 +92,7 @@ def main() -> None:
     )
     OUT.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(OUT, dpi=90)
-    print(f"wrote {OUT.relative_to(ROOT)}")
+    print(f"wrote {OUT.relative_to(DATA_ROOT)}")
 
 
 if __name__ == "__main__":

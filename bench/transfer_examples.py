@@ -5,8 +5,7 @@ Run: ``.venv/bin/python bench/transfer_examples.py``.
 
 from __future__ import annotations
 
-from pathlib import Path
-
+from planner.data import DEMONSTRATIONS_DIR as DEMOS
 from planner.demonstration import read_demonstration
 from planner.presets import parse_container
 from planner.transfer import (
@@ -17,8 +16,6 @@ from planner.transfer import (
     plan_transfer,
     prepare_demonstration,
 )
-
-DEMOS = Path(__file__).resolve().parents[1] / "assets" / "demonstrations"
 
 # (demonstration, primary, passive, passive pose (x [m], y [m], yaw [rad]))
 CASES = [

@@ -2,16 +2,12 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import pytest
 
+from planner.data import DEMONSTRATIONS_DIR as DEMOS
 from planner.demonstration import Demonstration, read_demonstration
 from planner.robot import BaxterLeftArm, load_left_arm
 from planner.transfer import PreparedDemonstration, prepare_demonstration
-
-REPO = Path(__file__).resolve().parents[1]
-DEMOS = REPO / "assets" / "demonstrations"
 
 
 @pytest.fixture(scope="session")

@@ -7,8 +7,9 @@ from pathlib import Path
 from typing import Any
 
 from app.settings import Settings
+from planner.data import DEMONSTRATIONS_DIR
 
-DEMO_DIR = Path(__file__).resolve().parents[2] / "assets" / "demonstrations"
+DEMO_DIR = DEMONSTRATIONS_DIR
 DEMO1 = DEMO_DIR / "demo1_soup_can_bowl"
 
 # A reachable instance near the demonstration's own (passive at (0.82, 0.32) m).

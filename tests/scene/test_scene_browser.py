@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Callable
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,6 +17,7 @@ from playwright.sync_api import expect
 
 from app.scene import SceneHandle
 from app.service import PlanningService
+from planner.data import DEMONSTRATIONS_DIR
 from planner.demonstration import RECORDER_HEADER
 from planner.presets import get_preset
 from planner.robot import load_left_arm
@@ -205,8 +205,7 @@ def test_demonstration_uploaded_while_the_tab_is_open_can_be_picked(
     open_tab: OpenTab, service: PlanningService
 ) -> None:
     tab = open_tab()
-    folder = Path(__file__).resolve().parents[2] / "assets" / "demonstrations"
-    source = folder / "demo1_soup_can_bowl"
+    source = DEMONSTRATIONS_DIR / "demo1_soup_can_bowl"
     uploaded = service.add_demonstration(
         (source / "joint_angles.csv").read_text(),
         (source / "object_poses.csv").read_text(),
