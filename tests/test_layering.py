@@ -155,6 +155,22 @@ def test_app_imports_point_down_the_layers() -> None:
     assert not upward, f"upward import(s) in app/: {describe(upward)}"
 
 
+def test_sql_only_in_storage() -> None:
+    users = sorted(
+        name
+        for name, path in APP.items()
+        if any(t.split(".")[0] == "sqlite3" for t in imported_names(path, name))
+    )
+    assert users == ["app.storage"]
+
+
+def test_api_schemas_are_built_from_the_planner_only() -> None:
+    # Request and response models, separate from the service and the storage they describe.
+    path = APP["app.api.schemas"]
+    inside = sorted({t for t in imported_names(path, "app.api.schemas") if t.startswith("app")})
+    assert inside == []
+
+
 def test_planner_source_never_imports_app_fastapi_or_viser() -> None:
     bad = [
         (name, target)

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
-from helpers import assert_arrays_close
+from helpers import ATOL, assert_arrays_close
 from scipy.linalg import expm, logm
 
 from planner.errors import InvalidInputError
@@ -13,11 +15,13 @@ from planner.se3 import (
     axis_tilt_rad,
     exp6,
     invert,
+    pose_from_xyz_yaw,
     quat_chordal_distance,
     quat_wxyz,
     sclerp,
     screw_curve,
     screw_curve_positions,
+    yaw_of,
 )
 
 
@@ -86,3 +90,11 @@ def test_tilt_of_a_frame_rotated_about_x() -> None:
 def test_as_pose_rejects_bad_matrices(bad: np.ndarray) -> None:
     with pytest.raises(InvalidInputError):
         as_pose(bad)
+
+
+def test_yaw_of_inverts_pose_from_xyz_yaw() -> None:
+    rng = np.random.default_rng(11)
+    for yaw in [*rng.uniform(-math.pi, math.pi, size=20), math.pi, 0.0]:
+        T = pose_from_xyz_yaw(*rng.uniform(-1, 1, size=3), yaw)
+        assert yaw_of(T) == pytest.approx(yaw, abs=ATOL)
+        assert yaw_of(T[:3, :3]) == yaw_of(T)

@@ -111,15 +111,20 @@ def serve(
     return 0
 
 
+class _StdoutHandler(logging.StreamHandler):
+    """One line per message on stdout, as the start-up messages were printed."""
+
+    def __init__(self) -> None:
+        super().__init__(sys.stdout)
+        self.setFormatter(logging.Formatter("%(message)s"))
+
+
 def _log_to_stdout() -> None:
-    """Messages of ``app.*`` loggers at INFO and above on stdout, one line each (uvicorn
-    configures only its own loggers)."""
+    """Messages of ``app.*`` loggers at INFO and above on stdout (uvicorn configures only
+    its own loggers); once per process, however often :func:`serve` runs."""
     logger = logging.getLogger("app")
-    if not any(getattr(h, "_motion_transfer", False) for h in logger.handlers):
-        handler = logging.StreamHandler(sys.stdout)
-        handler.setFormatter(logging.Formatter("%(message)s"))
-        handler._motion_transfer = True  # type: ignore[attr-defined]
-        logger.addHandler(handler)
+    if not any(isinstance(h, _StdoutHandler) for h in logger.handlers):
+        logger.addHandler(_StdoutHandler())
     logger.setLevel(logging.INFO)
 
 
