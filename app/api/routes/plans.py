@@ -19,6 +19,7 @@ from app.api.schemas import (
     PlanRequest,
     PlanSummary,
 )
+from planner.transfer import Method
 
 router = APIRouter(prefix="/plans", tags=["plans"])
 
@@ -65,8 +66,7 @@ async def compare_plans(body: CompareRequest, service: ServiceDep) -> Response:
     )
     return await _json_off_loop(
         lambda: ComparisonOut(
-            cframe=plan_out(records["cframe"], service.scene_url(records["cframe"].id)),
-            baseline=plan_out(records["baseline"], service.scene_url(records["baseline"].id)),
+            **{m.value: plan_out(records[m], service.scene_url(records[m].id)) for m in Method}
         )
     )
 
