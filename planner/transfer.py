@@ -29,6 +29,7 @@ from planner.cframes import (
 )
 from planner.checks import CheckOptions, PathChecks, check_path, pour_rows
 from planner.containers import Container
+from planner.defaults import TILT_THRESHOLD_DEG
 from planner.demonstration import Demonstration
 from planner.errors import InvalidInputError, NotAPourError
 from planner.grasp import Grasp
@@ -74,6 +75,19 @@ _HULL_RING = 32
 class Method(StrEnum):
     CFRAME = "cframe"
     BASELINE = "baseline"
+
+    @classmethod
+    def parse(cls, value: Method | str) -> Method:
+        """The method called ``value``.
+
+        Raises:
+            InvalidInputError: No such method; the message lists the valid ones.
+        """
+        try:
+            return cls(value)
+        except ValueError:
+            choices = ", ".join(m.value for m in cls)
+            raise InvalidInputError(f"unknown method {value!r}; choose one of: {choices}") from None
 
 
 @dataclass(frozen=True)
@@ -332,7 +346,7 @@ def transfer_guiding_poses(
     lift_m: float | np.ndarray = 0.0,
     lip_rule: LipRule | str = LipRule.DEMONSTRATION,
     pour_scale: float = 1.0,
-    tilt_threshold_deg: float = 40.0,
+    tilt_threshold_deg: float = TILT_THRESHOLD_DEG,
     passive_heading: PassiveHeading | str = PassiveHeading.TOWARDS_PRIMARY,
 ) -> TransferredPoses:
     """Map Γᵈ to the instance (REFERENCE Step 4, or the baseline).
@@ -592,11 +606,7 @@ def plan_transfer(
     started = time.perf_counter()
     opt = options or TransferOptions()
     arm = arm or load_left_arm()
-    try:
-        method = Method(method)
-    except ValueError:
-        choices = ", ".join(m.value for m in Method)
-        raise InvalidInputError(f"unknown method {method!r}; choose one of: {choices}") from None
+    method = Method.parse(method)
     if prepared.warnings and not opt.allow_non_pour:
         raise NotAPourError(prepared.demo.name, prepared.warnings)
     q_start = prepared.q_start if instance.q_start is None else arm.check_q(instance.q_start)

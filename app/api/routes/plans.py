@@ -9,9 +9,17 @@ from fastapi import APIRouter, Depends, Query, Response
 from pydantic import BaseModel
 from starlette.concurrency import run_in_threadpool
 
-from app.convert import instance_from_request, plan_out, plan_summary, planning_options
-from app.deps import ERRORS, MAX_ID, IdPath, ServiceDep, require_json
-from app.schemas import CompareRequest, ComparisonOut, DeletedOut, PlanOut, PlanRequest, PlanSummary
+from app.api.convert import instance_from_request, plan_out, plan_summary, planning_options
+from app.api.deps import ERRORS, MAX_ID, IdPath, ServiceDep, require_json
+from app.api.schemas import (
+    CompareRequest,
+    ComparisonOut,
+    DeletedOut,
+    PlanOut,
+    PlanRequest,
+    PlanSummary,
+)
+from planner.transfer import Method
 
 router = APIRouter(prefix="/plans", tags=["plans"])
 
@@ -58,8 +66,7 @@ async def compare_plans(body: CompareRequest, service: ServiceDep) -> Response:
     )
     return await _json_off_loop(
         lambda: ComparisonOut(
-            cframe=plan_out(records["cframe"], service.scene_url(records["cframe"].id)),
-            baseline=plan_out(records["baseline"], service.scene_url(records["baseline"].id)),
+            **{m.value: plan_out(records[m], service.scene_url(records[m].id)) for m in Method}
         )
     )
 
