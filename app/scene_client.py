@@ -30,6 +30,7 @@ import viser.transforms as vtf
 from viser import uplot
 from viser._messages import RunJavascriptMessage
 
+from app.options import PlanningOptions
 from app.scene_ik import StartSolution, solve_start
 from app.scene_plan import METHOD_TITLES, PlanView, verdict_markdown
 from app.scene_robot import RobotDrawing
@@ -40,6 +41,7 @@ from app.service import (
     PlanningService,
     ServiceError,
 )
+from planner.cframes import LipRule
 from planner.containers import Container
 from planner.errors import PlannerError
 from planner.presets import Preset, load_presets
@@ -56,6 +58,8 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
+# Lip-rule picker label → planner.cframes.LipRule value.
+LIP_CHOICES = {"As demonstrated": "demonstration", "Paper's rule": "paper"}
 # Method picker label → methods planned (the first one drives the robot).
 METHOD_CHOICES: Mapping[str, tuple[str, ...]] = {
     "C-frame": ("cframe",),
@@ -373,12 +377,15 @@ class SceneSession:
         try:
             try:
                 instance = state.instance()
+                options = PlanningOptions(lip_rule=LipRule(LIP_CHOICES[self._gui_lip.value]))
                 if len(state.methods) == 2:
-                    pair = self._service.compare(state.demonstration_id, instance)
+                    pair = self._service.compare(state.demonstration_id, instance, options)
                     records = [pair[m] for m in state.methods]
                 else:
                     records = [
-                        self._service.plan(state.demonstration_id, instance, state.methods[0])
+                        self._service.plan(
+                            state.demonstration_id, instance, state.methods[0], options
+                        )
                     ]
             except (PlannerError, ServiceError) as exc:
                 with self._lock:
@@ -572,6 +579,14 @@ class SceneSession:
             )
             self._gui_method = gui.add_dropdown(
                 "Method", options=tuple(METHOD_CHOICES), initial_value="C-frame"
+            )
+            self._gui_lip = gui.add_dropdown(
+                "Lip rule",
+                options=tuple(LIP_CHOICES),
+                initial_value=next(iter(LIP_CHOICES)),
+                hint="where the new primary pours from: placed like the demonstrated lip "
+                "(least turn of the grasp), or the paper's rule (the rim point towards the "
+                "passive)",
             )
             self._gui_plan = gui.add_button("Plan", color="green", hint="transfer and plan")
             self._gui_auto = gui.add_checkbox("Auto-replan", initial_value=False)

@@ -141,6 +141,22 @@ def _yes_no(ok: bool, yes: str, no: str) -> str:
     return f"✓ {yes}" if ok else f"✗ {no}"
 
 
+def _chosen(view: PlanView) -> str:
+    """What the C-frame candidate search picked (lip, heading, repairs), for the verdict."""
+    r = view.report
+    if view.method != "cframe" or not r.get("lip_label"):
+        return "—"
+    parts = [f"lip {r['lip_label']} ({r['lip_angle_deg']:.0f}°, {r['lip_rule']} rule)"]
+    if r.get("passive_heading") == "demonstration":
+        parts.append("demonstrated heading")
+    if r.get("lift_m", 0.0) > 0.0:
+        parts.append(f"lifted ≤ {r['lift_m'] * 100:.1f} cm")
+    if r.get("pour_scale", 1.0) < 1.0:
+        parts.append(f"pour narrowed {r['pour_scale']:.2f}×")
+    parts.append(f"{r.get('candidates_tried', 1)} tried")
+    return "; ".join(parts)
+
+
 def verdict_markdown(views: Sequence[PlanView]) -> str:
     """A table of the verdicts, one column per plan."""
     if not views:
@@ -173,6 +189,8 @@ def verdict_markdown(views: Sequence[PlanView]) -> str:
         ],
     )
     row("Table clear", [_yes_no(r["table_collision_free"], "yes", "no") for r in reports])
+    if any(v.method == "cframe" for v in views):
+        row("C-frames chosen", [_chosen(v) for v in views])
     row("Steps · duration", [f"{v.steps} · {v.time_s[-1]:.1f} s" for v in views])
     row("Plan id", [str(v.plan_id) for v in views])
     header, *body = rows

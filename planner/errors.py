@@ -165,7 +165,7 @@ class NotAPourError(InvalidInputError):
         super().__init__(
             f"demonstration {demonstration!r} is not a pour into its passive: "
             + " ".join(self.warnings)
-            + " (plan anyway with allow_non_pour)"
+            + " (to plan anyway: options.allow_non_pour, or --allow-non-pour)"
         )
 
     def __reduce__(self) -> tuple[object, ...]:

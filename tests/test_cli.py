@@ -65,3 +65,40 @@ def test_plan_both_methods_reports_each(tmp_path: Path, capsys: pytest.CaptureFi
     assert main(argv) == 0
     doc = json.loads(out.read_text())
     assert set(doc["report"]) == {"cframe", "baseline"} and len(doc["plans"]) == 2
+
+
+def test_demo_inspect_reports_the_recorded_pour_and_the_lip(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    assert main(["demo", "inspect", "demo3_soup_can_bowl_side_left"]) == 0
+    out = capsys.readouterr().out
+    assert "recorded path   pours in: yes, collision-free: yes, table clear: yes" in out
+    assert "tilted past 40° near the passive" in out
+    assert "lip             90°" in out  # the sideways pour, a quarter turn from the fingers
+    assert "WARNING" not in out
+
+
+def test_demo_inspect_warns_about_a_recording_that_is_not_a_pour(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    shipped = Path(__file__).resolve().parents[1] / "assets/demonstrations/demo1_soup_can_bowl"
+    lines = (shipped / "joint_angles.csv").read_text().splitlines()
+    (tmp_path / "joint_angles.csv").write_text("\n".join(lines[:301]) + "\n")  # before the tilt
+    (tmp_path / "object_poses.csv").write_text((shipped / "object_poses.csv").read_text())
+    assert main(["demo", "inspect", str(tmp_path)]) == 0
+    assert "WARNING         the held container never tilts past 40°" in capsys.readouterr().out
+    argv = f"plan {tmp_path} --primary tomato_soup_can --passive bowl --x 0.85 --y 0.3".split()
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "allow_non_pour" in err[0]
+    assert main([*argv, "--allow-non-pour"]) == 0
+
+
+def test_plan_lip_rule_and_search_flags(capsys: pytest.CaptureFixture[str]) -> None:
+    base = f"{PLAN} --primary chips_can --passive bowl --x 0.9 --y 0.0".split()
+    assert main(base) == 0
+    out = capsys.readouterr().out
+    assert "demonstration rule" in out and "candidate(s) planned" in out
+    assert main([*base, "--lip-rule", "paper", "--no-search"]) == 0
+    out = capsys.readouterr().out
+    assert "paper rule); 1 candidate(s) planned" in out

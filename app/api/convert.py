@@ -19,9 +19,11 @@ from app.api.schemas import (
     PlanSummary,
     PoseOut,
     PresetRef,
+    RecordedOut,
 )
 from app.options import PlanningOptions
 from app.service import DemonstrationRecord, PlanRecord
+from planner.cframes import LipRule
 from planner.containers import Container
 from planner.demonstration import container_to_json
 from planner.export import pose_to_dict
@@ -68,7 +70,13 @@ def instance_from_request(req: CompareRequest) -> TaskInstance:
 
 
 def planning_options(options: PlanOptions) -> PlanningOptions:
-    return PlanningOptions(tilt_threshold_deg=options.tilt_threshold_deg, reroute=options.reroute)
+    return PlanningOptions(
+        tilt_threshold_deg=options.tilt_threshold_deg,
+        reroute=options.reroute,
+        lip_rule=LipRule(options.lip_rule),
+        candidate_search=options.candidate_search,
+        allow_non_pour=options.allow_non_pour,
+    )
 
 
 def _pose(T: np.ndarray) -> PoseOut:
@@ -115,6 +123,22 @@ def demonstration_detail(
             lip_world=[float(v) for v in cframes.lip_world],
         ),
         T_gripper_primary=_pose(prepared.T_gripper_primary),
+        recorded=recorded_out(prepared),
+        warnings=list(prepared.warnings),
+    )
+
+
+def recorded_out(prepared: PreparedDemonstration) -> RecordedOut:
+    """The checks of a demonstration's recorded path."""
+    rec = prepared.recorded
+    pouring = np.flatnonzero(prepared.pour_rows)
+    return RecordedOut(
+        pours_in=rec.pours_in,
+        collision_free=rec.collision_free,
+        table_collision_free=rec.table_collision_free,
+        max_tilt_deg=float(rec.tilt_deg.max()),
+        max_tilt_outside_deg=float(rec.max_tilt_outside_deg),
+        pour_rows=[int(pouring[0]), int(pouring[-1])] if len(pouring) else None,
     )
 
 

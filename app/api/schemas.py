@@ -163,6 +163,21 @@ class PlanOptions(_Request):
         description="when joint limits stop the screws, re-route the approach to the first "
         "guiding pose through another arm configuration (report.rerouted says it happened)",
     )
+    lip_rule: Literal["demonstration", "paper"] = Field(
+        default=LipRule.DEMONSTRATION.value,
+        description="how the new primary's lip is chosen: demonstration (the valid lip placed "
+        "relative to the grasp like the demonstrated one) or paper (the paper's rule)",
+    )
+    candidate_search: bool = Field(
+        default=True,
+        description="C-frames: when the first plan fails a check, try the other lips, the "
+        "demonstrated heading, lifts and a narrowed pour (report.candidates_tried)",
+    )
+    allow_non_pour: bool = Field(
+        default=False,
+        description="plan even if the demonstration is not a pour into its passive (its "
+        "warnings); otherwise such a request is refused with 422",
+    )
 
 
 class CompareRequest(_Request):
@@ -266,12 +281,33 @@ class CFramesOut(_Response):
     lip_world: Vector3
 
 
+class RecordedOut(_Response):
+    """Checks of the recorded path itself, with the demonstration's own lip and passive."""
+
+    pours_in: bool = Field(description="the person's pour goes into the passive")
+    collision_free: bool = Field(description="the held primary never touches the passive")
+    table_collision_free: bool = Field(description="… nor the table")
+    max_tilt_deg: float = Field(description="largest tilt of the primary from vertical [deg]")
+    max_tilt_outside_deg: float = Field(
+        description="largest tilt while the lip is outside the passive's rim [deg]"
+    )
+    pour_rows: list[int] | None = Field(
+        description="first and last recording row tilted past the threshold near the passive "
+        "(the region of interest always covers them), or null"
+    )
+
+
 class DemonstrationDetail(DemonstrationSummary):
     plan_count: int
     q_start: list[float]
     guiding: GuidingOut
     cframes: CFramesOut
     T_gripper_primary: PoseOut
+    recorded: RecordedOut
+    warnings: list[str] = Field(
+        description="why the recording may not be a pour into its passive (empty if it is); "
+        "plans from it are refused with 422 unless options.allow_non_pour"
+    )
 
 
 class PlanReportOut(_Response):

@@ -23,24 +23,29 @@ def resolve_demo_dir(value: str) -> Path:
 
 
 def _cmd_inspect(args: argparse.Namespace) -> int:
+    from planner.cframes import heading_rad
+    from planner.defaults import TILT_THRESHOLD_DEG
     from planner.demonstration import read_demonstration
-    from planner.robot import load_left_arm
-    from planner.se3 import axis_tilt_rad
-    from planner.segmentation import SegmentationOptions, guiding_poses, region_of_interest
-    from planner.transfer import ROI_FACTOR
+    from planner.segmentation import SegmentationOptions, guiding_poses
+    from planner.transfer import ROI_FACTOR, prepare_demonstration
 
     demo = read_demonstration(resolve_demo_dir(args.path))
     rec = demo.recording
-    arm = load_left_arm()
-    T = arm.fk_batch(rec.q_left)
+    prepared = prepare_demonstration(demo)
+    T = prepared.T_world_gripper
     T_passive = np.asarray(demo.T_world_passive)
-    guiding = guiding_poses(T, T_passive, SegmentationOptions())
-    roi_rows = region_of_interest(guiding.rows, T, T_passive, ROI_FACTOR, demo.task.passive.h)
-    T_primary = T @ demo.task.grasp.T_gripper_base(demo.task.primary)
-    tilt = np.degrees(axis_tilt_rad(T_primary))
+    every = guiding_poses(T, T_passive, SegmentationOptions())
+    roi_rows = prepared.guiding.rows
+    checks = prepared.recorded
+    tilt = checks.tilt_deg
+    pouring = np.flatnonzero(prepared.pour_rows)
     length = float(np.linalg.norm(np.diff(T[:, :3, 3], axis=0), axis=1).sum())
     p, c = demo.task.primary, demo.task.passive
-    x, y, z = np.asarray(demo.T_world_passive)[:3, 3]
+    x, y, z = T_passive[:3, 3]
+
+    def yes(flag: bool) -> str:
+        return "yes" if flag else "NO"
+
     lines = [
         f"demonstration   {demo.name}  ({demo.source_dir})",
         f"rows            {rec.n_rows}",
@@ -48,13 +53,27 @@ def _cmd_inspect(args: argparse.Namespace) -> int:
         f"rate            {rec.rate_hz:.1f} Hz",
         f"tool path       {length:.3f} m",
         f"max tilt        {tilt.max():.1f}° from vertical (row {int(tilt.argmax())})",
-        f"segments        {guiding.n_segments} constant-screw segments",
-        f"guiding poses   {len(guiding)} (rows {', '.join(str(r) for r in guiding.rows)})",
-        f"  in ROI {ROI_FACTOR:g}×   {len(roi_rows)} (rows {', '.join(str(r) for r in roi_rows)})",
+        f"segments        {every.n_segments} constant-screw segments",
+        f"guiding poses   {len(every)} (rows {', '.join(str(r) for r in every.rows)})",
+        f"  transferred   {len(roi_rows)} (rows {', '.join(str(r) for r in roi_rows)}): "
+        f"within {ROI_FACTOR:g}× the closest approach, and the whole pour",
+        "pour            "
+        + (
+            f"rows {pouring[0]}–{pouring[-1]} tilted past {TILT_THRESHOLD_DEG:g}° near the passive"
+            if len(pouring)
+            else "none (never tilted past the threshold near the passive)"
+        ),
+        f"lip             {np.degrees(heading_rad(prepared.cframes.T_primary_cframe)):.0f}° about "
+        "the primary's axis from the fingers' direction (lowest at row "
+        f"{prepared.cframes.lowest_row} of the replay)",
+        f"recorded path   pours in: {yes(checks.pours_in)}, collision-free: "
+        f"{yes(checks.collision_free)}, table clear: {yes(checks.table_collision_free)}, "
+        f"max tilt outside the rim {checks.max_tilt_outside_deg:.1f}°",
         f"primary         a={p.a * 100:.2f} b={p.b * 100:.2f} n={p.n:g} h={p.h * 100:.2f} cm",
         f"passive         a={c.a * 100:.2f} b={c.b * 100:.2f} n={c.n:g} h={c.h * 100:.2f} cm"
         f"  at ({x:.3f}, {y:.3f}, {z:.3f}) m",
     ]
+    lines += [f"WARNING         {w}" for w in prepared.warnings]
     print("\n".join(lines))
     return 0
 

@@ -93,13 +93,26 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     options = TransferOptions(
         motion=MotionOptions(reroute_attempts=0) if args.no_reroute else MotionOptions(),
         checks=CheckOptions(tilt_threshold_deg=args.tilt_threshold),
+        lip_rule=args.lip_rule,
+        candidate_search=not args.no_search,
+        allow_non_pour=args.allow_non_pour,
     )
     prepared = prepare_demonstration(demo, options)
     plans = [plan_transfer(prepared, instance, m, options) for m in methods]
     print(report_table(plans))
     for plan in plans:
-        if not plan.report.reached_goal:
-            print(f"{plan.method.value}: {plan.report.message}")
+        r = plan.report
+        if not r.reached_goal:
+            print(f"{plan.method.value}: {r.message}")
+        if plan.method.value == "cframe":
+            changes = [f"lip {r.lip_label} ({r.lip_angle_deg:.0f}°, {r.lip_rule} rule)"]
+            if r.passive_heading != "towards_primary":
+                changes.append("passive C-frame with the demonstrated heading")
+            if r.lift_m > 0:
+                changes.append(f"lifted up to {r.lift_m * 100:.1f} cm")
+            if r.pour_scale < 1:
+                changes.append(f"pour narrowed to {r.pour_scale:.2f}×")
+            print(f"cframe: {', '.join(changes)}; {r.candidates_tried} candidate(s) planned")
     if args.out:
         if len(plans) == 1:
             doc: dict[str, object] = plan_to_dict(plans[0])
@@ -133,6 +146,23 @@ def add_parser(subparsers: Any) -> None:
         action="store_true",
         help="fail instead of re-routing the approach to the first guiding pose through "
         "another arm configuration when the screws cannot be followed",
+    )
+    plan.add_argument(
+        "--lip-rule",
+        choices=("demonstration", "paper"),
+        default="demonstration",
+        help="the new primary's lip: the valid lip placed like the demonstrated one "
+        "(default) or the paper's rule",
+    )
+    plan.add_argument(
+        "--no-search",
+        action="store_true",
+        help="plan only the first C-frame candidate (no other lips, headings, lifts, narrowing)",
+    )
+    plan.add_argument(
+        "--allow-non-pour",
+        action="store_true",
+        help="plan even if the demonstration does not look like a pour into its passive",
     )
     plan.add_argument("--out", help="write the plan as JSON here")
     plan.add_argument("--csv", help="write a Baxter playback CSV here")
