@@ -116,12 +116,16 @@ def _report_table(plans: Sequence[Plan]) -> str:
     rows = [
         ("method", "status", "collision-free", "table-free", "pours in", "max tilt out", "time")
     ]
+    from planner.export import export_refusal
+
     for plan in plans:
         r = plan.report
+        # "converged" only for a plan that passed every check (the one a CSV may be made of)
+        status = r.status if export_refusal(r) is None or not r.reached_goal else "failed checks"
         rows.append(
             (
                 plan.method.value,
-                f"{r.status} (re-routed)" if r.rerouted else r.status,
+                f"{status} (re-routed)" if r.rerouted else status,
                 "yes" if r.collision_free else f"no ({len(r.colliding_steps)} steps)",
                 "yes" if r.table_collision_free else "no",
                 "yes" if r.pours_in else "no",
@@ -138,7 +142,7 @@ def _report_table(plans: Sequence[Plan]) -> str:
 def _cmd_plan(args: argparse.Namespace) -> int:
     from planner.checks import CheckOptions
     from planner.demonstration import read_demonstration
-    from planner.export import plan_to_csv, plan_to_dict
+    from planner.export import export_refusal, plan_to_csv, plan_to_dict
     from planner.motion import MotionOptions
     from planner.presets import parse_container
     from planner.transfer import TaskInstance, TransferOptions, plan_transfer, prepare_demonstration
@@ -161,9 +165,16 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     prepared = prepare_demonstration(demo, options)
     plans = [plan_transfer(prepared, instance, m, options) for m in methods]
     print(_report_table(plans))
-    for plan in plans:
-        if not plan.report.reached_goal:
-            print(f"{plan.method.value}: {plan.report.message}")
+    refusals = [export_refusal(plan.report) for plan in plans]
+    for plan, refusal in zip(plans, refusals, strict=True):
+        if refusal is not None:
+            print(f"{plan.method.value}: {refusal}")
+    if args.csv and refusals[0] is not None and not args.force:
+        # Nothing is written: a failed plan must not end up on the robot by accident.
+        raise CliError(
+            f"plan not exportable to the robot: {refusals[0]}; nothing written "
+            "(--force writes the CSV anyway, with a .UNCHECKED.txt file beside it)"
+        )
     if args.out:
         if len(plans) == 1:
             doc: dict[str, object] = plan_to_dict(plans[0])
@@ -174,9 +185,26 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         _write_output(Path(args.out), json.dumps(doc, indent=1))
         print(f"wrote {args.out}")
     if args.csv:
-        _write_output(Path(args.csv), plan_to_csv(plans[0], demo.recording))
+        csv_path = Path(args.csv)
+        _write_output(csv_path, plan_to_csv(plans[0], demo.recording, force=True))
         print(f"wrote {args.csv}")
+        # The CSV cannot carry the mark (a comment line breaks Rethink's playback reader).
+        marker = unchecked_marker_path(csv_path)
+        if refusals[0] is not None:
+            _write_output(
+                marker,
+                f"UNCHECKED: {csv_path.name} was written with --force from a plan that did not "
+                f"pass the planner's checks:\n{refusals[0]}\n",
+            )
+            print(f"wrote {marker} (the plan failed its checks)")
+        else:
+            marker.unlink(missing_ok=True)  # an old mark must not stay beside a checked file
     return 0
+
+
+def unchecked_marker_path(csv_path: Path) -> Path:
+    """The file marking ``csv_path`` as forced: ``plan.csv`` → ``plan.UNCHECKED.txt``."""
+    return csv_path.with_name(f"{csv_path.stem}.UNCHECKED.txt")
 
 
 def _cmd_serve(args: argparse.Namespace) -> int:
@@ -219,7 +247,16 @@ def build_parser() -> argparse.ArgumentParser:
         "another arm configuration when the screws cannot be followed",
     )
     plan.add_argument("--out", help="write the plan as JSON here")
-    plan.add_argument("--csv", help="write a Baxter playback CSV here")
+    plan.add_argument(
+        "--csv",
+        help="write a Baxter playback CSV here (only for a plan that passed every check)",
+    )
+    plan.add_argument(
+        "--force",
+        action="store_true",
+        help="write the CSV even for a plan that failed its checks, marked by a "
+        "<name>.UNCHECKED.txt file beside it",
+    )
     plan.set_defaults(func=_cmd_plan)
 
     serve = sub.add_parser("serve", help="run the REST API and the 3D scene")

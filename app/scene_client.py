@@ -597,6 +597,7 @@ class SceneSession:
                 "Speed [×]", min=0.25, max=4.0, step=0.25, initial_value=1.0
             )
             self._gui_csv = gui.add_button("Download plan CSV", disabled=True)
+            self._gui_csv_note = gui.add_markdown("")
         with gui.add_folder("Passive container (on the table)"):
             self._gui_passive = _ContainerControls(gui, "Passive", "passive", self._presets)
             (x0, x1), (y0, y1) = PASSIVE_WORKSPACE_X_M, PASSIVE_WORKSPACE_Y_M
@@ -737,6 +738,8 @@ class SceneSession:
 
     def _download_csv(self) -> None:
         for view in self._state.plans.values():
+            if view.export_refusal is not None:
+                continue  # only plans that passed their checks leave for the robot
             csv = self._service.plan_csv(view.plan_id)
             self.client.send_file_download(
                 f"plan-{view.plan_id}-{view.method}.csv", csv.encode(), save_immediately=True
@@ -979,7 +982,11 @@ class SceneSession:
         self._gui_step.max = max(1, main.steps - 1) if main is not None else 1
         self._gui_step.disabled = main is None
         _assign(self._gui_step, 0)
-        self._gui_csv.disabled = not views
+        refused = {v.title: v.export_refusal for v in views.values() if v.export_refusal}
+        self._gui_csv.disabled = len(refused) == len(views)
+        self._gui_csv_note.content = "\n\n".join(
+            f"⚠ No CSV for {title}: {reason}." for title, reason in refused.items()
+        )
         self._replay_clock_s = 0.0
         if main is not None:
             self._show_step(0)

@@ -18,8 +18,9 @@ import viser.transforms as vtf
 from app.service import CSV_SPEED_FRACTION, PlanRecord
 from planner.containers import Container
 from planner.errors import InvalidInputError
-from planner.export import row_times
+from planner.export import export_refusal, report_from_dict
 from planner.robot import BaxterLeftArm
+from planner.timing import time_parametrize
 
 __all__ = ["METHOD_TITLES", "PlanView", "step_times_s", "verdict_markdown"]
 
@@ -27,9 +28,10 @@ METHOD_TITLES: Mapping[str, str] = {"cframe": "C-frame", "baseline": "Baseline"}
 
 
 def step_times_s(q: np.ndarray, speed_fraction: float = CSV_SPEED_FRACTION) -> np.ndarray:
-    """Time of each path row (M,) [s]: the pacing of the exported playback CSV, so that a
-    replay at 1× runs as long as the robot would."""
-    return row_times(q, speed_fraction)
+    """Time of each path row (M,) [s] on the clock of the exported playback CSV, so that a
+    replay at 1× runs as long as the robot would (for documents stored without
+    ``path.time_s``)."""
+    return time_parametrize(q, speed_fraction).row_time_s
 
 
 def _pose(doc: Mapping[str, Any]) -> np.ndarray:
@@ -104,7 +106,11 @@ class PlanView:
             method=record.method,
             q=q,
             T_world_gripper=arm.fk_batch(q),
-            time_s=step_times_s(q),
+            time_s=(
+                np.asarray(path["time_s"], dtype=float)
+                if path.get("time_s") is not None
+                else step_times_s(q)
+            ),
             tilt_deg=np.asarray(path["tilt_deg"], dtype=float),
             inside_rim=np.asarray(path["inside_rim"], dtype=bool),
             colliding_steps=tuple(int(i) for i in record.report["colliding_steps"]),
@@ -123,6 +129,11 @@ class PlanView:
     @property
     def steps(self) -> int:
         return len(self.q)
+
+    @property
+    def export_refusal(self) -> str | None:
+        """Why this plan may not leave as a robot CSV (``None``: it may)."""
+        return export_refusal(report_from_dict(self.report))
 
     @property
     def title(self) -> str:
@@ -173,6 +184,7 @@ def verdict_markdown(views: Sequence[PlanView]) -> str:
         ],
     )
     row("Table clear", [_yes_no(r["table_collision_free"], "yes", "no") for r in reports])
+    row("Robot CSV", [_yes_no(v.export_refusal is None, "passed", "withheld") for v in views])
     row("Steps · duration", [f"{v.steps} · {v.time_s[-1]:.1f} s" for v in views])
     row("Plan id", [str(v.plan_id) for v in views])
     header, *body = rows

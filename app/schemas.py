@@ -50,6 +50,7 @@ __all__ = [
     "PlanSummary",
     "PoseOut",
     "PresetRef",
+    "TimingOut",
 ]
 
 MethodName = Literal["cframe", "baseline"]
@@ -285,6 +286,11 @@ class PlanReportOut(_Response):
         description="the approach to the first guiding pose went through another arm "
         "configuration instead of along a screw",
     )
+    export_refusal: str | None = Field(
+        default=None,
+        description="why the plan may not be played on the robot (its CSV answers 409 "
+        "unless ?force=true); null when it passed every check",
+    )
 
 
 class InstanceOut(_Response):
@@ -295,11 +301,22 @@ class InstanceOut(_Response):
 
 class PlanPath(_Response):
     q: list[list[float]] = Field(description="joint path (M, 7) [rad]")
+    time_s: list[float] | None = Field(
+        default=None, description="time of each row on the playback clock of the CSV (M,) [s]"
+    )
     gripper_position: list[list[float]] = Field(description="tool origin (M, 3) [m]")
     cframe_position: list[list[float]] = Field(description="primary C-frame origin (M, 3) [m]")
     tilt_deg: list[float]
     inside_rim: list[bool]
     segment: list[int]
+
+
+class TimingOut(_Response):
+    speed_fraction: float = Field(description="of the joint velocity and acceleration limits")
+    duration_s: float
+    rate_hz: float
+    peak_velocity_fraction: float = Field(description="peak |q̇| of the CSV / scaled limit")
+    peak_acceleration_fraction: float = Field(description="peak |q̈| of the CSV / scaled limit")
 
 
 class PlanSummary(_Response):
@@ -319,6 +336,7 @@ class PlanOut(PlanSummary):
     T_world_passive_cframe: Matrix4
     T_gripper_primary: Matrix4
     guiding_poses: list[PoseOut]
+    timing: TimingOut | None = None
     path: PlanPath | None = None
 
 

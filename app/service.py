@@ -73,9 +73,10 @@ from planner.demonstration import (
     load_demonstration_texts,
 )
 from planner.errors import InvalidInputError, PlannerError
-from planner.export import recording_from_joint_path
+from planner.export import export_refusal, recording_from_timing, report_from_dict
 from planner.presets import Preset, load_presets
 from planner.robot import PASSIVE_WORKSPACE_X_M, PASSIVE_WORKSPACE_Y_M, TABLE_Z_M, BaxterLeftArm
+from planner.timing import DEFAULT_SPEED_FRACTION, time_parametrize
 from planner.transfer import (
     Method,
     Plan,
@@ -112,8 +113,8 @@ BUILTIN_DEMONSTRATIONS_DIR = Path(__file__).resolve().parents[1] / "assets" / "d
 TABLE_Z_TOLERANCE_M = 0.01
 DEFAULT_OPTIONS = PlanningOptions()
 MAX_NAME_LENGTH = 200
-# Speed of the exported playback, as a fraction of the joint velocity limits.
-CSV_SPEED_FRACTION = 0.3
+# Speed of the exported playback, as a fraction of the joint velocity and acceleration limits.
+CSV_SPEED_FRACTION = DEFAULT_SPEED_FRACTION
 
 
 # ------------------------------------------------------------------------------- errors
@@ -817,16 +818,34 @@ class PlanningService:
         if not self.storage.delete_plan(plan_id):
             raise NotFound(f"plan {plan_id} not found")
 
-    def plan_csv(self, plan_id: int) -> str:
-        """The plan as a Baxter playback CSV (recorder layout, 100 Hz).
-
-        The left arm follows the planned path at :data:`CSV_SPEED_FRACTION` of the velocity
-        limits; the right arm and both grippers hold the demonstration's first recorded row.
+    def export_refusal(self, plan_id: int) -> str | None:
+        """Why a stored plan may not be played on the robot (``None``: it may); see
+        :func:`planner.export.export_refusal`.
 
         Raises:
             NotFound: No such plan.
         """
+        return export_refusal(report_from_dict(self.get_plan(plan_id, include_path=False).report))
+
+    def plan_csv(self, plan_id: int, force: bool = False) -> str:
+        """The plan as a Baxter playback CSV (recorder layout, 100 Hz).
+
+        The left arm follows the planned path within :data:`CSV_SPEED_FRACTION` of the
+        velocity and acceleration limits (:mod:`planner.timing`); the right arm and both
+        grippers hold the demonstration's first recorded row.
+
+        Raises:
+            NotFound: No such plan.
+            Conflict: The plan did not pass its checks (the reason) and ``force`` is false.
+        """
         record = self.get_plan(plan_id)
+        if not force:
+            refusal = export_refusal(report_from_dict(record.report))
+            if refusal is not None:
+                raise Conflict(
+                    f"plan {plan_id} is not exportable to the robot: {refusal} "
+                    "(?force=true exports it anyway)"
+                )
         q = record.path_q
         if q is None:  # stored documents always carry the path
             raise NotFound(f"plan {plan_id} has no joint path")
@@ -878,4 +897,4 @@ def _request_from_instance(
 
 def _recording_from_path(q: np.ndarray, template: JointRecording) -> JointRecording:
     """The stored joint path (M, 7) as the playback recording (see planner.export)."""
-    return recording_from_joint_path(q, template, CSV_SPEED_FRACTION)
+    return recording_from_timing(time_parametrize(q, CSV_SPEED_FRACTION), template)

@@ -12,6 +12,7 @@ __all__ = [
     "DemonstrationFormatError",
     "InvalidInputError",
     "JointLimitError",
+    "NotExportableError",
     "PlannerError",
     "UnknownPresetError",
     "UnreachableError",
@@ -80,3 +81,18 @@ class UnreachableError(PlannerError):
 
 class JointLimitError(UnreachableError):
     """Reaching the goal would need a joint outside its limits."""
+
+
+class NotExportableError(PlannerError):
+    """A plan that did not pass its checks was asked for as a robot playback file.
+
+    Attributes:
+        reason: Which checks failed, in one line (from :func:`planner.export.export_refusal`).
+    """
+
+    def __init__(self, reason: str) -> None:
+        self.reason = reason
+        super().__init__(f"plan not exportable to the robot: {reason}")
+
+    def __reduce__(self) -> tuple[object, ...]:
+        return (type(self), (self.reason,))

@@ -1,67 +1,97 @@
 """Plans out of the process: a JSON document and a Baxter playback CSV.
 
 The CSV is the recorder layout of REFERENCE §4 (what Rethink's
-``joint_trajectory_file_playback.py`` plays): the planned left-arm path, time-parametrised so
-that no joint exceeds a fraction of its velocity limit and resampled at 100 Hz, the right arm
-and both grippers held at the demonstration's first recorded values.
+``joint_trajectory_file_playback.py`` plays): the planned left-arm path, time-parametrised
+within the joint velocity and acceleration limits × a speed fraction and sampled at 100 Hz
+(:mod:`planner.timing`), the right arm and both grippers held at the demonstration's first
+recorded values.
+
+Only a plan that passed its checks leaves as a playback file (:func:`export_refusal`):
+:func:`plan_to_csv` raises :class:`~planner.errors.NotExportableError` for any other unless
+forced. The CSV itself cannot carry a mark (a comment line would break Rethink's reader), so
+whoever forces an export marks it beside the file (the CLI writes ``<name>.UNCHECKED.txt``,
+the API answers with an ``X-Motion-Transfer-Unchecked`` header).
 """
 
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 
 from planner.demonstration import JointRecording, container_to_json, format_joint_angles
-from planner.robot import VELOCITY_LIMIT
+from planner.errors import InvalidInputError, NotExportableError
 from planner.se3 import quat_wxyz
-from planner.transfer import Plan
+from planner.timing import DEFAULT_SPEED_FRACTION, Timing, time_parametrize
+from planner.transfer import Plan, PlanReport
 
-__all__ = ["plan_recording", "plan_to_csv", "plan_to_dict", "pose_to_dict", "time_parametrize"]
+__all__ = [
+    "check_exportable",
+    "export_refusal",
+    "plan_recording",
+    "plan_to_csv",
+    "plan_to_dict",
+    "pose_to_dict",
+    "recording_from_timing",
+    "report_from_dict",
+    "timing_to_dict",
+]
 
 
-def row_times(q: np.ndarray, speed_fraction: float = 0.3) -> np.ndarray:
-    """Time of each row (M,) of a joint path (M, 7) [s] when every step lasts as long as its
-    slowest joint needs at ``speed_fraction`` of the velocity limit."""
-    q = np.asarray(q, dtype=float)
-    if len(q) < 2:
-        return np.zeros(len(q))
-    dt = np.max(np.abs(np.diff(q, axis=0)) / (speed_fraction * VELOCITY_LIMIT), axis=1)
-    return np.r_[0.0, np.cumsum(np.maximum(dt, 1e-6))]
+def export_refusal(report: PlanReport) -> str | None:
+    """Why a plan must not be played on the robot, in one line; ``None`` when it may.
 
-
-def time_parametrize(
-    q: np.ndarray, speed_fraction: float = 0.3, rate_hz: float = 100.0
-) -> tuple[np.ndarray, np.ndarray]:
-    """Times [s] and joints (T, 7) resampled at ``rate_hz`` along the joint path (M, 7).
-
-    The path is paced by :func:`row_times`, so the robot moves at a safe pace whatever the
-    planner's step size.
+    A plan may leave only if it reached every guiding pose, the held container never
+    touches the passive nor goes into the table, and it pours into the passive.
     """
-    q = np.asarray(q, dtype=float)
-    if len(q) == 1:
-        return np.zeros(1), q.copy()
-    t_knots = row_times(q, speed_fraction)
-    t = np.arange(0.0, t_knots[-1] + 1e-9, 1.0 / rate_hz)
-    if t[-1] < t_knots[-1]:
-        t = np.r_[t, t_knots[-1]]
-    Q = np.column_stack([np.interp(t, t_knots, q[:, j]) for j in range(7)])
-    return t, Q
+    reasons = []
+    if not report.reached_goal:
+        reasons.append(f"it did not reach the goal ({report.status}: {report.message})")
+    if not report.collision_free:
+        steps = report.colliding_steps
+        where = f" from step {steps[0]}" if steps else ""
+        reasons.append(f"the held container hits the passive at {len(steps)} steps{where}")
+    if not report.table_collision_free:
+        reasons.append("the held container goes into the table")
+    if not report.pours_in:
+        reasons.append("it does not pour into the passive")
+    return "; ".join(reasons) or None
 
 
-def recording_from_joint_path(
-    q: np.ndarray, template: JointRecording, speed_fraction: float = 0.3
-) -> JointRecording:
-    """A joint path (M, 7) as a 100 Hz recording whose right arm and grippers come from
-    ``template``'s first row (a single-row path is held for one sample)."""
-    t, Q = time_parametrize(q, speed_fraction)
-    if len(t) < 2:  # the recorder layout needs two samples
-        t, Q = np.array([0.0, 0.01]), np.repeat(Q[:1], 2, axis=0)
-    n = len(t)
+def check_exportable(report: PlanReport) -> None:
+    """Raises: NotExportableError: :func:`export_refusal` gives a reason."""
+    reason = export_refusal(report)
+    if reason is not None:
+        raise NotExportableError(reason)
+
+
+def report_from_dict(doc: Mapping[str, Any]) -> PlanReport:
+    """The :class:`PlanReport` of a plan document's ``"report"`` section (stored plans).
+
+    Fields missing from older documents take their defaults.
+
+    Raises:
+        InvalidInputError: A required field is missing.
+    """
+    names = {f.name for f in dataclasses.fields(PlanReport)}
+    values = {k: v for k, v in doc.items() if k in names}
+    if "colliding_steps" in values:
+        values["colliding_steps"] = tuple(int(i) for i in values["colliding_steps"])
+    try:
+        return PlanReport(**values)
+    except TypeError as exc:
+        raise InvalidInputError(f"not a plan report: {exc}") from None
+
+
+def recording_from_timing(timing: Timing, template: JointRecording) -> JointRecording:
+    """The timed rows as a 100 Hz recording whose right arm and grippers come from
+    ``template``'s first row."""
+    n = len(timing.time_s)
     return JointRecording(
-        time_s=t,
-        q_left=Q,
+        time_s=timing.time_s,
+        q_left=timing.q,
         q_right=np.repeat(np.asarray(template.q_right[:1]), n, axis=0),
         gripper_left=np.full(n, float(template.gripper_left[0])),
         gripper_right=np.full(n, float(template.gripper_right[0])),
@@ -69,14 +99,39 @@ def recording_from_joint_path(
 
 
 def plan_recording(
-    plan: Plan, template: JointRecording, speed_fraction: float = 0.3
+    plan: Plan, template: JointRecording, speed_fraction: float = DEFAULT_SPEED_FRACTION
 ) -> JointRecording:
-    """The plan as a recording whose right arm and grippers come from ``template``'s first row."""
-    return recording_from_joint_path(plan.q, template, speed_fraction)
+    """The plan as a recording whose right arm and grippers come from ``template``'s first
+    row (not checked: see :func:`plan_to_csv`)."""
+    return recording_from_timing(time_parametrize(plan.q, speed_fraction), template)
 
 
-def plan_to_csv(plan: Plan, template: JointRecording, speed_fraction: float = 0.3) -> str:
+def plan_to_csv(
+    plan: Plan,
+    template: JointRecording,
+    speed_fraction: float = DEFAULT_SPEED_FRACTION,
+    force: bool = False,
+) -> str:
+    """The plan as a playback CSV in the recorder layout.
+
+    Raises:
+        NotExportableError: The plan did not pass its checks and ``force`` is false.
+    """
+    if not force:
+        check_exportable(plan.report)
     return format_joint_angles(plan_recording(plan, template, speed_fraction))
+
+
+def timing_to_dict(timing: Timing) -> dict[str, float]:
+    """The timing's summary: speed fraction, duration [s], rate [Hz], peak fractions."""
+    peak_v, peak_a = timing.peak_fractions
+    return {
+        "speed_fraction": timing.speed_fraction,
+        "duration_s": timing.duration_s,
+        "rate_hz": 100.0,
+        "peak_velocity_fraction": peak_v,
+        "peak_acceleration_fraction": peak_a,
+    }
 
 
 def pose_to_dict(T: np.ndarray) -> dict[str, list[float]]:
@@ -88,12 +143,21 @@ def pose_to_dict(T: np.ndarray) -> dict[str, list[float]]:
 
 
 def plan_to_dict(plan: Plan, include_path: bool = True) -> dict[str, Any]:
-    """JSON-ready document of a plan with a top-level ``report``."""
+    """JSON-ready document of a plan with a top-level ``report`` (its fields, and
+    ``export_refusal``: why the plan may not leave for the robot, or ``None``), its
+    ``timing`` (:func:`timing_to_dict`) and, with the path, each row's time on the playback
+    clock (``path.time_s`` [s])."""
     r = plan.report
     inst = plan.instance
+    timing = time_parametrize(plan.q)
     doc: dict[str, Any] = {
         "method": plan.method.value,
-        "report": {**dataclasses.asdict(r), "colliding_steps": list(r.colliding_steps)},
+        "report": {
+            **dataclasses.asdict(r),
+            "colliding_steps": list(r.colliding_steps),
+            "export_refusal": export_refusal(r),
+        },
+        "timing": timing_to_dict(timing),
         "instance": {
             "primary": container_to_json(inst.primary),
             "passive": container_to_json(inst.passive),
@@ -107,6 +171,7 @@ def plan_to_dict(plan: Plan, include_path: bool = True) -> dict[str, Any]:
     if include_path:
         doc["path"] = {
             "q": plan.q.tolist(),
+            "time_s": timing.row_time_s.tolist(),
             "gripper_position": plan.T_world_gripper[:, :3, 3].tolist(),
             "cframe_position": plan.T_world_primary_cframe[:, :3, 3].tolist(),
             "tilt_deg": plan.checks.tilt_deg.tolist(),

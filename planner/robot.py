@@ -17,6 +17,7 @@ import pinocchio as pin
 from planner.errors import InvalidInputError
 
 __all__ = [
+    "ACCELERATION_LIMIT",
     "JOINT_LOWER",
     "JOINT_NAMES",
     "JOINT_UPPER",
@@ -44,6 +45,11 @@ JOINT_NAMES: tuple[str, ...] = (
 JOINT_LOWER = np.array([-1.7017, -2.147, -3.0542, -0.05, -3.059, -1.5708, -3.059])
 JOINT_UPPER = np.array([1.7017, 1.047, 3.0542, 2.618, 3.059, 2.094, 3.059])
 VELOCITY_LIMIT = np.array([1.5, 1.5, 1.5, 1.5, 4.0, 4.0, 4.0])  # [rad/s]
+# The URDF states no acceleration limits. These are the ones Rethink's own MoveIt
+# configuration gives every arm joint (baxter_simulator, baxter_moveit_config/config/
+# joint_limits.yaml: max_acceleration 1.0; its ".slow" variant 0.5, and the later
+# moveit_robots copy 0.5) [rad/s²]. The exported playback scales them by the speed fraction.
+ACCELERATION_LIMIT = np.full(7, 1.0)
 # Typical start with the container already in hand (REFERENCE §3) [rad].
 START_CONFIGURATION = np.array([1.0435, -0.2201, -0.7470, 1.5244, 1.8818, -0.9687, -0.4909])
 TABLE_Z_M = -0.0645  # table surface in base [m]

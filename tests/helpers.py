@@ -10,6 +10,8 @@ __all__ = [
     "JACOBIAN_FD_ATOL",
     "MESH_AREA_RTOL",
     "MESH_GAP_ATOL_M",
+    "PLAYBACK_LIMIT_RTOL",
+    "PLAYBACK_STEP_ATOL_S",
     "POLYLINE_AREA_RTOL",
     "REPLAY_ATOL_M",
     "RTOL",
@@ -38,3 +40,8 @@ def assert_arrays_close(
 JACOBIAN_FD_ATOL = 1e-6  # Jacobian vs central differences of FK with step 1e-6 rad
 TRACK_ATOL_M = 0.005  # tool within this of the ScLERP screw at every planner step [m]
 REPLAY_ATOL_M = 0.02  # replay through the guiding poses vs the recorded tool path [m]
+# Finite differences of a trajectory never exceed its continuous peaks (mean-value theorem:
+# |Δq/Δt| ≤ max|q̇|, |Δ²q/Δt²| ≤ max|q̈|), so the only slack the playback checks need is
+# floating-point rounding of the differences, relative to the limit.
+PLAYBACK_LIMIT_RTOL = 1e-9
+PLAYBACK_STEP_ATOL_S = 1e-9  # the CSV's time column is k / 100 written to full precision

@@ -114,15 +114,25 @@ def delete_plan(plan_id: IdPath, service: ServiceDep) -> DeletedOut:
     "/{plan_id:int}/csv",
     response_class=Response,
     summary="The plan as a Baxter playback CSV (joint_recorder layout, 100 Hz)",
+    description=(
+        "Only for a plan that passed its checks (`report.export_refusal` is null): any other "
+        "answers 409 with the reason, unless `force=true`, which sends it with the reason in "
+        "the `X-Motion-Transfer-Unchecked` header and an `.UNCHECKED.csv` file name."
+    ),
     responses={
         200: {"content": {"text/csv": {"schema": {"type": "string"}}}, "description": "CSV"},
-        **ERRORS(404, 422),
+        **ERRORS(404, 409, 422),
     },
 )
-def plan_csv(plan_id: IdPath, service: ServiceDep) -> Response:
-    text = service.plan_csv(plan_id)
-    return Response(
-        content=text,
-        media_type="text/csv",
-        headers={"Content-Disposition": f'attachment; filename="plan_{plan_id}.csv"'},
-    )
+def plan_csv(
+    plan_id: IdPath,
+    service: ServiceDep,
+    force: Annotated[bool, Query(description="export a plan that failed its checks")] = False,
+) -> Response:
+    text = service.plan_csv(plan_id, force=force)
+    refusal = service.export_refusal(plan_id) if force else None
+    name = f"plan_{plan_id}.UNCHECKED.csv" if refusal else f"plan_{plan_id}.csv"
+    headers = {"Content-Disposition": f'attachment; filename="{name}"'}
+    if refusal:
+        headers["X-Motion-Transfer-Unchecked"] = refusal.encode("ascii", "replace").decode()
+    return Response(content=text, media_type="text/csv", headers=headers)

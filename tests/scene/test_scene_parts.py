@@ -16,10 +16,10 @@ from app.scene_ik import solve_start
 from app.scene_plan import PlanView, step_times_s, verdict_markdown
 from app.scene_robot import RobotDrawing, load_baxter_urdf, resolve_package_uri
 from app.service import PlanningService, PlanRecord
-from planner.export import time_parametrize
 from planner.presets import get_preset, load_presets
 from planner.robot import START_CONFIGURATION, BaxterLeftArm
 from planner.se3 import invert, log6
+from planner.timing import SAMPLE_PERIOD_S, time_parametrize
 from planner.transfer import TaskInstance
 
 from .conftest import scene_settings
@@ -84,9 +84,13 @@ def test_replay_lasts_as_long_as_the_exported_csv() -> None:
     rng = np.random.default_rng(6)
     q = START_CONFIGURATION + np.cumsum(rng.normal(0.0, 0.01, (200, 7)), axis=0)
     t = step_times_s(q)
-    assert t[0] == 0.0 and np.all(np.diff(t) > 0)
-    t_csv, _ = time_parametrize(q)
-    assert t[-1] == pytest.approx(t_csv[-1], abs=1e-9)
+    assert np.all(np.diff(t) > 0)
+    timing = time_parametrize(q)
+    # The first row is left one sample after the CSV's first (held) row; the last row is
+    # reached at most one sample before the CSV's last motion sample, then held one sample.
+    assert t[0] == pytest.approx(SAMPLE_PERIOD_S, abs=1e-9)
+    assert t[-1] + SAMPLE_PERIOD_S <= timing.time_s[-1] + 1e-9
+    assert timing.time_s[-1] < t[-1] + 2 * SAMPLE_PERIOD_S + 1e-9
 
 
 def test_replay_clock_picks_the_row_reached(

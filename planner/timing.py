@@ -1,0 +1,200 @@
+"""Time parametrisation of a joint path for the robot: velocity and acceleration limits.
+
+The planner's joint rows are a geometric path. The playback that leaves for a Baxter is that
+path in time, computed with TOPP-RA (``toppra``, time-optimal path parametrisation by
+reachability analysis) under the joint velocity limits of the URDF and the acceleration
+limits of Rethink's MoveIt configuration (:data:`planner.robot.ACCELERATION_LIMIT`), both
+scaled by a speed fraction (default :data:`DEFAULT_SPEED_FRACTION`):
+
+- the path is the cubic spline through the joint rows (repeated rows dropped) over their
+  cumulative joint-space distance ``s`` [rad], so it passes through every planned row;
+- TOPP-RA finds the fastest ``ṡ(s)`` from rest to rest on a grid of the rows and
+  :data:`_GRID_POINTS` evenly spaced points (its constraints hold at the grid points);
+- the trajectory is sampled every :data:`SAMPLE_PERIOD_S` (exactly 100 Hz), with one extra
+  row held at each end so that the playback starts and ends at rest;
+- the samples are then differentiated by finite differences, as a reader of the CSV would,
+  and the clock is stretched (uniformly) until the peak velocity and acceleration are at most
+  :data:`_TARGET_FRACTION` of the scaled limits. What leaves is checked, not assumed.
+
+The same :class:`Timing` gives the plan document's row times (the scene's replay clock) and
+the CSV rows, so the JSON, the CSV, the API and the scene share one clock.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import toppra
+import toppra.algorithm
+import toppra.constraint
+
+from planner.errors import InvalidInputError, PlannerError
+from planner.robot import ACCELERATION_LIMIT, VELOCITY_LIMIT
+
+__all__ = [
+    "DEFAULT_SPEED_FRACTION",
+    "SAMPLE_PERIOD_S",
+    "SAMPLE_RATE_HZ",
+    "Timing",
+    "TimingError",
+    "finite_difference_peaks",
+    "scaled_limits",
+    "time_parametrize",
+]
+
+DEFAULT_SPEED_FRACTION = 0.3  # of the velocity and acceleration limits
+SAMPLE_RATE_HZ = 100  # rows per second of the playback, as Rethink's recorder writes them
+SAMPLE_PERIOD_S = 1.0 / SAMPLE_RATE_HZ
+_REPEAT_RAD = 1e-6  # rows closer than this (largest joint) to the last kept one are dropped
+_GRID_POINTS = 1500  # evenly spaced TOPP-RA grid points, on top of the rows themselves
+# The sampled playback must stay within this fraction of the scaled limits (a margin for the
+# reader's own rounding); the clock is stretched until it does.
+_TARGET_FRACTION = 0.995
+_STRETCH_ROUNDS = 8
+
+
+class TimingError(PlannerError):
+    """TOPP-RA found no parametrisation (a bug: rest-to-rest under box limits is feasible)."""
+
+
+@dataclass(frozen=True)
+class Timing:
+    """A joint path in time, sampled for playback.
+
+    Attributes:
+        time_s: Sample times (T,) [s], ``k / 100`` for k = 0 … T − 1.
+        q: Joint rows (T, 7) [rad] at those times; the first two and the last two are equal
+            (the playback starts and ends at rest).
+        row_time_s: Time at which the trajectory passes each row of the planned path (M,)
+            [s], on the clock of ``time_s`` (the scene's replay clock).
+        speed_fraction: Fraction of the joint limits the timing was computed for.
+        velocity_limit: Scaled velocity limits (7,) [rad/s].
+        acceleration_limit: Scaled acceleration limits (7,) [rad/s²].
+    """
+
+    time_s: np.ndarray
+    q: np.ndarray
+    row_time_s: np.ndarray
+    speed_fraction: float
+    velocity_limit: np.ndarray
+    acceleration_limit: np.ndarray
+
+    @property
+    def duration_s(self) -> float:
+        return float(self.time_s[-1] - self.time_s[0])
+
+    @property
+    def peak_fractions(self) -> tuple[float, float]:
+        """Peak |q̇| and |q̈| of the samples (finite differences) over the scaled limits."""
+        return finite_difference_peaks(
+            self.q, SAMPLE_PERIOD_S, self.velocity_limit, self.acceleration_limit
+        )
+
+
+def scaled_limits(speed_fraction: float) -> tuple[np.ndarray, np.ndarray]:
+    """Velocity [rad/s] and acceleration [rad/s²] limits (7,) × ``speed_fraction``.
+
+    Raises:
+        InvalidInputError: ``speed_fraction`` not in (0, 1].
+    """
+    f = speed_fraction
+    if not (isinstance(f, int | float) and math.isfinite(f) and 0.0 < f <= 1.0):
+        raise InvalidInputError(f"speed fraction must be in (0, 1], got {f!r}")
+    return f * VELOCITY_LIMIT, f * ACCELERATION_LIMIT
+
+
+def finite_difference_peaks(
+    q: np.ndarray, dt_s: float, velocity_limit: np.ndarray, acceleration_limit: np.ndarray
+) -> tuple[float, float]:
+    """Largest ``|Δq/Δt| / v_max`` and ``|Δ²q/Δt²| / a_max`` over joints and rows.
+
+    ``q`` (T, 7) [rad] sampled every ``dt_s`` [s]; the limits (7,) in rad/s and rad/s².
+    """
+    q = np.asarray(q, dtype=float)
+    v = np.abs(np.diff(q, axis=0)) / dt_s / velocity_limit if len(q) > 1 else np.zeros(1)
+    a = np.abs(np.diff(q, 2, axis=0)) / dt_s**2 / acceleration_limit if len(q) > 2 else v * 0
+    return float(np.max(v, initial=0.0)), float(np.max(a, initial=0.0))
+
+
+def _thin(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rows kept for the spline (always the first and the last) and, for every row, its
+    path parameter ``s`` [rad] (the cumulative distance of the kept rows)."""
+    keep = [0]
+    for i in range(1, len(q)):
+        if np.max(np.abs(q[i] - q[keep[-1]])) >= _REPEAT_RAD:
+            keep.append(i)
+    if keep[-1] != len(q) - 1:
+        keep[-1] = len(q) - 1  # the last row ends the path (within _REPEAT_RAD of it)
+    kept = np.array(keep)
+    s_kept = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(q[kept], axis=0), axis=1))]
+    # A dropped row is within _REPEAT_RAD of the kept row before it: it takes that s.
+    owner = np.searchsorted(kept, np.arange(len(q)), side="right") - 1
+    return kept, s_kept[owner]
+
+
+def time_parametrize(q: np.ndarray, speed_fraction: float = DEFAULT_SPEED_FRACTION) -> Timing:
+    """Time-parametrise a joint path (M, 7) [rad] from rest to rest, sampled at 100 Hz.
+
+    Raises:
+        InvalidInputError: Not an (M, 7) array of finite values, or a bad speed fraction.
+        TimingError: TOPP-RA failed (should not happen).
+    """
+    q = np.asarray(q, dtype=float)
+    if q.ndim != 2 or q.shape[1] != 7 or len(q) == 0:
+        raise InvalidInputError(f"joint path must have shape (M, 7), got {q.shape}")
+    if not np.all(np.isfinite(q)):
+        raise InvalidInputError("joint path contains NaN or infinite values")
+    v_max, a_max = scaled_limits(speed_fraction)
+    kept, s_rows = _thin(q)
+    if len(kept) < 2:  # nothing moves: hold the row (the recorder layout needs two samples)
+        rows = np.repeat(q[:1], 2, axis=0)
+        return Timing(
+            np.arange(2) / SAMPLE_RATE_HZ, rows, np.zeros(len(q)), speed_fraction, v_max, a_max
+        )
+    s_kept = s_rows[kept]
+    path = toppra.SplineInterpolator(s_kept, q[kept])
+    grid = np.union1d(s_kept, np.linspace(0.0, s_kept[-1], _GRID_POINTS))
+    problem = toppra.algorithm.TOPPRA(
+        [
+            toppra.constraint.JointVelocityConstraint(np.column_stack([-v_max, v_max])),
+            toppra.constraint.JointAccelerationConstraint(np.column_stack([-a_max, a_max])),
+        ],
+        path,
+        gridpoints=grid,
+        parametrizer="ParametrizeConstAccel",
+    )
+    trajectory = problem.compute_trajectory(0.0, 0.0)
+    if trajectory is None:
+        raise TimingError(f"TOPP-RA found no time parametrisation of a {len(q)}-row path")
+    # Time at each grid point under constant path acceleration between them (the
+    # parametrizer's own rule): Δt = 2 Δs / (ṡ_i + ṡ_i+1).
+    sd = np.asarray(problem.problem_data.sd_vec, dtype=float)
+    t_grid = np.r_[0.0, np.cumsum(2.0 * np.diff(grid) / (sd[:-1] + sd[1:]))]
+    duration = float(trajectory.duration)
+
+    stretch = 1.0
+    for _ in range(_STRETCH_ROUNDS):
+        samples = math.ceil(stretch * duration * SAMPLE_RATE_HZ - 1e-9)
+        t_motion = np.minimum(np.arange(samples + 1) / SAMPLE_RATE_HZ / stretch, duration)
+        moving = np.asarray(trajectory(t_motion), dtype=float)
+        # One row held before and after the motion: the playback starts and ends at rest.
+        rows = np.vstack([q[:1], moving, q[-1:]])
+        rows[1], rows[-2] = q[0], q[-1]  # the spline's ends are the path's ends exactly
+        peak_v, peak_a = finite_difference_peaks(rows, SAMPLE_PERIOD_S, v_max, a_max)
+        worst = max(peak_v, math.sqrt(peak_a))
+        if worst <= _TARGET_FRACTION:
+            break
+        stretch *= worst / _TARGET_FRACTION * (1.0 + 1e-3)
+    else:
+        raise TimingError(f"the sampled playback stays above the limits ({worst:.3f})")
+    row_time = SAMPLE_PERIOD_S + stretch * np.interp(s_rows, grid, t_grid)
+    return Timing(
+        time_s=np.arange(len(rows)) / SAMPLE_RATE_HZ,
+        q=rows,
+        row_time_s=row_time,
+        speed_fraction=float(speed_fraction),
+        velocity_limit=v_max,
+        acceleration_limit=a_max,
+    )

@@ -1,0 +1,96 @@
+"""Time parametrisation for the robot: limits, rest at both ends, 100 Hz, the planned path."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from helpers import PLAYBACK_LIMIT_RTOL, PLAYBACK_STEP_ATOL_S
+
+from planner.errors import InvalidInputError
+from planner.robot import ACCELERATION_LIMIT, START_CONFIGURATION, VELOCITY_LIMIT
+from planner.timing import SAMPLE_PERIOD_S, scaled_limits, time_parametrize
+
+
+def _wandering_path(seed: int, rows: int = 120, step_rad: float = 0.01) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    return START_CONFIGURATION + np.cumsum(rng.normal(0.0, step_rad, (rows, 7)), axis=0)
+
+
+def _peaks(q: np.ndarray, speed_fraction: float) -> tuple[float, float]:
+    """Peak |Δq/Δt| and |Δ²q/Δt²| over the scaled limits, differentiated here (not by the
+    module under test)."""
+    v = np.diff(q, axis=0) / SAMPLE_PERIOD_S
+    a = np.diff(v, axis=0) / SAMPLE_PERIOD_S
+    return (
+        float(np.max(np.abs(v) / (speed_fraction * VELOCITY_LIMIT))),
+        float(np.max(np.abs(a) / (speed_fraction * ACCELERATION_LIMIT))),
+    )
+
+
+@pytest.mark.parametrize("speed_fraction", [0.1, 0.3, 1.0])
+@pytest.mark.parametrize("seed", [0, 1])
+def test_samples_stay_within_the_scaled_limits(seed: int, speed_fraction: float) -> None:
+    q = _wandering_path(seed)
+    timing = time_parametrize(q, speed_fraction)
+    peak_v, peak_a = _peaks(timing.q, speed_fraction)
+    assert peak_v <= 1.0 + PLAYBACK_LIMIT_RTOL and peak_a <= 1.0 + PLAYBACK_LIMIT_RTOL
+    # … and not far below them: the parametrisation is time-optimal, not just slow.
+    assert max(peak_v, peak_a) > 0.9
+    assert np.allclose(np.diff(timing.time_s), SAMPLE_PERIOD_S, rtol=0, atol=PLAYBACK_STEP_ATOL_S)
+    assert timing.time_s[0] == 0.0
+
+
+def test_slower_speed_takes_longer() -> None:
+    q = _wandering_path(2)
+    durations = [time_parametrize(q, f).duration_s for f in (1.0, 0.3, 0.1)]
+    assert durations[0] < durations[1] < durations[2]
+
+
+def test_starts_and_ends_at_rest_on_the_path_ends() -> None:
+    q = _wandering_path(3)
+    timing = time_parametrize(q)
+    np.testing.assert_array_equal(timing.q[0], q[0])
+    np.testing.assert_array_equal(timing.q[1], q[0])
+    np.testing.assert_array_equal(timing.q[-1], q[-1])
+    np.testing.assert_array_equal(timing.q[-2], q[-1])
+
+
+def test_playback_passes_through_every_planned_row_at_its_time() -> None:
+    q = _wandering_path(4)
+    timing = time_parametrize(q)
+    assert np.all(np.diff(timing.row_time_s) > 0)
+    at_rows = np.column_stack(
+        [np.interp(timing.row_time_s, timing.time_s, timing.q[:, j]) for j in range(7)]
+    )
+    # Linear interpolation between 10 ms samples: error ≤ a·dt²/8 ≈ 4e-6 rad at 30 % speed.
+    np.testing.assert_allclose(at_rows, q, atol=1e-5)
+
+
+def test_repeated_rows_and_a_still_path() -> None:
+    q = _wandering_path(5, rows=30)
+    doubled = np.repeat(q, 2, axis=0)  # every row twice, as a settling planner may give
+    timing = time_parametrize(doubled)
+    assert _peaks(timing.q, 0.3)[1] <= 1.0 + PLAYBACK_LIMIT_RTOL
+    assert timing.row_time_s.shape == (60,)
+    still = time_parametrize(np.repeat(q[:1], 5, axis=0))
+    assert len(still.q) == 2 and np.all(still.q == q[0]) and still.duration_s == SAMPLE_PERIOD_S
+
+
+@pytest.mark.parametrize(
+    ("q", "speed", "message"),
+    [
+        (np.zeros((5, 6)), 0.3, "shape"),
+        (np.full((5, 7), np.nan), 0.3, "NaN"),
+        (np.zeros((5, 7)), 0.0, "speed fraction"),
+        (np.zeros((5, 7)), 1.5, "speed fraction"),
+    ],
+)
+def test_bad_input_is_rejected(q: np.ndarray, speed: float, message: str) -> None:
+    with pytest.raises(InvalidInputError, match=message):
+        time_parametrize(q, speed)
+
+
+def test_limits_scale_with_the_speed_fraction() -> None:
+    v, a = scaled_limits(0.3)
+    np.testing.assert_allclose(v, 0.3 * VELOCITY_LIMIT)
+    np.testing.assert_allclose(a, 0.3 * ACCELERATION_LIMIT)
