@@ -65,3 +65,38 @@ def test_plan_both_methods_reports_each(tmp_path: Path, capsys: pytest.CaptureFi
     assert main(argv) == 0
     doc = json.loads(out.read_text())
     assert set(doc["report"]) == {"cframe", "baseline"} and len(doc["plans"]) == 2
+
+
+# The baseline with a tall can as the passive: the held soup can runs into it.
+COLLIDING = (
+    f"{PLAN} --primary tomato_soup_can --passive master_chef_can --x 0.85 --y 0.3 --method baseline"
+).split()
+
+
+def test_csv_of_a_failed_plan_is_refused_and_nothing_is_written(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out, csv = tmp_path / "plan.json", tmp_path / "plan.csv"
+    assert main([*COLLIDING, "--out", str(out), "--csv", str(csv)]) == 2
+    captured = capsys.readouterr()
+    assert "failed checks" in captured.out and "converged" not in captured.out
+    err = captured.err.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err
+    assert "not exportable" in err and "hits the passive" in err and "--force" in err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_forced_csv_of_a_failed_plan_is_marked_beside_it(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    csv = tmp_path / "plan.csv"
+    assert main([*COLLIDING, "--csv", str(csv), "--force"]) == 0
+    marker = tmp_path / "plan.UNCHECKED.txt"
+    assert "hits the passive" in marker.read_text()
+    # The CSV itself stays in the recorder layout (no comment line for the robot's reader).
+    assert parse_joint_angles(csv.read_text(), str(csv)).n_rows > 10
+    # A passing plan written to the same name takes the stale mark away.
+    argv = [*COLLIDING[:-1], "cframe", "--csv", str(csv)]
+    argv[argv.index("master_chef_can")] = "bowl"
+    assert main(argv) == 0, capsys.readouterr().err
+    assert csv.exists() and not marker.exists()

@@ -165,3 +165,40 @@ def test_plan_for_an_uploaded_demonstration(client: TestClient) -> None:
     plan = _create(client, demonstration_id=demo_id)
     assert plan["demonstration_id"] == demo_id
     assert client.get(f"/api/plans/{plan['id']}/csv").status_code == 200
+
+
+def test_csv_of_a_failed_plan_answers_409_unless_forced(shared_client: TestClient) -> None:
+    # The baseline with a tall can as the passive: the held soup can runs into it.
+    plan = _create(
+        shared_client,
+        method="baseline",
+        passive={"preset": "master_chef_can"},
+        passive_pose={"x": 0.85, "y": 0.3, "yaw": 0.0},
+    )
+    report = plan["report"]
+    assert report["collision_free"] is False
+    assert "hits the passive" in report["export_refusal"]
+    r = shared_client.get(plan["csv_url"])
+    assert r.status_code == 409
+    assert report["export_refusal"] in r.json()["detail"]
+    assert "force=true" in r.json()["detail"]
+
+    forced = shared_client.get(plan["csv_url"], params={"force": "true"})
+    assert forced.status_code == 200
+    assert forced.headers["x-motion-transfer-unchecked"] == report["export_refusal"]
+    assert f"plan_{plan['id']}.UNCHECKED.csv" in forced.headers["content-disposition"]
+    assert forced.text.splitlines()[0] == ",".join(RECORDER_HEADER)
+
+
+def test_passing_plan_has_no_refusal_and_one_clock_with_its_csv(shared_client: TestClient) -> None:
+    plan = _create(shared_client)
+    assert plan["report"]["export_refusal"] is None
+    recording = parse_joint_angles(shared_client.get(plan["csv_url"]).text, min_rows=2)
+    timing = plan["timing"]
+    assert timing["duration_s"] == recording.time_s[-1] - recording.time_s[0]
+    assert timing["peak_velocity_fraction"] <= 1.0 and timing["peak_acceleration_fraction"] <= 1.0
+    row_t = np.asarray(plan["path"]["time_s"])
+    assert row_t[0] > recording.time_s[0] and row_t[-1] < recording.time_s[-1]
+    forced = shared_client.get(plan["csv_url"], params={"force": "true"})
+    assert "x-motion-transfer-unchecked" not in forced.headers
+    assert forced.text == shared_client.get(plan["csv_url"]).text

@@ -217,3 +217,32 @@ def test_demonstration_uploaded_while_the_tab_is_open_can_be_picked(
     tab.wait_state(lambda s: s.status.startswith("Planned"), "a plan")
     tab.choose("Demonstration", "uploaded_while_open")
     tab.wait_state(lambda s: s.demonstration_id == uploaded.id, "the uploaded demonstration")
+
+
+@pytest.mark.usefixtures("no_errors_logged")
+def test_csv_button_is_withheld_for_a_failed_plan_with_the_reason(
+    open_tab: OpenTab, service: PlanningService
+) -> None:
+    """A baseline plan whose held soup can runs into a tall can: the page says why there is
+    no CSV and the button cannot be pressed; a plan that passed enables it again."""
+    can = get_preset("tomato_soup_can").container
+    tall = get_preset("master_chef_can").container
+    record = service.plan(1, TaskInstance.on_table(can, tall, 0.85, 0.30, 0.0), "baseline")
+    assert record.report["export_refusal"] is not None
+
+    tab = open_tab(f"?plan={record.id}")
+    tab.wait_state(lambda s: "baseline" in s.plans, "the failed plan")
+    tab.page.get_by_text("No CSV for Baseline", exact=False).wait_for()
+    tab.page.get_by_text(record.report["export_refusal"], exact=False).wait_for()
+    expect(tab.button("Download plan CSV")).to_be_disabled()
+    tab.verdict_cell("✗ withheld").wait_for()
+
+    # The bowl in the can's place, planned with C-frames: a plan that passes.
+    tab.choose("Passive preset", get_preset("bowl").display_name)
+    tab.wait_state(lambda s: s.passive == get_preset("bowl").container, "the bowl")
+    tab.choose("Method", "C-frame")
+    tab.wait_state(lambda s: s.method == "cframe", "the method to switch")
+    tab.button("Plan").click()
+    tab.wait_state(lambda s: "cframe" in s.plans, "a passing plan")
+    expect(tab.button("Download plan CSV")).to_be_enabled()
+    expect(tab.page.get_by_text("No CSV for", exact=False)).to_have_count(0)
