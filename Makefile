@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: serve test lint bench load demos study clean
+.PHONY: serve test lint bench bench-export load demos study clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -29,6 +29,10 @@ test: lint
 ## bench: planner timings (segmentation, planning, transfer with checks)
 bench: $(STAMP)
 	$(BIN)/python bench/bench_planner.py
+
+## bench-export: playback CSVs of the shipped demonstrations' plans, peak |q̇|, |q̈| vs the limits
+bench-export: $(STAMP)
+	$(BIN)/python bench/bench_export.py
 
 ## load: concurrent clients against a server on loopback
 load: $(STAMP)

@@ -6,7 +6,11 @@ study's range), plan the baseline transfer from the demonstration's start with t
 as shipped and, where that re-routed, with re-routing off (``MotionOptions(reroute_attempts=0)``).
 A miss is classed as out of reach when some transferred guiding pose has no IK solution
 from 40 random starts. Prints the share of feasible replays that reach the goal and the
-planning times. Run: ``.venv/bin/python bench/replay_grid.py``.
+planning times. Every plan is given the approach check of the product
+(:func:`planner.checks.approach_clearance`); for the re-routed ones it prints the tool path
+against the detour bound (2 × the straight distance + 0.2 m), the lowest point of the held
+container above the table and whether it touches the passive along the approach.
+Run: ``.venv/bin/python bench/replay_grid.py``.
 """
 
 from __future__ import annotations
@@ -17,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from planner.checks import ApproachFigures, approach_clearance, approach_figures, approach_summary
 from planner.demonstration import read_demonstration
 from planner.motion import JointPath, MotionOptions, plan_through_poses, solve_ik_multistart
 from planner.robot import PASSIVE_WORKSPACE_X_M, PASSIVE_WORKSPACE_Y_M, load_left_arm
@@ -75,6 +80,7 @@ def run(placements_of: Callable[[int], list[tuple[float, float, float]]]) -> Non
     totals = {"reached": 0, "direct": 0, "feasible": 0}
     times: dict[str, list[float]] = {"direct": [], "rerouted": [], "failed": []}
     ratios: list[float] = []
+    figures: list[ApproachFigures] = []
     for seed, name in enumerate(("demo1_soup_can_bowl", "demo2_cracker_box_plate")):
         prepared = prepare_demonstration(read_demonstration(DEMOS / name))
         placements = placements_of(seed)
@@ -84,9 +90,16 @@ def run(placements_of: Callable[[int], list[tuple[float, float, float]]]) -> Non
             instance = TaskInstance.on_table(
                 prepared.demo.task.primary, prepared.demo.task.passive, x, y, yaw
             )
-            goals = transfer_guiding_poses(prepared, instance, Method.BASELINE).T_world_gripper
+            moved = transfer_guiding_poses(prepared, instance, Method.BASELINE)
+            goals = moved.T_world_gripper
+            check = approach_clearance(
+                instance.primary,
+                instance.passive,
+                np.asarray(instance.T_world_passive),
+                moved.T_gripper_primary,
+            )
             started = time.perf_counter()
-            path = plan_through_poses(arm, prepared.q_start, goals)
+            path = plan_through_poses(arm, prepared.q_start, goals, approach_check=check)
             elapsed = time.perf_counter() - started
             direct = (
                 plan_through_poses(arm, prepared.q_start, goals, NO_REROUTE)
@@ -101,6 +114,20 @@ def run(placements_of: Callable[[int], list[tuple[float, float, float]]]) -> Non
                 times["rerouted" if path.rerouted else "direct"].append(elapsed)
                 if path.rerouted:
                     ratios.append(_approach_ratio(path))
+                    T = path.T_world_gripper[: path.goal_rows[0] + 1]
+                    bound = MotionOptions().detour_bound_m(
+                        float(np.linalg.norm(T[-1, :3, 3] - T[0, :3, 3]))
+                    )
+                    figures.append(
+                        approach_figures(
+                            T,
+                            bound,
+                            instance.primary,
+                            instance.passive,
+                            np.asarray(instance.T_world_passive),
+                            moved.T_gripper_primary,
+                        )
+                    )
                     misses.append(f"  re-routed at {_where(x, y, yaw)}: {direct.message}")
                 continue
             times["failed"].append(elapsed)
@@ -128,6 +155,7 @@ def run(placements_of: Callable[[int], list[tuple[float, float, float]]]) -> Non
             f"re-routed approach: tool path {min(ratios):.1f}–{max(ratios):.1f} × the straight "
             "line from the start to the first guiding pose"
         )
+    print(approach_summary(figures))
 
 
 if __name__ == "__main__":

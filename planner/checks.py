@@ -5,6 +5,7 @@ REFERENCE §1 "Task completion", "Quality metric" and "Collision".
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -14,7 +15,16 @@ from planner.containers import Container
 from planner.robot import TABLE_Z_M
 from planner.se3 import axis_tilt_rad, invert
 
-__all__ = ["CheckOptions", "PathChecks", "check_path"]
+__all__ = [
+    "ApproachFigures",
+    "CheckOptions",
+    "PathChecks",
+    "approach_clearance",
+    "approach_figures",
+    "approach_summary",
+    "check_path",
+    "lowest_point_z",
+]
 
 
 @dataclass(frozen=True)
@@ -120,3 +130,119 @@ def _steps(hit: np.ndarray, step_of: np.ndarray, count: int) -> tuple[int, ...]:
     at_point = np.r_[True, step_of[1:] != step_of[:-1]]  # first sample of a segment is its point
     steps = np.where(at_point, step_of, np.minimum(step_of + 1, count - 1))[hit]
     return tuple(int(s) for s in np.unique(steps))
+
+
+def lowest_point_z(container: Container, T_world_container: np.ndarray) -> np.ndarray:
+    """Height of the container's lowest point at each pose (N, 4, 4) → (N,) [m].
+
+    The container is a prism: its lowest point is on the outline of its base or of its rim.
+    """
+    outline = container.rim_polyline()
+    ring = np.column_stack([outline, np.zeros(len(outline)), np.ones(len(outline))])
+    top = ring.copy()
+    top[:, 2] = container.h
+    points = np.vstack([ring, top])  # (P, 4) homogeneous, container frame
+    T = np.asarray(T_world_container, dtype=float).reshape(-1, 4, 4)
+    return np.min(np.einsum("nj,pj->np", T[:, 2, :], points), axis=1)
+
+
+def approach_clearance(
+    primary: Container,
+    passive: Container,
+    T_world_passive: np.ndarray,
+    T_gripper_primary: np.ndarray,
+    options: CheckOptions | None = None,
+) -> Callable[[np.ndarray], str | None]:
+    """A check of a re-routed approach for :func:`planner.motion.plan_through_poses`.
+
+    The returned callable takes the approach's tool poses (N, 4, 4) and says why it is
+    unacceptable — the gripper or the held primary below the table top, or the primary
+    touching the passive anywhere along it (swept as in :func:`check_path`) — or ``None``.
+    """
+    opt = options or CheckOptions()
+    pairs: list[PairChecker] = []  # built on first use: most plans are never re-routed
+
+    def check(T_world_gripper: np.ndarray) -> str | None:
+        if float(np.min(T_world_gripper[:, 2, 3])) < opt.table_z_m:
+            return "the gripper goes below the table top"
+        T_world_primary = T_world_gripper @ T_gripper_primary
+        if float(np.min(lowest_point_z(primary, T_world_primary))) < opt.table_z_m:
+            return "the held container goes below the table top"
+        dense, _ = swept_samples(
+            T_world_primary,
+            max_point_step_m=opt.max_point_step_m,
+            radius_m=primary.bounding_radius_m,
+        )
+        if not pairs:
+            pairs.append(PairChecker(primary, passive, T_world_passive))
+        pair = pairs[0]
+        if any(pair.table_collides(T, table_z=opt.table_z_m) for T in dense):
+            return "the held container goes into the table"
+        if np.any(pair.first_hits(dense)):
+            return "the held container runs into the passive"
+        return None
+
+    return check
+
+
+@dataclass(frozen=True)
+class ApproachFigures:
+    """Measurements of an approach (for benches and tests).
+
+    Attributes:
+        length_m: Tool path length [m].
+        bound_m: Longest tool path allowed (the detour bound) [m].
+        table_clearance_m: Lowest point of the held container above the table top [m]
+            (negative: below it).
+        touches_passive: The held container touches the passive somewhere along it (swept).
+    """
+
+    length_m: float
+    bound_m: float
+    table_clearance_m: float
+    touches_passive: bool
+
+    @property
+    def within_bound(self) -> bool:
+        return self.length_m <= self.bound_m
+
+
+def approach_figures(
+    T_world_gripper: np.ndarray,
+    bound_m: float,
+    primary: Container,
+    passive: Container,
+    T_world_passive: np.ndarray,
+    T_gripper_primary: np.ndarray,
+    options: CheckOptions | None = None,
+) -> ApproachFigures:
+    """:class:`ApproachFigures` of the tool poses (N, 4, 4) of an approach."""
+    opt = options or CheckOptions()
+    P = np.asarray(T_world_gripper, dtype=float)[:, :3, 3]
+    T_world_primary = T_world_gripper @ T_gripper_primary
+    pair = PairChecker(primary, passive, T_world_passive)
+    dense, _ = swept_samples(
+        T_world_primary, max_point_step_m=opt.max_point_step_m, radius_m=primary.bounding_radius_m
+    )
+    return ApproachFigures(
+        length_m=float(np.sum(np.linalg.norm(np.diff(P, axis=0), axis=1))),
+        bound_m=float(bound_m),
+        table_clearance_m=float(np.min(lowest_point_z(primary, T_world_primary))) - opt.table_z_m,
+        touches_passive=bool(np.any(pair.first_hits(dense))),
+    )
+
+
+def approach_summary(figures: list[ApproachFigures]) -> str:
+    """One line on re-routed approaches against the detour bound, the table and the passive."""
+    if not figures:
+        return "re-routed approaches: none"
+    over = sum(not f.within_bound for f in figures)
+    below = sum(f.table_clearance_m < 0.0 for f in figures)
+    touching = sum(f.touches_passive for f in figures)
+    longest = max(f.length_m / f.bound_m for f in figures)
+    lowest = min(f.table_clearance_m for f in figures)
+    return (
+        f"re-routed approaches: {len(figures)}; over the detour bound (2 × straight + 0.2 m): "
+        f"{over} (longest {longest:.2f} × the bound); below the table top: {below} (held "
+        f"container at least {100 * lowest:.1f} cm above it); touching the passive: {touching}"
+    )

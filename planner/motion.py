@@ -14,11 +14,18 @@ from which the remaining screws can be followed are kept, and the arm moves to t
 them along a joint-space line while the held object keeps its tilt with respect to gravity
 (yaw about the vertical and the tool position are free in that move). The screws are then
 followed from there.
+
+A re-routed approach must stay sane: its tool path may be at most
+``reroute_detour_factor`` × the straight distance from the start to the first goal +
+``reroute_detour_extra_m`` long (2 × + 0.2 m by default), and the caller's ``approach_check``
+(which knows the containers and the table, see :func:`planner.checks.approach_clearance`)
+must accept it. A candidate that fails either is rejected and the next one is tried.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from enum import StrEnum
 
@@ -31,6 +38,7 @@ from planner.robot import BaxterLeftArm
 from planner.se3 import as_pose, invert, log6
 
 __all__ = [
+    "ApproachCheck",
     "JointPath",
     "MotionOptions",
     "StopReason",
@@ -55,6 +63,8 @@ _REROUTE_PULL_MAX_RAD = 0.03  # cap on that pull per iteration
 _REROUTE_SETTLE_ITERATIONS = 300  # after the reference has arrived
 _REROUTE_REACH_RAD = 0.01  # the destination counts as reached this close
 _REROUTE_MAX_TILT_RAD = math.radians(5.0)  # tilt allowed away from the held direction
+# Why a re-routed approach, given as its tool poses (N, 4, 4), is unacceptable; None if it is fine.
+ApproachCheck = Callable[[np.ndarray], str | None]
 _IK_STEPS = 320  # resolved-rate steps of one IK attempt …
 _IK_STALL_STEPS = 10  # … given up after this many steps without the error shrinking by 2 %
 
@@ -80,6 +90,9 @@ class MotionOptions:
         nullspace_power: Exponent p of the limit potential Σ |(q − mid)/half|^p.
         reroute_attempts: Random IK starts tried for the first goal pose when the direct
             plan fails (0 turns re-routing off).
+        reroute_detour_factor: A re-routed approach's tool path may be at most this many
+            times the straight distance from the start to the first goal …
+        reroute_detour_extra_m: … plus this [m].
     """
 
     step_m: float = 0.015
@@ -96,9 +109,17 @@ class MotionOptions:
     iterations_per_step: float = 4.0
     stall_iterations: int = 30
     reroute_attempts: int = 40
+    reroute_detour_factor: float = 2.0
+    reroute_detour_extra_m: float = 0.2
+
+    def detour_bound_m(self, direct_m: float) -> float:
+        """Longest tool path allowed for a re-routed approach of straight length ``direct_m``
+        [m]."""
+        return self.reroute_detour_factor * direct_m + self.reroute_detour_extra_m
 
     def __post_init__(self) -> None:
-        for name in ("step_m", "step_rad", "gain", "position_tol_m", "rotation_tol_rad", "lag_m"):
+        names = ("step_m", "step_rad", "gain", "position_tol_m", "rotation_tol_rad", "lag_m")
+        for name in (*names, "reroute_detour_factor", "reroute_detour_extra_m"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise InvalidInputError(f"motion option {name} must be > 0, got {value}")
@@ -384,11 +405,14 @@ def plan_through_poses(
     q_start: np.ndarray,
     goals_T_world_gripper: np.ndarray,
     options: MotionOptions | None = None,
+    approach_check: ApproachCheck | None = None,
 ) -> JointPath:
     """Plan a joint path from ``q_start`` (7,) through the goal tool poses (K, 4, 4).
 
-    Never raises for a kinematic failure: the returned path says how far it got and why it
-    stopped. Raises :class:`InvalidInputError` for malformed inputs.
+    ``approach_check`` vets a re-routed approach (its tool poses) beyond the detour bound of
+    ``options``; ``None`` checks the bound only. Never raises for a kinematic failure: the
+    returned path says how far it got and why it stopped. Raises :class:`InvalidInputError`
+    for malformed inputs.
     """
     opt = options or MotionOptions()
     q = arm.check_q(q_start)
@@ -407,17 +431,37 @@ def plan_through_poses(
     # limits and none of 86 where the tool could not follow with every joint free.
     if direct.converged or direct.status is StopReason.NO_PROGRESS or opt.reroute_attempts == 0:
         return direct
-    rerouted = _reroute(tracker, q, goals)
+    rerouted, rejected = _reroute(tracker, q, goals, approach_check)
     if rerouted is None:
-        return replace(direct, message=f"{direct.message}; no other arm configuration helped")
+        n = len(rejected)
+        why = (
+            f" ({n} re-routed approach{'es' if n > 1 else ''} rejected: {rejected[0]})" if n else ""
+        )
+        return replace(direct, message=f"{direct.message}; no other arm configuration helped{why}")
     return rerouted
 
 
-def _reroute(tracker: _Tracker, q_start: np.ndarray, goals: np.ndarray) -> JointPath | None:
+def _approach_refusal(
+    opt: MotionOptions, T_world_gripper: np.ndarray, check: ApproachCheck | None
+) -> str | None:
+    """Why a re-routed approach (tool poses (N, 4, 4)) is rejected, or ``None``."""
+    P = T_world_gripper[:, :3, 3]
+    length_m = float(np.sum(np.linalg.norm(np.diff(P, axis=0), axis=1)))
+    bound_m = opt.detour_bound_m(float(np.linalg.norm(P[-1] - P[0])))
+    if length_m > bound_m:
+        return f"tool path {length_m:.2f} m longer than the bound {bound_m:.2f} m"
+    return check(T_world_gripper) if check is not None else None
+
+
+def _reroute(
+    tracker: _Tracker, q_start: np.ndarray, goals: np.ndarray, check: ApproachCheck | None
+) -> tuple[JointPath | None, list[str]]:
     """Reach the first goal in another arm configuration, then follow the screws from there.
 
-    Deterministic: the IK starts come from a fixed seed. ``None`` when no sampled IK
-    solution of the first goal both admits the remaining screws and can be reached.
+    Deterministic: the IK starts come from a fixed seed. Returns the path, or ``None`` when
+    no sampled IK solution of the first goal both admits the remaining screws and can be
+    reached by an approach that passes :func:`_approach_refusal`; and the reasons of the
+    approaches rejected on the way.
     """
     arm, opt = tracker.arm, tracker.opt
     rng = np.random.default_rng(0)
@@ -432,7 +476,12 @@ def _reroute(tracker: _Tracker, q_start: np.ndarray, goals: np.ndarray) -> Joint
             continue
         destinations.append(q)
     destinations.sort(key=lambda d: float(np.max(np.abs(d - q_start))))
-    for q_goal in destinations[:_REROUTE_CANDIDATES]:
+    rejected: list[str] = []
+    tried = 0  # candidates whose approach was not rejected (those do not use up the budget)
+    for q_goal in destinations:
+        if tried >= _REROUTE_CANDIDATES:
+            break
+        tried += 1
         out_q: list[np.ndarray] = [q_start]
         out_T: list[np.ndarray] = [arm.fk(q_start).copy()]
         if not tracker.upright_move(q_start, q_goal, out_q, out_T):
@@ -441,6 +490,14 @@ def _reroute(tracker: _Tracker, q_start: np.ndarray, goals: np.ndarray) -> Joint
         if not rest.converged:
             continue
         approach = len(out_q) - 1
+        # The approach as it will be driven: up to the first goal pose, screw included.
+        first = rest.goal_rows[0]
+        T_approach = np.concatenate([np.array(out_T[:-1]), rest.T_world_gripper[: first + 1]])
+        refusal = _approach_refusal(opt, T_approach, check)
+        if refusal is not None:
+            rejected.append(refusal)
+            tried -= 1
+            continue
         return JointPath(
             q=np.concatenate([np.array(out_q[:-1]), rest.q]),
             T_world_gripper=np.concatenate([np.array(out_T[:-1]), rest.T_world_gripper]),
@@ -454,8 +511,8 @@ def _reroute(tracker: _Tracker, q_start: np.ndarray, goals: np.ndarray) -> Joint
             iterations=tracker.iterations,
             goal_rows=tuple(r + approach for r in rest.goal_rows),
             rerouted=True,
-        )
-    return None
+        ), rejected
+    return None, rejected
 
 
 def _plan_screws(tracker: _Tracker, q: np.ndarray, goals: np.ndarray) -> JointPath:

@@ -23,7 +23,7 @@ from planner.cframes import (
     passive_cframe,
     primary_cframe,
 )
-from planner.checks import CheckOptions, PathChecks, check_path
+from planner.checks import CheckOptions, PathChecks, approach_clearance, check_path
 from planner.containers import Container
 from planner.demonstration import Demonstration
 from planner.errors import InvalidInputError
@@ -368,7 +368,11 @@ def plan_transfer(
     goals = moved.T_world_gripper
     if opt.skip_start_pose and prepared.guiding.rows[0] == 0 and len(goals) > 1:
         goals = goals[1:]
-    path = plan_through_poses(arm, q_start, goals, opt.motion)
+    T_W_Bs = np.asarray(instance.T_world_passive)
+    clearance = approach_clearance(
+        instance.primary, instance.passive, T_W_Bs, moved.T_gripper_primary, opt.checks
+    )
+    path = plan_through_poses(arm, q_start, goals, opt.motion, clearance)
     T_world_primary = path.T_world_gripper @ moved.T_gripper_primary
     checks = check_path(
         T_world_primary,

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from helpers import REPLAY_ATOL_M, TRACK_ATOL_M
 
+from planner.checks import approach_clearance, lowest_point_z
 from planner.errors import InvalidInputError, JointLimitError, UnreachableError
 from planner.motion import (
     MotionOptions,
@@ -14,7 +15,7 @@ from planner.motion import (
     solve_ik_multistart,
     track_pose_sequence,
 )
-from planner.robot import START_CONFIGURATION, BaxterLeftArm
+from planner.robot import START_CONFIGURATION, TABLE_Z_M, BaxterLeftArm
 from planner.se3 import exp6, invert, log6, screw_curve
 from planner.transfer import Method, TaskInstance, transfer_guiding_poses
 
@@ -177,6 +178,80 @@ def test_blocked_pour_is_rerouted_through_another_arm_configuration(
     # Deterministic: the same request gives the same path.
     again = plan_through_poses(arm, prepared1.q_start, goals)
     np.testing.assert_array_equal(again.q, path.q)
+
+
+def _blocked_instance(prepared):  # type: ignore[no-untyped-def]
+    """Demonstration #1 with the bowl in front and to the right: the direct screws run the
+    wrist into its limits, so the approach is re-routed."""
+    task = prepared.demo.task
+    return TaskInstance.on_table(task.primary, task.passive, 0.759, -0.124, 0.0)
+
+
+def _approach(path) -> np.ndarray:  # type: ignore[no-untyped-def]
+    return path.T_world_gripper[: path.goal_rows[0] + 1]
+
+
+def test_rerouted_approach_stays_within_the_detour_bound_and_above_the_table(
+    arm: BaxterLeftArm,
+    prepared1,  # type: ignore[no-untyped-def]
+) -> None:
+    instance = _blocked_instance(prepared1)
+    moved = transfer_guiding_poses(prepared1, instance, Method.BASELINE)
+    T_W_Bs = np.asarray(instance.T_world_passive)
+    check = approach_clearance(instance.primary, instance.passive, T_W_Bs, moved.T_gripper_primary)
+    path = plan_through_poses(arm, prepared1.q_start, moved.T_world_gripper, approach_check=check)
+    assert path.converged and path.rerouted
+    T = _approach(path)
+    P = T[:, :3, 3]
+    length = np.sum(np.linalg.norm(np.diff(P, axis=0), axis=1))
+    assert length <= 2.0 * np.linalg.norm(P[-1] - P[0]) + 0.2
+    lowest = lowest_point_z(instance.primary, T @ moved.T_gripper_primary)
+    assert lowest.min() > TABLE_Z_M
+    assert check(T) is None
+
+
+def test_a_rejected_reroute_candidate_gives_way_to_the_next(
+    arm: BaxterLeftArm,
+    prepared1,  # type: ignore[no-untyped-def]
+) -> None:
+    goals = transfer_guiding_poses(
+        prepared1, _blocked_instance(prepared1), Method.BASELINE
+    ).T_world_gripper
+    first = plan_through_poses(arm, prepared1.q_start, goals)
+    assert first.rerouted
+    seen: list[np.ndarray] = []
+
+    def reject_the_first(T_world_gripper: np.ndarray) -> str | None:
+        seen.append(T_world_gripper)
+        return "rejected for the test" if len(seen) == 1 else None
+
+    second = plan_through_poses(arm, prepared1.q_start, goals, approach_check=reject_the_first)
+    assert len(seen) >= 2 and second.converged and second.rerouted
+    np.testing.assert_array_equal(seen[0], _approach(first))  # the first candidate was refused
+    assert not np.array_equal(_approach(second), _approach(first))
+
+    def reject_all(T_world_gripper: np.ndarray) -> str | None:
+        return "below the table for the test"
+
+    none = plan_through_poses(arm, prepared1.q_start, goals, approach_check=reject_all)
+    assert not none.converged and not none.rerouted
+    assert "re-routed approaches rejected: below the table for the test" in none.message
+
+
+def test_detour_bound_rejects_long_approaches(
+    arm: BaxterLeftArm,
+    prepared1,  # type: ignore[no-untyped-def]
+) -> None:
+    goals = transfer_guiding_poses(
+        prepared1, _blocked_instance(prepared1), Method.BASELINE
+    ).T_world_gripper
+    tight = MotionOptions(reroute_detour_factor=1.0, reroute_detour_extra_m=1e-6)
+    path = plan_through_poses(arm, prepared1.q_start, goals, tight)
+    assert not path.rerouted  # no approach is a straight line
+    assert "longer than the bound" in path.message
+    assert MotionOptions().detour_bound_m(0.5) == pytest.approx(1.2)
+    with pytest.raises(InvalidInputError, match="reroute_detour_factor"):
+        MotionOptions(reroute_detour_factor=0.0)
 
 
 def test_rerouting_is_not_tried_when_the_direct_plan_converges(
