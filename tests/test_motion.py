@@ -114,8 +114,9 @@ def test_replays_relative_to_moved_passive_reach_the_goal(
     IK solution from 40 random starts) cannot be planned by any planner and are counted
     apart. The issue's target is 95 % of the others. Without re-routing this grid gives
     38/40 (the misses: demonstration #1 with the passive in front and to the right, where
-    the wrist runs out of range during the pour); with it, 40/40, and 115/115 on the 8 × 10
-    grid of ``bench/replay_grid.py``.
+    the wrist runs out of range during the pour); with it, 40/40, and 114/115 on the 8 × 10
+    grid of ``bench/replay_grid.py`` (the one left has only approaches beyond the detour
+    bound).
     """
     rng = np.random.default_rng(0)
     reached = feasible = 0
@@ -187,6 +188,12 @@ def _blocked_instance(prepared):  # type: ignore[no-untyped-def]
     return TaskInstance.on_table(task.primary, task.passive, 0.759, -0.124, 0.0)
 
 
+def _blocked_goals(prepared) -> np.ndarray:  # type: ignore[no-untyped-def]
+    """The baseline's guiding poses for :func:`_blocked_instance`."""
+    moved = transfer_guiding_poses(prepared, _blocked_instance(prepared), Method.BASELINE)
+    return moved.T_world_gripper
+
+
 def _approach(path) -> np.ndarray:  # type: ignore[no-untyped-def]
     return path.T_world_gripper[: path.goal_rows[0] + 1]
 
@@ -214,9 +221,7 @@ def test_a_rejected_reroute_candidate_gives_way_to_the_next(
     arm: BaxterLeftArm,
     prepared1,  # type: ignore[no-untyped-def]
 ) -> None:
-    goals = transfer_guiding_poses(
-        prepared1, _blocked_instance(prepared1), Method.BASELINE
-    ).T_world_gripper
+    goals = _blocked_goals(prepared1)
     first = plan_through_poses(arm, prepared1.q_start, goals)
     assert first.rerouted
     seen: list[np.ndarray] = []
@@ -242,9 +247,7 @@ def test_detour_bound_rejects_long_approaches(
     arm: BaxterLeftArm,
     prepared1,  # type: ignore[no-untyped-def]
 ) -> None:
-    goals = transfer_guiding_poses(
-        prepared1, _blocked_instance(prepared1), Method.BASELINE
-    ).T_world_gripper
+    goals = _blocked_goals(prepared1)
     tight = MotionOptions(reroute_detour_factor=1.0, reroute_detour_extra_m=1e-6)
     path = plan_through_poses(arm, prepared1.q_start, goals, tight)
     assert not path.rerouted  # no approach is a straight line
