@@ -236,6 +236,7 @@ def test_csv_button_is_withheld_for_a_failed_plan_with_the_reason(
     tab.page.get_by_text(record.report["export_refusal"], exact=False).wait_for()
     expect(tab.button("Download plan CSV")).to_be_disabled()
     tab.verdict_cell("✗ withheld").wait_for()
+    tab.screenshot("csv_withheld.png")
 
     # The bowl in the can's place, planned with C-frames: a plan that passes.
     tab.choose("Passive preset", get_preset("bowl").display_name)
