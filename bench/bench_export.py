@@ -5,7 +5,8 @@ For each shipped demonstration: its own instance and the example transfers of
 fraction (forced where it failed its checks, marked "refused"), the CSV is parsed back and
 differentiated, and the peak |q̇| and |q̈| are printed as fractions of the scaled limits
 (velocity: URDF; acceleration: Rethink's MoveIt configuration), with the duration and the
-time the parametrisation took. Exits non-zero if any peak exceeds 1.0.
+time the parametrisation took, and how close any row comes to a joint limit. Exits non-zero
+if any peak exceeds 1.0 or a row leaves the joint limits.
 Run: ``make bench-export`` (or ``.venv/bin/python bench/bench_export.py``).
 """
 
@@ -21,7 +22,7 @@ from transfer_examples import CASES
 from planner.demonstration import parse_joint_angles, read_demonstration
 from planner.export import export_refusal, plan_to_csv
 from planner.presets import parse_container
-from planner.robot import ACCELERATION_LIMIT, VELOCITY_LIMIT
+from planner.robot import ACCELERATION_LIMIT, JOINT_LOWER, JOINT_UPPER, VELOCITY_LIMIT
 from planner.timing import DEFAULT_SPEED_FRACTION, SAMPLE_PERIOD_S
 from planner.transfer import Method, TaskInstance, plan_transfer, prepare_demonstration
 
@@ -37,6 +38,7 @@ def main() -> int:
     print("| demo | method | instance | verdict | rows | duration | peak q̇ | peak q̈ | export |")
     print("|---|---|---|---|---|---|---|---|---|")
     worst = 0.0
+    margin = np.inf  # smallest distance of a CSV row to a joint limit [rad]
     for name in sorted(p.name for p in DEMOS.iterdir() if p.is_dir()):
         demo = read_demonstration(DEMOS / name)
         prepared = prepare_demonstration(demo)
@@ -47,7 +49,8 @@ def main() -> int:
                 instance = TaskInstance.on_table(
                     parse_container(primary), parse_container(passive), *pose
                 )
-                instances.append((f"{primary} → {passive}", instance))
+                where = "({:.2f}, {:.2f}, {:.1f})".format(*pose)
+                instances.append((f"{primary} → {passive} {where}", instance))
         for label, instance in instances:
             for method in Method:
                 plan = plan_transfer(prepared, instance, method)
@@ -60,6 +63,11 @@ def main() -> int:
                 peak_v = float(np.max(np.abs(v) / (f * VELOCITY_LIMIT)))
                 peak_a = float(np.max(np.abs(a) / (f * ACCELERATION_LIMIT)))
                 worst = max(worst, peak_v, peak_a)
+                margin = min(
+                    margin,
+                    float(np.min(rec.q_left - JOINT_LOWER)),
+                    float(np.min(JOINT_UPPER - rec.q_left)),
+                )
                 verdict = "passed" if export_refusal(plan.report) is None else "refused"
                 cells = [
                     name.split("_")[0],
@@ -74,7 +82,8 @@ def main() -> int:
                 ]
                 print("| " + " | ".join(cells) + " |")
     print(f"largest peak over all plans: {worst:.3f} of the limit (must be ≤ 1.0)")
-    return 0 if worst <= 1.0 else 1
+    print(f"closest approach of a CSV row to a joint limit: {margin:.4f} rad (must be ≥ 0)")
+    return 0 if worst <= 1.0 and margin >= 0.0 else 1
 
 
 if __name__ == "__main__":

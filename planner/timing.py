@@ -7,7 +7,10 @@ limits of Rethink's MoveIt configuration (:data:`planner.robot.ACCELERATION_LIMI
 scaled by a speed fraction (default :data:`DEFAULT_SPEED_FRACTION`):
 
 - the path is the cubic spline through the joint rows (repeated rows dropped) over their
-  cumulative joint-space distance ``s`` [rad], so it passes through every planned row;
+  cumulative joint-space distance ``s`` [rad], so it passes through every planned row; where
+  it would overshoot a joint limit (at a corner where the planner saturated a joint), a
+  shape-preserving (PCHIP) interpolant is used instead, which per joint never goes beyond
+  the rows it joins;
 - TOPP-RA finds the fastest ``ṡ(s)`` from rest to rest on a grid of the rows and
   :data:`_GRID_POINTS` evenly spaced points (its constraints hold at the grid points);
 - the trajectory is sampled every :data:`SAMPLE_PERIOD_S` (exactly 100 Hz), with one extra
@@ -29,9 +32,11 @@ import numpy as np
 import toppra
 import toppra.algorithm
 import toppra.constraint
+from scipy.interpolate import PchipInterpolator
+from toppra.interpolator import AbstractGeometricPath
 
 from planner.errors import InvalidInputError, PlannerError
-from planner.robot import ACCELERATION_LIMIT, VELOCITY_LIMIT
+from planner.robot import ACCELERATION_LIMIT, JOINT_LOWER, JOINT_UPPER, VELOCITY_LIMIT
 
 __all__ = [
     "DEFAULT_SPEED_FRACTION",
@@ -118,6 +123,32 @@ def finite_difference_peaks(
     return float(np.max(v, initial=0.0)), float(np.max(a, initial=0.0))
 
 
+class _ShapePreservingPath(AbstractGeometricPath):  # type: ignore[misc]
+    """The joint path for TOPP-RA: a PCHIP interpolant of the rows over ``s``.
+
+    Per joint it is monotone between consecutive rows, so it never goes beyond the rows it
+    joins (a cubic spline overshoots where the planner saturated a joint at its limit, and
+    the playback would leave the joint limits); it is C¹, which is what TOPP-RA needs.
+    """
+
+    def __init__(self, s: np.ndarray, q: np.ndarray) -> None:
+        self._s = s
+        self._q = q
+        self._pieces = [PchipInterpolator(s, q, axis=0)]
+        self._pieces += [self._pieces[0].derivative(k) for k in (1, 2)]
+
+    def __call__(self, path_positions: np.ndarray | float, order: int = 0) -> np.ndarray:
+        return np.asarray(self._pieces[order](path_positions))
+
+    @property
+    def dof(self) -> int:
+        return int(self._q.shape[1])
+
+    @property
+    def path_interval(self) -> np.ndarray:
+        return np.array([self._s[0], self._s[-1]])
+
+
 def _thin(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Rows kept for the spline (always the first and the last) and, for every row, its
     path parameter ``s`` [rad] (the cumulative distance of the kept rows)."""
@@ -154,8 +185,37 @@ def time_parametrize(q: np.ndarray, speed_fraction: float = DEFAULT_SPEED_FRACTI
             np.arange(2) / SAMPLE_RATE_HZ, rows, np.zeros(len(q)), speed_fraction, v_max, a_max
         )
     s_kept = s_rows[kept]
-    path = toppra.SplineInterpolator(s_kept, q[kept])
-    grid = np.union1d(s_kept, np.linspace(0.0, s_kept[-1], _GRID_POINTS))
+    # Joint range the playback must keep: the URDF limits (or the rows, if they are outside).
+    lo = np.minimum(JOINT_LOWER, q.min(axis=0))
+    hi = np.maximum(JOINT_UPPER, q.max(axis=0))
+    rows, t_rows = _sampled(toppra.SplineInterpolator(s_kept, q[kept]), s_rows, v_max, a_max)
+    if np.any(rows < lo) or np.any(rows > hi):
+        # The cubic spline overshoots a corner where the planner saturated a joint at its
+        # limit: use the shape-preserving path (slower, but never beyond the rows).
+        rows, t_rows = _sampled(_ShapePreservingPath(s_kept, q[kept]), s_rows, v_max, a_max)
+    rows[[0, 1]], rows[[-2, -1]] = q[0], q[-1]  # the path's ends exactly
+    return Timing(
+        time_s=np.arange(len(rows)) / SAMPLE_RATE_HZ,
+        q=rows,
+        row_time_s=t_rows,
+        speed_fraction=float(speed_fraction),
+        velocity_limit=v_max,
+        acceleration_limit=a_max,
+    )
+
+
+def _sampled(
+    path: AbstractGeometricPath, s_rows: np.ndarray, v_max: np.ndarray, a_max: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """TOPP-RA along ``path``, sampled at 100 Hz with a held row at each end and the clock
+    stretched until the finite differences are within the limits; the rows (T, 7) [rad] and
+    the time of the path parameters ``s_rows`` (M,) [s] on the same clock.
+
+    Raises:
+        TimingError: TOPP-RA failed, or stretching did not bring the samples within limits.
+    """
+    s_end = float(path.path_interval[1])
+    grid = np.union1d(np.unique(s_rows), np.linspace(0.0, s_end, _GRID_POINTS))
     problem = toppra.algorithm.TOPPRA(
         [
             toppra.constraint.JointVelocityConstraint(np.column_stack([-v_max, v_max])),
@@ -167,34 +227,22 @@ def time_parametrize(q: np.ndarray, speed_fraction: float = DEFAULT_SPEED_FRACTI
     )
     trajectory = problem.compute_trajectory(0.0, 0.0)
     if trajectory is None:
-        raise TimingError(f"TOPP-RA found no time parametrisation of a {len(q)}-row path")
+        raise TimingError(f"TOPP-RA found no time parametrisation of a {len(s_rows)}-row path")
     # Time at each grid point under constant path acceleration between them (the
     # parametrizer's own rule): Δt = 2 Δs / (ṡ_i + ṡ_i+1).
     sd = np.asarray(problem.problem_data.sd_vec, dtype=float)
     t_grid = np.r_[0.0, np.cumsum(2.0 * np.diff(grid) / (sd[:-1] + sd[1:]))]
     duration = float(trajectory.duration)
-
     stretch = 1.0
     for _ in range(_STRETCH_ROUNDS):
         samples = math.ceil(stretch * duration * SAMPLE_RATE_HZ - 1e-9)
         t_motion = np.minimum(np.arange(samples + 1) / SAMPLE_RATE_HZ / stretch, duration)
         moving = np.asarray(trajectory(t_motion), dtype=float)
         # One row held before and after the motion: the playback starts and ends at rest.
-        rows = np.vstack([q[:1], moving, q[-1:]])
-        rows[1], rows[-2] = q[0], q[-1]  # the spline's ends are the path's ends exactly
+        rows = np.vstack([moving[:1], moving, moving[-1:]])
         peak_v, peak_a = finite_difference_peaks(rows, SAMPLE_PERIOD_S, v_max, a_max)
         worst = max(peak_v, math.sqrt(peak_a))
         if worst <= _TARGET_FRACTION:
-            break
+            return rows, SAMPLE_PERIOD_S + stretch * np.interp(s_rows, grid, t_grid)
         stretch *= worst / _TARGET_FRACTION * (1.0 + 1e-3)
-    else:
-        raise TimingError(f"the sampled playback stays above the limits ({worst:.3f})")
-    row_time = SAMPLE_PERIOD_S + stretch * np.interp(s_rows, grid, t_grid)
-    return Timing(
-        time_s=np.arange(len(rows)) / SAMPLE_RATE_HZ,
-        q=rows,
-        row_time_s=row_time,
-        speed_fraction=float(speed_fraction),
-        velocity_limit=v_max,
-        acceleration_limit=a_max,
-    )
+    raise TimingError(f"the sampled playback stays above the limits ({worst:.3f})")

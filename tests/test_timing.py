@@ -5,9 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from helpers import PLAYBACK_LIMIT_RTOL, PLAYBACK_STEP_ATOL_S
+from scipy.interpolate import CubicSpline
 
 from planner.errors import InvalidInputError
-from planner.robot import ACCELERATION_LIMIT, START_CONFIGURATION, VELOCITY_LIMIT
+from planner.robot import ACCELERATION_LIMIT, JOINT_UPPER, START_CONFIGURATION, VELOCITY_LIMIT
 from planner.timing import SAMPLE_PERIOD_S, scaled_limits, time_parametrize
 
 
@@ -94,3 +95,21 @@ def test_limits_scale_with_the_speed_fraction() -> None:
     v, a = scaled_limits(0.3)
     np.testing.assert_allclose(v, 0.3 * VELOCITY_LIMIT)
     np.testing.assert_allclose(a, 0.3 * ACCELERATION_LIMIT)
+
+
+def test_a_joint_saturated_at_its_limit_stays_within_it() -> None:
+    """The planner holds a joint at its limit (minus a margin) after ramping it there in big
+    steps while the others keep moving: a cubic spline through such a corner overshoots the
+    limit; the playback must not."""
+    rows = 40
+    q = np.tile(START_CONFIGURATION, (rows, 1))
+    top = JOINT_UPPER[1] - 0.001
+    q[:, 1] = np.minimum(START_CONFIGURATION[1] + 0.08 * np.arange(rows), top)
+    q[:, 0] += 0.03 * np.arange(rows)
+    s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(q, axis=0), axis=1))]
+    dense = CubicSpline(s, q)(np.linspace(0.0, s[-1], 20_000))
+    assert dense[:, 1].max() > JOINT_UPPER[1]  # the corner a plain spline cannot take
+    timing = time_parametrize(q)
+    assert timing.q[:, 1].max() <= top
+    peak_v, peak_a = _peaks(timing.q, 0.3)
+    assert peak_v <= 1.0 + PLAYBACK_LIMIT_RTOL and peak_a <= 1.0 + PLAYBACK_LIMIT_RTOL
