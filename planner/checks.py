@@ -243,6 +243,6 @@ def approach_summary(figures: list[ApproachFigures]) -> str:
     lowest = min(f.table_clearance_m for f in figures)
     return (
         f"re-routed approaches: {len(figures)}; over the detour bound (2 × straight + 0.2 m): "
-        f"{over} (longest {longest:.2f} × the bound); below the table top: {below} (held "
+        f"{over} (longest {longest:.3f} × the bound); below the table top: {below} (held "
         f"container at least {100 * lowest:.1f} cm above it); touching the passive: {touching}"
     )
