@@ -113,11 +113,11 @@ def _write_output(path: Path, text: str) -> None:
 
 
 def _report_table(plans: Sequence[Plan]) -> str:
+    from planner.export import export_refusal
+
     rows = [
         ("method", "status", "collision-free", "table-free", "pours in", "max tilt out", "time")
     ]
-    from planner.export import export_refusal
-
     for plan in plans:
         r = plan.report
         # "converged" only for a plan that passed every check (the one a CSV may be made of)
