@@ -145,9 +145,12 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     from planner.export import export_refusal, plan_to_csv, plan_to_dict
     from planner.motion import MotionOptions
     from planner.presets import parse_container
+    from planner.timing import DEFAULT_SPEED_FRACTION, scaled_limits
     from planner.transfer import TaskInstance, TransferOptions, plan_transfer, prepare_demonstration
 
     methods = _parse_methods(args.method)
+    speed = DEFAULT_SPEED_FRACTION if args.speed_fraction is None else args.speed_fraction
+    scaled_limits(_finite("speed-fraction", speed))  # a bad one fails before any planning
     if args.csv and len(methods) > 1:
         raise CliError("--csv needs a single --method (cframe or baseline)")
     demo = read_demonstration(_resolve_demo_dir(args.demo_dir))
@@ -177,16 +180,17 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         )
     if args.out:
         if len(plans) == 1:
-            doc: dict[str, object] = plan_to_dict(plans[0])
+            doc: dict[str, object] = plan_to_dict(plans[0], speed_fraction=speed)
         else:
-            doc = {"plans": [plan_to_dict(p) for p in plans]}
-            doc["report"] = {p.method.value: plan_to_dict(p, False)["report"] for p in plans}
+            docs = [plan_to_dict(p, speed_fraction=speed) for p in plans]
+            doc = {"plans": docs}
+            doc["report"] = {p.method.value: d["report"] for p, d in zip(plans, docs, strict=True)}
         doc["demonstration"] = demo.name
         _write_output(Path(args.out), json.dumps(doc, indent=1))
         print(f"wrote {args.out}")
     if args.csv:
         csv_path = Path(args.csv)
-        _write_output(csv_path, plan_to_csv(plans[0], demo.recording, force=True))
+        _write_output(csv_path, plan_to_csv(plans[0], demo.recording, speed, force=True))
         print(f"wrote {args.csv}")
         # The CSV cannot carry the mark (a comment line breaks Rethink's playback reader).
         marker = unchecked_marker_path(csv_path)
@@ -245,6 +249,13 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="fail instead of re-routing the approach to the first guiding pose through "
         "another arm configuration when the screws cannot be followed",
+    )
+    plan.add_argument(
+        "--speed-fraction",
+        type=float,
+        default=None,
+        help="playback speed as a fraction of the joint velocity and acceleration limits, "
+        "in (0, 1] (default 0.3); the JSON's row times use the same clock",
     )
     plan.add_argument("--out", help="write the plan as JSON here")
     plan.add_argument(

@@ -827,16 +827,20 @@ class PlanningService:
         """
         return export_refusal(report_from_dict(self.get_plan(plan_id, include_path=False).report))
 
-    def plan_csv(self, plan_id: int, force: bool = False) -> str:
+    def plan_csv(
+        self, plan_id: int, force: bool = False, speed_fraction: float = CSV_SPEED_FRACTION
+    ) -> str:
         """The plan as a Baxter playback CSV (recorder layout, 100 Hz).
 
-        The left arm follows the planned path within :data:`CSV_SPEED_FRACTION` of the
+        The left arm follows the planned path within ``speed_fraction`` (default
+        :data:`CSV_SPEED_FRACTION`, the clock of the stored document's ``path.time_s``) of the
         velocity and acceleration limits (:mod:`planner.timing`); the right arm and both
         grippers hold the demonstration's first recorded row.
 
         Raises:
             NotFound: No such plan.
             Conflict: The plan did not pass its checks (the reason) and ``force`` is false.
+            InvalidInputError: ``speed_fraction`` not in (0, 1].
         """
         record = self.get_plan(plan_id)
         if not force:
@@ -850,7 +854,7 @@ class PlanningService:
         if q is None:  # stored documents always carry the path
             raise NotFound(f"plan {plan_id} has no joint path")
         template = self._record_by_id(record.demonstration_id).demonstration.recording
-        return format_joint_angles(_recording_from_path(q, template))
+        return format_joint_angles(_recording_from_path(q, template, speed_fraction))
 
     def _record_by_id(self, demo_id: int) -> DemonstrationRecord:
         row = self.storage.get_demonstration(demo_id, texts=False)
@@ -895,6 +899,8 @@ def _request_from_instance(
     return req
 
 
-def _recording_from_path(q: np.ndarray, template: JointRecording) -> JointRecording:
+def _recording_from_path(
+    q: np.ndarray, template: JointRecording, speed_fraction: float = CSV_SPEED_FRACTION
+) -> JointRecording:
     """The stored joint path (M, 7) as the playback recording (see planner.export)."""
-    return recording_from_timing(time_parametrize(q, CSV_SPEED_FRACTION), template)
+    return recording_from_timing(time_parametrize(q, speed_fraction), template)

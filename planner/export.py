@@ -142,14 +142,16 @@ def pose_to_dict(T: np.ndarray) -> dict[str, list[float]]:
     }
 
 
-def plan_to_dict(plan: Plan, include_path: bool = True) -> dict[str, Any]:
+def plan_to_dict(
+    plan: Plan, include_path: bool = True, speed_fraction: float = DEFAULT_SPEED_FRACTION
+) -> dict[str, Any]:
     """JSON-ready document of a plan with a top-level ``report`` (its fields, and
     ``export_refusal``: why the plan may not leave for the robot, or ``None``), its
-    ``timing`` (:func:`timing_to_dict`) and, with the path, each row's time on the playback
-    clock (``path.time_s`` [s])."""
+    ``timing`` at ``speed_fraction`` (:func:`timing_to_dict`) and, with the path, each row's
+    time on the clock of the playback CSV at that speed (``path.time_s`` [s])."""
     r = plan.report
     inst = plan.instance
-    timing = time_parametrize(plan.q)
+    timing = time_parametrize(plan.q, speed_fraction)
     doc: dict[str, Any] = {
         "method": plan.method.value,
         "report": {

@@ -32,6 +32,11 @@ PLAN = "plan demo1_soup_can_bowl"
             f"{PLAN} --primary chips_can --passive bowl --x 0.9 --y 0.2 --method magic".split(),
             "--method",
         ),
+        (
+            f"{PLAN} --primary chips_can --passive bowl --x 0.9 --y 0.2 "
+            "--speed-fraction 1.5".split(),
+            "speed fraction must be in (0, 1]",
+        ),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(
@@ -100,3 +105,17 @@ def test_forced_csv_of_a_failed_plan_is_marked_beside_it(
     argv[argv.index("master_chef_can")] = "bowl"
     assert main(argv) == 0, capsys.readouterr().err
     assert csv.exists() and not marker.exists()
+
+
+def test_speed_fraction_sets_the_clock_of_both_json_and_csv(tmp_path: Path) -> None:
+    out, csv = tmp_path / "plan.json", tmp_path / "plan.csv"
+    argv = [*f"{PLAN} --primary tomato_soup_can --passive bowl --x 0.85 --y 0.3".split()]
+    assert main([*argv, "--out", str(out), "--csv", str(csv), "--speed-fraction", "1"]) == 0
+    doc = json.loads(out.read_text())
+    recording = parse_joint_angles(csv.read_text(), str(csv))
+    assert doc["timing"]["speed_fraction"] == 1.0
+    assert doc["timing"]["duration_s"] == recording.time_s[-1] - recording.time_s[0]
+    assert doc["path"]["time_s"][-1] < recording.time_s[-1]
+    slow = tmp_path / "slow.csv"
+    assert main([*argv, "--csv", str(slow)]) == 0  # the default, 0.3
+    assert parse_joint_angles(slow.read_text(), str(slow)).n_rows > recording.n_rows

@@ -128,8 +128,20 @@ def plan_csv(
     plan_id: IdPath,
     service: ServiceDep,
     force: Annotated[bool, Query(description="export a plan that failed its checks")] = False,
+    speed_fraction: Annotated[
+        float | None,
+        Query(
+            gt=0.0,
+            le=1.0,
+            description="of the joint velocity and acceleration limits (default 0.3, the "
+            "clock of the plan's path.time_s)",
+        ),
+    ] = None,
 ) -> Response:
-    text = service.plan_csv(plan_id, force=force)
+    if speed_fraction is None:
+        text = service.plan_csv(plan_id, force=force)
+    else:
+        text = service.plan_csv(plan_id, force=force, speed_fraction=speed_fraction)
     refusal = service.export_refusal(plan_id) if force else None
     name = f"plan_{plan_id}.UNCHECKED.csv" if refusal else f"plan_{plan_id}.csv"
     headers = {"Content-Disposition": f'attachment; filename="{name}"'}

@@ -202,3 +202,15 @@ def test_passing_plan_has_no_refusal_and_one_clock_with_its_csv(shared_client: T
     forced = shared_client.get(plan["csv_url"], params={"force": "true"})
     assert "x-motion-transfer-unchecked" not in forced.headers
     assert forced.text == shared_client.get(plan["csv_url"]).text
+
+
+def test_csv_speed_fraction_is_checked_and_scales_the_clock(shared_client: TestClient) -> None:
+    plan = _create(shared_client)
+    default = parse_joint_angles(shared_client.get(plan["csv_url"]).text, min_rows=2)
+    fast = shared_client.get(plan["csv_url"], params={"speed_fraction": 1.0})
+    assert fast.status_code == 200
+    assert parse_joint_angles(fast.text, min_rows=2).n_rows < default.n_rows
+    for bad in ("0", "1.5", "fast"):
+        r = shared_client.get(plan["csv_url"], params={"speed_fraction": bad})
+        assert r.status_code == 422, bad
+        assert "speed_fraction" in r.json()["detail"]
