@@ -62,7 +62,6 @@ from app.worker import (
     warm_process,
 )
 from planner.data import DEMONSTRATIONS_DIR
-from planner.defaults import PLAYBACK_SPEED_FRACTION
 from planner.demonstration import (
     JOINT_ANGLES_FILE,
     OBJECT_POSES_FILE,
@@ -74,10 +73,11 @@ from planner.demonstration import (
     load_demonstration_texts,
 )
 from planner.errors import InvalidInputError, PlannerError
-from planner.export import recording_from_joint_path
+from planner.export import export_refusal, recording_from_timing, report_from_dict
 from planner.presets import Preset, load_presets
 from planner.robot import PASSIVE_WORKSPACE_X_M, PASSIVE_WORKSPACE_Y_M, TABLE_Z_M, BaxterLeftArm
 from planner.se3 import yaw_of
+from planner.timing import DEFAULT_SPEED_FRACTION, time_parametrize
 from planner.transfer import (
     Method,
     Plan,
@@ -114,8 +114,8 @@ BUILTIN_DEMONSTRATIONS_DIR = DEMONSTRATIONS_DIR
 TABLE_Z_TOLERANCE_M = 0.01
 DEFAULT_OPTIONS = PlanningOptions()
 MAX_NAME_LENGTH = 200
-# Speed of the exported playback, as a fraction of the joint velocity limits.
-CSV_SPEED_FRACTION = PLAYBACK_SPEED_FRACTION
+# Speed of the exported playback, as a fraction of the joint velocity and acceleration limits.
+CSV_SPEED_FRACTION = DEFAULT_SPEED_FRACTION
 
 
 # ------------------------------------------------------------------------------- errors
@@ -780,21 +780,43 @@ class PlanningService:
         if not self.storage.delete_plan(plan_id):
             raise NotFound(f"plan {plan_id} not found")
 
-    def plan_csv(self, plan_id: int) -> str:
-        """The plan as a Baxter playback CSV (recorder layout, 100 Hz).
-
-        The left arm follows the planned path at :data:`CSV_SPEED_FRACTION` of the velocity
-        limits; the right arm and both grippers hold the demonstration's first recorded row.
+    def export_refusal(self, plan_id: int) -> str | None:
+        """Why a stored plan may not be played on the robot (``None``: it may); see
+        :func:`planner.export.export_refusal`.
 
         Raises:
             NotFound: No such plan.
         """
+        return export_refusal(report_from_dict(self.get_plan(plan_id, include_path=False).report))
+
+    def plan_csv(
+        self, plan_id: int, force: bool = False, speed_fraction: float = CSV_SPEED_FRACTION
+    ) -> str:
+        """The plan as a Baxter playback CSV (recorder layout, 100 Hz).
+
+        The left arm follows the planned path within ``speed_fraction`` (default
+        :data:`CSV_SPEED_FRACTION`, the clock of the stored document's ``path.time_s``) of the
+        velocity and acceleration limits (:mod:`planner.timing`); the right arm and both
+        grippers hold the demonstration's first recorded row.
+
+        Raises:
+            NotFound: No such plan.
+            Conflict: The plan did not pass its checks (the reason) and ``force`` is false.
+            InvalidInputError: ``speed_fraction`` not in (0, 1].
+        """
         record = self.get_plan(plan_id)
+        if not force:
+            refusal = export_refusal(report_from_dict(record.report))
+            if refusal is not None:
+                raise Conflict(
+                    f"plan {plan_id} is not exportable to the robot: {refusal} "
+                    "(?force=true exports it anyway)"
+                )
         q = record.path_q
         if q is None:  # stored documents always carry the path
             raise NotFound(f"plan {plan_id} has no joint path")
         template = self._record_by_id(record.demonstration_id).demonstration.recording
-        return format_joint_angles(_recording_from_path(q, template))
+        return format_joint_angles(_recording_from_path(q, template, speed_fraction))
 
     def _record_by_id(self, demo_id: int) -> DemonstrationRecord:
         row = self.storage.get_demonstration(demo_id, texts=False)
@@ -823,6 +845,8 @@ def _request_from_instance(
     return req
 
 
-def _recording_from_path(q: np.ndarray, template: JointRecording) -> JointRecording:
+def _recording_from_path(
+    q: np.ndarray, template: JointRecording, speed_fraction: float = CSV_SPEED_FRACTION
+) -> JointRecording:
     """The stored joint path (M, 7) as the playback recording (see planner.export)."""
-    return recording_from_joint_path(q, template, CSV_SPEED_FRACTION)
+    return recording_from_timing(time_parametrize(q, speed_fraction), template)

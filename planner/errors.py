@@ -15,6 +15,7 @@ __all__ = [
     "InvalidInputError",
     "JointLimitError",
     "NotAPourError",
+    "NotExportableError",
     "PlannerError",
     "UnknownPresetError",
     "UnreachableError",
@@ -170,3 +171,18 @@ class NotAPourError(InvalidInputError):
 
     def __reduce__(self) -> tuple[object, ...]:
         return (type(self), (self.demonstration, self.warnings))
+
+
+class NotExportableError(PlannerError):
+    """A plan that did not pass its checks was asked for as a robot playback file.
+
+    Attributes:
+        reason: Which checks failed, in one line (from :func:`planner.export.export_refusal`).
+    """
+
+    def __init__(self, reason: str) -> None:
+        self.reason = reason
+        super().__init__(f"plan not exportable to the robot: {reason}")
+
+    def __reduce__(self) -> tuple[object, ...]:
+        return (type(self), (self.reason,))

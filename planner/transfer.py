@@ -27,7 +27,7 @@ from planner.cframes import (
     lip_candidates,
     passive_cframe,
 )
-from planner.checks import CheckOptions, PathChecks, check_path, pour_rows
+from planner.checks import CheckOptions, PathChecks, approach_clearance, check_path, pour_rows
 from planner.containers import Container
 from planner.defaults import TILT_THRESHOLD_DEG
 from planner.demonstration import Demonstration
@@ -752,7 +752,14 @@ def _plan_candidate(
     goals = moved.T_world_gripper
     if opt.skip_start_pose and prepared.guiding.rows[0] == 0 and len(goals) > 1:
         goals = goals[1:]
-    path = plan_through_poses(arm, q_start, goals, motion)
+    clearance = approach_clearance(
+        instance.primary,
+        instance.passive,
+        np.asarray(instance.T_world_passive),
+        moved.T_gripper_primary,
+        opt.checks,
+    )
+    path = plan_through_poses(arm, q_start, goals, motion, clearance)
     return _Candidate(frame, repair, moved, path)
 
 

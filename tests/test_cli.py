@@ -32,6 +32,11 @@ PLAN = "plan demo1_soup_can_bowl"
             f"{PLAN} --primary chips_can --passive bowl --x 0.9 --y 0.2 --method magic".split(),
             "--method",
         ),
+        (
+            f"{PLAN} --primary chips_can --passive bowl --x 0.9 --y 0.2 "
+            "--speed-fraction 1.5".split(),
+            "speed fraction must be in (0, 1]",
+        ),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(
@@ -102,3 +107,52 @@ def test_plan_lip_rule_and_search_flags(capsys: pytest.CaptureFixture[str]) -> N
     assert main([*base, "--lip-rule", "paper", "--no-search"]) == 0
     out = capsys.readouterr().out
     assert "paper rule); 1 candidate(s) planned" in out
+
+
+# The baseline with a tall can as the passive: the held soup can runs into it.
+COLLIDING = (
+    f"{PLAN} --primary tomato_soup_can --passive master_chef_can --x 0.85 --y 0.3 --method baseline"
+).split()
+
+
+def test_csv_of_a_failed_plan_is_refused_and_nothing_is_written(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out, csv = tmp_path / "plan.json", tmp_path / "plan.csv"
+    assert main([*COLLIDING, "--out", str(out), "--csv", str(csv)]) == 2
+    captured = capsys.readouterr()
+    assert "failed checks" in captured.out and "converged" not in captured.out
+    err = captured.err.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err
+    assert "not exportable" in err and "hits the passive" in err and "--force" in err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_forced_csv_of_a_failed_plan_is_marked_beside_it(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    csv = tmp_path / "plan.csv"
+    assert main([*COLLIDING, "--csv", str(csv), "--force"]) == 0
+    marker = tmp_path / "plan.UNCHECKED.txt"
+    assert "hits the passive" in marker.read_text()
+    # The CSV itself stays in the recorder layout (no comment line for the robot's reader).
+    assert parse_joint_angles(csv.read_text(), str(csv)).n_rows > 10
+    # A passing plan written to the same name takes the stale mark away.
+    argv = [*COLLIDING[:-1], "cframe", "--csv", str(csv)]
+    argv[argv.index("master_chef_can")] = "bowl"
+    assert main(argv) == 0, capsys.readouterr().err
+    assert csv.exists() and not marker.exists()
+
+
+def test_speed_fraction_sets_the_clock_of_both_json_and_csv(tmp_path: Path) -> None:
+    out, csv = tmp_path / "plan.json", tmp_path / "plan.csv"
+    argv = [*f"{PLAN} --primary tomato_soup_can --passive bowl --x 0.85 --y 0.3".split()]
+    assert main([*argv, "--out", str(out), "--csv", str(csv), "--speed-fraction", "1"]) == 0
+    doc = json.loads(out.read_text())
+    recording = parse_joint_angles(csv.read_text(), str(csv))
+    assert doc["timing"]["speed_fraction"] == 1.0
+    assert doc["timing"]["duration_s"] == recording.time_s[-1] - recording.time_s[0]
+    assert doc["path"]["time_s"][-1] < recording.time_s[-1]
+    slow = tmp_path / "slow.csv"
+    assert main([*argv, "--csv", str(slow)]) == 0  # the default, 0.3
+    assert parse_joint_angles(slow.read_text(), str(slow)).n_rows > recording.n_rows

@@ -17,7 +17,7 @@ from planner.files import write_text_atomic
 if TYPE_CHECKING:  # the planner loads pinocchio: import it only when a command plans
     from planner.transfer import Method, Plan
 
-__all__ = ["add_parser", "parse_methods", "report_table"]
+__all__ = ["add_parser", "parse_methods", "report_table", "unchecked_marker_path"]
 
 BOTH = "both"
 
@@ -49,15 +49,19 @@ def _write_output(path: Path, text: str) -> None:
 
 def report_table(plans: Sequence[Plan]) -> str:
     """One aligned row per plan: status, collisions, pouring in, tilt, time."""
+    from planner.export import export_refusal
+
     rows = [
         ("method", "status", "collision-free", "table-free", "pours in", "max tilt out", "time")
     ]
     for plan in plans:
         r = plan.report
+        # "converged" only for a plan that passed every check (the one a CSV may be made of)
+        status = r.status if export_refusal(r) is None or not r.reached_goal else "failed checks"
         rows.append(
             (
                 plan.method.value,
-                f"{r.status} (re-routed)" if r.rerouted else r.status,
+                f"{status} (re-routed)" if r.rerouted else status,
                 "yes" if r.collision_free else f"no ({len(r.colliding_steps)} steps)",
                 "yes" if r.table_collision_free else "no",
                 "yes" if r.pours_in else "no",
@@ -74,12 +78,15 @@ def report_table(plans: Sequence[Plan]) -> str:
 def _cmd_plan(args: argparse.Namespace) -> int:
     from planner.checks import CheckOptions
     from planner.demonstration import read_demonstration
-    from planner.export import plan_to_csv, plan_to_dict
+    from planner.export import export_refusal, plan_to_csv, plan_to_dict
     from planner.motion import MotionOptions
     from planner.presets import parse_container
+    from planner.timing import DEFAULT_SPEED_FRACTION, scaled_limits
     from planner.transfer import TaskInstance, TransferOptions, plan_transfer, prepare_demonstration
 
     methods = parse_methods(args.method)
+    speed = DEFAULT_SPEED_FRACTION if args.speed_fraction is None else args.speed_fraction
+    scaled_limits(_finite("speed-fraction", speed))  # a bad one fails before any planning
     if args.csv and len(methods) > 1:
         raise CliError("--csv needs a single --method (cframe or baseline)")
     demo = read_demonstration(resolve_demo_dir(args.demo_dir))
@@ -100,10 +107,11 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     prepared = prepare_demonstration(demo, options)
     plans = [plan_transfer(prepared, instance, m, options) for m in methods]
     print(report_table(plans))
-    for plan in plans:
+    refusals = [export_refusal(plan.report) for plan in plans]
+    for plan, refusal in zip(plans, refusals, strict=True):
         r = plan.report
-        if not r.reached_goal:
-            print(f"{plan.method.value}: {r.message}")
+        if refusal is not None:
+            print(f"{plan.method.value}: {refusal}")
         if plan.method.value == "cframe":
             changes = [f"lip {r.lip_label} ({r.lip_angle_deg:.0f}°, {r.lip_rule} rule)"]
             if r.passive_heading != "towards_primary":
@@ -113,19 +121,43 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             if r.pour_scale < 1:
                 changes.append(f"pour narrowed to {r.pour_scale:.2f}×")
             print(f"cframe: {', '.join(changes)}; {r.candidates_tried} candidate(s) planned")
+    if args.csv and refusals[0] is not None and not args.force:
+        # Nothing is written: a failed plan must not end up on the robot by accident.
+        raise CliError(
+            f"plan not exportable to the robot: {refusals[0]}; nothing written "
+            "(--force writes the CSV anyway, with a .UNCHECKED.txt file beside it)"
+        )
     if args.out:
         if len(plans) == 1:
-            doc: dict[str, object] = plan_to_dict(plans[0])
+            doc: dict[str, object] = plan_to_dict(plans[0], speed_fraction=speed)
         else:
-            doc = {"plans": [plan_to_dict(p) for p in plans]}
-            doc["report"] = {p.method.value: plan_to_dict(p, False)["report"] for p in plans}
+            docs = [plan_to_dict(p, speed_fraction=speed) for p in plans]
+            doc = {"plans": docs}
+            doc["report"] = {p.method.value: d["report"] for p, d in zip(plans, docs, strict=True)}
         doc["demonstration"] = demo.name
         _write_output(Path(args.out), json.dumps(doc, indent=1))
         print(f"wrote {args.out}")
     if args.csv:
-        _write_output(Path(args.csv), plan_to_csv(plans[0], demo.recording))
+        csv_path = Path(args.csv)
+        _write_output(csv_path, plan_to_csv(plans[0], demo.recording, speed, force=True))
         print(f"wrote {args.csv}")
+        # The CSV cannot carry the mark (a comment line breaks Rethink's playback reader).
+        marker = unchecked_marker_path(csv_path)
+        if refusals[0] is not None:
+            _write_output(
+                marker,
+                f"UNCHECKED: {csv_path.name} was written with --force from a plan that did not "
+                f"pass the planner's checks:\n{refusals[0]}\n",
+            )
+            print(f"wrote {marker} (the plan failed its checks)")
+        else:
+            marker.unlink(missing_ok=True)  # an old mark must not stay beside a checked file
     return 0
+
+
+def unchecked_marker_path(csv_path: Path) -> Path:
+    """The file marking ``csv_path`` as forced: ``plan.csv`` → ``plan.UNCHECKED.txt``."""
+    return csv_path.with_name(f"{csv_path.stem}.UNCHECKED.txt")
 
 
 def add_parser(subparsers: Any) -> None:
@@ -164,6 +196,22 @@ def add_parser(subparsers: Any) -> None:
         action="store_true",
         help="plan even if the demonstration does not look like a pour into its passive",
     )
+    plan.add_argument(
+        "--speed-fraction",
+        type=float,
+        default=None,
+        help="playback speed as a fraction of the joint velocity and acceleration limits, "
+        "in (0, 1] (default 0.3); the JSON's row times use the same clock",
+    )
     plan.add_argument("--out", help="write the plan as JSON here")
-    plan.add_argument("--csv", help="write a Baxter playback CSV here")
+    plan.add_argument(
+        "--csv",
+        help="write a Baxter playback CSV here (only for a plan that passed every check)",
+    )
+    plan.add_argument(
+        "--force",
+        action="store_true",
+        help="write the CSV even for a plan that failed its checks, marked by a "
+        "<name>.UNCHECKED.txt file beside it",
+    )
     plan.set_defaults(func=_cmd_plan)
