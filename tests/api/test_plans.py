@@ -92,7 +92,13 @@ def test_rerouting_is_reported_and_can_be_turned_off(shared_client: TestClient) 
     direct = _create(shared_client, **where, options={"tilt_threshold_deg": 40.0, "reroute": False})
     assert direct["report"]["reached_goal"] is False
     assert direct["report"]["rerouted"] is False and direct["report"]["status"] == "joint_limit"
-    assert direct["request"]["options"] == {"tilt_threshold_deg": 40.0, "reroute": False}
+    assert direct["request"]["options"] == {
+        "tilt_threshold_deg": 40.0,
+        "reroute": False,
+        "lip_rule": "demonstration",
+        "candidate_search": True,
+        "allow_non_pour": False,
+    }
 
     usual = _create(shared_client)
     assert usual["report"]["reached_goal"] is True and usual["report"]["rerouted"] is False
