@@ -229,10 +229,95 @@ def build_parser() -> argparse.ArgumentParser:
     serve.add_argument("--data-dir", default=None, help="where the SQLite database lives")
     serve.set_defaults(func=_cmd_serve)
 
-    from planner.experiment import add_cli
-
-    add_cli(sub)  # experiment run | report
+    _add_experiment_commands(sub)
     return parser
+
+
+# ------------------------------------------------------------- experiment run | report | schema
+
+
+def _cmd_experiment_run(args: argparse.Namespace) -> int:
+    from planner.study import load_study, run_experiment
+
+    summary = run_experiment(
+        load_study(args.config),
+        args.out,
+        workers=args.workers,
+        resume=not args.no_resume,
+        progress=not args.quiet,
+        stop_after=args.stop_after,
+        backend=args.backend,
+        address=args.address,
+    )
+    print(
+        f"{summary.written} instances ({summary.plans} plans) in {summary.wall_s:.1f} s "
+        f"with {summary.workers} {summary.backend} workers, {summary.plans_per_s:.1f} plans/s; "
+        f"{summary.already_done + summary.written}/{summary.total_instances} done → "
+        f"{summary.results_path}"
+    )
+    return 130 if summary.interrupted else 0
+
+
+def _cmd_experiment_report(args: argparse.Namespace) -> int:
+    from planner.study import load_study
+    from planner.study.report import write_report
+
+    config = load_study(args.config).config if args.config else None
+    print(f"report written to {write_report(args.results, args.out, config)}")
+    return 0
+
+
+def _cmd_experiment_schema(args: argparse.Namespace) -> int:
+    from planner.study import config_json_schema
+
+    text = json.dumps(config_json_schema(), indent=2, ensure_ascii=False) + "\n"
+    if args.out:
+        write_text_atomic(Path(args.out), text)
+        print(f"schema written to {args.out}")
+    else:
+        sys.stdout.write(text)
+    return 0
+
+
+def _add_experiment_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    """``experiment run | report | schema`` (the study package, :mod:`planner.study`)."""
+    parser = sub.add_parser(
+        "experiment", help="run the paper's kinematic-simulation study and report it"
+    )
+    exp = parser.add_subparsers(dest="experiment_command", required=True)
+    run = exp.add_parser("run", help="run or resume a study from a config file")
+    run.add_argument("config", help="experiment config JSON (e.g. assets/experiments/paper.json)")
+    run.add_argument("--out", required=True, help="results CSV (metadata beside it)")
+    run.add_argument(
+        "--workers", type=int, default=None, help="processes or Ray actors (default: all CPUs)"
+    )
+    run.add_argument(
+        "--backend",
+        choices=("local", "ray"),
+        default="local",
+        help="local: a process pool on this machine (default); ray: Ray actors",
+    )
+    run.add_argument(
+        "--address",
+        default=None,
+        help="Ray cluster to join (e.g. auto, ray://head:10001); default: start a local Ray",
+    )
+    run.add_argument(
+        "--no-resume", action="store_true", help="overwrite the results file instead of resuming"
+    )
+    run.add_argument("--stop-after", type=int, default=None, help="stop after N new instances")
+    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.set_defaults(func=_cmd_experiment_run)
+    report = exp.add_parser("report", help="write REPORT.md and figures from a results file")
+    report.add_argument("results", help="results CSV written by 'experiment run'")
+    report.add_argument("--out", required=True, help="output folder")
+    report.add_argument(
+        "--config", default=None, help="config to describe (default: the one in the metadata)"
+    )
+    report.set_defaults(func=_cmd_experiment_report)
+    schema = exp.add_parser("schema", help="print the config file's JSON schema (for editors)")
+    schema.add_argument("--out", default=None, help="write it here instead of stdout")
+    schema.set_defaults(func=_cmd_experiment_schema)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

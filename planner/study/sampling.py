@@ -1,0 +1,81 @@
+"""The draws of the study: containers and placement of one instance, a pure function of the seed.
+
+Instance ``i`` of group ``g`` uses the exponent ``n_values[i % len(n_values)]``, so any prefix
+of a run covers every n. Its a, b, h are drawn uniformly and independently inside the
+category's ranges, the passive is placed uniformly on the table area with a uniform yaw.
+
+The random generator of instance ``i`` of group ``g`` at attempt ``k`` is
+``np.random.SeedSequence([seed, g, i, k])``: results do not depend on the worker count, the
+backend, the order of completion, on resuming, or on which groups a config selects — and every
+demonstration and variant of a study is given the same draws, so they are compared on the
+same instances (until a kinematic failure makes one of them resample).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from planner.containers import Container
+from planner.errors import InvalidInputError
+from planner.study.config import ExperimentConfig
+from planner.study.protocol import GROUP_COUNT, categories_of
+
+__all__ = ["SampledInstance", "sample_instance"]
+
+
+@dataclass(frozen=True)
+class SampledInstance:
+    """One draw of the study.
+
+    Attributes:
+        group: Canonical group number (0–15).
+        passive_category: e.g. ``"fat_tall"``.
+        primary_category: e.g. ``"thin_short"``.
+        instance: Index within the group.
+        attempt: 0 for the first draw, k for the k-th resample.
+        primary: Held container.
+        passive: Receiving container.
+        x_m: Passive base x [m].
+        y_m: Passive base y [m].
+        yaw_rad: Passive yaw about world z [rad].
+    """
+
+    group: int
+    passive_category: str
+    primary_category: str
+    instance: int
+    attempt: int
+    primary: Container
+    passive: Container
+    x_m: float
+    y_m: float
+    yaw_rad: float
+
+
+def sample_instance(
+    config: ExperimentConfig, group: int, instance: int, attempt: int = 0
+) -> SampledInstance:
+    """The draw of ``(group, instance, attempt)``; a pure function of the config's seed."""
+    if not 0 <= group < GROUP_COUNT:
+        raise InvalidInputError(f"group must be in 0..{GROUP_COUNT - 1}, got {group}")
+    if not 0 <= instance < config.instances_per_group:
+        raise InvalidInputError(
+            f"instance must be in 0..{config.instances_per_group - 1}, got {instance}"
+        )
+    passive_cat, primary_cat = categories_of(group)
+    rng = np.random.default_rng(np.random.SeedSequence([config.seed, group, instance, attempt]))
+    n = config.n_of(instance)
+    primary = config.primary.sample(primary_cat, n, rng)
+    n_passive = n
+    if config.n_pairing == "independent":
+        n_passive = float(config.n_values[int(rng.integers(len(config.n_values)))])
+    passive = config.passive.sample(passive_cat, n_passive, rng)
+    x = config.table.x_m.sample(rng)
+    y = config.table.y_m.sample(rng)
+    yaw = math.radians(config.table.yaw_deg.sample(rng))
+    return SampledInstance(
+        group, passive_cat, primary_cat, instance, attempt, primary, passive, x, y, yaw
+    )
