@@ -39,6 +39,7 @@ from pydantic import (
     Strict,
     StrictBool,
     ValidationError,
+    WithJsonSchema,
     model_validator,
 )
 
@@ -157,7 +158,18 @@ def _one_or_list_of_bools(value: Any) -> Any:
     raise ValueError(f"must be true, false or a list of both, got {value!r}")
 
 
-BoolFactor = Annotated[tuple[StrictBool, ...], BeforeValidator(_one_or_list_of_bools)]
+BoolFactor = Annotated[
+    tuple[StrictBool, ...],
+    BeforeValidator(_one_or_list_of_bools),
+    WithJsonSchema(
+        {
+            "anyOf": [
+                {"type": "boolean"},
+                {"type": "array", "items": {"type": "boolean"}, "minItems": 1, "uniqueItems": True},
+            ]
+        }
+    ),
+]
 Methods = Annotated[tuple[str, ...], _choices([m.value for m in Method])]
 LipRules = Annotated[tuple[str, ...], _choices([r.value for r in LipRule])]
 Categories = Annotated[tuple[str, ...], _choices(CATEGORIES)]
@@ -295,11 +307,14 @@ class ExperimentConfig(_Model):
         DEFAULT_LIP_RULES, description="factor: lip rules of the new primary (cframes.LipRule)"
     )
     reroute_first_approach: BoolFactor = Field(
-        (False,),
+        False,
+        validate_default=True,
         description="factor: let the planner re-route the approach to the first guiding pose",
     )
     candidate_search: BoolFactor = Field(
-        (False,), description="factor: try other lips and lifts when the first plan fails a check"
+        False,
+        validate_default=True,
+        description="factor: try other lips and lifts when the first plan fails a check",
     )
     tilt_threshold_deg: Number = Field(
         gt=0.0, le=180.0, description="pouring starts at this tilt from vertical [deg]"

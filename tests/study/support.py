@@ -1,0 +1,74 @@
+"""Helpers of the study tests: tiny configs, CSV rows as comparable multisets."""
+
+from __future__ import annotations
+
+import csv
+import json
+from collections import Counter
+from pathlib import Path
+from typing import Any
+
+REPO = Path(__file__).resolve().parents[2]
+PAPER_CONFIG = REPO / "assets" / "experiments" / "paper.json"
+DEMO1 = REPO / "assets" / "demonstrations" / "demo1_soup_can_bowl"
+# Columns that legitimately differ between two runs of the same instances.
+TIMING_COLUMNS = ("planning_time_s",)
+FLOAT_COLUMNS = ("max_tilt_outside_deg", "lip_angle_deg", "lift_m")
+
+
+def tiny_config_dict(**changes: Any) -> dict[str, Any]:
+    """The paper config cut to 2 groups × 2 n values × 1 instance."""
+    data = json.loads(PAPER_CONFIG.read_text(encoding="utf-8"))
+    data.update(
+        name="tiny",
+        n_values=[2.0, 4.0],
+        instances_per_n=1,
+        max_attempts=4,
+        passive_categories=["fat_short"],
+        primary_categories=["fat_short", "thin_tall"],
+    )
+    data.update(changes)
+    return data
+
+
+def many_config_dict(**changes: Any) -> dict[str, Any]:
+    """Both shipped demonstrations × both lip rules, 1 group × 1 instance."""
+    data = tiny_config_dict(n_values=[2.0], primary_categories=["fat_short"], max_attempts=3)
+    del data["demonstration"]
+    data.update(demonstrations=["assets/demonstrations/*"], lip_rules=["paper", "demonstration"])
+    data.update(changes)
+    return data
+
+
+def write_config(folder: Path, data: dict[str, Any], name: str = "config.json") -> Path:
+    path = folder / name
+    path.write_text(json.dumps(data), encoding="utf-8")
+    return path
+
+
+def csv_rows(path: Path) -> list[dict[str, str]]:
+    with path.open(newline="", encoding="utf-8") as f:
+        return list(csv.DictReader(f))
+
+
+def _cell_key(column: str, text: str) -> str:
+    # Floats from two processes can differ in the last bit (numpy picks SIMD kernels by
+    # memory alignment); 10 significant digits is far below any physical meaning.
+    if column in FLOAT_COLUMNS and text:
+        return f"{float(text):.10g}"
+    return text
+
+
+def comparable(rows: list[dict[str, str]]) -> Counter[tuple[tuple[str, str], ...]]:
+    """Rows as a multiset, without the timing columns."""
+    return Counter(
+        tuple((k, _cell_key(k, v)) for k, v in sorted(r.items()) if k not in TIMING_COLUMNS)
+        for r in rows
+    )
+
+
+def copy_demo(target: Path, source: Path = DEMO1) -> Path:
+    target.mkdir(parents=True)
+    for f in source.iterdir():
+        (target / f.name).write_bytes(f.read_bytes())
+    return target
