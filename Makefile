@@ -4,12 +4,12 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: serve test lint bench load demos study clean
+.PHONY: serve test lint bench bench-study load demos study study-all clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
-	$(BIN)/pip install --quiet -e '.[test]'
+	$(BIN)/pip install --quiet -e '.[test,ray]'
 	touch $(STAMP)
 
 ## serve: the REST API on :8000 and the 3D scene on :8080 (embedded defaults)
@@ -30,6 +30,10 @@ test: lint
 bench: $(STAMP)
 	$(BIN)/python bench/bench_planner.py
 
+## bench-study: study throughput (plans/s) per backend and the scaling from 1 to 2 workers
+bench-study: $(STAMP)
+	$(BIN)/python bench/study_backends.py
+
 ## load: concurrent clients against a server on loopback
 load: $(STAMP)
 	$(BIN)/python bench/load.py
@@ -42,6 +46,11 @@ demos: $(STAMP)
 study: $(STAMP)
 	$(BIN)/motion-transfer experiment run assets/experiments/paper.json --out build/study/results.csv
 	$(BIN)/motion-transfer experiment report build/study/results.csv --out assets/studies/paper
+
+## study-all: every shipped demonstration × both lip rules × both methods (resumable; hours)
+study-all: $(STAMP)
+	$(BIN)/motion-transfer experiment run assets/experiments/all_demos.json --out build/study_all/results.csv
+	$(BIN)/motion-transfer experiment report build/study_all/results.csv --out assets/studies/all_demos
 
 clean:
 	rm -rf $(VENV) build .pytest_cache .mypy_cache .ruff_cache

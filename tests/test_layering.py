@@ -10,7 +10,12 @@ PLANNER = Path(__file__).resolve().parents[1] / "planner"
 
 
 def test_planner_never_imports_app_fastapi_or_viser() -> None:
-    modules = sorted(f"planner.{p.stem}" for p in PLANNER.glob("*.py") if p.stem != "__init__")
+    modules = sorted(
+        ".".join(("planner", *p.relative_to(PLANNER).with_suffix("").parts))
+        for p in PLANNER.rglob("*.py")
+        if p.stem != "__init__"
+    )
+    assert "planner.study.runner" in modules  # packages are walked too
     code = (
         "import importlib, sys\n"
         f"for name in {modules!r}: importlib.import_module(name)\n"

@@ -24,8 +24,9 @@ from planner.study import (
     read_results,
     run_experiment,
     sample_instance,
+    study_from_dict,
 )
-from study.support import comparable, csv_rows
+from study.support import comparable, csv_rows, many_config_dict
 
 
 def test_rows_have_the_columns_and_the_protocol(tiny: tuple[Study, Path]) -> None:
@@ -82,6 +83,32 @@ def test_many_demonstrations_and_variants_each_run_the_protocol(
     assert meta is not None
     assert [d["name"] for d in meta["demonstrations"]] == [d.name for d in study.demonstrations]
     assert meta["variants"] == ["paper", "demonstration"]
+
+
+def test_each_demonstration_is_read_once_and_prepared_once_per_variant(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import planner.study.runner as runner_module
+    import planner.study.worker as worker_module
+
+    calls: dict[str, list[str]] = {"read": [], "prepare": []}
+    read, prepare = runner_module.read_demonstration, worker_module.prepare_demonstration
+
+    def counting_read(folder: Any, *args: Any) -> Any:
+        calls["read"].append(Path(folder).name)
+        return read(folder, *args)
+
+    def counting_prepare(demo: Any, options: Any, arm: Any) -> Any:
+        calls["prepare"].append(f"{demo.name}/{options.lip_rule.value}")
+        return prepare(demo, options, arm)
+
+    monkeypatch.setattr(runner_module, "read_demonstration", counting_read)
+    monkeypatch.setattr(worker_module, "prepare_demonstration", counting_prepare)
+    study = study_from_dict(many_config_dict(instances_per_n=2, max_attempts=1))
+    summary = run_experiment(study, tmp_path / "r.csv", workers=1, progress=False)
+    assert summary.written == 8  # 2 demonstrations × 2 lip rules × 2 instances
+    assert sorted(calls["read"]) == ["demo1_soup_can_bowl", "demo2_cracker_box_plate"]
+    assert len(calls["prepare"]) == len(set(calls["prepare"])) == 4
 
 
 def test_resume_after_stop_and_torn_tail_matches_uninterrupted_run(
