@@ -35,7 +35,15 @@ def _import_ray() -> Any:
 
 
 class RayBackend:
-    """Actors on a Ray cluster (a local one unless ``address`` is given)."""
+    """Actors on a Ray cluster (a local one unless ``address`` is given).
+
+    Args:
+        config: The study's config.
+        demonstrations: Demonstration name → demonstration, put in the object store once.
+        workers: Actors (default: the cluster's CPUs, at most ``limit``).
+        address: Cluster to join; ``None`` starts a local Ray.
+        limit: Units to run, so no actor is started that would get none.
+    """
 
     name = "ray"
 
@@ -45,6 +53,7 @@ class RayBackend:
         demonstrations: Mapping[str, Demonstration],
         workers: int | None,
         address: str | None = None,
+        limit: int | None = None,
     ) -> None:
         self.ray = ray = _import_ray()
         self.started_here = not ray.is_initialized()
@@ -61,7 +70,7 @@ class RayBackend:
                     "ray", f"cannot start or join Ray at {address!r}: {exc}"
                 ) from None
         cpus = int(ray.cluster_resources().get("CPU", 1))
-        self.workers = max(1, workers or cpus)
+        self.workers = max(1, min(workers or cpus, limit or cpus))
         actor = ray.remote(num_cpus=1)(StudyWorker)
         demos = ray.put(dict(demonstrations))
         self.actors = [actor.remote(config, demos) for _ in range(self.workers)]

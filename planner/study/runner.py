@@ -120,7 +120,7 @@ def _make_backend(
     if name == "ray":
         from planner.study.ray_backend import RayBackend
 
-        return RayBackend(study.config, demonstrations, workers, address)
+        return RayBackend(study.config, demonstrations, workers, address, limit=todo)
     raise BackendError(name, f"unknown backend; choose one of: {', '.join(BACKENDS)}")
 
 

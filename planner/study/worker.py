@@ -72,7 +72,7 @@ def _error_outcome(exc: PlannerError, elapsed_s: float, variant: Variant) -> dic
         "lip_rule": variant.lip_rule,
         "lip_angle_deg": float("nan"),
         "lift_m": 0.0,
-        "candidates_tried": 0,
+        "candidates_tried": 0,  # no plan was computed
     }
 
 
