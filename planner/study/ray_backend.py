@@ -19,12 +19,13 @@ from planner.study.errors import BackendError
 from planner.study.results import ResultRow
 from planner.study.worker import StudyWorker
 
-__all__ = ["RayBackend"]
+__all__ = ["RayBackend", "import_ray"]
 
 _IN_FLIGHT_PER_ACTOR = 2  # one running, one queued: no actor waits on the driver
 
 
-def _import_ray() -> Any:
+def import_ray() -> Any:
+    """The ``ray`` module, or a :class:`BackendError` saying how to install it."""
     try:
         import ray
     except ImportError:
@@ -55,7 +56,7 @@ class RayBackend:
         address: str | None = None,
         limit: int | None = None,
     ) -> None:
-        self.ray = ray = _import_ray()
+        self.ray = ray = import_ray()
         self.started_here = not ray.is_initialized()
         if self.started_here:
             try:

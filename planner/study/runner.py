@@ -111,8 +111,6 @@ def _make_backend(
     todo: int,
 ) -> _Backend:
     if name == "local":
-        if address is not None:
-            raise BackendError(name, "--address is for the ray backend")
         from planner.study.pool import LocalBackend
 
         n = max(1, min(workers or os.cpu_count() or 1, todo))
@@ -164,6 +162,12 @@ def run_experiment(
         raise InvalidInputError(f"stop_after must be ≥ 0, got {stop_after}")
     if backend not in BACKENDS:
         raise BackendError(backend, f"unknown backend; choose one of: {', '.join(BACKENDS)}")
+    if backend == "local" and address is not None:
+        raise BackendError(backend, "--address is for the ray backend")
+    if backend == "ray":
+        from planner.study.ray_backend import import_ray
+
+        import_ray()  # before any file is written
     all_keys = study.instance_keys()
     started = time.perf_counter()
     store = ResultsStore(path, study, resume, {"backend": backend, "workers": workers or 0})

@@ -248,3 +248,18 @@ def test_schema_accepts_the_shipped_configs_and_rejects_a_typo() -> None:
             jsonschema.validate(json.loads(path.read_text(encoding="utf-8")), schema)
     with pytest.raises(jsonschema.ValidationError):
         jsonschema.validate(tiny_config_dict(sede=1), schema)
+
+
+def test_study_errors_cross_process_boundaries_intact() -> None:
+    import pickle
+
+    from planner.study import BackendError, ResultsConfigMismatchError
+
+    for error in (
+        ExperimentConfigError("c.json", "seed", "must be ≥ 0"),
+        ResultsConfigMismatchError("r.csv", ["seed", "lip_rules"]),
+        BackendError("ray", "Ray is not installed"),
+    ):
+        back = pickle.loads(pickle.dumps(error))
+        assert type(back) is type(error) and str(back) == str(error)
+        assert back.__dict__ == error.__dict__

@@ -215,6 +215,18 @@ def test_bad_backend_arguments(tiny: tuple[Study, Path], tmp_path: Path) -> None
 # ------------------------------------------------------------------------------------ Ray
 
 
+def test_ray_backend_without_ray_installed_says_how_to_install_it(
+    tiny: tuple[Study, Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import sys
+
+    study, _ = tiny
+    monkeypatch.setitem(sys.modules, "ray", None)  # import ray raises ImportError
+    with pytest.raises(BackendError, match=r"pip install -e '\.\[ray\]'"):
+        run_experiment(study, tmp_path / "r.csv", backend="ray", progress=False)
+    assert not (tmp_path / "r.csv").exists()  # refused before writing anything
+
+
 @pytest.fixture(scope="module")
 def local_ray() -> Iterator[Any]:
     """A local Ray with 2 CPUs on loopback, shared by the Ray tests of this module."""
