@@ -431,7 +431,7 @@ def _error_from(source: str, exc: ValidationError) -> ExperimentConfigError:
         problem = "missing"
     else:
         problem = str(err["msg"]).removeprefix("Value error, ")
-        if "got" not in problem and "input" in err:
+        if kind != "value_error" and "input" in err:  # our own messages say it already
             problem += f", got {err['input']!r}"
     return ExperimentConfigError(source, _key_of(loc), problem)
 
