@@ -2,9 +2,12 @@
 
 Runs one small study — every shipped demonstration × both lip rules × both methods, 4 groups ×
 10 n values × ``--instances-per-n`` — with the local process pool and with Ray, on 1 and on
-2 workers, each from an empty results file. Worker start-up (loading the arm, preparing the
-demonstrations) is inside every figure; starting the local Ray itself is printed apart. Run
-with ``make bench-study``. Figures, not assertions.
+2 workers, each from an empty results file, and once more with twice the instances. The
+first figure is the run's wall-clock rate, worker start-up (spawning, loading the arm,
+preparing the demonstrations) included; the *marginal* rate is the extra plans of the larger
+run over its extra time, which is the throughput a long study sees. Starting the local Ray
+itself is printed apart. Run with ``make bench-study``. Figures, not assertions; other work on
+the CPUs (see the load average printed) flattens the scaling.
 """
 
 from __future__ import annotations
@@ -30,8 +33,7 @@ def _bench_study(instances_per_n: int) -> Study:
     )
 
 
-def _run(study: Study, backend: str, workers: int, folder: Path) -> RunSummary:
-    out = folder / f"{backend}_{workers}.csv"
+def _run(study: Study, backend: str, workers: int, out: Path) -> RunSummary:
     return run_experiment(study, out, workers=workers, backend=backend, progress=False)
 
 
@@ -40,16 +42,15 @@ def main() -> None:
     parser.add_argument("--instances-per-n", type=int, default=1)
     parser.add_argument("--backends", default="local,ray")
     args = parser.parse_args()
-    study = _bench_study(args.instances_per_n)
+    small, large = _bench_study(args.instances_per_n), _bench_study(2 * args.instances_per_n)
     print(
-        f"study: {len(study.demonstrations)} demonstrations × {len(study.variants)} variants × "
-        f"{len(study.config.groups)} groups × {study.config.instances_per_group} instances = "
-        f"{study.instance_count} instances; {os.cpu_count()} CPUs on this machine, load "
-        f"average {os.getloadavg()[0]:.1f} (other work on the CPUs flattens the scaling)"
+        f"study: {len(small.demonstrations)} demonstrations × {len(small.variants)} variants × "
+        f"{len(small.config.groups)} groups × {small.config.instances_per_group} instances = "
+        f"{small.instance_count} instances (then {large.instance_count}); "
+        f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f} before"
     )
-    figures: dict[tuple[str, int], RunSummary] = {}
+    marginal: dict[tuple[str, int], float] = {}
     with tempfile.TemporaryDirectory() as tmp:
-        folder = Path(tmp)
         for backend in args.backends.split(","):
             if backend == "ray":
                 import ray
@@ -58,21 +59,21 @@ def main() -> None:
                 ray.init(num_cpus=2, include_dashboard=False, logging_level="error")
                 print(f"ray: local start-up {time.perf_counter() - started:.1f} s (not counted)")
             for workers in (1, 2):
-                s = _run(study, backend, workers, folder)
-                figures[(backend, workers)] = s
+                a = _run(small, backend, workers, Path(tmp) / f"{backend}_{workers}_a.csv")
+                b = _run(large, backend, workers, Path(tmp) / f"{backend}_{workers}_b.csv")
+                rate = (b.plans - a.plans) / (b.wall_s - a.wall_s)
+                marginal[(backend, workers)] = rate
                 print(
-                    f"{backend:>5} × {workers}: {s.plans} plans in {s.wall_s:5.1f} s = "
-                    f"{s.plans_per_s:5.1f} plans/s"
+                    f"{backend:>5} × {workers}: {a.plans} plans in {a.wall_s:5.1f} s = "
+                    f"{a.plans_per_s:5.1f} plans/s; {b.plans} in {b.wall_s:5.1f} s; "
+                    f"marginal {rate:5.1f} plans/s"
                 )
             if backend == "ray":
                 ray.shutdown()
-    print()
+    print(f"load average {os.getloadavg()[0]:.1f} after")
     for backend in args.backends.split(","):
-        one, two = figures[(backend, 1)], figures[(backend, 2)]
-        print(
-            f"{backend}: scaling 1 → 2 workers ×{two.plans_per_s / one.plans_per_s:.2f} "
-            f"(ideal ×2.00)"
-        )
+        scaling = marginal[(backend, 2)] / marginal[(backend, 1)]
+        print(f"{backend}: scaling 1 → 2 workers ×{scaling:.2f} (marginal rates; ideal ×2.00)")
 
 
 if __name__ == "__main__":
