@@ -10,6 +10,7 @@ Ray is an optional extra: ``pip install -e '.[ray]'``.
 
 from __future__ import annotations
 
+import socket
 from collections.abc import Iterator, Mapping, Sequence
 from typing import Any
 
@@ -19,9 +20,10 @@ from planner.study.errors import BackendError
 from planner.study.results import ResultRow
 from planner.study.worker import StudyWorker
 
-__all__ = ["RayBackend", "import_ray"]
+__all__ = ["RayBackend", "RaySession", "import_ray"]
 
 _IN_FLIGHT_PER_ACTOR = 2  # one running, one queued: no actor waits on the driver
+_CONNECT_TIMEOUT_S = 5.0
 
 
 def import_ray() -> Any:
@@ -35,30 +37,34 @@ def import_ray() -> Any:
     return ray
 
 
-class RayBackend:
-    """Actors on a Ray cluster (a local one unless ``address`` is given).
+def _check_reachable(address: str | None) -> None:
+    """Fail fast on a ``host:port`` that does not answer (Ray itself waits minutes)."""
+    if address is None or address == "auto":
+        return
+    host, _, port = address.removeprefix("ray://").rpartition(":")
+    if not host or not port.isdigit():
+        return  # let Ray parse what this does not know
+    try:
+        socket.create_connection((host, int(port)), timeout=_CONNECT_TIMEOUT_S).close()
+    except OSError as exc:
+        raise BackendError(
+            "ray", f"cannot reach a Ray cluster at {address!r}: {exc.strerror or exc}"
+        ) from None
+
+
+class RaySession:
+    """Ray for one study run, joined (or started) before any results file is written.
 
     Args:
-        config: The study's config.
-        demonstrations: Demonstration name → demonstration, put in the object store once.
-        workers: Actors (default: the cluster's CPUs, at most ``limit``).
-        address: Cluster to join; ``None`` starts a local Ray.
-        limit: Units to run, so no actor is started that would get none.
+        address: Cluster to join; ``None`` starts a local Ray. When Ray is already
+            initialised in this process, that session is used as it is and left running.
     """
 
-    name = "ray"
-
-    def __init__(
-        self,
-        config: ExperimentConfig,
-        demonstrations: Mapping[str, Demonstration],
-        workers: int | None,
-        address: str | None = None,
-        limit: int | None = None,
-    ) -> None:
+    def __init__(self, address: str | None) -> None:
         self.ray = ray = import_ray()
         self.started_here = not ray.is_initialized()
         if self.started_here:
+            _check_reachable(address)
             try:
                 ray.init(
                     address=address,
@@ -70,6 +76,36 @@ class RayBackend:
                 raise BackendError(
                     "ray", f"cannot start or join Ray at {address!r}: {exc}"
                 ) from None
+
+    def close(self) -> None:
+        """Stop Ray if this session started it."""
+        if self.started_here:
+            self.ray.shutdown()
+            self.started_here = False
+
+
+class RayBackend:
+    """Actors on a Ray cluster.
+
+    Args:
+        session: The Ray session (:class:`RaySession`).
+        config: The study's config.
+        demonstrations: Demonstration name → demonstration, put in the object store once.
+        workers: Actors (default: the cluster's CPUs, at most ``limit``).
+        limit: Units to run, so no actor is started that would get none.
+    """
+
+    name = "ray"
+
+    def __init__(
+        self,
+        session: RaySession,
+        config: ExperimentConfig,
+        demonstrations: Mapping[str, Demonstration],
+        workers: int | None,
+        limit: int | None = None,
+    ) -> None:
+        self.ray = ray = session.ray
         cpus = int(ray.cluster_resources().get("CPU", 1))
         self.workers = max(1, min(workers or cpus, limit or cpus))
         actor = ray.remote(num_cpus=1)(StudyWorker)
@@ -101,9 +137,7 @@ class RayBackend:
             yield rows
 
     def stop(self, finished: bool) -> None:
-        """End the actors, and the local Ray if this backend started it."""
+        """End the actors (the session outlives them)."""
         for actor in self.actors:
             self.ray.kill(actor)
         self.actors = []
-        if self.started_here:
-            self.ray.shutdown()

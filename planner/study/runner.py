@@ -24,7 +24,7 @@ import time
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 from tqdm import tqdm
 
@@ -33,6 +33,9 @@ from planner.errors import InvalidInputError
 from planner.study.config import InstanceKey, Study
 from planner.study.errors import BackendError
 from planner.study.results import ResultRow, ResultsStore
+
+if TYPE_CHECKING:  # Ray is optional: imported only for --backend ray
+    from planner.study.ray_backend import RaySession
 
 __all__ = ["BACKENDS", "RunSummary", "run_experiment"]
 
@@ -107,7 +110,7 @@ def _make_backend(
     study: Study,
     demonstrations: Mapping[str, Demonstration],
     workers: int | None,
-    address: str | None,
+    session: RaySession | None,
     todo: int,
 ) -> _Backend:
     if name == "local":
@@ -115,10 +118,10 @@ def _make_backend(
 
         n = max(1, min(workers or os.cpu_count() or 1, todo))
         return LocalBackend(study.config, demonstrations, n)
-    if name == "ray":
+    if name == "ray" and session is not None:
         from planner.study.ray_backend import RayBackend
 
-        return RayBackend(study.config, demonstrations, workers, address, limit=todo)
+        return RayBackend(session, study.config, demonstrations, workers, limit=todo)
     raise BackendError(name, f"unknown backend; choose one of: {', '.join(BACKENDS)}")
 
 
@@ -164,10 +167,29 @@ def run_experiment(
         raise BackendError(backend, f"unknown backend; choose one of: {', '.join(BACKENDS)}")
     if backend == "local" and address is not None:
         raise BackendError(backend, "--address is for the ray backend")
+    session = None
     if backend == "ray":
-        from planner.study.ray_backend import import_ray
+        from planner.study.ray_backend import RaySession
 
-        import_ray()  # before any file is written
+        session = RaySession(address)  # joined before any file is written
+    try:
+        return _run(study, path, workers, resume, progress, stop_after, backend, address, session)
+    finally:
+        if session is not None:
+            session.close()
+
+
+def _run(
+    study: Study,
+    path: Path,
+    workers: int | None,
+    resume: bool,
+    progress: bool,
+    stop_after: int | None,
+    backend: str,
+    address: str | None,
+    session: RaySession | None,
+) -> RunSummary:
     all_keys = study.instance_keys()
     started = time.perf_counter()
     store = ResultsStore(path, study, resume, {"backend": backend, "workers": workers or 0})
@@ -188,7 +210,7 @@ def run_experiment(
                         for d in study.demonstrations
                         if d.name in needed
                     }
-                    runner = _make_backend(backend, study, demos, workers, address, len(todo))
+                    runner = _make_backend(backend, study, demos, workers, session, len(todo))
                     store.session["workers"] = runner.workers
                     bar = tqdm(
                         total=len(all_keys),

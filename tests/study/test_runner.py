@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import socket
 import time
 from collections import defaultdict
 from collections.abc import Iterator
@@ -225,6 +226,22 @@ def test_ray_backend_without_ray_installed_says_how_to_install_it(
     with pytest.raises(BackendError, match=r"pip install -e '\.\[ray\]'"):
         run_experiment(study, tmp_path / "r.csv", backend="ray", progress=False)
     assert not (tmp_path / "r.csv").exists()  # refused before writing anything
+
+
+def test_an_unreachable_ray_address_fails_fast_before_writing(
+    tiny: tuple[Study, Path], tmp_path: Path
+) -> None:
+    ray = pytest.importorskip("ray")
+    assert not ray.is_initialized()  # runs before the module's local Ray starts
+    with socket.socket() as s:  # a port nothing listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    study, _ = tiny
+    with pytest.raises(BackendError, match=f"cannot reach a Ray cluster at '127.0.0.1:{port}'"):
+        run_experiment(
+            study, tmp_path / "r.csv", backend="ray", address=f"127.0.0.1:{port}", progress=False
+        )
+    assert not (tmp_path / "r.csv").exists() and not ray.is_initialized()
 
 
 @pytest.fixture(scope="module")
