@@ -126,9 +126,7 @@ APP = module_files("app")
 PLANNER = module_files("planner")
 
 
-# planner/ is not checked for circles yet: planner.experiment ↔ planner.study_report is one,
-# which the move of the study into planner/study/ takes apart.
-@pytest.mark.parametrize("package", ["app"])
+@pytest.mark.parametrize("package", ["app", "planner"])
 def test_no_import_circles(package: str) -> None:
     graph = import_graph(module_files(package))
     found = circles(graph)
