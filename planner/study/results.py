@@ -101,7 +101,7 @@ CsvOptionalInt = Annotated[int | None, BeforeValidator(_csv_none)]
 class ResultRow:
     """One row of the results file: an instance × attempt × method (units in the names).
 
-    The outcome fields from ``status`` to ``candidates_tried`` (except ``counted``) are the
+    The outcome fields from ``status`` to ``passive_heading`` (except ``counted``) are the
     :class:`~planner.transfer.PlanReport` fields of the same names. ``rerouted`` is ``None``
     and ``lip_angle_deg`` NaN in rows read from files that predate those columns.
     """
@@ -143,6 +143,9 @@ class ResultRow:
     lip_angle_deg: float
     lift_m: float
     candidates_tried: int
+    lip_label: str
+    pour_scale: float
+    passive_heading: str
 
     @property
     def key(self) -> InstanceKey:
@@ -198,6 +201,9 @@ def _legacy_cells(meta: Mapping[str, Any] | None) -> dict[str, str]:
         "lip_angle_deg": "nan",
         "lift_m": "0.0",
         "candidates_tried": "1",
+        "lip_label": "",
+        "pour_scale": "1.0",
+        "passive_heading": "towards_primary",
     }
 
 

@@ -73,6 +73,9 @@ def _error_outcome(exc: PlannerError, elapsed_s: float, variant: Variant) -> dic
         "lip_angle_deg": float("nan"),
         "lift_m": 0.0,
         "candidates_tried": 0,  # no plan was computed
+        "lip_label": "",
+        "pour_scale": 1.0,
+        "passive_heading": "towards_primary",
     }
 
 

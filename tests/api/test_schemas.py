@@ -16,9 +16,14 @@ from planner.defaults import TILT_THRESHOLD_DEG, WALL_M
 from planner.transfer import Method, PlanReport
 
 
+# Report fields of the API that the planner's PlanReport does not hold, and why.
+API_ONLY = {"export_refusal": "derived from the report by planner.export.export_refusal"}
+
+
 def test_report_schema_has_the_plan_report_fields_in_order() -> None:
     planner_fields = [f.name for f in dataclasses.fields(PlanReport)]
-    assert list(PlanReportOut.model_fields) == planner_fields
+    assert [f for f in PlanReportOut.model_fields if f not in API_ONLY] == planner_fields
+    assert set(API_ONLY) <= set(PlanReportOut.model_fields)
 
 
 def test_report_schema_defaults_match_the_plan_report() -> None:

@@ -32,10 +32,12 @@ def tiny_config_dict(**changes: Any) -> dict[str, Any]:
 
 
 def many_config_dict(**changes: Any) -> dict[str, Any]:
-    """Both shipped demonstrations × both lip rules, 1 group × 1 instance."""
+    """Shipped demonstrations #1 and #2 (a glob) × both lip rules, 1 group × 1 instance."""
     data = tiny_config_dict(n_values=[2.0], primary_categories=["fat_short"], max_attempts=3)
     del data["demonstration"]
-    data.update(demonstrations=["assets/demonstrations/*"], lip_rules=["paper", "demonstration"])
+    data.update(
+        demonstrations=["assets/demonstrations/demo[12]_*"], lip_rules=["paper", "demonstration"]
+    )
     data.update(changes)
     return data
 

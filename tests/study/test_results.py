@@ -80,6 +80,8 @@ def _row(**changes: object) -> ResultRow:
         demonstration="demo",
         variant="paper",
         lip_rule="paper",
+        lip_label="demonstration side",
+        passive_heading="towards_primary",
         pour_start_index=None,
         rerouted=False,
         max_tilt_outside_deg=float("nan"),
