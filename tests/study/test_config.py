@@ -141,10 +141,11 @@ def test_all_demos_config_covers_every_shipped_demonstration_and_both_lip_rules(
     assert [v.label for v in study.variants] == ["paper", "demonstration"]
     assert study.config.methods == ("cframe", "baseline")
     paper = load_study(PAPER_CONFIG)
-    # The paper's protocol otherwise: the same draws.
+    # The paper's protocol otherwise, a fifth of its instances: the same draws.
     assert study.config.seed == paper.config.seed
     assert study.config.primary == paper.config.primary
-    assert study.instance_count == paper.instance_count * len(shipped) * 2
+    assert study.config.instances_per_n * 5 == paper.config.instances_per_n
+    assert study.instance_count * 5 == paper.instance_count * len(shipped) * 2
     assert config_hash(study) != config_hash(paper)
 
 
