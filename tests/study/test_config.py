@@ -34,7 +34,13 @@ EXPERIMENTS = REPO / "assets" / "experiments"
 
 @pytest.mark.parametrize(
     ("config_name", "study"),
-    [("paper", "paper"), ("paper_demo2", "demo2"), ("paper_reroute", "paper_reroute")],
+    [
+        ("paper", "paper"),
+        ("paper_demo2", "demo2"),
+        ("paper_reroute", "paper_reroute"),
+        ("sideways", "sideways"),
+        ("all_demos", "all_demos"),
+    ],
 )
 def test_shipped_results_belong_to_their_config(config_name: str, study: str) -> None:
     """The shipped study results were made with the shipped config and demonstration (a
