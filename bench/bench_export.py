@@ -14,19 +14,17 @@ from __future__ import annotations
 
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 from transfer_examples import CASES
 
+from planner.data import DEMONSTRATIONS_DIR as DEMOS
 from planner.demonstration import parse_joint_angles, read_demonstration
 from planner.export import export_refusal, plan_to_csv
 from planner.presets import parse_container
 from planner.robot import ACCELERATION_LIMIT, JOINT_LOWER, JOINT_UPPER, VELOCITY_LIMIT
 from planner.timing import DEFAULT_SPEED_FRACTION, SAMPLE_PERIOD_S
 from planner.transfer import Method, TaskInstance, plan_transfer, prepare_demonstration
-
-DEMOS = Path(__file__).resolve().parents[1] / "assets" / "demonstrations"
 
 
 def main() -> int:

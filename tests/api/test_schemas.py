@@ -15,7 +15,6 @@ from planner.containers import Container
 from planner.defaults import TILT_THRESHOLD_DEG, WALL_M
 from planner.transfer import Method, PlanReport
 
-
 # Report fields of the API that the planner's PlanReport does not hold, and why.
 API_ONLY = {"export_refusal": "derived from the report by planner.export.export_refusal"}
 
