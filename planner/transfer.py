@@ -646,7 +646,7 @@ def plan_transfer(
                 return _finish(best, tried, started)
             clear = r.collision_free and r.table_collision_free
             if not clear and not candidate.repair.lifted:
-                queue = _lifts(prepared, instance, method, arm, opt, frame)
+                queue = _lifts(prepared, instance, opt, candidate)
             elif clear and not r.pours_in and candidate.repair.pour_scale == 1.0:
                 scale = pour_scale(prepared, instance.passive)
                 queue = [replace(candidate.repair, pour_scale=scale)] if scale < 1.0 else []
@@ -663,27 +663,16 @@ def plan_transfer(
 def _lifts(
     prepared: PreparedDemonstration,
     instance: TaskInstance,
-    method: Method,
-    arm: BaxterLeftArm,
     opt: TransferOptions,
-    frame: _Frames,
+    candidate: _Candidate,
 ) -> list[Repair]:
-    """Lifts of the transferred poses to try, in order, after the unlifted plan."""
-    moved = transfer_guiding_poses(
-        prepared,
-        instance,
-        method,
-        arm,
-        opt.reuse_demo_cframes,
-        lip=frame.lip,
-        passive_heading=frame.heading,
-    )
-    clearance = clearance_lift(prepared, instance, moved)
+    """Lifts of an unlifted candidate's poses to try, in order, keeping its other repairs."""
+    clearance = clearance_lift(prepared, instance, candidate.moved)
     lifts: list[float | np.ndarray] = []
     if clearance.max() > 1e-3:
         lifts += [clearance, *(clearance + extra for extra in opt.lifts_m)]
     lifts += list(opt.lifts_m)
-    return [Repair(lift_m=lift) for lift in lifts]
+    return [replace(candidate.repair, lift_m=lift) for lift in lifts]
 
 
 def _passes(r: PlanReport) -> bool:
