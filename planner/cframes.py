@@ -207,11 +207,29 @@ def _discrete_lips(primary: Container) -> list[tuple[str, np.ndarray, np.ndarray
     return [vertices[i] for i in ((0, 2) if primary.a > primary.b else (1, 3))]
 
 
+def _shorter_axis_vertices(primary: Container) -> list[tuple[str, np.ndarray, np.ndarray]]:
+    """The vertices the paper leaves out of an ellipse's (or n < 2 rim's) lips when a ≠ b."""
+    if primary.n > 2.0 + SHAPE_RTOL * 2.0 or abs(primary.a - primary.b) <= SHAPE_RTOL * max(
+        primary.a, primary.b
+    ):
+        return []
+    if primary.a > primary.b:
+        return [
+            ("vertex +y (shorter axis)", np.array([0.0, primary.b]), np.array([0.0, 1.0])),
+            ("vertex −y (shorter axis)", np.array([0.0, -primary.b]), np.array([0.0, -1.0])),
+        ]
+    return [
+        ("vertex +x (shorter axis)", np.array([primary.a, 0.0]), np.array([1.0, 0.0])),
+        ("vertex −x (shorter axis)", np.array([-primary.a, 0.0]), np.array([-1.0, 0.0])),
+    ]
+
+
 def lip_candidates(
     primary: Container,
     demo_heading: float,
     passive_in_primary_xy: np.ndarray,
     rule: LipRule = LipRule.DEMONSTRATION,
+    beyond_paper: bool = True,
 ) -> list[LipCandidate]:
     """Lips of a new primary in the order they should be tried.
 
@@ -223,10 +241,16 @@ def lip_candidates(
             the start (2,) [m], for the paper's rule.
         rule: Which lip comes first. ``paper``: the paper's rule, then the rest; the
             ``demonstration`` rule orders by the grasp turn each lip asks for.
+        beyond_paper: Also offer, after the rule's pick, the shorter axis' vertices of an
+            ellipse or an n < 2 rim with a ≠ b. The paper's lips there lie on the longer axis;
+            when the demonstration poured a quarter turn from the fingers, both are a quarter
+            turn from its lip, and carrying the pour over turns the grasp into the wrist's
+            limits (half the such transfers of a sideways pour miss the goal).
 
     Returns:
-        The candidates, first the one the rule picks; for a circular rim: the demonstrated
-        heading, its mirror about the fingers' axis (the other side) and the paper's lip.
+        The candidates, first the one the rule picks, then the others by the grasp turn; for
+        a circular rim: the demonstrated heading, its mirror about the fingers' axis (the
+        other side) and the paper's lip.
     """
     paper = primary.corner_point(np.asarray(passive_in_primary_xy, dtype=float))
     raw: list[tuple[str, np.ndarray, np.ndarray]]
@@ -252,14 +276,24 @@ def lip_candidates(
         "towards the passive (paper)",
         math.degrees(_wrap(math.atan2(paper.normal[1], paper.normal[0]) - demo_heading)),
     )
+    extras = [
+        LipCandidate(
+            frame_from_x(np.array([p[0], p[1], primary.h]), np.r_[n, 0.0]),
+            label,
+            math.degrees(_wrap(math.atan2(n[1], n[0]) - demo_heading)),
+        )
+        for label, p, n in (_shorter_axis_vertices(primary) if beyond_paper else [])
+    ]
     if rule is LipRule.PAPER:
-        ordered = [paper_lip, *sorted(candidates, key=lambda c: abs(c.turn_deg))]
+        ordered = [paper_lip, *sorted([*candidates, *extras], key=lambda c: abs(c.turn_deg))]
     elif round_exponent and equal_axes:
         # Circle: the demonstrated heading, then the other side, then the paper's point.
         ordered = [*candidates, paper_lip]
     else:
-        # The paper's lip is one of the discrete candidates: order them by the turn.
-        ordered = sorted(candidates, key=lambda c: abs(c.turn_deg))
+        # The paper's lip is one of the discrete candidates: order them by the turn, the
+        # rule's pick first.
+        valid = sorted(candidates, key=lambda c: abs(c.turn_deg))
+        ordered = [valid[0], *sorted([*valid[1:], *extras], key=lambda c: abs(c.turn_deg))]
     unique: list[LipCandidate] = []
     for c in ordered:
         if not any(np.allclose(c.T_primary_cframe, u.T_primary_cframe, atol=1e-9) for u in unique):

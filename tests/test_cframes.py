@@ -154,7 +154,9 @@ def test_discrete_candidates_are_the_papers_and_ordered_by_the_grasp_turn(
     primary: Container, expected_headings: int
 ) -> None:
     demo_heading = np.radians(-80.0)
-    lips = lip_candidates(primary, demo_heading, np.array([0.4, 0.1]), LipRule.DEMONSTRATION)
+    lips = lip_candidates(
+        primary, demo_heading, np.array([0.4, 0.1]), LipRule.DEMONSTRATION, beyond_paper=False
+    )
     assert len(lips) == expected_headings
     turns = [abs(c.turn_deg) for c in lips]
     assert turns == sorted(turns)
@@ -172,8 +174,30 @@ def test_discrete_candidates_are_the_papers_and_ordered_by_the_grasp_turn(
 
 def test_longer_axis_vertices_of_an_ellipse_face_the_demonstrated_side() -> None:
     # b > a: the vertices lie on ±y, a quarter turn from the fingers, like a sideways pour
-    lips = lip_candidates(Container(0.03, 0.05, 2, 0.1), np.radians(70.0), np.array([0.5, -0.2]))
+    lips = lip_candidates(
+        Container(0.03, 0.05, 2, 0.1), np.radians(70.0), np.array([0.5, -0.2]), beyond_paper=False
+    )
     assert _headings(lips) == pytest.approx([90.0, -90.0])
+
+
+def test_beyond_the_paper_the_shorter_axis_vertices_follow_the_rules_pick() -> None:
+    """a > b: the paper's lips (±x) are a quarter turn from a sideways pour's lip (+80°); the
+    search then offers the shorter axis' +y vertex (10° away) before the other ±x vertex."""
+    ellipse = Container(0.05, 0.03, 2, 0.1)
+    lips = lip_candidates(ellipse, np.radians(80.0), np.array([0.5, -0.2]))
+    assert [c.label for c in lips] == [
+        "vertex +x",
+        "vertex +y (shorter axis)",
+        "vertex −x",
+        "vertex −y (shorter axis)",
+    ]
+    assert [c.turn_deg for c in lips] == pytest.approx([-80.0, 10.0, 100.0, -170.0])
+    assert_arrays_close(lips[1].T_primary_cframe[:3, 3], [0.0, 0.03, 0.1])
+    # squircles and circles get no extra lips; the paper's rule still comes first
+    assert len(lip_candidates(Container(0.05, 0.03, 6, 0.1), 1.4, np.array([0.5, 0.0]))) == 4
+    paper = lip_candidates(ellipse, np.radians(80.0), np.array([-0.5, 0.2]), LipRule.PAPER)
+    assert paper[0].label == "towards the passive (paper)"
+    assert_arrays_close(paper[0].T_primary_cframe[:2, 3], [-0.05, 0.0])
 
 
 def test_paper_rule_puts_the_papers_lip_first_whatever_the_demonstration_did() -> None:
