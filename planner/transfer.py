@@ -548,6 +548,12 @@ class PlanReport:
     def success(self) -> bool:
         return self.reached_goal and self.collision_free and self.pours_in
 
+    @property
+    def passed(self) -> bool:
+        """Every check: reached, clear of the passive and of the table, and pours in (what
+        the candidate search looks for; :func:`planner.export.export_refusal` says why not)."""
+        return self.success and self.table_collision_free
+
 
 @dataclass(frozen=True)
 class Plan:
@@ -596,12 +602,15 @@ def plan_transfer(
     """Transfer, plan and check one instance. Kinematic failure is a normal result.
 
     With ``options.candidate_search`` (C-frames only) the lips of :func:`lip_options` are
-    tried in order. A plan that reaches the goal but hits the passive or the table is tried
-    again lifted (:func:`clearance_lift`, then ``options.lifts_m``); one that reaches, is
-    clear and still spills is tried with its pour narrowed (:func:`pour_scale`). The first
-    plan that passes every check is returned, else the best one (reached and clear first),
-    at most ``options.max_candidates`` plans in all; only plans that reach the goal are
-    checked during the search. The report says what was tried and changed.
+    tried in order, each with both :class:`~planner.cframes.PassiveHeading` values (the
+    paper's first). A candidate that misses the goal is retried once at the demonstrated
+    clearance when that lifts it by more than :data:`CLEARANCE_RETRY_M`. A plan that reaches
+    the goal but hits the passive or the table is tried again lifted (:func:`clearance_lift`,
+    then ``options.lifts_m``); one that reaches, is clear and still spills is tried with its
+    pour narrowed (:func:`pour_scale`). The first plan that passes every check
+    (:attr:`PlanReport.passed`) is returned, else the best one (reached and clear first), at
+    most ``options.max_candidates`` plans in all; only plans that reach the goal are checked
+    during the search. The report says what was tried and changed.
     """
     started = time.perf_counter()
     opt = options or TransferOptions()
@@ -642,7 +651,7 @@ def plan_transfer(
             if best is None or _rank(plan.report) > _rank(best.report):
                 best = plan
             r = plan.report
-            if _passes(r) or tried >= opt.max_candidates or not search:
+            if r.passed or tried >= opt.max_candidates or not search:
                 return _finish(best, tried, started)
             clear = r.collision_free and r.table_collision_free
             if not clear and not candidate.repair.lifted:
@@ -675,13 +684,9 @@ def _lifts(
     return [replace(candidate.repair, lift_m=lift) for lift in lifts]
 
 
-def _passes(r: PlanReport) -> bool:
-    return r.reached_goal and r.collision_free and r.table_collision_free and r.pours_in
-
-
 def _rank(r: PlanReport) -> tuple[bool, ...]:
     clear = r.collision_free and r.table_collision_free
-    return (_passes(r), r.reached_goal and clear, r.reached_goal and r.pours_in, r.reached_goal)
+    return (r.passed, r.reached_goal and clear, r.reached_goal and r.pours_in, r.reached_goal)
 
 
 def _finish(plan: Plan, tried: int, started: float) -> Plan:

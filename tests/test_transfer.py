@@ -256,3 +256,21 @@ def test_demonstrated_heading_keeps_the_pour_turned_as_in_the_world(prepared3) -
     )
     towards = transfer_guiding_poses(prepared3, instance, Method.CFRAME)
     assert not np.allclose(towards.T_world_passive_cframe[:3, :3], T_demo_cs[:3, :3])
+
+
+def test_passed_is_exactly_what_export_accepts(prepared1) -> None:  # type: ignore[no-untyped-def]
+    from dataclasses import replace
+
+    from planner.export import export_refusal
+
+    demo = prepared1.demo
+    good = plan_transfer(
+        prepared1, TaskInstance(demo.task.primary, demo.task.passive, demo.T_world_passive)
+    ).report
+    variants = [good] + [
+        replace(good, **{name: False})
+        for name in ("reached_goal", "collision_free", "table_collision_free", "pours_in")
+    ]
+    for report in variants:
+        assert report.passed == (export_refusal(report) is None)
+    assert good.passed and not any(r.passed for r in variants[1:])
