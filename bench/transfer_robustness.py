@@ -34,6 +34,7 @@ import numpy as np
 from tqdm import tqdm
 
 from planner.demonstration import read_demonstration
+from planner.export import export_refusal
 from planner.motion import solve_ik_multistart
 from planner.presets import parse_container
 from planner.robot import PASSIVE_WORKSPACE_X_M, PASSIVE_WORKSPACE_Y_M, load_left_arm
@@ -126,29 +127,9 @@ def _identity(folder: str) -> list[str]:
     ]
     for name, (method, options) in VARIANTS.items():
         r = plan_transfer(prepared, instance, method, options).report
-        ok = r.reached_goal and r.collision_free and r.table_collision_free and r.pours_in
-        lines.append(
-            f"    identity {name:<13} {'passes every check' if ok else 'FAILS: ' + _why(r)}"
-        )
+        verdict = "passes every check" if r.passed else f"FAILS: {export_refusal(r)}"
+        lines.append(f"    identity {name:<13} {verdict}")
     return lines
-
-
-def _why(r: PlanReport) -> str:
-    reasons = [
-        text
-        for bad, text in (
-            (not r.reached_goal, f"not reached ({r.status})"),
-            (not r.collision_free, "hits the passive"),
-            (not r.table_collision_free, "hits the table"),
-            (not r.pours_in, "does not pour in"),
-        )
-        if bad
-    ]
-    return ", ".join(reasons)
-
-
-def _passes(r: PlanReport) -> bool:
-    return r.reached_goal and r.collision_free and r.table_collision_free and r.pours_in
 
 
 def _pct(k: int, n: int) -> str:
@@ -201,7 +182,7 @@ def main() -> None:
                 f"{_pct(sum(r.collision_free for r in rs), n):>16} "
                 f"{_pct(sum(r.table_collision_free for r in rs), n):>16} "
                 f"{_pct(sum(r.pours_in for r in rs), n):>16} "
-                f"{_pct(sum(_passes(r) for r in rs), n):>16} "
+                f"{_pct(sum(r.passed for r in rs), n):>16} "
                 f"{_pct(sum(not o.feasible for o in rows), n):>16}"
             )
 
@@ -212,7 +193,7 @@ def main() -> None:
         reach_cf = sum(r.reached_goal for r in cf.values())
         reach_base = sum(r.reached_goal for r in base.values())
         either = [k for k in cf if cf[k].reached_goal or base[k].reached_goal]
-        passed = sum(_passes(cf[k]) for k in either)
+        passed = sum(cf[k].passed for k in either)
         print(
             f"  {demo}: C-frames reach {reach_cf} vs baseline {reach_base} "
             f"({'ok' if reach_cf >= reach_base else 'MISSED'}); where either reaches, C-frames "
@@ -229,7 +210,7 @@ def main() -> None:
         edges = [(0.0, "none"), (0.03, "≤ 3 cm"), (0.06, "3–6 cm"), (0.10, "6–10 cm")]
         return next((name for edge, name in edges if lift_m <= edge + 1e-9), "> 10 cm")
 
-    passing = [r for r in cf_reports if _passes(r)]
+    passing = [r for r in cf_reports if r.passed]
     lifts = Counter(bucket(r.lift_m) for r in passing)
     narrowed = sum(r.pour_scale < 1.0 for r in passing)
     print(

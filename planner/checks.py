@@ -165,18 +165,18 @@ def pour_rows(
     return np.asarray(tilted & near & low)
 
 
-def lowest_point_z(container: Container, T_world_container: np.ndarray) -> np.ndarray:
+def lowest_point_z(
+    container: Container, T_world_container: np.ndarray, count: int = 256
+) -> np.ndarray:
     """Height of the container's lowest point at each pose (N, 4, 4) → (N,) [m].
 
-    The container is a prism: its lowest point is on the outline of its base or of its rim.
+    The container is a prism: its lowest point is on the outline of its base or of its rim
+    (:meth:`Container.outline_points`, ``count`` points each).
     """
-    outline = container.rim_polyline()
-    ring = np.column_stack([outline, np.zeros(len(outline)), np.ones(len(outline))])
-    top = ring.copy()
-    top[:, 2] = container.h
-    points = np.vstack([ring, top])  # (P, 4) homogeneous, container frame
+    points = container.outline_points(count)
     T = np.asarray(T_world_container, dtype=float).reshape(-1, 4, 4)
-    return np.min(np.einsum("nj,pj->np", T[:, 2, :], points), axis=1)
+    z = np.einsum("nj,pj->np", T[:, 2, :3], points) + T[:, 2, 3:4]
+    return np.asarray(np.min(z, axis=1))
 
 
 def approach_clearance(

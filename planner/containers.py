@@ -134,6 +134,12 @@ class Container:
         _check_ring_size("rim polyline count", count)
         return _rim_polyline(self, int(count)).copy()
 
+    def outline_points(self, count: int = 256) -> np.ndarray:
+        """The prism's base and rim outlines (2 · count, 3) [m] in the base frame: its lowest
+        (or highest) point in any pose is one of these (the rim polygon at z = 0, then at h)."""
+        ring = self.rim_polyline(count)
+        return np.r_[np.c_[ring, np.zeros(len(ring))], np.c_[ring, np.full(len(ring), self.h)]]
+
     def inside_opening(self, xy: np.ndarray) -> np.ndarray:
         """Strict test ``|x/a|^n + |y/b|^n < 1`` for points (..., 2) [m] → bool (...)."""
         pts = np.asarray(xy, dtype=float)

@@ -201,10 +201,7 @@ def _keyframes(
     T_lift = sclerp(T_start, T_above, 0.5)
     T_lift[2, 3] += rng.uniform(0.03, 0.06)
     # Near the passive a person tilts in a few corrective stages while lowering the lip.
-    ring = spec.primary.rim_polyline(64)
-    corners = np.r_[
-        np.c_[ring, np.zeros(len(ring))], np.c_[ring, np.full(len(ring), spec.primary.h)]
-    ]
+    corners = spec.primary.outline_points(64)
 
     # While tilting, the whole container stays a few centimetres above the passive's rim
     # (the first version kept 2 cm; people keep more, and taller containers need it).
@@ -283,10 +280,7 @@ def _sideways_keyframes(
     lip_dir_local /= np.linalg.norm(lip_dir_local)
     radius = _rim_radius_along(spec.primary, lip_dir_local)
     lip_local = np.r_[radius * lip_dir_local[:2], spec.primary.h]
-    ring = spec.primary.rim_polyline(64)
-    corners = np.r_[
-        np.c_[ring, np.zeros(len(ring))], np.c_[ring, np.full(len(ring), spec.primary.h)]
-    ]
+    corners = spec.primary.outline_points(64)
     rim_clearance = rng.uniform(0.02, 0.035)
 
     def rotation(alpha: float) -> np.ndarray:

@@ -27,7 +27,14 @@ from planner.cframes import (
     lip_candidates,
     passive_cframe,
 )
-from planner.checks import CheckOptions, PathChecks, approach_clearance, check_path, pour_rows
+from planner.checks import (
+    CheckOptions,
+    PathChecks,
+    approach_clearance,
+    check_path,
+    lowest_point_z,
+    pour_rows,
+)
 from planner.containers import Container
 from planner.defaults import TILT_THRESHOLD_DEG
 from planner.demonstration import Demonstration
@@ -68,7 +75,7 @@ MAX_CANDIDATES = 8
 # A candidate that misses the goal is retried at the demonstrated clearance when that lifts
 # some pose by more than this [m].
 CLEARANCE_RETRY_M = 0.03
-# Points of a container's hull sampled for its lowest point (per rim ring, top and bottom).
+# Outline points of a container sampled for its lowest point (per ring, base and rim).
 _HULL_RING = 32
 
 
@@ -452,18 +459,12 @@ def pour_scale(prepared: PreparedDemonstration, passive: Container) -> float:
     return min(1.0, POUR_FIT_FRACTION * inscribed / max(wander, 1e-9))
 
 
-def _hull_points(container: Container) -> np.ndarray:
-    ring = container.rim_polyline(_HULL_RING)
-    return np.r_[np.c_[ring, np.zeros(len(ring))], np.c_[ring, np.full(len(ring), container.h)]]
-
-
 def _clearance_over_rim(
     T_world_primary: np.ndarray, primary: Container, passive: Container, T_world_passive: np.ndarray
 ) -> np.ndarray:
     """Height of the primary's lowest point above the passive's rim plane (K,) [m]."""
-    pts = _hull_points(primary)
-    z = np.einsum("kj,pj->kp", T_world_primary[:, 2, :3], pts) + T_world_primary[:, 2, 3:4]
-    return np.asarray(z.min(axis=1) - (T_world_passive[2, 3] + passive.h))
+    lowest = lowest_point_z(primary, T_world_primary, count=_HULL_RING)
+    return np.asarray(lowest - (T_world_passive[2, 3] + passive.h))
 
 
 def clearance_lift(
