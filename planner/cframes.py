@@ -187,26 +187,6 @@ def _wrap(angle: float) -> float:
     return float((angle + np.pi) % (2.0 * np.pi) - np.pi)
 
 
-def _discrete_lips(primary: Container) -> list[tuple[str, np.ndarray, np.ndarray]]:
-    """The paper's finite lip set of a non-circular rim: (label, point (2,), normal (2,))."""
-    round_exponent = abs(primary.n - 2.0) <= SHAPE_RTOL * 2.0
-    equal_axes = abs(primary.a - primary.b) <= SHAPE_RTOL * max(primary.a, primary.b)
-    if primary.n > 2.0 and not round_exponent:
-        s = np.array([1.0, 3.0, 5.0, 7.0]) * (np.pi / 4.0)
-        labels = ["corner (+,+)", "corner (−,+)", "corner (−,−)", "corner (+,−)"]
-        points, normals = primary.rim_point(s), primary.rim_normal(s)
-        return [(lab, p, n) for lab, p, n in zip(labels, points, normals, strict=True)]
-    vertices = [
-        ("vertex +x", np.array([primary.a, 0.0]), np.array([1.0, 0.0])),
-        ("vertex +y", np.array([0.0, primary.b]), np.array([0.0, 1.0])),
-        ("vertex −x", np.array([-primary.a, 0.0]), np.array([-1.0, 0.0])),
-        ("vertex −y", np.array([0.0, -primary.b]), np.array([0.0, -1.0])),
-    ]
-    if equal_axes:
-        return vertices
-    return [vertices[i] for i in ((0, 2) if primary.a > primary.b else (1, 3))]
-
-
 def _shorter_axis_vertices(primary: Container) -> list[tuple[str, np.ndarray, np.ndarray]]:
     """The vertices the paper leaves out of an ellipse's (or n < 2 rim's) lips when a ≠ b."""
     if primary.n > 2.0 + SHAPE_RTOL * 2.0 or abs(primary.a - primary.b) <= SHAPE_RTOL * max(
@@ -262,7 +242,7 @@ def lip_candidates(
             u = np.array([np.cos(heading), np.sin(heading)])
             raw.append((label, primary.a * u, u))
     else:
-        raw = _discrete_lips(primary)
+        raw = [(label, lip.point, lip.normal) for label, lip in primary.paper_lips()]
     candidates = [
         LipCandidate(
             frame_from_x(np.array([p[0], p[1], primary.h]), np.r_[n, 0.0]),

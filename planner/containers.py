@@ -188,18 +188,31 @@ class Container:
             u = p / dist
             return RimPoint(self.a * u, u)
 
+        lips = [lip for _, lip in self.paper_lips()]
+        points = np.array([lip.point for lip in lips])
+        k = int(np.argmin(np.linalg.norm(points - p, axis=1)))
+        return RimPoint(lips[k].point.copy(), lips[k].normal.copy())
+
+    def paper_lips(self) -> list[tuple[str, RimPoint]]:
+        """The finite set of lips the paper's rule chooses from, for a rim that is not a
+        circle, labelled for people: the four corners (n > 2); the four vertices (n ≤ 2,
+        a = b); the longer axis' two vertices (n ≤ 2, a ≠ b). In the tie-break order of
+        :meth:`corner_point`."""
+        round_exponent = abs(self.n - 2.0) <= SHAPE_RTOL * 2.0
         if self.n > 2.0 and not round_exponent:
             s = np.array([1.0, 3.0, 5.0, 7.0]) * (np.pi / 4.0)
-            points = self.rim_point(s)
-            normals = self.rim_normal(s)
-        else:
-            points = np.array([[self.a, 0.0], [0.0, self.b], [-self.a, 0.0], [0.0, -self.b]])
-            normals = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])
-            if not equal_axes:
-                keep = [0, 2] if self.a > self.b else [1, 3]
-                points, normals = points[keep], normals[keep]
-        k = int(np.argmin(np.linalg.norm(points - p, axis=1)))
-        return RimPoint(points[k].copy(), normals[k].copy())
+            labels = ["corner (+,+)", "corner (−,+)", "corner (−,−)", "corner (+,−)"]
+            pairs = zip(labels, self.rim_point(s), self.rim_normal(s), strict=True)
+            return [(label, RimPoint(pt, nm)) for label, pt, nm in pairs]
+        vertices = [
+            ("vertex +x", RimPoint(np.array([self.a, 0.0]), np.array([1.0, 0.0]))),
+            ("vertex +y", RimPoint(np.array([0.0, self.b]), np.array([0.0, 1.0]))),
+            ("vertex −x", RimPoint(np.array([-self.a, 0.0]), np.array([-1.0, 0.0]))),
+            ("vertex −y", RimPoint(np.array([0.0, -self.b]), np.array([0.0, -1.0]))),
+        ]
+        if abs(self.a - self.b) <= SHAPE_RTOL * max(self.a, self.b):
+            return vertices
+        return [vertices[i] for i in ((0, 2) if self.a > self.b else (1, 3))]
 
     # ------------------------------------------------------------------ derived sizes
 
