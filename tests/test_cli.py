@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import pytest
@@ -156,3 +157,23 @@ def test_speed_fraction_sets_the_clock_of_both_json_and_csv(tmp_path: Path) -> N
     slow = tmp_path / "slow.csv"
     assert main([*argv, "--csv", str(slow)]) == 0  # the default, 0.3
     assert parse_joint_angles(slow.read_text(), str(slow)).n_rows > recording.n_rows
+
+
+def test_plan_without_a_placement_transfers_onto_the_recorded_task(tmp_path: Path) -> None:
+    from planner.data import DEMONSTRATIONS_DIR
+    from planner.demonstration import read_demonstration
+    from planner.se3 import yaw_of
+
+    demo = read_demonstration(DEMONSTRATIONS_DIR / "demo3_soup_can_bowl_side_left")
+    identity, moved = tmp_path / "identity.json", tmp_path / "moved.json"
+    assert main(["plan", "demo3_soup_can_bowl_side_left", "--out", str(identity)]) == 0
+    task = json.loads(identity.read_text())["instance"]
+    assert task["T_world_passive"] == demo.T_world_passive.tolist()
+    assert task["primary"]["a"] == demo.task.primary.a
+
+    # Only x given: y and yaw stay as recorded, the passive stands on the table.
+    argv = ["plan", "demo3_soup_can_bowl_side_left", "--x", "0.85", "--out", str(moved)]
+    assert main(argv) == 0
+    T = json.loads(moved.read_text())["instance"]["T_world_passive"]
+    assert T[0][3] == 0.85 and T[1][3] == pytest.approx(demo.T_world_passive[1, 3])
+    assert math.atan2(T[1][0], T[0][0]) == pytest.approx(yaw_of(demo.T_world_passive))

@@ -15,7 +15,8 @@ from planner.defaults import TILT_THRESHOLD_DEG
 from planner.files import write_text_atomic
 
 if TYPE_CHECKING:  # the planner loads pinocchio: import it only when a command plans
-    from planner.transfer import Method, Plan
+    from planner.demonstration import Demonstration
+    from planner.transfer import Method, Plan, TaskInstance
 
 __all__ = ["add_parser", "parse_methods", "report_table", "unchecked_marker_path"]
 
@@ -75,14 +76,39 @@ def report_table(plans: Sequence[Plan]) -> str:
     )
 
 
+def _instance(args: argparse.Namespace, demo: Demonstration) -> TaskInstance:
+    """The task to plan: what the command line says, the rest as the demonstration recorded it.
+
+    With no placement given the passive stays exactly where it was recorded (the identity
+    transfer when the containers are the recorded ones too); a placement given in part puts
+    the passive on the table with the recorded x, y or yaw for what is missing.
+    """
+    from planner.presets import parse_container
+    from planner.se3 import yaw_of
+    from planner.transfer import TaskInstance
+
+    task = demo.task
+    primary = task.primary if args.primary is None else parse_container(args.primary)
+    passive = task.passive if args.passive is None else parse_container(args.passive)
+    placement = (args.x, args.y, args.yaw)
+    if all(v is None for v in placement):
+        return TaskInstance(primary, passive, demo.T_world_passive)
+    x0, y0 = demo.T_world_passive[:2, 3]
+    recorded = (float(x0), float(y0), yaw_of(demo.T_world_passive))
+    x, y, yaw = (
+        _finite(name, r if v is None else v)
+        for name, v, r in zip(("x", "y", "yaw"), placement, recorded, strict=True)
+    )
+    return TaskInstance.on_table(primary, passive, x, y, yaw)
+
+
 def _cmd_plan(args: argparse.Namespace) -> int:
     from planner.checks import CheckOptions
     from planner.demonstration import read_demonstration
     from planner.export import export_refusal, plan_to_csv, plan_to_dict
     from planner.motion import MotionOptions
-    from planner.presets import parse_container
     from planner.timing import DEFAULT_SPEED_FRACTION, scaled_limits
-    from planner.transfer import TaskInstance, TransferOptions, plan_transfer, prepare_demonstration
+    from planner.transfer import TransferOptions, plan_transfer, prepare_demonstration
 
     methods = parse_methods(args.method)
     speed = DEFAULT_SPEED_FRACTION if args.speed_fraction is None else args.speed_fraction
@@ -90,13 +116,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     if args.csv and len(methods) > 1:
         raise CliError("--csv needs a single --method (cframe or baseline)")
     demo = read_demonstration(resolve_demo_dir(args.demo_dir))
-    instance = TaskInstance.on_table(
-        parse_container(args.primary),
-        parse_container(args.passive),
-        _finite("x", args.x),
-        _finite("y", args.y),
-        _finite("yaw", args.yaw),
-    )
+    instance = _instance(args, demo)
     options = TransferOptions(
         motion=MotionOptions(reroute_attempts=0) if args.no_reroute else MotionOptions(),
         checks=CheckOptions(tilt_threshold_deg=args.tilt_threshold),
@@ -164,11 +184,12 @@ def add_parser(subparsers: Any) -> None:
     """Register ``plan``."""
     plan = subparsers.add_parser("plan", help="plan a demonstration for new containers")
     plan.add_argument("demo_dir", help="demonstration folder (or a shipped demonstration's name)")
-    plan.add_argument("--primary", required=True, help="preset name or a,b,n,h in metres")
-    plan.add_argument("--passive", required=True, help="preset name or a,b,n,h in metres")
-    plan.add_argument("--x", type=float, required=True, help="passive x on the table [m]")
-    plan.add_argument("--y", type=float, required=True, help="passive y on the table [m]")
-    plan.add_argument("--yaw", type=float, default=0.0, help="passive yaw [rad]")
+    recorded = "(default: the demonstration's own)"
+    plan.add_argument("--primary", help=f"preset name or a,b,n,h in metres {recorded}")
+    plan.add_argument("--passive", help=f"preset name or a,b,n,h in metres {recorded}")
+    plan.add_argument("--x", type=float, help=f"passive x on the table [m] {recorded}")
+    plan.add_argument("--y", type=float, help=f"passive y on the table [m] {recorded}")
+    plan.add_argument("--yaw", type=float, help=f"passive yaw [rad] {recorded}")
     plan.add_argument("--method", default="cframe", help=f"cframe | baseline | {BOTH}")
     plan.add_argument(
         "--tilt-threshold", type=float, default=TILT_THRESHOLD_DEG, help="pouring tilt [deg]"
