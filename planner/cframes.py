@@ -42,6 +42,8 @@ __all__ = [
 ]
 
 RIM_SAMPLES = 720
+# Path poses per block of the lowest-lip search: 256 × 720 z values = 1.5 MB at a time.
+ROWS_PER_BLOCK = 256
 
 
 class LipRule(StrEnum):
@@ -107,6 +109,25 @@ def _rim_frame(container: Container, s: float) -> np.ndarray:
     return frame_from_x(np.array([point[0], point[1], container.h]), np.r_[normal, 0.0])
 
 
+def _lowest_rim_sample(T_world_primary: np.ndarray, rim_local: np.ndarray) -> tuple[int, int]:
+    """(path row, rim sample) of the lowest rim point over the poses (M, 4, 4); rim (S, 3).
+
+    The grid of z (M × S) is searched in blocks of :data:`ROWS_PER_BLOCK` rows, so the memory
+    is O(S · ROWS_PER_BLOCK) whatever the path length; the first lowest sample in row-major
+    order wins, as ``argmin`` over the whole grid would choose.
+    """
+    best_z, best = math.inf, (0, 0)
+    for start in range(0, len(T_world_primary), ROWS_PER_BLOCK):
+        block = T_world_primary[start : start + ROWS_PER_BLOCK]
+        # z of every rim sample at every pose of the block: R[2, :] · p + t_z.
+        z = np.einsum("mj,sj->ms", block[:, 2, :3], rim_local) + block[:, 2, 3:4]
+        i = int(np.argmin(z))
+        row, k = np.unravel_index(i, z.shape)
+        if z.flat[i] < best_z:
+            best_z, best = float(z.flat[i]), (start + int(row), int(k))
+    return best
+
+
 def demo_cframes(
     T_world_primary: np.ndarray,
     primary: Container,
@@ -117,9 +138,7 @@ def demo_cframes(
     s = np.linspace(-np.pi, np.pi, RIM_SAMPLES, endpoint=False)
     rim = np.asarray(primary.rim_point(s), dtype=float)  # (S, 2)
     rim_local = np.c_[rim, np.full(len(s), primary.h)]  # (S, 3) in the primary's base
-    # z of every rim sample at every path pose: R[2, :] · p + t_z.
-    z = np.einsum("mj,sj->ms", T_world_primary[:, 2, :3], rim_local) + T_world_primary[:, 2, 3:4]
-    row, k = np.unravel_index(int(np.argmin(z)), z.shape)
+    row, k = _lowest_rim_sample(T_world_primary, rim_local)
     T_primary_cframe = _rim_frame(primary, float(s[k]))
     lip_world = T_world_primary[row, :3, :3] @ rim_local[k] + T_world_primary[row, :3, 3]
     # Drop the lip vertically onto the passive's opening plane.

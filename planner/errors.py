@@ -17,6 +17,7 @@ __all__ = [
     "NotAPourError",
     "NotExportableError",
     "PlannerError",
+    "ReplayBudgetError",
     "UnknownPresetError",
     "UnreachableError",
 ]
@@ -65,6 +66,33 @@ class UnknownPresetError(InvalidInputError):
 
     def __reduce__(self) -> tuple[object, ...]:
         return (type(self), (self.name, self.choices))
+
+
+class ReplayBudgetError(InvalidInputError):
+    """A recording whose replay would take more tracker steps than its length allows.
+
+    The replay of a demonstration is bounded per recorded row, so that preparing one costs
+    O(rows) time and memory; an arm that jumps between poses from row to row (no person moves
+    the arm that fast) exceeds the bound.
+
+    Attributes:
+        steps: Nominal steps of the replay through the guiding poses.
+        rows: Recorded rows.
+        limit: Steps allowed for that many rows.
+    """
+
+    def __init__(self, steps: float, rows: int, limit: float) -> None:
+        self.steps = float(steps)
+        self.rows = int(rows)
+        self.limit = float(limit)
+        super().__init__(
+            f"joint_angles.csv: the arm moves too far between rows for a kinesthetic "
+            f"recording: replaying its {rows} rows would take {steps:.0f} tracker steps, more "
+            f"than the {limit:.0f} allowed (a jumping or corrupted recording?)"
+        )
+
+    def __reduce__(self) -> tuple[object, ...]:
+        return (type(self), (self.steps, self.rows, self.limit))
 
 
 class UnreachableError(PlannerError):

@@ -25,6 +25,7 @@ __all__ = [
     "SegmentationOptions",
     "guiding_poses",
     "region_of_interest",
+    "screw_steps",
     "segment_screws",
     "thin_path",
 ]
@@ -254,3 +255,22 @@ def region_of_interest(
         return rows
     lo, hi = min(b[0] for b in bounds), max(b[1] for b in bounds)
     return rows[lo : hi + 1]
+
+
+def screw_steps(
+    T_world_start: np.ndarray, T_world_goals: np.ndarray, step_m: float, step_rad: float
+) -> float:
+    """Nominal tracker steps along the screws from ``T_world_start`` (4, 4) through the goal
+    poses (K, 4, 4): Σ max(|Δp| / step_m, |Δθ| / step_rad, 1) over the segments.
+
+    It is the count :func:`planner.motion.plan_through_poses` sizes each segment's reference
+    by (its iteration budget is a fixed multiple of it), so it bounds the replay's length
+    before the replay is computed. Δθ is the rotation angle between consecutive poses [rad].
+    """
+    T = np.concatenate([np.asarray(T_world_start, dtype=float)[None], T_world_goals], axis=0)
+    length_m = np.linalg.norm(np.diff(T[:, :3, 3], axis=0), axis=1)
+    # Angle of R_k^T R_{k+1}: trace = 1 + 2 cos θ.
+    trace = np.einsum("kij,kij->k", T[:-1, :3, :3], T[1:, :3, :3])
+    angle_rad = np.arccos(np.clip((trace - 1.0) / 2.0, -1.0, 1.0))
+    steps = np.maximum(np.maximum(length_m / step_m, angle_rad / step_rad), 1.0)
+    return float(np.sum(steps))

@@ -38,17 +38,19 @@ from planner.checks import (
 from planner.containers import Container
 from planner.defaults import TILT_THRESHOLD_DEG
 from planner.demonstration import Demonstration
-from planner.errors import InvalidInputError, NotAPourError
+from planner.errors import InvalidInputError, NotAPourError, ReplayBudgetError
 from planner.grasp import Grasp
 from planner.motion import JointPath, MotionOptions, StopReason, plan_through_poses
 from planner.pour_check import pour_warnings
 from planner.robot import TABLE_Z_M, BaxterLeftArm, load_left_arm
 from planner.se3 import as_pose, axis_tilt_rad, invert, pose_from_xyz_yaw
-from planner.segmentation import GuidingPoses, SegmentationOptions, guiding_poses
+from planner.segmentation import GuidingPoses, SegmentationOptions, guiding_poses, screw_steps
 
 __all__ = [
     "LIFTS_M",
     "MAX_CANDIDATES",
+    "REPLAY_MIN_STEPS",
+    "REPLAY_STEPS_PER_ROW",
     "Method",
     "Plan",
     "PlanReport",
@@ -56,12 +58,19 @@ __all__ = [
     "Repair",
     "TaskInstance",
     "TransferOptions",
+    "check_replay_budget",
     "lip_options",
     "plan_transfer",
     "prepare_demonstration",
     "transfer_guiding_poses",
 ]
 
+# The replay of a demonstration may take at most this many nominal tracker steps per
+# recorded row (at least REPLAY_MIN_STEPS in all). A step moves the tool 1.5 cm or turns it
+# 0.06 rad, so 2 per row at the recorder's 100 Hz is 3 m/s: no person moves the arm that fast.
+# The shipped recordings need 0.06–0.1 per row; an arm jumping between two poses each row ~36.
+REPLAY_STEPS_PER_ROW = 2.0
+REPLAY_MIN_STEPS = 1000.0
 ROI_FACTOR = 1.5  # region of interest: × the tool's closest approach to the passive
 # The passive must stand on the table within this distance of the robot's base axis [m].
 MAX_PASSIVE_DISTANCE_M = 1.4
@@ -234,6 +243,25 @@ class PreparedDemonstration:
         return np.asarray(self.demo.recording.q_left[0])
 
 
+def check_replay_budget(
+    T_world_start: np.ndarray, T_world_guiding: np.ndarray, rows: int, motion: MotionOptions
+) -> float:
+    """Nominal steps of the replay through the guiding poses (K, 4, 4), checked against
+    ``max(REPLAY_MIN_STEPS, REPLAY_STEPS_PER_ROW · rows)``.
+
+    This keeps preparing a demonstration O(rows) in time and memory: the replay's path, and
+    the lip search over it (:func:`planner.cframes.demo_cframes`), grow with its steps.
+
+    Raises:
+        ReplayBudgetError: The replay would take more steps.
+    """
+    steps = screw_steps(T_world_start, T_world_guiding, motion.step_m, motion.step_rad)
+    limit = max(REPLAY_MIN_STEPS, REPLAY_STEPS_PER_ROW * rows)
+    if steps > limit:
+        raise ReplayBudgetError(steps, rows, limit)
+    return steps
+
+
 def prepare_demonstration(
     demo: Demonstration,
     options: TransferOptions | None = None,
@@ -261,6 +289,7 @@ def prepare_demonstration(
         demo.task.passive.h,
         keep_rows=pouring if opt.roi_keeps_pour else None,
     )
+    check_replay_budget(T_path[0], guiding.T_world_gripper, len(Q), opt.motion)
     replay = plan_through_poses(arm, Q[0], guiding.T_world_gripper, opt.motion)
     # The lip is searched on the replay (the reconstruction through Γᵈ, Step 3) and, should
     # that stop early, on the recording itself.

@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
+
+from planner.data import DEMONSTRATIONS_DIR
 
 __all__ = [
     "ATOL",
@@ -17,6 +21,7 @@ __all__ = [
     "RTOL",
     "TRACK_ATOL_M",
     "assert_arrays_close",
+    "jumping_arm_texts",
 ]
 
 ATOL = 1e-9  # absolute tolerance for values of order 1 [m, rad]
@@ -45,3 +50,23 @@ REPLAY_ATOL_M = 0.02  # replay through the guiding poses vs the recorded tool pa
 # floating-point rounding of the differences, relative to the limit.
 PLAYBACK_LIMIT_RTOL = 1e-9
 PLAYBACK_STEP_ATOL_S = 1e-9  # the CSV's time column is k / 100 written to full precision
+
+
+def jumping_arm_texts(rows: int, folder: Path | None = None) -> tuple[str, str, str]:
+    """(joint_angles.csv, object_poses.csv, task.json) of a recording whose arm jumps between
+    two real poses of demonstration 1 every row (its first and its middle row), at 100 Hz.
+
+    Well-formed and small (~210 bytes a row), it is the input that once made the replay, and
+    the lip search over it, grow without bound.
+    """
+    folder = folder or DEMONSTRATIONS_DIR / "demo1_soup_can_bowl"
+    header, *recorded = (folder / "joint_angles.csv").read_text(encoding="utf-8").splitlines()
+    poses = [recorded[0].split(","), recorded[len(recorded) // 2].split(",")]
+    lines = [header]
+    for i in range(rows):
+        lines.append(",".join([f"{0.01 * i:.2f}", *poses[i % 2][1:]]))
+    return (
+        "\n".join(lines) + "\n",
+        (folder / "object_poses.csv").read_text(encoding="utf-8"),
+        (folder / "task.json").read_text(encoding="utf-8"),
+    )

@@ -7,8 +7,11 @@ import pytest
 from helpers import assert_arrays_close
 
 from planner.cframes import (
+    RIM_SAMPLES,
+    ROWS_PER_BLOCK,
     LipCandidate,
     LipRule,
+    _lowest_rim_sample,
     demo_cframes,
     heading_rad,
     lip_candidates,
@@ -222,3 +225,24 @@ def test_paper_rule_frame_equals_primary_cframe() -> None:
     towards = (np.linalg.inv(T_world_primary) @ T_world_passive[:, 3])[:2]
     first = lip_candidates(box, 0.3, towards, LipRule.PAPER)[0]
     assert_arrays_close(first.T_primary_cframe, expected)
+
+
+def test_lowest_lip_search_in_blocks_matches_the_whole_grid() -> None:
+    # Paths longer than one block, with ties (repeated poses) across block boundaries: the
+    # blocked search picks what argmin over the whole (M, S) grid picks.
+    rng = np.random.default_rng(7)
+    primary = Container(0.05, 0.03, 4, 0.1)
+    s = np.linspace(-np.pi, np.pi, RIM_SAMPLES, endpoint=False)
+    rim_local = np.c_[np.asarray(primary.rim_point(s)), np.full(len(s), primary.h)]
+    for m in (1, ROWS_PER_BLOCK, 3 * ROWS_PER_BLOCK + 17):
+        poses = [
+            pose_from_xyz_yaw(*rng.uniform(-0.2, 0.2, 3), rng.uniform(-3, 3)) for _ in range(m)
+        ]
+        for T in poses:  # tilt each pose a little about x so the rim's heights differ
+            c, sn = np.cos(rng.uniform(-0.5, 0.5)), np.sin(rng.uniform(-0.5, 0.5))
+            T[:3, :3] = T[:3, :3] @ np.array([[1, 0, 0], [0, c, -sn], [0, sn, c]])
+        path = np.array(poses + poses)  # every pose twice: the first copy must win
+        z = np.einsum("mj,sj->ms", path[:, 2, :3], rim_local) + path[:, 2, 3:4]
+        expected = tuple(int(v) for v in np.unravel_index(int(np.argmin(z)), z.shape))
+        assert _lowest_rim_sample(path, rim_local) == expected
+        assert expected[0] < m

@@ -4,21 +4,27 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from helpers import assert_arrays_close
+from helpers import assert_arrays_close, jumping_arm_texts
 
 from planner.cframes import heading_rad, primary_cframe
 from planner.containers import Container
-from planner.errors import InvalidInputError
+from planner.demonstration import load_demonstration_texts
+from planner.errors import InvalidInputError, ReplayBudgetError
+from planner.motion import MotionOptions
 from planner.presets import parse_container
 from planner.robot import load_left_arm
 from planner.transfer import (
+    REPLAY_MIN_STEPS,
+    REPLAY_STEPS_PER_ROW,
     Method,
     PlanReport,
     TaskInstance,
     TransferOptions,
+    check_replay_budget,
     clearance_lift,
     plan_transfer,
     pour_scale,
+    prepare_demonstration,
     transfer_guiding_poses,
 )
 
@@ -274,3 +280,24 @@ def test_passed_is_exactly_what_export_accepts(prepared1) -> None:  # type: igno
     for report in variants:
         assert report.passed == (export_refusal(report) is None)
     assert good.passed and not any(r.passed for r in variants[1:])
+
+
+def test_a_jumping_arm_is_refused_before_its_replay_is_computed(arm) -> None:  # type: ignore[no-untyped-def]
+    joints, poses, task = jumping_arm_texts(600)
+    demo = load_demonstration_texts(joints, poses, task, "jumping")
+    with pytest.raises(ReplayBudgetError) as info:
+        prepare_demonstration(demo, arm=arm)
+    assert info.value.rows == 600
+    assert info.value.limit == max(REPLAY_MIN_STEPS, REPLAY_STEPS_PER_ROW * 600)
+    assert info.value.steps > 10 * info.value.limit  # ~36 steps a row
+    assert "joint_angles.csv" in str(info.value)
+
+
+def test_shipped_replays_stay_far_inside_their_budget(prepared1, prepared2) -> None:  # type: ignore[no-untyped-def]
+    for prepared in (prepared1, prepared2):
+        rows = len(prepared.demo.recording.q_left)
+        steps = check_replay_budget(
+            prepared.T_world_gripper[0], prepared.guiding.T_world_gripper, rows, MotionOptions()
+        )
+        assert steps < 0.1 * REPLAY_STEPS_PER_ROW * rows
+        assert len(prepared.replay.q) <= MotionOptions().iterations_per_step * steps + 1
