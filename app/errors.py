@@ -10,6 +10,7 @@ its attributes (``__reduce__`` where the constructor takes more than the message
 ``ServiceError``                        the planning service (stored state, the pool)
 ``NotFound`` / ``Conflict``             unknown id / contradicts the stored state
 ``Overloaded`` / ``PlanTimeout``        retry after ``retry_after_s`` seconds
+``ResourceLimitExceeded``               a request needed more memory than a worker may use
 ``StorageError``                        the database (closed, or from a newer version)
 ``ScenePortInUseError``                 the 3D scene's port is taken (also an ``OSError``)
 ``CliError``                            a command-line mistake (one line, exit status 2)
@@ -27,6 +28,7 @@ __all__ = [
     "NotFound",
     "Overloaded",
     "PlanTimeout",
+    "ResourceLimitExceeded",
     "ScenePortInUseError",
     "ServiceError",
     "StorageError",
@@ -62,6 +64,11 @@ class Overloaded(ServiceError):  # noqa: N818 (public API names)
 
 class PlanTimeout(Overloaded):
     """The plan was not done within the per-request time limit; nothing was stored."""
+
+
+class ResourceLimitExceeded(ServiceError):  # noqa: N818 (public API names)
+    """A request made its worker pass the memory ceiling; the worker was replaced, nothing
+    was stored. Retrying the same request fails the same way (a 422, not a 503)."""
 
 
 class StorageError(AppError):

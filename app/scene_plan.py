@@ -101,7 +101,7 @@ class PlanView:
         q = np.asarray(path["q"], dtype=float).reshape(-1, 7)
         inst = doc["instance"]
         return cls(
-            plan_id=record.id,
+            plan_id=record.stored_id,
             demonstration_id=record.demonstration_id,
             method=record.method,
             q=q,

@@ -34,14 +34,14 @@ from __future__ import annotations
 
 import asyncio
 import concurrent.futures
-import contextlib
+import dataclasses
 import importlib.metadata
 import json
 import logging
 import math
-import multiprocessing
 import threading
 import time
+import unicodedata
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -49,8 +49,16 @@ from typing import Any
 
 import numpy as np
 
-from app.errors import Conflict, NotFound, Overloaded, PlanTimeout, ServiceError
+from app.errors import (
+    Conflict,
+    NotFound,
+    Overloaded,
+    PlanTimeout,
+    ResourceLimitExceeded,
+    ServiceError,
+)
 from app.options import PlanningOptions
+from app.pool import WorkerPool
 from app.settings import Settings
 from app.storage import DemonstrationRow, PlanRow, Storage
 from app.worker import (
@@ -59,7 +67,8 @@ from app.worker import (
     documents_in_process,
     init_process,
     plan_documents,
-    warm_process,
+    prepare_upload,
+    prepare_upload_in_process,
 )
 from planner.data import DEMONSTRATIONS_DIR
 from planner.demonstration import (
@@ -92,6 +101,7 @@ __all__ = [
     "MAX_NAME_LENGTH",
     "PASSIVE_WORKSPACE_X_M",
     "PASSIVE_WORKSPACE_Y_M",
+    "PLAN_SOURCES",
     "Conflict",
     "DemonstrationRecord",
     "NotFound",
@@ -100,8 +110,10 @@ __all__ = [
     "PlanRecord",
     "PlanTimeout",
     "PlanningService",
+    "ResourceLimitExceeded",
     "ServiceError",
     "app_version",
+    "check_name",
     "check_passive_on_table",
 ]
 
@@ -114,6 +126,8 @@ BUILTIN_DEMONSTRATIONS_DIR = DEMONSTRATIONS_DIR
 TABLE_Z_TOLERANCE_M = 0.01
 DEFAULT_OPTIONS = PlanningOptions()
 MAX_NAME_LENGTH = 200
+# Where a stored plan came from: the REST API, or the 3D scene's Save button.
+PLAN_SOURCES = ("api", "scene")
 # Speed of the exported playback, as a fraction of the joint velocity and acceleration limits.
 CSV_SPEED_FRACTION = DEFAULT_SPEED_FRACTION
 
@@ -150,6 +164,30 @@ def check_passive_on_table(T_world_passive: np.ndarray) -> None:
         raise OffTableError(f"passive base z = {z:.3f} m is not on the table (z = {TABLE_Z_M} m)")
 
 
+def check_name(name: object, field_name: str = "name") -> str:
+    """A name stripped of surrounding spaces: 1–:data:`MAX_NAME_LENGTH` printable characters.
+
+    Raises:
+        InvalidInputError: Empty, too long, or with control, format or unassigned characters
+            (NUL, escape sequences, bidirectional overrides); the message names the field.
+    """
+    text = name.strip() if isinstance(name, str) else ""
+    if not text or len(text) > MAX_NAME_LENGTH:
+        raise InvalidInputError(
+            f"{field_name}: must be 1–{MAX_NAME_LENGTH} characters, got {len(text)}"
+        )
+    for ch in text:
+        if unicodedata.category(ch) in _UNPRINTABLE:
+            raise InvalidInputError(
+                f"{field_name}: may not contain control or invisible characters "
+                f"(found U+{ord(ch):04X})"
+            )
+    return text
+
+
+_UNPRINTABLE = frozenset({"Cc", "Cf", "Cs", "Co", "Cn", "Zl", "Zp"})
+
+
 # ------------------------------------------------------------------------------- records
 
 
@@ -176,13 +214,13 @@ class DemonstrationRecord:
 
 @dataclass(frozen=True)
 class PlanRecord:
-    """A stored plan.
+    """A plan, stored or not yet (``store=False``: ``id`` and ``created_at`` are ``None``).
 
     Attributes:
-        id: Database id.
+        id: Database id (``None`` until stored, see :meth:`PlanningService.save_plan`).
         demonstration_id: The demonstration it was transferred from.
         method: ``"cframe"`` or ``"baseline"``.
-        created_at: ISO 8601 UTC time it was stored.
+        created_at: ISO 8601 UTC time it was stored (``None`` until then).
         request: The request that produced it (API request body layout).
         report: ``plan_to_dict(plan)["report"]``.
         document: The whole :func:`planner.export.plan_to_dict` document (with ``"path"``
@@ -190,16 +228,25 @@ class PlanRecord:
         plan: The in-memory :class:`~planner.transfer.Plan`, set by the blocking
             :meth:`PlanningService.plan` and :meth:`PlanningService.compare` only (``None``
             from the pool and when read back from the database).
+        source: Where it came from: ``"api"`` or ``"scene"``.
     """
 
-    id: int
+    id: int | None
     demonstration_id: int
     method: str
-    created_at: str
+    created_at: str | None
     request: dict[str, Any]
     report: dict[str, Any]
     document: dict[str, Any] | None = None
     plan: Plan | None = field(default=None, compare=False, repr=False)
+    source: str = "api"
+
+    @property
+    def stored_id(self) -> int:
+        """:attr:`id` of a stored record (raises ``ValueError`` for an unsaved one)."""
+        if self.id is None:
+            raise ValueError("the plan is not stored (save it first)")
+        return self.id
 
     @property
     def path_q(self) -> np.ndarray | None:
@@ -240,13 +287,11 @@ class PlanningService:
         self._demos: dict[int, DemonstrationRecord] = {}
         self._prepared: dict[int, PreparedDemonstration] = {}
         self._prepare_locks: dict[int, threading.Lock] = {}
-        self._admitted = 0
-        self._capacity = self.settings.workers + self.settings.queue_limit
         self._closed = False
         self._threads: list[threading.Thread] = []
-        self._executor = self._new_executor()
         if builtin_dir is not None:
             self.ensure_builtin_demonstrations(builtin_dir)
+        self.pool = self._new_pool()
 
     # ------------------------------------------------------------------ lifecycle
 
@@ -255,30 +300,30 @@ class PlanningService:
         if self._closed:
             return
         self._closed = True
-        self._executor.shutdown(wait=True, cancel_futures=True)
+        self.pool.close()
         for thread in self._threads:  # they use the storage: finish before it closes
             thread.join()
         if self._owns_storage:
             self.storage.close()
 
-    def _new_executor(self) -> concurrent.futures.Executor:
-        workers = self.settings.workers
-        if self.settings.executor == "process":
-            # spawn, not fork: the server process has threads (event loop, SQLite, pools).
-            return concurrent.futures.ProcessPoolExecutor(
-                max_workers=workers,
-                mp_context=multiprocessing.get_context("spawn"),
-                initializer=init_process,
-                initargs=(str(self.storage.db_path),),
-            )
-        return concurrent.futures.ThreadPoolExecutor(
-            max_workers=workers, thread_name_prefix="planner"
+    def _new_pool(self) -> WorkerPool:
+        s = self.settings
+        # Every worker process (replacements too) prepares the built-in demonstrations first.
+        builtin = tuple(r.id for r in self.storage.list_demonstrations() if r.builtin)
+        return WorkerPool(
+            s.workers,
+            s.queue_limit,
+            s.plan_timeout_s,
+            s.retry_after_s,
+            executor=s.executor,
+            memory_limit_bytes=s.worker_memory_limit_mb * 2**20,
+            initializer=init_process,
+            initargs=(str(self.storage.db_path), builtin),
         )
 
     def warm_up(self) -> None:
-        """Prepare the built-in demonstrations in the background (first plans are faster):
-        in this process (for :meth:`prepared` and :meth:`plan`) and in the worker processes.
-        """
+        """Prepare the built-in demonstrations in this process in the background (for
+        :meth:`prepared` and :meth:`plan`; worker processes prepare them when they start)."""
         ids = [r.id for r in self.storage.list_demonstrations() if r.builtin]
 
         def work() -> None:
@@ -293,25 +338,16 @@ class PlanningService:
         thread = threading.Thread(target=work, name="warm-up", daemon=True)
         self._threads.append(thread)
         thread.start()
-        if self.settings.executor == "process":
-            with contextlib.suppress(RuntimeError):  # already closed
-                for _ in range(self.settings.workers):
-                    self._executor.submit(warm_process, ids)
 
     def status(self) -> dict[str, Any]:
-        """``{"uptime_s", "workers", "running", "queued", "capacity"}`` of the pool.
-
-        ``running`` counts admitted requests up to the worker count, ``queued`` the rest.
-        """
-        with self._lock:
-            admitted = self._admitted
-        running = min(admitted, self.settings.workers)
+        """``{"uptime_s", "workers", "running", "queued", "capacity"}`` of the pool."""
+        pool = self.pool.status()
         return {
             "uptime_s": time.monotonic() - self._started_monotonic,
-            "workers": self.settings.workers,
-            "running": running,
-            "queued": admitted - running,
-            "capacity": self._capacity,
+            "workers": pool.workers,
+            "running": pool.running,
+            "queued": pool.queued,
+            "capacity": pool.capacity,
         }
 
     def scene_url(self, plan_id: int) -> str:
@@ -445,17 +481,60 @@ class PlanningService:
             InvalidInputError: Bad name, or the demonstration cannot be prepared.
             Conflict: The name is taken.
         """
-        name = name.strip() if isinstance(name, str) else ""
-        if not name or len(name) > MAX_NAME_LENGTH:
-            raise InvalidInputError(
-                f"demonstration name must be 1–{MAX_NAME_LENGTH} characters, got {len(name)}"
-            )
+        name = self._check_new_name(name)
+        demo, prepared = prepare_upload(
+            joint_angles_text, object_poses_text, task_json_text, name, self._arm()
+        )
+        return self._insert_demonstration(
+            joint_angles_text, object_poses_text, task_json_text, demo, prepared
+        )
+
+    async def add_demonstration_async(
+        self,
+        joint_angles_text: str,
+        object_poses_text: str,
+        task_json_text: str | None,
+        name: str,
+    ) -> DemonstrationRecord:
+        """:meth:`add_demonstration` with the parsing and preparation in the bounded pool,
+        for event-loop callers: the same admission (503 when full), deadline and memory
+        ceiling as plans. Nothing is stored unless the preparation succeeded.
+
+        Raises:
+            As :meth:`add_demonstration`, and Overloaded, PlanTimeout, ResourceLimitExceeded.
+        """
+        name = await asyncio.to_thread(self._check_new_name, name)
+        texts = (joint_angles_text, object_poses_text, task_json_text, name)
+        if self.settings.executor == "process":
+            future = self.pool.submit(prepare_upload_in_process, *texts)
+        else:
+            future = self.pool.submit(lambda: prepare_upload(*texts, self._arm()))
+        demo, prepared = await asyncio.wrap_future(future)
+        return await asyncio.to_thread(
+            self._insert_demonstration,
+            joint_angles_text,
+            object_poses_text,
+            task_json_text,
+            demo,
+            prepared,
+        )
+
+    def _check_new_name(self, name: str) -> str:
+        name = check_name(name, "name")
         if self.storage.find_demonstration(name, texts=False) is not None:
             raise Conflict(f"a demonstration called {name!r} already exists")
-        demo = load_demonstration_texts(joint_angles_text, object_poses_text, task_json_text, name)
-        prepared = prepare_demonstration(demo, arm=self._arm())
-        row = self.storage.insert_demonstration(
-            name, joint_angles_text, object_poses_text, task_json_text
+        return name
+
+    def _insert_demonstration(
+        self,
+        joint_angles_text: str,
+        object_poses_text: str,
+        task_json_text: str | None,
+        demo: Demonstration,
+        prepared: PreparedDemonstration,
+    ) -> DemonstrationRecord:
+        row = self.storage.insert_demonstration(  # Conflict if the name was taken meanwhile
+            demo.name, joint_angles_text, object_poses_text, task_json_text
         )
         record = DemonstrationRecord(row.id, row.name, row.created_at, False, demo)
         with self._lock:
@@ -489,6 +568,16 @@ class PlanningService:
         return plans
 
     # ------------------------------------------------------------------ planning
+    #
+    # Three ways to plan, one computation (app.worker.compute_plans):
+    #
+    # * plan / compare: blocking, in the calling thread (the CLI, tests; Plan objects kept);
+    # * plan_pooled / compare_pooled: blocking, in the bounded pool (threads such as the
+    #   scene's callbacks: Overloaded when full, PlanTimeout at the deadline);
+    # * plan_async / compare_async: the pool from an event loop (the REST API).
+    #
+    # Each stores its result unless store=False; an unsaved record (id None) can be stored
+    # later with save_plan. submit_plans is the raw pool submission (nothing stored).
 
     def _arm(self) -> BaxterLeftArm:
         arm: BaxterLeftArm | None = getattr(self._local, "arm", None)
@@ -506,6 +595,13 @@ class PlanningService:
             )
         check_passive_on_table(np.asarray(instance.T_world_passive))
 
+    @staticmethod
+    def _check_source(source: str) -> None:
+        if source not in PLAN_SOURCES:
+            raise InvalidInputError(
+                f"plan source must be one of {', '.join(PLAN_SOURCES)}, got {source!r}"
+            )
+
     def _compute(
         self,
         demo_id: int,
@@ -516,41 +612,51 @@ class PlanningService:
         """Plan in the calling thread (with its own arm model); the request is checked."""
         return compute_plans(self.prepared(demo_id), instance, methods, options, self._arm())
 
-    def _store(
+    def _records(
         self,
         demo_id: int,
         instance: TaskInstance,
         options: PlanningOptions,
         documents: list[PlanDocument],
         request: Mapping[str, Any] | None,
-        plans: list[Plan] | None = None,
+        plans: list[Plan] | None,
+        *,
+        store: bool,
+        source: str,
     ) -> list[PlanRecord]:
-        """Store plan documents in one transaction; records keep ``plans`` if given."""
+        """Records of plan documents: stored in one transaction if ``store``, else unsaved
+        (``id`` and ``created_at`` ``None``); records keep ``plans`` if given."""
         base = (
             dict(request)
             if request is not None
             else _request_from_instance(demo_id, instance, options)
         )
-        rows: list[tuple[str, str, str, str]] = []
-        requests: list[dict[str, Any]] = []
-        for doc in documents:
-            req = {**base, "method": doc.method}
-            requests.append(req)
-            rows.append((doc.method, json.dumps(req), doc.report_json, doc.result_json))
-        stored = self.storage.insert_plans(demo_id, rows)  # NotFound if deleted meanwhile
-        in_memory: list[Plan | None] = list(plans) if plans is not None else [None] * len(rows)
+        requests = [{**base, "method": doc.method} for doc in documents]
+        in_memory: list[Plan | None] = list(plans) if plans is not None else [None] * len(documents)
+        ids: list[int | None] = [None] * len(documents)
+        times: list[str | None] = [None] * len(documents)
+        if store:
+            rows = [
+                (doc.method, json.dumps(req), doc.report_json, doc.result_json)
+                for doc, req in zip(documents, requests, strict=True)
+            ]
+            stored = self.storage.insert_plans(demo_id, rows, source)  # NotFound if deleted
+            ids, times = [r.id for r in stored], [r.created_at for r in stored]
         return [
             PlanRecord(
-                row.id,
+                plan_id,
                 demo_id,
-                row.method,
-                row.created_at,
+                doc.method,
+                created_at,
                 req,
                 json.loads(doc.report_json),
                 json.loads(doc.result_json),
                 plan,
+                source=source,
             )
-            for row, req, doc, plan in zip(stored, requests, documents, in_memory, strict=True)
+            for plan_id, created_at, req, doc, plan in zip(
+                ids, times, requests, documents, in_memory, strict=True
+            )
         ]
 
     def _compute_documents(
@@ -569,8 +675,12 @@ class PlanningService:
         method: Method | str = Method.CFRAME,
         options: PlanningOptions = DEFAULT_OPTIONS,
         request: Mapping[str, Any] | None = None,
+        *,
+        store: bool = True,
+        source: str = "api",
     ) -> PlanRecord:
-        """Transfer, plan, check and store one plan (blocking, thread-safe).
+        """Transfer, plan, check and (unless ``store`` is false) store one plan, in the
+        calling thread (blocking, thread-safe, outside the pool's bounds).
 
         Args:
             demo_id: Demonstration to transfer from.
@@ -579,16 +689,20 @@ class PlanningService:
             options: Tilt threshold of the pouring check, re-routing on or off.
             request: The API request to store with it; by default one is derived from
                 ``instance`` (containers as a, b, n, h).
+            store: Store it now; otherwise the record has ``id`` ``None`` and
+                :meth:`save_plan` stores it later.
+            source: Where it came from, ``"api"`` or ``"scene"`` (stored with it).
 
         Returns:
-            The stored record, with :attr:`PlanRecord.plan` set. A kinematic failure is a
-            normal result (``record.report["reached_goal"]`` false, with the reason).
+            The record, with :attr:`PlanRecord.plan` set. A kinematic failure is a normal
+            result (``record.report["reached_goal"]`` false, with the reason).
 
         Raises:
             NotFound: Unknown demonstration.
             InvalidInputError: Unknown method, passive off the table, bad threshold or start.
         """
-        return self._run_here(demo_id, instance, (Method.parse(method),), options, request)[0]
+        methods = (Method.parse(method),)
+        return self._run_here(demo_id, instance, methods, options, request, store, source)[0]
 
     def compare(
         self,
@@ -596,13 +710,16 @@ class PlanningService:
         instance: TaskInstance,
         options: PlanningOptions = DEFAULT_OPTIONS,
         request: Mapping[str, Any] | None = None,
+        *,
+        store: bool = True,
+        source: str = "api",
     ) -> dict[str, PlanRecord]:
         """Plan one instance with both methods; ``{"cframe": ..., "baseline": ...}``.
 
         Blocking and thread-safe like :meth:`plan`; both plans are stored together.
         """
         methods = (Method.CFRAME, Method.BASELINE)
-        records = self._run_here(demo_id, instance, methods, options, request)
+        records = self._run_here(demo_id, instance, methods, options, request, store, source)
         return {r.method: r for r in records}
 
     def _run_here(
@@ -612,48 +729,129 @@ class PlanningService:
         methods: tuple[Method, ...],
         options: PlanningOptions,
         request: Mapping[str, Any] | None,
+        store: bool,
+        source: str,
     ) -> list[PlanRecord]:
         """Plan in the calling thread, then store; the blocking twin of :meth:`_run_pooled`."""
         self._check_request(instance, options)
+        self._check_source(source)
         plans = self._compute(demo_id, instance, methods, options)
-        return self._store(demo_id, instance, options, plan_documents(plans), request, plans)
+        documents = plan_documents(plans)
+        return self._records(
+            demo_id, instance, options, documents, request, plans, store=store, source=source
+        )
 
-    def _admit(self) -> None:
-        with self._lock:
-            if self._closed:
-                raise Overloaded("the server is shutting down", self.settings.retry_after_s)
-            if self._admitted >= self._capacity:
-                raise Overloaded(
-                    f"all {self.settings.workers} planning workers are busy and "
-                    f"{self.settings.queue_limit} request(s) are waiting; retry later",
-                    self.settings.retry_after_s,
-                )
-            self._admitted += 1
+    def submit_plans(
+        self,
+        demo_id: int,
+        instance: TaskInstance,
+        methods: tuple[Method, ...],
+        options: PlanningOptions = DEFAULT_OPTIONS,
+    ) -> concurrent.futures.Future[list[PlanDocument]]:
+        """Submit plans to the pool; nothing is stored. The raw interface for many plans
+        (e.g. a feasibility map): call it from any thread, collect ``future.result()``.
 
-    def _release(self, _: object = None) -> None:
-        with self._lock:
-            self._admitted -= 1
+        The future's result is one :class:`~app.worker.PlanDocument` per method (the report
+        and the whole document as JSON text). It fails with :class:`PlanTimeout` after
+        ``settings.plan_timeout_s``, :class:`NotFound` or an ``InvalidInputError`` as
+        :meth:`plan` would raise; a crashed worker gives :class:`Overloaded`.
 
-    def _submit(
+        Raises:
+            Overloaded: At once when the pool and its queue are full (retry later).
+            InvalidInputError: The instance or options are invalid (checked before).
+        """
+        self._check_request(instance, options)
+        # The JSON documents are made by the worker: encoding a path is the costliest part of
+        # a plan outside the planner, and in a process it does not take the server's GIL.
+        if self.settings.executor == "process":
+            return self.pool.submit(documents_in_process, demo_id, instance, methods, options)
+        return self.pool.submit(self._compute_documents, demo_id, instance, methods, options)
+
+    def save_plan(self, record: PlanRecord, source: str | None = None) -> PlanRecord:
+        """Store an unsaved record (``store=False``) and return it with its id and time.
+
+        Args:
+            record: From :meth:`plan`, :meth:`plan_pooled` (or the ``compare`` twins) with
+                ``store=False``; its document must carry the path.
+            source: Overrides ``record.source``.
+
+        Raises:
+            Conflict: The record is already stored.
+            NotFound: Its demonstration was deleted meanwhile.
+        """
+        if record.id is not None:
+            raise Conflict(f"plan {record.id} is already stored")
+        if record.document is None:
+            raise InvalidInputError("an unsaved plan record needs its document to be saved")
+        source = record.source if source is None else source
+        self._check_source(source)
+        row = (
+            record.method,
+            json.dumps(record.request),
+            json.dumps(record.report, allow_nan=False),
+            json.dumps(record.document, allow_nan=False),
+        )
+        (stored,) = self.storage.insert_plans(record.demonstration_id, [row], source)
+        return dataclasses.replace(
+            record, id=stored.id, created_at=stored.created_at, source=source
+        )
+
+    def _pooled_documents(
         self,
         demo_id: int,
         instance: TaskInstance,
         methods: tuple[Method, ...],
         options: PlanningOptions,
     ) -> concurrent.futures.Future[list[PlanDocument]]:
-        # The JSON documents are made by the worker: encoding a path is the costliest part of
-        # a plan outside the planner, and in a process it does not take the server's GIL.
-        if self.settings.executor == "process":
-            return self._executor.submit(documents_in_process, demo_id, instance, methods, options)
-        return self._executor.submit(self._compute_documents, demo_id, instance, methods, options)
+        if self.storage.get_demonstration(demo_id, texts=False) is None:
+            raise NotFound(f"demonstration {demo_id} not found")
+        return self.submit_plans(demo_id, instance, methods, options)
 
-    def _replace_broken_pool(self, broken: concurrent.futures.Executor) -> None:
-        log.error("a planning worker process died; starting a new pool")
-        with self._lock:
-            if self._executor is not broken or self._closed:
-                return
-            self._executor = self._new_executor()
-        broken.shutdown(wait=False, cancel_futures=True)
+    def plan_pooled(
+        self,
+        demo_id: int,
+        instance: TaskInstance,
+        method: Method | str = Method.CFRAME,
+        options: PlanningOptions = DEFAULT_OPTIONS,
+        request: Mapping[str, Any] | None = None,
+        *,
+        store: bool = False,
+        source: str = "scene",
+    ) -> PlanRecord:
+        """:meth:`plan` in the bounded pool, blocking: for threads such as the 3D scene's
+        callbacks. Not stored by default (the scene's Save button calls :meth:`save_plan`).
+
+        Raises:
+            Overloaded: The pool and its queue are full (at once).
+            PlanTimeout: Not done within ``settings.plan_timeout_s``.
+            ResourceLimitExceeded: The worker passed its memory ceiling.
+            NotFound, InvalidInputError: As :meth:`plan`.
+        """
+        methods = (Method.parse(method),)
+        self._check_source(source)
+        documents = self._pooled_documents(demo_id, instance, methods, options).result()
+        return self._records(
+            demo_id, instance, options, documents, request, None, store=store, source=source
+        )[0]
+
+    def compare_pooled(
+        self,
+        demo_id: int,
+        instance: TaskInstance,
+        options: PlanningOptions = DEFAULT_OPTIONS,
+        request: Mapping[str, Any] | None = None,
+        *,
+        store: bool = False,
+        source: str = "scene",
+    ) -> dict[str, PlanRecord]:
+        """:meth:`compare` in the bounded pool, blocking (one slot for both plans)."""
+        methods = (Method.CFRAME, Method.BASELINE)
+        self._check_source(source)
+        documents = self._pooled_documents(demo_id, instance, methods, options).result()
+        records = self._records(
+            demo_id, instance, options, documents, request, None, store=store, source=source
+        )
+        return {r.method: r for r in records}
 
     async def _run_pooled(
         self,
@@ -662,45 +860,28 @@ class PlanningService:
         methods: tuple[Method, ...],
         options: PlanningOptions,
         request: Mapping[str, Any] | None,
+        store: bool,
+        source: str,
     ) -> list[PlanRecord]:
         """Admit, plan in the pool within the time limit, then store (in a thread).
 
         The result is stored only when it arrived in time, so a timed-out request leaves
-        nothing behind; its worker finishes in the background and frees its slot then.
+        nothing behind (a worker process past its deadline is killed and replaced).
         """
-        self._check_request(instance, options)
-        if self.storage.get_demonstration(demo_id, texts=False) is None:
-            raise NotFound(f"demonstration {demo_id} not found")
-        self._admit()
-        executor = self._executor
-        try:
-            future = self._submit(demo_id, instance, methods, options)
-        except (RuntimeError, concurrent.futures.BrokenExecutor):  # shut down or broken
-            self._release()
-            if isinstance(executor, concurrent.futures.ProcessPoolExecutor):
-                self._replace_broken_pool(executor)
-            raise Overloaded(
-                "the planning pool is restarting; retry", self.settings.retry_after_s
-            ) from None
-        future.add_done_callback(self._release)
-        waiter = asyncio.wrap_future(future)
-        # Collect the outcome even if nobody awaits it any more (after a timeout).
-        waiter.add_done_callback(lambda f: f.cancelled() or f.exception())
-        try:
-            documents = await asyncio.wait_for(
-                asyncio.shield(waiter), timeout=self.settings.plan_timeout_s
-            )
-        except TimeoutError:
-            raise PlanTimeout(
-                f"planning took longer than {self.settings.plan_timeout_s:g} s; nothing was stored",
-                self.settings.retry_after_s,
-            ) from None
-        except concurrent.futures.BrokenExecutor:
-            self._replace_broken_pool(executor)
-            raise Overloaded(
-                "a planning worker stopped unexpectedly; retry", self.settings.retry_after_s
-            ) from None
-        return await asyncio.to_thread(self._store, demo_id, instance, options, documents, request)
+        self._check_source(source)
+        future = self._pooled_documents(demo_id, instance, methods, options)
+        documents = await asyncio.wrap_future(future)
+        return await asyncio.to_thread(
+            self._records,
+            demo_id,
+            instance,
+            options,
+            documents,
+            request,
+            None,
+            store=store,
+            source=source,
+        )
 
     async def plan_async(
         self,
@@ -709,16 +890,23 @@ class PlanningService:
         method: Method | str = Method.CFRAME,
         options: PlanningOptions = DEFAULT_OPTIONS,
         request: Mapping[str, Any] | None = None,
+        *,
+        store: bool = True,
+        source: str = "api",
     ) -> PlanRecord:
         """:meth:`plan` in the bounded worker pool, for event-loop callers.
 
         Raises:
             Overloaded: The pool and its queue are full (try again in ``retry_after_s``).
             PlanTimeout: Not done within ``settings.plan_timeout_s`` (nothing stored).
+            ResourceLimitExceeded: The worker passed its memory ceiling (nothing stored).
             NotFound, InvalidInputError: As :meth:`plan`.
         """
         methods = (Method.parse(method),)
-        return (await self._run_pooled(demo_id, instance, methods, options, request))[0]
+        records = await self._run_pooled(
+            demo_id, instance, methods, options, request, store, source
+        )
+        return records[0]
 
     async def compare_async(
         self,
@@ -726,10 +914,15 @@ class PlanningService:
         instance: TaskInstance,
         options: PlanningOptions = DEFAULT_OPTIONS,
         request: Mapping[str, Any] | None = None,
+        *,
+        store: bool = True,
+        source: str = "api",
     ) -> dict[str, PlanRecord]:
         """:meth:`compare` in the bounded worker pool (one slot for both plans)."""
         methods = (Method.CFRAME, Method.BASELINE)
-        records = await self._run_pooled(demo_id, instance, methods, options, request)
+        records = await self._run_pooled(
+            demo_id, instance, methods, options, request, store, source
+        )
         return {r.method: r for r in records}
 
     # ------------------------------------------------------------------ stored plans
@@ -749,6 +942,7 @@ class PlanningService:
             json.loads(row.request_json),
             json.loads(row.report_json),
             doc,
+            source=row.source,
         )
 
     def get_plan(self, plan_id: int, include_path: bool = True) -> PlanRecord:

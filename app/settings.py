@@ -40,7 +40,18 @@ class Settings(BaseSettings):
     plan_timeout_s: Longest a client waits for one plan before a 503 [s].
     retry_after_s: ``Retry-After`` sent with a 503 [s].
     max_upload_bytes: Largest accepted demonstration file [bytes] (each file).
+    worker_memory_limit_mb: Resident memory a worker process may reach while it runs a
+        request [MiB]; past it the worker is killed and replaced, the request gets a 422.
     scene_enabled: Start the viser scene in the same process.
+    allowed_hosts: ``Host`` names (and the origins' host names) the server answers, comma
+        separated; loopback names always. ``*`` accepts any (not advised: DNS rebinding).
+    token: Bearer token required for every request that changes state (``Authorization:
+        Bearer <token>``); empty: none.
+    allow_remote_without_token: Start on a non-loopback interface without a token.
+    header_timeout_s: A connection must send a request's headers within this [s].
+    body_timeout_s: … and each part of its body within this of the previous one [s].
+    keep_alive_s: An idle keep-alive connection is closed after this [s].
+    max_connections: Connections served at once; more are refused with 503.
     """
 
     model_config = SettingsConfigDict(env_prefix="MOTION_TRANSFER_", extra="ignore")
@@ -55,7 +66,15 @@ class Settings(BaseSettings):
     plan_timeout_s: float = Field(default=30.0, gt=0.0, le=3600.0)
     retry_after_s: int = Field(default=2, ge=1, le=3600)
     max_upload_bytes: int = Field(default=5 * 1024 * 1024, ge=1024)
+    worker_memory_limit_mb: int = Field(default=1024, ge=256, le=1_048_576)
     scene_enabled: bool = True
+    allowed_hosts: str = ""
+    token: str = Field(default="", max_length=4096)
+    allow_remote_without_token: bool = False
+    header_timeout_s: float = Field(default=10.0, gt=0.0, le=3600.0)
+    body_timeout_s: float = Field(default=10.0, gt=0.0, le=3600.0)
+    keep_alive_s: float = Field(default=5.0, gt=0.0, le=3600.0)
+    max_connections: int = Field(default=256, ge=1, le=100_000)
 
     @property
     def db_path(self) -> Path:

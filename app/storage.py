@@ -61,6 +61,11 @@ MIGRATIONS: tuple[str, ...] = (
     );
     CREATE INDEX plans_by_demonstration ON plans(demonstration_id);
     """,
+    # 2: where a plan came from (the REST API, or the 3D scene's Save button)
+    """
+    ALTER TABLE plans ADD COLUMN source TEXT NOT NULL DEFAULT 'api'
+        CHECK (source IN ('api', 'scene'));
+    """,
 )
 
 
@@ -84,7 +89,8 @@ class DemonstrationRow:
 
 @dataclass(frozen=True)
 class PlanRow:
-    """A stored plan; ``result_json`` is ``None`` when not requested."""
+    """A stored plan; ``result_json`` is ``None`` when not requested; ``source`` is
+    ``"api"`` or ``"scene"``."""
 
     id: int
     demonstration_id: int
@@ -93,6 +99,7 @@ class PlanRow:
     report_json: str
     created_at: str
     result_json: str | None = None
+    source: str = "api"
 
 
 class Storage:
@@ -272,7 +279,7 @@ class Storage:
 
     # ------------------------------------------------------------------ plans
 
-    _PLAN_META = "id, demonstration_id, method, request_json, report_json, created_at"
+    _PLAN_META = "id, demonstration_id, method, request_json, report_json, created_at, source"
 
     @staticmethod
     def _plan(row: sqlite3.Row) -> PlanRow:
@@ -284,15 +291,20 @@ class Storage:
             report_json=str(row["report_json"]),
             created_at=str(row["created_at"]),
             result_json=row["result_json"] if "result_json" in set(row.keys()) else None,
+            source=str(row["source"]),
         )
 
     def insert_plans(
-        self, demonstration_id: int, plans: Sequence[tuple[str, str, str, str]]
+        self,
+        demonstration_id: int,
+        plans: Sequence[tuple[str, str, str, str]],
+        source: str = "api",
     ) -> list[PlanRow]:
         """Store plans ``(method, request_json, report_json, result_json)`` in one transaction.
 
         Raises:
             NotFound: The demonstration does not exist (any more).
+            Conflict: ``source`` is neither ``"api"`` nor ``"scene"``.
         """
         created = utc_now()
         out: list[PlanRow] = []
@@ -301,8 +313,17 @@ class Storage:
                 for method, request_json, report_json, result_json in plans:
                     cur = conn.execute(
                         "INSERT INTO plans (demonstration_id, method, request_json, "
-                        "report_json, result_json, created_at) VALUES (?, ?, ?, ?, ?, ?)",
-                        (demonstration_id, method, request_json, report_json, result_json, created),
+                        "report_json, result_json, created_at, source) "
+                        "VALUES (?, ?, ?, ?, ?, ?, ?)",
+                        (
+                            demonstration_id,
+                            method,
+                            request_json,
+                            report_json,
+                            result_json,
+                            created,
+                            source,
+                        ),
                     )
                     out.append(
                         PlanRow(
@@ -313,9 +334,12 @@ class Storage:
                             report_json,
                             created,
                             result_json,
+                            source,
                         )
                     )
-        except sqlite3.IntegrityError:
+        except sqlite3.IntegrityError as exc:
+            if "CHECK" in str(exc):
+                raise Conflict(f"plan source must be 'api' or 'scene', got {source!r}") from None
             raise NotFound(f"demonstration {demonstration_id} not found (deleted?)") from None
         return out
 

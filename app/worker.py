@@ -24,7 +24,7 @@ from pathlib import Path
 from app.errors import NotFound
 from app.options import PlanningOptions
 from app.storage import read_demonstration_texts
-from planner.demonstration import load_demonstration_texts
+from planner.demonstration import Demonstration, load_demonstration_texts
 from planner.errors import PlannerError
 from planner.export import plan_to_dict
 from planner.robot import BaxterLeftArm
@@ -44,6 +44,8 @@ __all__ = [
     "documents_in_process",
     "init_process",
     "plan_documents",
+    "prepare_upload",
+    "prepare_upload_in_process",
     "warm_process",
 ]
 
@@ -95,8 +97,9 @@ _arm: BaxterLeftArm | None = None
 _prepared: dict[int, PreparedDemonstration] = {}
 
 
-def init_process(db_path: str) -> None:
-    """Initializer of a worker process: lower priority, own arm model, database path."""
+def init_process(db_path: str, warm_ids: tuple[int, ...] = ()) -> None:
+    """Initializer of a worker process: lower priority, own arm model, database path; then
+    prepare the demonstrations ``warm_ids`` so that the first plans are fast."""
     global _db_path, _arm
     # Ctrl-C is for the server, which then shuts the pool down in order.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -104,6 +107,7 @@ def init_process(db_path: str) -> None:
         os.nice(PLANNER_NICENESS)
     _db_path = Path(db_path)
     _arm = BaxterLeftArm()
+    warm_process(list(warm_ids))
 
 
 def _load_prepared(demo_id: int) -> PreparedDemonstration:
@@ -134,6 +138,31 @@ def documents_in_process(
     prepared = _load_prepared(demo_id)
     assert _arm is not None
     return plan_documents(compute_plans(prepared, instance, methods, options, _arm))
+
+
+def prepare_upload(
+    joint_angles_text: str,
+    object_poses_text: str,
+    task_json_text: str | None,
+    name: str,
+    arm: BaxterLeftArm,
+) -> tuple[Demonstration, PreparedDemonstration]:
+    """Parse and prepare an uploaded demonstration (the costly part of an upload).
+
+    Raises:
+        DemonstrationFormatError: A file is malformed.
+        InvalidInputError: It cannot be prepared (e.g. ``ReplayBudgetError``).
+    """
+    demo = load_demonstration_texts(joint_angles_text, object_poses_text, task_json_text, name)
+    return demo, prepare_demonstration(demo, arm=arm)
+
+
+def prepare_upload_in_process(
+    joint_angles_text: str, object_poses_text: str, task_json_text: str | None, name: str
+) -> tuple[Demonstration, PreparedDemonstration]:
+    """Worker-process entry point of :func:`prepare_upload` (with the process's arm)."""
+    assert _arm is not None, "init_process was not run"
+    return prepare_upload(joint_angles_text, object_poses_text, task_json_text, name, _arm)
 
 
 def warm_process(demo_ids: list[int]) -> int:

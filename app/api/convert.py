@@ -143,13 +143,15 @@ def recorded_out(prepared: PreparedDemonstration) -> RecordedOut:
 
 
 def _links(record: PlanRecord, scene_url: str) -> dict[str, Any]:
+    plan_id = record.stored_id  # the API answers with stored plans only
     return {
-        "id": record.id,
+        "id": plan_id,
         "demonstration_id": record.demonstration_id,
         "method": record.method,
         "created_at": record.created_at,
+        "source": record.source,
         "scene_url": scene_url,
-        "csv_url": f"/api/plans/{record.id}/csv",
+        "csv_url": f"/api/plans/{plan_id}/csv",
         "report": record.report,
     }
 

@@ -6,6 +6,7 @@ Exception                              Status  Notes
 :class:`~app.errors.NotFound`          404
 :class:`~app.errors.Conflict`          409
 :class:`~app.errors.Overloaded`        503     with ``Retry-After`` (also plan timeouts)
+``ResourceLimitExceeded``              422     a worker passed its memory ceiling
 ``InvalidInputError`` and subclasses   422     e.g. bad geometry, file:line of a bad CSV
 ``UnreachableError``/``JointLimit…``   422     the request asks for the impossible
 ``RequestValidationError``             422     ``detail`` one readable line, ``errors``
@@ -30,7 +31,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from app.api.schemas import UNION_TAGS
-from app.errors import Conflict, NotFound, Overloaded
+from app.errors import Conflict, NotFound, Overloaded, ResourceLimitExceeded
 from planner.errors import InvalidInputError, JointLimitError, PlannerError, UnreachableError
 
 __all__ = [
@@ -117,6 +118,10 @@ def install_error_handlers(app: FastAPI) -> None:
     @app.exception_handler(Overloaded)
     async def _overloaded(_: Request, exc: Overloaded) -> JSONResponse:
         return _error(503, str(exc), {"Retry-After": str(exc.retry_after_s)})
+
+    @app.exception_handler(ResourceLimitExceeded)
+    async def _too_big(_: Request, exc: ResourceLimitExceeded) -> JSONResponse:
+        return _error(422, str(exc))
 
     @app.exception_handler(PlannerError)
     async def _planner(_: Request, exc: PlannerError) -> JSONResponse:

@@ -394,6 +394,9 @@ class PlanSummary(_Response):
     demonstration_id: int
     method: MethodName
     created_at: datetime
+    source: Literal["api", "scene"] = Field(
+        description="where the plan was made: the REST API, or the 3D scene (saved there)"
+    )
     scene_url: str = Field(description="opens the plan in the 3D scene")
     csv_url: str
     report: PlanReportOut

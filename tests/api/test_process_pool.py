@@ -64,7 +64,7 @@ def test_planner_errors_come_back_as_4xx(process_client: TestClient) -> None:
 def test_a_crashed_worker_is_replaced(process_client: TestClient) -> None:
     service: PlanningService = process_client.app.state.service  # type: ignore[attr-defined]
     # Kill a worker process from inside, as a segfault in native code would.
-    service._executor.submit(os._exit, 1)
+    service.pool.submit(os._exit, 1)
     statuses = [
         process_client.post("/api/plans", json=plan_body(method="baseline")).status_code
         for _ in range(3)
@@ -79,10 +79,10 @@ def test_errors_raised_in_a_worker_arrive_with_their_attributes(
 ) -> None:
     service: PlanningService = process_client.app.state.service  # type: ignore[attr-defined]
     with pytest.raises(UnknownPresetError) as preset:
-        service._executor.submit(get_preset, "teapot").result(timeout=60)
+        service.pool.submit(get_preset, "teapot").result(timeout=60)
     assert preset.value.name == "teapot" and "bowl" in preset.value.choices
     with pytest.raises(DemonstrationFormatError) as csv:
-        service._executor.submit(parse_joint_angles, "time\n", "up/joint_angles.csv").result(
+        service.pool.submit(parse_joint_angles, "time\n", "up/joint_angles.csv").result(
             timeout=60
         )
     assert csv.value.path == "up/joint_angles.csv" and csv.value.line == 1
@@ -90,7 +90,7 @@ def test_errors_raised_in_a_worker_arrive_with_their_attributes(
         instance = TaskInstance.on_table(
             get_preset("chips_can").container, get_preset("bowl").container, 0.9, 0.0, 0.0
         )
-        future = service._executor.submit(
+        future = service.pool.submit(
             documents_in_process, 999999, instance, (Method.CFRAME,), PlanningOptions()
         )
         future.result(timeout=60)

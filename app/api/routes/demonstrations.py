@@ -71,11 +71,8 @@ async def upload_demonstration(
     if task_text is not None and not task_text.strip():
         task_text = None
 
-    def work() -> DemonstrationDetail:
-        record = service.add_demonstration(joints_text, poses_text, task_text, name)
-        return demonstration_detail(record, service.prepared(record.id))
-
-    return await run_in_threadpool(work)
+    record = await service.add_demonstration_async(joints_text, poses_text, task_text, name)
+    return await run_in_threadpool(demonstration_detail, record, service.prepared(record.id))
 
 
 @router.get(

@@ -45,7 +45,7 @@ async def create_plan(body: PlanRequest, service: ServiceDep) -> Response:
         planning_options(body.options),
         request=body.model_dump(mode="json", exclude_none=True),
     )
-    return await _json_off_loop(lambda: plan_out(record, service.scene_url(record.id)))
+    return await _json_off_loop(lambda: plan_out(record, service.scene_url(record.stored_id)))
 
 
 @router.post(
@@ -66,7 +66,10 @@ async def compare_plans(body: CompareRequest, service: ServiceDep) -> Response:
     )
     return await _json_off_loop(
         lambda: ComparisonOut(
-            **{m.value: plan_out(records[m], service.scene_url(records[m].id)) for m in Method}
+            **{
+                m.value: plan_out(records[m], service.scene_url(records[m].stored_id))
+                for m in Method
+            }
         )
     )
 
@@ -91,7 +94,7 @@ def list_plans(
     offset: Annotated[int, Query(ge=0, le=MAX_ID)] = 0,
 ) -> list[PlanSummary]:
     records = service.list_plans(demonstration_id, limit=limit, offset=offset)
-    return [plan_summary(r, service.scene_url(r.id)) for r in records]
+    return [plan_summary(r, service.scene_url(r.stored_id)) for r in records]
 
 
 @router.get(
