@@ -23,6 +23,7 @@ from app.errors import ScenePortInUseError
 from app.net import port_is_free
 from app.scene_client import ClientState, SceneSession
 from app.scene_robot import load_baxter_urdf
+from app.security import guard_viser_handshake
 from app.service import PASSIVE_WORKSPACE_X_M, PASSIVE_WORKSPACE_Y_M, PlanningService
 from app.settings import Settings
 from planner.robot import TABLE_Z_M
@@ -194,7 +195,8 @@ def start_scene(service: PlanningService, settings: Settings) -> SceneHandle:
         )
     # The Baxter meshes take ~1.5 s to load: start now so the first tab does not wait.
     threading.Thread(target=load_baxter_urdf, name="scene-urdf-load", daemon=True).start()
-    server = viser.ViserServer(host=host, port=port, label="motion-transfer", verbose=False)
+    with guard_viser_handshake(settings):  # Host and Origin checks of app.security
+        server = viser.ViserServer(host=host, port=port, label="motion-transfer", verbose=False)
     if port != 0 and server.get_port() != port:  # lost a race for the port
         server.stop()
         raise ScenePortInUseError(errno.EADDRINUSE, f"the 3D scene cannot listen on {host}:{port}")

@@ -73,7 +73,7 @@ class Settings(BaseSettings):
     allow_remote_without_token: bool = False
     header_timeout_s: float = Field(default=10.0, gt=0.0, le=3600.0)
     body_timeout_s: float = Field(default=10.0, gt=0.0, le=3600.0)
-    keep_alive_s: float = Field(default=5.0, gt=0.0, le=3600.0)
+    keep_alive_s: int = Field(default=5, ge=1, le=3600)
     max_connections: int = Field(default=256, ge=1, le=100_000)
 
     @property

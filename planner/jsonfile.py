@@ -8,13 +8,20 @@ got '3cm'`` — the key as dotted path, what it must be, what it was. Callers ad
 
 from __future__ import annotations
 
+import re
 import sys
 from typing import Annotated, Any, get_args, get_origin
 
+import numpy as np
 from pydantic import AllowInfNan, BaseModel, Strict, ValidationError
 from pydantic.fields import FieldInfo
 
-__all__ = ["Number", "Text", "problem"]
+__all__ = ["MAX_JSON_DEPTH", "Number", "Text", "json_depth", "problem"]
+
+# Deepest nesting of arrays and objects accepted in a JSON text: the files and requests of this
+# program need 4; json.loads recurses per level and fails (RecursionError) near 1000.
+MAX_JSON_DEPTH = 32
+_JSON_STRING = re.compile(rb'"(?:[^"\\]|\\.)*"', re.DOTALL)
 
 # A JSON number that is finite (no bool, no string, no NaN/Infinity, no 1e400 integer).
 Number = Annotated[float, Strict(), AllowInfNan(False)]
@@ -117,3 +124,13 @@ def problem(exc: ValidationError, model: type[BaseModel], data: Any, top: str) -
     else:
         shown = repr(value)
     return f"'{_dotted(key)}' must be {expected}, got {shown}"
+
+
+def json_depth(text: str | bytes) -> int:
+    """Deepest nesting of ``[`` / ``{`` in a JSON text (0 for a scalar), without parsing it:
+    O(len) time and memory, whatever the depth. Brackets inside strings do not count."""
+    data = text.encode("utf-8", "surrogatepass") if isinstance(text, str) else text
+    outside = _JSON_STRING.sub(b"", data)
+    codes = np.frombuffer(outside, dtype=np.uint8)
+    step = np.isin(codes, (0x5B, 0x7B)).astype(np.int64) - np.isin(codes, (0x5D, 0x7D))
+    return int(np.cumsum(step).max(initial=0))

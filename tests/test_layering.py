@@ -6,9 +6,10 @@ import the modules in the order that would break.
 
 ``app/`` layers, lowest first; a module may import modules of its own layer or lower ones:
 
-0. errors, net, settings — no other ``app`` module
+0. errors, net, settings, security (hosts, origins, token), connections (slow clients) — no
+   other ``app`` module but settings
 1. storage (all SQL), options (what a request may tune)
-2. worker (planning off the event loop)
+2. worker (planning off the event loop), pool (the bounded worker pool)
 3. service (the one layer the REST routes and the scene call)
 4. scene (viser)
 5. api (FastAPI: main, deps, errors, schemas, convert, routes)
@@ -30,7 +31,7 @@ ROOT = Path(__file__).resolve().parents[1]
 WEB = ("app", "fastapi", "starlette", "uvicorn", "viser")
 
 APP_LAYERS: tuple[tuple[str, ...], ...] = (
-    ("app", "app.errors", "app.net", "app.settings"),
+    ("app", "app.errors", "app.net", "app.settings", "app.security", "app.connections"),
     ("app.storage", "app.options"),
     ("app.worker", "app.pool", "app.pool.*"),
     ("app.service", "app.service.*"),

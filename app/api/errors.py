@@ -33,9 +33,11 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 from app.api.schemas import UNION_TAGS
 from app.errors import Conflict, NotFound, Overloaded, ResourceLimitExceeded
 from planner.errors import InvalidInputError, JointLimitError, PlannerError, UnreachableError
+from planner.jsonfile import MAX_JSON_DEPTH, json_depth
 
 __all__ = [
     "BodySizeLimitMiddleware",
+    "JsonDepthMiddleware",
     "PayloadTooLarge",
     "UnsupportedMediaType",
     "install_error_handlers",
@@ -227,3 +229,56 @@ class BodySizeLimitMiddleware:
             if started:
                 raise
             await _error(413, str(exc.detail))(scope, receive, send)
+
+
+class JsonDepthMiddleware:
+    """Refuse JSON request bodies nested deeper than :data:`~planner.jsonfile.MAX_JSON_DEPTH`
+    with 422, before they are parsed (the parser recurses per level: 10⁵ levels would be a
+    ``RecursionError``). Bodies are bounded by :class:`BodySizeLimitMiddleware` outside."""
+
+    def __init__(self, app: ASGIApp) -> None:
+        self.app = app
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http" or not _is_json(scope):
+            await self.app(scope, receive, send)
+            return
+        chunks: list[bytes] = []
+        while True:
+            message = await receive()
+            if message["type"] != "http.request":  # disconnected
+                await self.app(scope, _replay([message], receive), send)
+                return
+            chunks.append(message.get("body", b""))
+            if not message.get("more_body", False):
+                break
+        body = b"".join(chunks)
+        depth = json_depth(body)
+        if depth > MAX_JSON_DEPTH:
+            detail = f"body: JSON nested {depth} levels deep; at most {MAX_JSON_DEPTH} are accepted"
+            await _error(422, detail)(scope, receive, send)
+            return
+        replayed: Message = {"type": "http.request", "body": body, "more_body": False}
+        await self.app(scope, _replay([replayed], receive), send)
+
+
+def _is_json(scope: Scope) -> bool:
+    for key, value in scope.get("headers", ()):
+        if key == b"content-type":
+            media = value.split(b";", 1)[0].strip().lower()
+            return media == b"application/json" or (
+                media.startswith(b"application/") and media.endswith(b"+json")
+            )
+    return False
+
+
+def _replay(messages: list[Message], receive: Receive) -> Receive:
+    """A ``receive`` that returns ``messages`` first, then defers to ``receive``."""
+    pending = list(messages)
+
+    async def replay() -> Message:
+        if pending:
+            return pending.pop(0)
+        return await receive()
+
+    return replay

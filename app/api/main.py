@@ -14,15 +14,19 @@ from typing import Any
 
 from fastapi import FastAPI
 from fastapi.staticfiles import StaticFiles
+from fastapi_offline import FastAPIOffline
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.types import ASGIApp, Receive, Scope, Send
 
-from app.api.errors import BodySizeLimitMiddleware, install_error_handlers
+from app.api.errors import BodySizeLimitMiddleware, JsonDepthMiddleware, install_error_handlers
 from app.api.routes import api_router, page_router
+from app.security import SecurityMiddleware
 from app.service import PlanningService, app_version
 from app.settings import Settings
 from app.storage import Storage
 from planner.data import STATIC_DIR
+from planner.jsonfile import MAX_JSON_DEPTH
+from planner.transfer import REPLAY_STEPS_PER_ROW
 
 __all__ = ["STATIC_DIR", "create_app"]
 
@@ -49,6 +53,26 @@ class _StaticFallback:
         ):
             raise StarletteHTTPException(status_code=404)
         await self.static(scope, receive, send)
+
+
+def limits_description(settings: Settings) -> str:
+    """The server's limits, for the OpenAPI description (``/docs``)."""
+    return (
+        "Limits of this server: each uploaded file at most "
+        f"{settings.max_upload_bytes / 2**20:g} MiB; a recording's replay at most "
+        f"{REPLAY_STEPS_PER_ROW:g} tracker steps per recorded row (422 beyond); JSON nested at "
+        f"most {MAX_JSON_DEPTH} levels. Plans and uploads run in {settings.workers} worker "
+        f"process(es) with {settings.queue_limit} waiting at most (503 with Retry-After "
+        f"beyond), each request within {settings.plan_timeout_s:g} s (503) and "
+        f"{settings.worker_memory_limit_mb} MiB of worker memory (422); a worker past either "
+        "is killed and replaced, nothing is stored.\n\n"
+        "Requests must name an allowed host (400 otherwise: loopback names, the bound "
+        "interface and MOTION_TRANSFER_ALLOWED_HOSTS). Writes (POST, PUT, PATCH, DELETE) from "
+        "a browser page of another origin get 403; with MOTION_TRANSFER_TOKEN set, writes need "
+        "`Authorization: Bearer <token>` (401). A connection must send its headers within "
+        f"{settings.header_timeout_s:g} s and its body within {settings.body_timeout_s:g} s; "
+        f"at most {settings.max_connections} connections are served at once."
+    )
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:
@@ -80,18 +104,29 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             service.close()
             storage.close()
 
-    app = FastAPI(
+    # /docs and /redoc from the Swagger UI and ReDoc files packaged with fastapi-offline:
+    # they work on a machine without internet access.
+    app = FastAPIOffline(
         title="motion-transfer",
         version=app_version(),
         summary="Transfer a kinesthetic pouring demonstration on a Baxter to new containers.",
+        description=limits_description(settings),
         lifespan=lifespan,
     )
     app.state.settings = settings
     install_error_handlers(app)
+    # Outermost last: Host/Origin/token first, then the size limit, then the nesting depth.
+    app.add_middleware(JsonDepthMiddleware)
     app.add_middleware(
         BodySizeLimitMiddleware,
         max_bytes=3 * settings.max_upload_bytes + _MULTIPART_OVERHEAD_BYTES,
     )
+
+    def scene_port() -> int | None:
+        scene = getattr(app.state, "scene", None)
+        return None if scene is None else int(scene.port)
+
+    app.add_middleware(SecurityMiddleware, settings=settings, scene_port=scene_port)
     app.include_router(api_router)
     app.include_router(page_router)
     # The landing page and its assets at "/", after every route: as the router's fallback

@@ -24,6 +24,7 @@ from pydantic import (
     JsonValue,
     Tag,
     field_validator,
+    model_validator,
 )
 
 from planner.cframes import LipRule, PassiveHeading
@@ -117,6 +118,18 @@ class ContainerDims(_Request):
         description=f"wall thickness [m], at most min(a, b)/2; default {WALL_M}",
     )
 
+    @model_validator(mode="after")
+    def _wall_fits(self) -> ContainerDims:
+        # Cross-field, so not expressible in JSON Schema; the error's location names the
+        # container (primary or passive).
+        limit = 0.5 * min(self.a, self.b)
+        if self.wall_m is not None and self.wall_m > limit:
+            raise ValueError(
+                f"wall_m = {self.wall_m:g} m is thicker than min(a, b)/2 = {limit:g} m "
+                "of this container"
+            )
+        return self
+
 
 def _container_kind(value: Any) -> str:
     if isinstance(value, dict):
@@ -181,8 +194,26 @@ class PlanOptions(_Request):
     )
 
 
+# Request examples shown by /docs and /redoc; a test sends each and expects 201. The
+# demonstration's own containers (a soup can into a bowl) at a reachable pose beside its own.
+_INSTANCE_EXAMPLE: dict[str, Any] = {
+    "demonstration_id": 1,
+    "primary": {"preset": "tomato_soup_can"},
+    "passive": {"preset": "bowl"},
+    "passive_pose": {"x": 0.84, "y": 0.3, "yaw": 0.0},
+    "options": {"tilt_threshold_deg": 40.0},
+}
+_DIMS_EXAMPLE: dict[str, Any] = {
+    **_INSTANCE_EXAMPLE,
+    "primary": {"a": 0.034, "b": 0.034, "n": 2.0, "h": 0.1},
+    "passive": {"a": 0.08, "b": 0.08, "n": 2.0, "h": 0.06, "wall_m": 0.004},
+}
+
+
 class CompareRequest(_Request):
     """A new task instance to transfer a demonstration to."""
+
+    model_config = ConfigDict(json_schema_extra={"examples": [_INSTANCE_EXAMPLE, _DIMS_EXAMPLE]})
 
     demonstration_id: int = Field(ge=1, le=2**62)
     primary: ContainerSpec = Field(description="held container: a preset or a, b, n, h")
@@ -198,6 +229,15 @@ class CompareRequest(_Request):
 
 
 class PlanRequest(CompareRequest):
+    model_config = ConfigDict(
+        json_schema_extra={
+            "examples": [
+                {**_INSTANCE_EXAMPLE, "method": "cframe"},
+                {**_DIMS_EXAMPLE, "method": "baseline"},
+            ]
+        }
+    )
+
     method: MethodName = "cframe"
 
 

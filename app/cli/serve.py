@@ -17,6 +17,7 @@ from typing import Any
 from pydantic import ValidationError
 
 from app.net import browser_host, port_is_free
+from app.security import is_loopback
 from app.settings import Settings
 
 __all__ = ["add_parser", "serve"]
@@ -39,6 +40,7 @@ def serve(
     data_dir: str | Path | None = None,
     *,
     log_level: str = "info",
+    allow_remote_without_token: bool | None = None,
 ) -> int:
     """Serve until interrupted; the exit status (0, or 2 for a bad setting or a busy port).
 
@@ -48,6 +50,8 @@ def serve(
         viser_port: 3D scene port (default 8080).
         data_dir: Folder of the database (default: per-user data directory).
         log_level: uvicorn log level.
+        allow_remote_without_token: Listen on a non-loopback interface without
+            ``MOTION_TRANSFER_TOKEN`` (refused otherwise).
     """
     from app.api.errors import validation_message  # the web stack: only when serving
 
@@ -58,6 +62,7 @@ def serve(
             "port": port,
             "viser_port": viser_port,
             "data_dir": data_dir,
+            "allow_remote_without_token": allow_remote_without_token,
         }.items()
         if value is not None
     }
@@ -65,6 +70,16 @@ def serve(
         settings = Settings(**overrides)  # type: ignore[arg-type]
     except ValidationError as exc:
         return _error(f"invalid setting: {validation_message(exc.errors())}")
+    if not is_loopback(settings.host) and not settings.token:
+        if not settings.allow_remote_without_token:
+            return _error(
+                f"refusing to listen on {settings.host} (not loopback) without a token: set "
+                "MOTION_TRANSFER_TOKEN, or pass --allow-remote-without-token to accept writes "
+                "from anyone who can reach this machine"
+            )
+        log.warning(
+            "listening on %s without a token: anyone who can reach it may write", settings.host
+        )
     if settings.port and not port_is_free(settings.host, settings.port):
         return _error(f"port {settings.port} on {settings.host} is already in use (use --port)")
     if settings.scene_enabled and settings.viser_port:
@@ -83,6 +98,7 @@ def serve(
     import uvicorn
 
     from app.api.main import create_app
+    from app.connections import guarded_h11_protocol, install_repeat_filter
 
     _log_to_stdout()
     base = f"http://{browser_host(settings.host)}:{settings.port}"
@@ -101,7 +117,13 @@ def serve(
         port=settings.port,
         log_level=log_level,
         access_log=log_level in {"debug", "trace"},
+        # Slow clients: deadlines for headers and bodies, a cap on connections (open ones in
+        # the protocol, requests in flight here: 503 beyond), idle keep-alive closed.
+        http=guarded_h11_protocol(settings),
+        limit_concurrency=settings.max_connections,
+        timeout_keep_alive=settings.keep_alive_s,
     )
+    install_repeat_filter("uvicorn.error", "app.connections", "app.security", "app.pool")
     try:
         uvicorn.Server(config).run()
     except SystemExit as exc:  # uvicorn exits when it cannot bind (lost a race for the port)
@@ -129,7 +151,13 @@ def _log_to_stdout() -> None:
 
 
 def _cmd_serve(args: argparse.Namespace) -> int:
-    return serve(host=args.host, port=args.port, viser_port=args.viser_port, data_dir=args.data_dir)
+    return serve(
+        host=args.host,
+        port=args.port,
+        viser_port=args.viser_port,
+        data_dir=args.data_dir,
+        allow_remote_without_token=args.allow_remote_without_token or None,
+    )
 
 
 def add_parser(subparsers: Any) -> None:
@@ -139,4 +167,9 @@ def add_parser(subparsers: Any) -> None:
     serve.add_argument("--port", type=int, default=None, help="API port (default 8000)")
     serve.add_argument("--viser-port", type=int, default=None, help="scene port (default 8080)")
     serve.add_argument("--data-dir", default=None, help="where the SQLite database lives")
+    serve.add_argument(
+        "--allow-remote-without-token",
+        action="store_true",
+        help="listen on a non-loopback --host without MOTION_TRANSFER_TOKEN",
+    )
     serve.set_defaults(func=_cmd_serve)

@@ -25,11 +25,13 @@ PLAN_BODY: dict[str, Any] = {
 
 def make_settings(data_dir: Path, **overrides: Any) -> Settings:
     """Test settings: no scene; planner threads unless ``executor="process"`` is passed
-    (worker processes take a second or two to start, which most tests do not need)."""
+    (worker processes take a second or two to start, which most tests do not need); the
+    ``testserver`` host of Starlette's TestClient (and schemathesis) allowed."""
     values: dict[str, Any] = {
         "data_dir": data_dir,
         "scene_enabled": False,
         "executor": "thread",
+        "allowed_hosts": "testserver",
         **overrides,
     }
     return Settings(**values)

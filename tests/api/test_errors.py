@@ -58,13 +58,17 @@ def test_out_of_range_geometry(
 
 
 def test_wall_thicker_than_the_container_allows(shared_client: TestClient) -> None:
-    # Only the planner knows the cross-field rule wall_m ≤ min(a, b)/2.
-    r = shared_client.post(
-        "/api/plans",
-        json=plan_body(primary={"a": 0.02, "b": 0.02, "n": 2, "h": 0.1, "wall_m": 0.2}),
-    )
-    assert r.status_code == 422
-    assert "wall thickness" in r.json()["detail"]
+    # The cross-field rule wall_m ≤ min(a, b)/2, checked by the request model: the message
+    # names the container it is about.
+    for key in ("primary", "passive"):
+        r = shared_client.post(
+            "/api/plans",
+            json=plan_body(**{key: {"a": 0.02, "b": 0.03, "n": 2, "h": 0.1, "wall_m": 0.2}}),
+        )
+        assert r.status_code == 422
+        detail = r.json()["detail"]
+        assert detail.startswith(f"{key}: "), detail
+        assert "wall_m = 0.2 m" in detail and "min(a, b)/2 = 0.01 m" in detail
 
 
 def test_unknown_preset_lists_the_choices(shared_client: TestClient) -> None:

@@ -82,9 +82,7 @@ def test_errors_raised_in_a_worker_arrive_with_their_attributes(
         service.pool.submit(get_preset, "teapot").result(timeout=60)
     assert preset.value.name == "teapot" and "bowl" in preset.value.choices
     with pytest.raises(DemonstrationFormatError) as csv:
-        service.pool.submit(parse_joint_angles, "time\n", "up/joint_angles.csv").result(
-            timeout=60
-        )
+        service.pool.submit(parse_joint_angles, "time\n", "up/joint_angles.csv").result(timeout=60)
     assert csv.value.path == "up/joint_angles.csv" and csv.value.line == 1
     with pytest.raises(NotFound, match="demonstration 999999 not found"):
         instance = TaskInstance.on_table(

@@ -52,6 +52,7 @@ def scene_settings(data_dir: Path, **overrides: Any) -> Settings:
         "viser_port": 0,
         "workers": 1,
         "executor": "thread",  # the scene plans in its own threads; no worker processes
+        "allowed_hosts": "testserver",  # Starlette's TestClient
         **overrides,
     }
     return Settings(**values)

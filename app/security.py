@@ -1,0 +1,280 @@
+"""Who may talk to the server: allowed ``Host`` names, ``Origin`` of writes, a bearer token.
+
+* **Host** (DNS rebinding): a request whose ``Host`` header names a host outside
+  :attr:`HostPolicy.hosts` gets 400. The loopback names (``localhost``, ``127.0.0.1``,
+  ``::1``) are always allowed, so is the interface the server binds to (unless a wildcard);
+  ``MOTION_TRANSFER_ALLOWED_HOSTS`` (comma separated) adds names, ``*`` allows any.
+* **Origin** (cross-site writes): a state-changing request (POST, PUT, PATCH, DELETE) that
+  carries an ``Origin`` gets 403 unless that origin is the server's own (same host and port as
+  the ``Host`` header) or the 3D scene's (an allowed host on the scene's port). Browsers send
+  ``Origin`` with every cross-origin write, multipart forms included; tools such as curl send
+  none and are not affected.
+* **Token**: with ``MOTION_TRANSFER_TOKEN`` set, every state-changing request needs
+  ``Authorization: Bearer <token>`` (401 otherwise).
+* **The 3D scene's websocket**: viser has no hook for the handshake, so
+  :func:`guard_viser_handshake` puts the same Host and Origin checks in front of the handler
+  viser passes to its websockets server (403 for a foreign origin).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hmac
+import ipaddress
+import json
+import logging
+import threading
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass
+from typing import Any
+from urllib.parse import urlsplit
+
+from app.settings import Settings
+
+__all__ = [
+    "LOOPBACK_HOSTS",
+    "UNSAFE_METHODS",
+    "HostPolicy",
+    "SecurityMiddleware",
+    "guard_viser_handshake",
+    "is_loopback",
+    "split_host",
+]
+
+log = logging.getLogger(__name__)
+
+LOOPBACK_HOSTS = frozenset({"localhost", "127.0.0.1", "::1"})
+UNSAFE_METHODS = frozenset({"POST", "PUT", "PATCH", "DELETE"})
+_WILDCARDS = frozenset({"", "0.0.0.0", "::"})
+
+
+def is_loopback(host: str) -> bool:
+    """Whether an interface name or address is loopback (``localhost``, 127.0.0.0/8, ::1)."""
+    name = host.strip().strip("[]").lower()
+    if name == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(name).is_loopback
+    except ValueError:
+        return False
+
+
+def split_host(value: str) -> tuple[str, int | None]:
+    """``"Example.org:8000"`` → ``("example.org", 8000)``; ``"[::1]:80"`` → ``("::1", 80)``.
+
+    Raises:
+        ValueError: Not a host with an optional port.
+    """
+    value = value.strip()
+    if value.startswith("["):
+        end = value.find("]")
+        if end < 0:
+            raise ValueError(f"bad host {value!r}")
+        host, rest = value[1:end], value[end + 1 :]
+        if rest and not rest.startswith(":"):
+            raise ValueError(f"bad host {value!r}")
+        port_text = rest[1:] if rest else ""
+    else:
+        host, _, port_text = value.partition(":")
+    if not host or any(c.isspace() or c in "/@?#\\" for c in host):
+        raise ValueError(f"bad host {value!r}")
+    if port_text == "":
+        return host.lower(), None
+    if not port_text.isdigit() or not 0 < int(port_text) < 65536:
+        raise ValueError(f"bad port in {value!r}")
+    return host.lower(), int(port_text)
+
+
+@dataclass(frozen=True)
+class HostPolicy:
+    """Allowed host names, from the settings.
+
+    Attributes:
+        hosts: Allowed names, lower case (IPv6 without brackets).
+        any_host: ``*`` was configured: every host is allowed.
+    """
+
+    hosts: frozenset[str]
+    any_host: bool = False
+
+    @classmethod
+    def from_settings(cls, settings: Settings) -> HostPolicy:
+        names = {n.strip().lower().strip("[]") for n in settings.allowed_hosts.split(",")}
+        names.discard("")
+        any_host = "*" in names
+        names.discard("*")
+        bind = settings.host.strip().lower().strip("[]")
+        if bind not in _WILDCARDS:
+            names.add(bind)
+        return cls(frozenset(names | LOOPBACK_HOSTS), any_host)
+
+    def host_allowed(self, host: str) -> bool:
+        return self.any_host or host.lower().strip("[]") in self.hosts
+
+    def check_host(self, header: str | None) -> str | None:
+        """Why a ``Host`` header is refused, or ``None`` if it is allowed."""
+        if header is None:
+            return "the request has no Host header"
+        try:
+            host, _ = split_host(header)
+        except ValueError:
+            return f"malformed Host header {header[:100]!r}"
+        if not self.host_allowed(host):
+            return (
+                f"host {host[:100]!r} is not served here; add it to "
+                "MOTION_TRANSFER_ALLOWED_HOSTS to allow it"
+            )
+        return None
+
+    def check_origin(
+        self, origin: str, host_header: str | None, ports: Iterable[int]
+    ) -> str | None:
+        """Why an ``Origin`` is refused for a write, or ``None``: allowed are the server's own
+        origin (the ``Host`` header's host and port) and allowed hosts on ``ports``."""
+        refusal = f"cross-origin request from {origin[:100]!r} refused"
+        try:
+            parts = urlsplit(origin)
+            host, port = parts.hostname, parts.port
+        except ValueError:
+            return refusal
+        if parts.scheme not in {"http", "https"} or not host or not self.host_allowed(host):
+            return refusal
+        port = port or (443 if parts.scheme == "https" else 80)
+        if host_header is not None:
+            with contextlib.suppress(ValueError):
+                own_host, own_port = split_host(host_header)
+                if (host, port) == (own_host, own_port or 80):
+                    return None
+        if port in set(ports):
+            return None
+        return refusal
+
+
+def _header(scope: dict[str, Any], name: bytes) -> str | None:
+    for key, value in scope.get("headers", ()):
+        if key == name:
+            return str(value.decode("latin-1"))
+    return None
+
+
+async def _reply(send: Callable[..., Any], status: int, detail: str, **headers: str) -> None:
+    body = json.dumps({"detail": detail}).encode()
+    raw = [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode())]
+    raw += [(k.lower().replace("_", "-").encode(), v.encode()) for k, v in headers.items()]
+    await send({"type": "http.response.start", "status": status, "headers": raw})
+    await send({"type": "http.response.body", "body": body})
+
+
+class SecurityMiddleware:
+    """ASGI middleware: the Host, Origin and token rules of the module docstring.
+
+    Args:
+        app: The wrapped application.
+        settings: Allowed hosts and the token.
+        scene_port: The 3D scene's port when it runs (a callable: it is known after start).
+    """
+
+    def __init__(
+        self, app: Any, settings: Settings, scene_port: Callable[[], int | None] = lambda: None
+    ) -> None:
+        self.app = app
+        self.policy = HostPolicy.from_settings(settings)
+        self._token = settings.token.encode()
+        self._scene_port = scene_port
+
+    async def __call__(self, scope: dict[str, Any], receive: Any, send: Any) -> None:
+        if scope["type"] not in {"http", "websocket"}:
+            await self.app(scope, receive, send)
+            return
+        host_header = _header(scope, b"host")
+        refusal = self.policy.check_host(host_header)
+        if refusal is not None:
+            await _reply(send, 400, refusal)
+            return
+        if scope["type"] == "http" and scope.get("method") in UNSAFE_METHODS:
+            origin = _header(scope, b"origin")
+            if origin is not None:
+                port = self._scene_port()
+                refusal = self.policy.check_origin(
+                    origin, host_header, [] if port is None else [port]
+                )
+                if refusal is not None:
+                    await _reply(send, 403, refusal)
+                    return
+            if self._token and not self._authorized(_header(scope, b"authorization")):
+                await _reply(
+                    send,
+                    401,
+                    "this server requires a bearer token for changes: "
+                    "send Authorization: Bearer <MOTION_TRANSFER_TOKEN>",
+                    www_authenticate="Bearer",
+                )
+                return
+        await self.app(scope, receive, send)
+
+    def _authorized(self, header: str | None) -> bool:
+        if header is None:
+            return False
+        scheme, _, value = header.partition(" ")
+        if scheme.lower() != "bearer":
+            return False
+        return hmac.compare_digest(value.strip().encode(), self._token)
+
+
+# ------------------------------------------------------------------------------- viser
+
+_guard_lock = threading.Lock()
+
+
+@contextlib.contextmanager
+def guard_viser_handshake(settings: Settings) -> Iterator[None]:
+    """While a ``viser.ViserServer`` is built inside this block, put the Host and Origin
+    checks in front of its websockets server: a handshake or page request naming a foreign
+    host gets 400, a websocket from a foreign origin 403.
+
+    viser (1.1) starts ``websockets.asyncio.server.serve`` in its own thread and returns once
+    it listens, so the wrapper is in place exactly while that call is made; it wraps the
+    ``process_request`` handler viser passes (its page server) and nothing else.
+    """
+    import websockets.asyncio.server as ws_server
+    from websockets.datastructures import Headers
+    from websockets.http11 import Response
+
+    policy = HostPolicy.from_settings(settings)
+    original_serve = ws_server.serve
+
+    def check(connection: Any, request: Any) -> Response | None:
+        host_header = request.headers.get("Host")
+        refusal = policy.check_host(host_header)
+        status = 400
+        origin = request.headers.get("Origin")
+        if refusal is None and origin is not None:
+            # The page and its websocket come from this same server: same origin only.
+            refusal = policy.check_origin(origin, host_header, ())
+            status = 403
+        if refusal is None:
+            return None
+        log.warning("3D scene: refused a connection: %s", refusal)
+        body = json.dumps({"detail": refusal}).encode()
+        headers = Headers([("Content-Type", "application/json")])
+        headers["Content-Length"] = str(len(body))
+        return Response(status, "Forbidden" if status == 403 else "Bad Request", headers, body)
+
+    def guarded_serve(*args: Any, **kwargs: Any) -> Any:
+        inner = kwargs.get("process_request")
+
+        def process_request(connection: Any, request: Any) -> Any:
+            refused = check(connection, request)
+            if refused is not None:
+                return refused
+            return inner(connection, request) if inner is not None else None
+
+        kwargs["process_request"] = process_request
+        return original_serve(*args, **kwargs)
+
+    with _guard_lock:
+        ws_server.serve = guarded_serve  # type: ignore[misc, assignment]
+        try:
+            yield
+        finally:
+            ws_server.serve = original_serve  # type: ignore[misc, assignment]
