@@ -52,9 +52,12 @@ PLAYBACK_LIMIT_RTOL = 1e-9
 PLAYBACK_STEP_ATOL_S = 1e-9  # the CSV's time column is k / 100 written to full precision
 
 
-def jumping_arm_texts(rows: int, folder: Path | None = None) -> tuple[str, str, str]:
+def jumping_arm_texts(
+    rows: int, folder: Path | None = None, hold_rows: int = 1
+) -> tuple[str, str, str]:
     """(joint_angles.csv, object_poses.csv, task.json) of a recording whose arm jumps between
-    two real poses of demonstration 1 every row (its first and its middle row), at 100 Hz.
+    two real poses of demonstration 1 (its first and its middle row) every ``hold_rows`` rows,
+    at 100 Hz.
 
     Well-formed and small (~210 bytes a row), it is the input that once made the replay, and
     the lip search over it, grow without bound.
@@ -64,7 +67,7 @@ def jumping_arm_texts(rows: int, folder: Path | None = None) -> tuple[str, str, 
     poses = [recorded[0].split(","), recorded[len(recorded) // 2].split(",")]
     lines = [header]
     for i in range(rows):
-        lines.append(",".join([f"{0.01 * i:.2f}", *poses[i % 2][1:]]))
+        lines.append(",".join([f"{0.01 * i:.2f}", *poses[(i // hold_rows) % 2][1:]]))
     return (
         "\n".join(lines) + "\n",
         (folder / "object_poses.csv").read_text(encoding="utf-8"),
