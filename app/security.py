@@ -5,8 +5,8 @@
   ``::1``) are always allowed, so is the interface the server binds to (unless a wildcard);
   ``MOTION_TRANSFER_ALLOWED_HOSTS`` (comma separated) adds names, ``*`` allows any.
 * **Origin** (cross-site writes): a state-changing request (POST, PUT, PATCH, DELETE) that
-  carries an ``Origin`` gets 403 unless that origin is the server's own (same host and port as
-  the ``Host`` header) or the 3D scene's (an allowed host on the scene's port). Browsers send
+  carries an ``Origin`` gets 403 unless that origin is an allowed host on the server's own port
+  (the ``Host`` header's) or on the 3D scene's port. Browsers send
   ``Origin`` with every cross-origin write, multipart forms included; tools such as curl send
   none and are not affected.
 * **Token**: with ``MOTION_TRANSFER_TOKEN`` set, every state-changing request needs
@@ -129,8 +129,8 @@ class HostPolicy:
     def check_origin(
         self, origin: str, host_header: str | None, ports: Iterable[int]
     ) -> str | None:
-        """Why an ``Origin`` is refused for a write, or ``None``: allowed are the server's own
-        origin (the ``Host`` header's host and port) and allowed hosts on ``ports``."""
+        """Why an ``Origin`` is refused for a write, or ``None``: allowed are allowed hosts on
+        the server's own port (the ``Host`` header's) and on ``ports``."""
         refusal = f"cross-origin request from {origin[:100]!r} refused"
         try:
             parts = urlsplit(origin)
@@ -142,8 +142,8 @@ class HostPolicy:
         port = port or (443 if parts.scheme == "https" else 80)
         if host_header is not None:
             with contextlib.suppress(ValueError):
-                own_host, own_port = split_host(host_header)
-                if (host, port) == (own_host, own_port or 80):
+                _, own_port = split_host(host_header)
+                if port == (own_port or 80):  # this server, under any allowed name
                     return None
         if port in set(ports):
             return None

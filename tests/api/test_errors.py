@@ -329,3 +329,54 @@ def test_json_with_charset_is_accepted(shared_client: TestClient) -> None:
 
 def test_wrong_method_is_405(shared_client: TestClient) -> None:
     assert shared_client.put("/api/plans/1").status_code == 405
+
+
+DEEP = 100_000
+
+
+def test_deeply_nested_json_body_is_422(shared_client: TestClient) -> None:
+    for text in (
+        "[" * DEEP + "]" * DEEP,
+        '{"options": ' + '{"a": ' * DEEP + "1" + "}" * DEEP + "}",
+    ):
+        r = _post_raw(shared_client, text)
+        assert r.status_code == 422, r.text
+        assert r.json()["detail"] == (
+            f"body: JSON nested {DEEP if text[0] == '[' else DEEP + 1} levels deep; "
+            "at most 32 are accepted"
+        )
+    # Brackets inside strings are text, not nesting.
+    r = _post_raw(shared_client, _raw_body(method='"' + "[" * 100 + '"'))
+    assert r.status_code == 422 and "method" in r.json()["detail"]
+
+
+def test_deeply_nested_task_json_is_422_naming_the_file(client: TestClient) -> None:
+    deep = "[" * DEEP + "]" * DEEP  # 200 kB: a form field may hold it
+    for task in (deep, ("task.json", deep, "application/json")):
+        files = demo_files(with_task=False)
+        data = {"name": "deep"}
+        if isinstance(task, str):
+            data["task"] = task
+        else:
+            files["task"] = task
+        r = client.post("/api/demonstrations", files=files, data=data)
+        assert r.status_code == 422, r.text
+        assert r.json()["detail"].startswith("task.json: JSON nested 100000 levels deep")
+    assert [d["name"] for d in client.get("/api/demonstrations").json() if not d["builtin"]] == []
+
+
+@pytest.mark.parametrize(
+    "name", ["nul\x00byte", "bell\x07", "esc\x1b[31mred", "rtl\u202eabc", "a\u2028b"]
+)
+def test_names_with_control_or_invisible_characters_are_422(client: TestClient, name: str) -> None:
+    r = client.post("/api/demonstrations", files=demo_files(), data={"name": name})
+    assert r.status_code == 422, r.text
+    assert r.json()["detail"].startswith("name: may not contain control or invisible characters")
+
+
+def test_printable_unicode_names_are_fine(client: TestClient) -> None:
+    r = client.post(
+        "/api/demonstrations", files=demo_files(), data={"name": "  Schöpfkelle → Ø 🥣 "}
+    )
+    assert r.status_code == 201, r.text
+    assert r.json()["name"] == "Schöpfkelle → Ø 🥣"
