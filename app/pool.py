@@ -335,18 +335,23 @@ class WorkerPool:
                     self._run_in_thread(slot, task)
             self._release(task)
 
+    def _finish(self, slot: int, task: _Task, *, result: Any = None, error: Any = None) -> None:
+        """Free the slot and the task's place, then settle its future: a caller who sees the
+        result and submits again at once finds the capacity back."""
+        with self._lock:
+            del self._running[slot]
+        self._release(task)
+        _settle(task.future, result=result, error=error)
+
     def _run_in_thread(self, slot: int, task: _Task) -> None:
         with self._lock:
             self._running[slot] = (task, None)
         try:
             outcome = task.fn(*task.args)
         except BaseException as exc:
-            _settle(task.future, error=exc)
+            self._finish(slot, task, error=exc)
         else:
-            _settle(task.future, result=outcome)
-        finally:
-            with self._lock:
-                del self._running[slot]
+            self._finish(slot, task, result=outcome)
 
     def _run_in_process(self, slot: int, task: _Task) -> None:
         with self._lock:
@@ -358,25 +363,16 @@ class WorkerPool:
         except (EOFError, OSError):  # killed by the watcher, or crashed
             process.kill()
             process.process.join()
-            _settle(
-                task.future,
-                error=Overloaded(
-                    "a planning worker stopped unexpectedly; retry", self.retry_after_s
-                ),
-            )
-            with self._lock:
-                del self._running[slot]
+            lost = Overloaded("a planning worker stopped unexpectedly; retry", self.retry_after_s)
+            self._finish(slot, task, error=lost)
             self._replace(slot, process)
-            return
         except Exception as exc:  # the task itself does not pickle
-            _settle(task.future, error=exc)
+            self._finish(slot, task, error=exc)
         else:
             if ok:
-                _settle(task.future, result=value)
+                self._finish(slot, task, result=value)
             else:
-                _settle(task.future, error=value)
-        with self._lock:
-            del self._running[slot]
+                self._finish(slot, task, error=value)
 
     def _replace(self, slot: int, old: _Process) -> None:
         old.stop(timeout_s=1.0)
