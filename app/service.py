@@ -996,7 +996,7 @@ class PlanningService:
         Raises:
             NotFound: No such plan.
             Conflict: The plan did not pass its checks (the reason) and ``force`` is false.
-            InvalidInputError: ``speed_fraction`` not in (0, 1].
+            InvalidInputError: ``speed_fraction`` not in [0.01, 1].
         """
         record = self.get_plan(plan_id)
         if not force:

@@ -41,6 +41,7 @@ from planner.robot import ACCELERATION_LIMIT, JOINT_LOWER, JOINT_UPPER, VELOCITY
 
 __all__ = [
     "DEFAULT_SPEED_FRACTION",
+    "MIN_SPEED_FRACTION",
     "SAMPLE_PERIOD_S",
     "SAMPLE_RATE_HZ",
     "Timing",
@@ -51,6 +52,9 @@ __all__ = [
 ]
 
 DEFAULT_SPEED_FRACTION = PLAYBACK_SPEED_FRACTION  # of the velocity and acceleration limits
+# Slowest playback: the samples grow as 1 / speed fraction (0.01 plays a 10 s plan in ~17 min,
+# 10⁵ rows); a tiny fraction would ask for an endless recording.
+MIN_SPEED_FRACTION = 0.01
 SAMPLE_RATE_HZ = int(PLAYBACK_RATE_HZ)  # rows per second, as Rethink's recorder writes them
 SAMPLE_PERIOD_S = 1.0 / SAMPLE_RATE_HZ
 _REPEAT_RAD = 1e-6  # rows closer than this (largest joint) to the last kept one are dropped
@@ -103,11 +107,11 @@ def scaled_limits(speed_fraction: float) -> tuple[np.ndarray, np.ndarray]:
     """Velocity [rad/s] and acceleration [rad/s²] limits (7,) × ``speed_fraction``.
 
     Raises:
-        InvalidInputError: ``speed_fraction`` not in (0, 1].
+        InvalidInputError: ``speed_fraction`` not in [MIN_SPEED_FRACTION, 1].
     """
     f = speed_fraction
-    if not (isinstance(f, int | float) and math.isfinite(f) and 0.0 < f <= 1.0):
-        raise InvalidInputError(f"speed fraction must be in (0, 1], got {f!r}")
+    if not (isinstance(f, int | float) and math.isfinite(f) and MIN_SPEED_FRACTION <= f <= 1.0):
+        raise InvalidInputError(f"speed fraction must be in [{MIN_SPEED_FRACTION:g}, 1], got {f!r}")
     return f * VELOCITY_LIMIT, f * ACCELERATION_LIMIT
 
 

@@ -35,7 +35,7 @@ PLAN = "plan demo1_soup_can_bowl"
         (
             f"{PLAN} --primary chips_can --passive bowl --x 0.9 --y 0.2 "
             "--speed-fraction 1.5".split(),
-            "speed fraction must be in (0, 1]",
+            "speed fraction must be in [0.01, 1]",
         ),
     ],
 )

@@ -63,7 +63,10 @@ def require_multipart(request: Request) -> None:
 def ERRORS(*codes: int) -> dict[int | str, dict[str, object]]:
     """OpenAPI ``responses`` entries for the error codes a route can return."""
     text = {
-        400: "the body cannot be parsed (not UTF-8, broken multipart)",
+        400: "the body cannot be parsed (not UTF-8, broken multipart), or the Host header "
+        "names a host this server does not serve",
+        401: "a bearer token is required for changes (MOTION_TRANSFER_TOKEN is set)",
+        403: "a write from a browser page of another origin",
         404: "unknown id",
         409: "conflicts with the stored state",
         413: "upload too large",

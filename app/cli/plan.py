@@ -201,7 +201,7 @@ def add_parser(subparsers: Any) -> None:
         type=float,
         default=None,
         help="playback speed as a fraction of the joint velocity and acceleration limits, "
-        "in (0, 1] (default 0.3); the JSON's row times use the same clock",
+        "in [0.01, 1] (default 0.3); the JSON's row times use the same clock",
     )
     plan.add_argument("--out", help="write the plan as JSON here")
     plan.add_argument(

@@ -380,3 +380,11 @@ def test_printable_unicode_names_are_fine(client: TestClient) -> None:
     )
     assert r.status_code == 201, r.text
     assert r.json()["name"] == "Schöpfkelle → Ø 🥣"
+
+
+def test_a_playback_too_slow_to_be_finite_is_422(shared_client: TestClient) -> None:
+    plan = shared_client.post("/api/plans", json=plan_body(method="baseline")).json()
+    for value in ("1e-300", "0.001"):
+        r = shared_client.get(f"/api/plans/{plan['id']}/csv?force=true&speed_fraction={value}")
+        assert r.status_code == 422, r.text
+        assert "speed_fraction" in r.json()["detail"]

@@ -1,12 +1,15 @@
 """Property-based fuzz of the OpenAPI schema (schemathesis) against the ASGI app.
 
-Every operation gets generated requests, valid and invalid by the schema; the responses must
-never be a 5xx and must match the documented status codes, content types and schemas.
+Every operation gets generated requests, valid and invalid by the schema, with **every**
+check of schemathesis on: no 5xx, documented status codes, content types, headers and response
+schemas, invalid data rejected, valid data accepted, deleted resources gone, created ones
+available. Then a stateful phase follows the OpenAPI links (upload → get, plan with it,
+delete; plan → get, csv, delete) in generated sequences.
 
-``positive_data_acceptance`` is left out: some inputs are valid by the JSON Schema and still
-refused with a 422 by design, because JSON Schema cannot express them — the content of the
-uploaded CSV files, the wall thickness limit ``wall_m ≤ min(a, b)/2``, and joint limits that
-differ per joint in ``q_start``.
+Valid data may be refused with a 422 by design in three operations, because JSON Schema cannot
+express the rules (``positive_data_acceptance`` accepts 422 there, and only there): an upload's
+CSV content, and for plans the joint limits of ``q_start``, which differ per joint, and
+whether an (uploaded) demonstration is a pour at all.
 """
 
 from __future__ import annotations
@@ -17,21 +20,41 @@ from pathlib import Path
 import pytest
 import schemathesis
 from hypothesis import HealthCheck, settings
-from schemathesis.specs.openapi.checks import positive_data_acceptance
+from schemathesis.config import SchemathesisConfig
 
 from api.support import make_settings
 from app.api.main import create_app
 from app.storage import Storage
 
 MAX_EXAMPLES = 25
+STATEFUL_EXAMPLES = 10
+STATEFUL_STEPS = 6
 
+CONFIG = SchemathesisConfig.from_str(
+    """
+    [checks]
+    enabled = true
+
+    [[operations]]
+    include-operation-id = "upload_demonstration_api_demonstrations_post"
+    checks.positive_data_acceptance.expected-statuses = ["2xx", "404", "409", "422"]
+
+    [[operations]]
+    include-operation-id = "create_plan_api_plans_post"
+    checks.positive_data_acceptance.expected-statuses = ["2xx", "404", "422"]
+
+    [[operations]]
+    include-operation-id = "compare_plans_api_plans_compare_post"
+    checks.positive_data_acceptance.expected-statuses = ["2xx", "404", "422"]
+    """
+)
 
 # schemathesis starts the app's lifespan itself and keeps it until the process exits; the
 # directory is removed at exit too (after the database is closed or not: unlinking is fine).
 _DATA_DIR = tempfile.TemporaryDirectory(prefix="motion-transfer-fuzz-")
 # Worker processes, as the server runs by default.
 _APP = create_app(make_settings(Path(_DATA_DIR.name), executor="process", plan_timeout_s=120.0))
-schema = schemathesis.openapi.from_asgi("/openapi.json", _APP)
+schema = schemathesis.openapi.from_asgi("/openapi.json", _APP, config=CONFIG)
 
 
 @pytest.mark.slow
@@ -43,7 +66,18 @@ schema = schemathesis.openapi.from_asgi("/openapi.json", _APP)
     derandomize=True,
 )
 def test_no_server_errors_and_no_schema_violations(case: schemathesis.Case) -> None:
-    case.call_and_validate(excluded_checks=[positive_data_acceptance])
+    case.call_and_validate()  # every check
+
+
+APIWorkflow = schema.as_state_machine()
+TestStatefulWorkflow = pytest.mark.slow(APIWorkflow.TestCase)
+TestStatefulWorkflow.settings = settings(
+    max_examples=STATEFUL_EXAMPLES,
+    stateful_step_count=STATEFUL_STEPS,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
+    derandomize=True,
+)
 
 
 def test_zz_fuzz_reached_the_planner() -> None:
@@ -56,3 +90,14 @@ def test_zz_fuzz_reached_the_planner() -> None:
         assert storage.count_plans() > 0
     finally:
         storage.close()
+
+
+def test_the_stateful_phase_has_links_to_follow() -> None:
+    links = {
+        name
+        for path in schema.raw_schema["paths"].values()
+        for op in path.values()
+        for response in op.get("responses", {}).values()
+        for name in response.get("links", {})
+    }
+    assert {"GetDemonstration", "PlanWithDemonstration", "GetPlan", "DeleteCframePlan"} <= links

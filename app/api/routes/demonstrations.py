@@ -47,7 +47,31 @@ async def _read_text(upload: UploadFile, filename: str, limit: int) -> str:
         "and line."
     ),
     dependencies=[Depends(require_multipart)],
-    responses=ERRORS(400, 409, 413, 415, 422),
+    responses={
+        201: {
+            # What uses the new id (clients and stateful API tests follow these links).
+            "links": {
+                "GetDemonstration": {
+                    "operationId": "get_demonstration_api_demonstrations__demo_id__get",
+                    "parameters": {"demo_id": "$response.body#/id"},
+                },
+                "DeleteDemonstration": {
+                    "operationId": "delete_demonstration_api_demonstrations__demo_id__delete",
+                    "parameters": {"demo_id": "$response.body#/id"},
+                },
+                "PlanWithDemonstration": {
+                    "operationId": "create_plan_api_plans_post",
+                    "requestBody": {
+                        "demonstration_id": "$response.body#/id",
+                        "primary": {"preset": "tomato_soup_can"},
+                        "passive": {"preset": "bowl"},
+                        "passive_pose": {"x": 0.84, "y": 0.3, "yaw": 0.0},
+                    },
+                },
+            }
+        },
+        **ERRORS(400, 401, 403, 409, 413, 415, 422, 503),
+    },
 )
 async def upload_demonstration(
     service: ServiceDep,
@@ -94,7 +118,7 @@ def get_demonstration(demo_id: IdPath, service: ServiceDep) -> DemonstrationDeta
         "Built-in demonstrations cannot be deleted (409). A demonstration with plans is "
         "refused (409) unless `cascade=true`, which deletes its plans too."
     ),
-    responses=ERRORS(404, 409, 422),
+    responses=ERRORS(401, 403, 404, 409, 422),
 )
 def delete_demonstration(
     demo_id: IdPath,

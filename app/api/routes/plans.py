@@ -19,9 +19,29 @@ from app.api.schemas import (
     PlanRequest,
     PlanSummary,
 )
-from planner.transfer import Method
+from planner.timing import MIN_SPEED_FRACTION
 
 router = APIRouter(prefix="/plans", tags=["plans"])
+
+
+def _plan_links(pointer: str) -> dict[str, dict[str, object]]:
+    """OpenAPI links from a created plan (at JSON pointer ``pointer``) to what uses its id:
+    clients and stateful API tests follow them."""
+    plan_id = {"plan_id": f"$response.body#{pointer}/id"}
+    return {
+        f"Get{pointer.title().replace('/', '')}Plan": {
+            "operationId": "get_plan_api_plans__plan_id__get",
+            "parameters": plan_id,
+        },
+        f"Csv{pointer.title().replace('/', '')}Plan": {
+            "operationId": "plan_csv_api_plans__plan_id__csv_get",
+            "parameters": plan_id,
+        },
+        f"Delete{pointer.title().replace('/', '')}Plan": {
+            "operationId": "delete_plan_api_plans__plan_id__delete",
+            "parameters": plan_id,
+        },
+    }
 
 
 @router.post(
@@ -34,7 +54,7 @@ router = APIRouter(prefix="/plans", tags=["plans"])
         "`report.reached_goal = false` and the reason in `report.message`."
     ),
     dependencies=[Depends(require_json)],
-    responses=ERRORS(400, 404, 413, 415, 422, 503),
+    responses={201: {"links": _plan_links("")}, **ERRORS(400, 401, 403, 404, 413, 415, 422, 503)},
 )
 async def create_plan(body: PlanRequest, service: ServiceDep) -> Response:
     instance = instance_from_request(body)
@@ -54,7 +74,10 @@ async def create_plan(body: PlanRequest, service: ServiceDep) -> Response:
     response_model=ComparisonOut,
     summary="Plan one instance with both methods (C-frames and baseline)",
     dependencies=[Depends(require_json)],
-    responses=ERRORS(400, 404, 413, 415, 422, 503),
+    responses={
+        201: {"links": {**_plan_links("/cframe"), **_plan_links("/baseline")}},
+        **ERRORS(400, 401, 403, 404, 413, 415, 422, 503),
+    },
 )
 async def compare_plans(body: CompareRequest, service: ServiceDep) -> Response:
     instance = instance_from_request(body)
@@ -66,10 +89,7 @@ async def compare_plans(body: CompareRequest, service: ServiceDep) -> Response:
     )
     return await _json_off_loop(
         lambda: ComparisonOut(
-            **{
-                m.value: plan_out(records[m], service.scene_url(records[m].stored_id))
-                for m in Method
-            }
+            **{m: plan_out(r, service.scene_url(r.stored_id)) for m, r in records.items()}
         )
     )
 
@@ -113,7 +133,10 @@ def get_plan(
 
 
 @router.delete(
-    "/{plan_id:int}", response_model=DeletedOut, summary="Delete a plan", responses=ERRORS(404, 422)
+    "/{plan_id:int}",
+    response_model=DeletedOut,
+    summary="Delete a plan",
+    responses=ERRORS(401, 403, 404, 422),
 )
 def delete_plan(plan_id: IdPath, service: ServiceDep) -> DeletedOut:
     service.delete_plan(plan_id)
@@ -141,7 +164,7 @@ def plan_csv(
     speed_fraction: Annotated[
         float | None,
         Query(
-            gt=0.0,
+            ge=MIN_SPEED_FRACTION,
             le=1.0,
             description="of the joint velocity and acceleration limits (default 0.3, the "
             "clock of the plan's path.time_s)",
