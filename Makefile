@@ -41,9 +41,10 @@ bench-transfer: $(STAMP)
 bench-study: $(STAMP)
 	$(BIN)/python bench/study_backends.py
 
-## load: concurrent clients against a server on loopback
+## load: 64 clients against a server on loopback, a 5-minute soak with RSS before/after (SOAK=seconds)
+SOAK ?= 300
 load: $(STAMP)
-	$(BIN)/python bench/load.py
+	$(BIN)/python bench/load.py --clients 64 --soak-seconds $(SOAK)
 
 ## demos: regenerate the shipped synthetic demonstrations from their seeds
 demos: $(STAMP)

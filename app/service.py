@@ -1,30 +1,41 @@
 """The planning service: the one layer the REST routes and the 3D scene both call.
 
 It owns the storage, the demonstration caches (parsed demonstrations and their
-:class:`~planner.transfer.PreparedDemonstration`), and the bounded planning pool.
+:class:`~planner.transfer.PreparedDemonstration`), and a bounded :class:`~app.pool.WorkerPool`
+(``self.pool``) of ``settings.workers`` worker processes (``settings.executor = "process"``,
+the default: planning never holds this process's GIL and runs at a lower CPU priority, see
+:mod:`app.worker`) or threads (``"thread"``, tests).
 
-Threading model:
+Ways to plan (one computation, :func:`app.worker.compute_plans`):
 
-* :meth:`PlanningService.plan` and :meth:`PlanningService.compare` are blocking and
-  thread-safe: they plan in the calling thread with that thread's own
-  :class:`~planner.robot.BaxterLeftArm` (the arm model is not thread-safe). Call them from a
-  worker thread (e.g. a viser callback), never from an event loop.
-* :meth:`PlanningService.plan_async` / :meth:`PlanningService.compare_async` run the same work
-  in a pool of ``settings.workers`` worker processes (``settings.executor = "process"``, the
-  default: planning never holds this process's GIL and runs at a lower CPU priority, see
-  :mod:`app.worker`) or threads (``"thread"``). At most ``workers + queue_limit`` requests
-  are admitted at a time; one more raises :class:`Overloaded` at once (the API answers 503
-  with ``Retry-After``). A request not done within ``settings.plan_timeout_s`` raises
-  :class:`PlanTimeout`; its result is discarded when it arrives, never stored. A worker
-  process that dies is replaced (the requests it held get :class:`Overloaded`).
-* Everything else is a short SQLite read or write (a plain method; the routes call them from
-  FastAPI's thread pool).
+* :meth:`PlanningService.plan_async` / :meth:`PlanningService.compare_async`: in the pool,
+  for event-loop callers (the REST API). At most ``workers + queue_limit`` requests are
+  admitted at a time; one more raises :class:`Overloaded` at once (503 with ``Retry-After``).
+  A request not done within ``settings.plan_timeout_s`` raises :class:`PlanTimeout` and its
+  worker is killed and replaced; one whose worker passes ``settings.worker_memory_limit_mb``
+  raises :class:`ResourceLimitExceeded`. Nothing is stored then.
+* :meth:`PlanningService.plan_pooled` / :meth:`PlanningService.compare_pooled`: the same pool,
+  blocking, for threads such as the scene's callbacks; not stored by default
+  (``store=False``, ``source="scene"``): :meth:`PlanningService.save_plan` stores the record
+  later (the scene's Save button).
+* :meth:`PlanningService.submit_plans`: the raw pool submission, a
+  :class:`concurrent.futures.Future` of the plan documents, nothing stored (many plans at once,
+  e.g. a feasibility map; each counts against the same admission).
+* :meth:`PlanningService.plan` / :meth:`PlanningService.compare`: in the calling thread,
+  outside the pool's bounds (the command line, tests); they keep the in-memory ``Plan``.
+
+Every plan method takes ``store`` and ``source`` (``"api"`` or ``"scene"``, stored with the
+plan). Uploads are parsed and prepared in the pool too
+(:meth:`PlanningService.add_demonstration_async`), under the same admission, deadline and
+memory ceiling; everything else is a short SQLite read or write (plain methods; the routes call
+them from FastAPI's thread pool).
 
 Errors: :class:`NotFound` (unknown id), :class:`Conflict` (name taken, built-in demonstration,
-demonstration still has plans), :class:`Overloaded` / :class:`PlanTimeout` (try again later),
-and :class:`~planner.errors.InvalidInputError` from the planner or from the checks here (a
+demonstration still has plans, plan already saved), :class:`Overloaded` / :class:`PlanTimeout`
+(try again later), :class:`ResourceLimitExceeded`, and
+:class:`~planner.errors.InvalidInputError` from the planner or from the checks here (a
 passive off the table, a bad name). A plan that fails kinematically is *not* an error: it is
-stored and returned with ``report["reached_goal"] == False`` and the reason.
+returned with ``report["reached_goal"] == False`` and the reason.
 
 Deleting a demonstration that still has plans raises :class:`Conflict` unless
 ``cascade=True``, which deletes its plans with it; built-in demonstrations cannot be deleted.

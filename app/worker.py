@@ -1,9 +1,9 @@
 """Planning off the event loop: the computation shared by threads and worker processes.
 
 :func:`compute_plans` is the one place a transfer is planned for the service. It runs either
-in a thread of the server (the blocking :meth:`~app.service.PlanningService.plan` the scene
-uses, or the thread pool in tests) or in a worker process (:func:`documents_in_process`, the
-default pool of the REST API). Worker processes keep the GIL away from the event loop and run
+in a thread of the server (the blocking :meth:`~app.service.PlanningService.plan`, or the
+thread pool in tests) or in a worker process of :class:`~app.pool.WorkerPool`
+(:func:`documents_in_process`; uploads: :func:`prepare_upload_in_process`). Worker processes keep the GIL away from the event loop and run
 at a lower CPU priority, so ``/api/health`` stays quick however busy the planners are; each
 one owns its arm model and reads demonstrations from the database itself (read only), caching
 their preparation.

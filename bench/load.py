@@ -1,21 +1,27 @@
-"""Load test of the planning server on loopback (``make load``; not part of the tests).
+"""Load and soak test of the planning server on loopback (``make load``; not part of the tests).
 
 Starts ``motion-transfer serve`` in a subprocess on 127.0.0.1 (a free port, a temporary data
-directory, no 3D scene), then for ``--duration`` seconds runs ``--clients`` concurrent clients
-that post plan requests back to back, while a separate process polls ``/api/health``. Prints
-throughput, p50/p99 latency of the plan requests and of the health checks, and the error count.
+directory, no 3D scene, a queue as long as there are clients), warms it up, records the
+resident memory (RSS) of every process of the server (the API process, its planning workers,
+multiprocessing's resource tracker), then for ``--soak-seconds`` runs ``--clients`` concurrent
+clients that post plan requests back to back (one in ten a comparison, one in ten a read of
+the plan list), while a separate process polls ``/api/health``; then records the RSS again.
+Prints throughput, p50/p99 latency of the plans and of the health checks, every process's RSS
+before and after, and the error count (5xx separately).
 
-Target on a 2-core machine: 0 errors at 16 clients, health p99 ≤ 50 ms while planning. The exit
-status is 0 when the target is met, 1 otherwise.
+Target on a 2-core machine: 0 errors and 0 5xx at 64 clients, health p99 ≤ 50 ms while
+planning, no process's RSS growing by more than 10 % over a 5-minute soak. The exit status is
+0 when the target is met, 1 otherwise.
 
 Usage::
 
-    .venv/bin/python bench/load.py [--clients 16] [--duration 25] [--workers 2]
+    .venv/bin/python bench/load.py [--clients 64] [--soak-seconds 300] [--workers 2]
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import multiprocessing as mp
 import os
 import random
@@ -37,6 +43,8 @@ REPO = Path(__file__).resolve().parents[1]
 HOST = "127.0.0.1"
 HEALTH_TARGET_P99_MS = 50.0
 HEALTH_INTERVAL_S = 0.02
+RSS_GROWTH_TARGET = 0.10  # of each process's RSS after the warm-up
+WARM_UP_S = 20.0  # of load before the first RSS reading: caches and allocator pools fill
 
 PRIMARIES = ["tomato_soup_can", "master_chef_can", "chips_can", "potted_meat_can"]
 PASSIVES = ["bowl", "plate", "master_chef_can"]
@@ -48,11 +56,14 @@ def free_port() -> int:
         return int(s.getsockname()[1])
 
 
-def start_server(port: int, data_dir: Path, workers: int) -> subprocess.Popen[bytes]:
+def start_server(
+    port: int, data_dir: Path, workers: int, queue_limit: int
+) -> subprocess.Popen[bytes]:
     env = {k: v for k, v in os.environ.items() if not k.startswith("MOTION_TRANSFER_")}
     env.update(
         MOTION_TRANSFER_SCENE_ENABLED="false",
         MOTION_TRANSFER_WORKERS=str(workers),
+        MOTION_TRANSFER_QUEUE_LIMIT=str(queue_limit),
         PYTHONPATH=str(REPO),
     )
     code = (
@@ -92,6 +103,46 @@ def plan_request(rng: random.Random) -> dict[str, Any]:
     }
 
 
+def process_rss(pid: int) -> dict[int, tuple[str, int]]:
+    """``{pid: (name, RSS bytes)}`` of ``pid`` and every process below it, from /proc."""
+    children: dict[int, list[int]] = {}
+    names: dict[int, str] = {}
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            stat = (entry / "stat").read_text()
+        except OSError:
+            continue
+        head, tail = stat.rsplit(")", 1)
+        names[int(entry.name)] = head.split("(", 1)[1]
+        children.setdefault(int(tail.split()[1]), []).append(int(entry.name))
+    out: dict[int, tuple[str, int]] = {}
+    todo = [pid]
+    while todo:
+        p = todo.pop()
+        try:
+            status = Path(f"/proc/{p}/status").read_text()
+        except OSError:
+            continue
+        rss = next(
+            (int(x.split()[1]) * 1024 for x in status.splitlines() if x.startswith("VmRSS")), 0
+        )
+        cmdline = Path(f"/proc/{p}/cmdline").read_bytes().replace(b"\0", b" ").decode()
+        role = (
+            "resource tracker"
+            if "resource_tracker" in cmdline
+            else "worker"
+            if "multiprocessing" in cmdline
+            else "API server"
+            if p == pid
+            else names.get(p, "?")
+        )
+        out[p] = (role, rss)
+        todo.extend(children.get(p, []))
+    return out
+
+
 @dataclass
 class PlanStats:
     latencies_s: list[float] = field(default_factory=list)
@@ -110,21 +161,32 @@ def plan_client(base: str, seed: int, stop_at: float, stats: PlanStats) -> None:
     with httpx.Client(base_url=base, timeout=120.0) as client:
         while time.monotonic() < stop_at:
             body = plan_request(rng)
+            kind = rng.random()
             started = time.perf_counter()
             try:
-                r = client.post("/api/plans", json=body)
+                if kind < 0.1:
+                    r = client.get("/api/plans", params={"limit": 20})
+                elif kind < 0.2:
+                    del body["method"]
+                    r = client.post("/api/plans/compare", json=body)
+                else:
+                    r = client.post("/api/plans", json=body)
             except httpx.HTTPError as exc:
                 stats.error(type(exc).__name__)
                 continue
             elapsed = time.perf_counter() - started
-            if r.status_code != 201:
+            if r.status_code not in (200, 201):
                 stats.error(f"HTTP {r.status_code}")
                 continue
-            report = r.json()["report"]
+            if kind < 0.1:
+                continue
+            doc = r.json()
+            reports = [doc["report"]] if "report" in doc else [p["report"] for p in doc.values()]
             with stats.lock:
                 stats.latencies_s.append(elapsed)
-                stats.planning_s.append(float(report["planning_time_s"]))
-                stats.reached += bool(report["reached_goal"])
+                for report in reports:
+                    stats.planning_s.append(float(report["planning_time_s"]))
+                    stats.reached += bool(report["reached_goal"])
 
 
 def health_poller(base: str, duration_s: float, out: Any) -> None:
@@ -152,51 +214,55 @@ def pct_ms(values: list[float], q: float) -> float:
     return float(np.percentile(values, q) * 1000.0) if values else float("nan")
 
 
+def run_clients(base: str, clients: int, seconds: float, stats: PlanStats) -> float:
+    """``clients`` threads posting for ``seconds``; the wall time [s]."""
+    started = time.monotonic()
+    stop_at = started + seconds
+    threads = [
+        threading.Thread(target=plan_client, args=(base, seed, stop_at, stats))
+        for seed in range(clients)
+    ]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    return time.monotonic() - started
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--clients", type=int, default=16)
-    parser.add_argument("--duration", type=float, default=25.0, help="seconds of load")
+    parser.add_argument("--clients", type=int, default=64)
+    parser.add_argument(
+        "--soak-seconds", type=float, default=300.0, help="seconds of load between RSS readings"
+    )
     parser.add_argument("--workers", type=int, default=2, help="server planning workers")
     args = parser.parse_args(argv)
-    if not 1 <= args.clients <= 256 or not 1.0 <= args.duration <= 600.0:
-        parser.error("--clients must be in [1, 256] and --duration in [1, 600] s")
+    if not 1 <= args.clients <= 256 or not 1.0 <= args.soak_seconds <= 3600.0:
+        parser.error("--clients must be in [1, 256] and --soak-seconds in [1, 3600] s")
 
     port = free_port()
     base = f"http://{HOST}:{port}"
     with tempfile.TemporaryDirectory(prefix="motion-transfer-load-") as tmp:
-        server = start_server(port, Path(tmp), args.workers)
+        server = start_server(port, Path(tmp), args.workers, queue_limit=args.clients)
         try:
             wait_ready(base, server)
-            # Warm up: prepare both demonstrations before measuring.
-            for demo_id in (1, 2):
-                httpx.post(
-                    f"{base}/api/plans",
-                    json={**plan_request(random.Random(0)), "demonstration_id": demo_id},
-                    timeout=120.0,
-                )
             print(
-                f"load: {args.clients} clients for {args.duration:g} s against {base} "
-                f"({args.workers} planning workers)",
+                f"load: {args.clients} clients, warm-up {WARM_UP_S:g} s, soak "
+                f"{args.soak_seconds:g} s against {base} ({args.workers} planning workers)",
                 flush=True,
             )
+            run_clients(base, args.clients, WARM_UP_S, PlanStats())
+            rss_before = process_rss(server.pid)
             ctx = mp.get_context("spawn")
             receiver, sender = ctx.Pipe(duplex=False)
-            poller = ctx.Process(target=health_poller, args=(base, args.duration, sender))
+            poller = ctx.Process(target=health_poller, args=(base, args.soak_seconds, sender))
             stats = PlanStats()
-            started = time.monotonic()
-            stop_at = started + args.duration
             poller.start()
-            threads = [
-                threading.Thread(target=plan_client, args=(base, seed, stop_at, stats))
-                for seed in range(args.clients)
-            ]
-            for t in threads:
-                t.start()
-            for t in threads:
-                t.join()
-            wall_s = time.monotonic() - started
+            wall_s = run_clients(base, args.clients, args.soak_seconds, stats)
             health_s, health_errors = receiver.recv()
             poller.join()
+            time.sleep(1.0)  # let the last responses' buffers go
+            rss_after = process_rss(server.pid)
         finally:
             server.send_signal(signal.SIGINT)
             try:
@@ -207,11 +273,12 @@ def main(argv: list[str] | None = None) -> int:
 
     done = len(stats.latencies_s)
     plan_errors = sum(stats.errors.values())
+    server_errors = sum(n for k, n in stats.errors.items() if k.startswith("HTTP 5"))
     errors = plan_errors + health_errors
     health_p99 = pct_ms(health_s, 99)
     print(
-        f"plans:   {done} in {wall_s:.1f} s = {done / wall_s:.2f} plans/s "
-        f"({stats.reached} reached the goal)"
+        f"plans:   {done} requests in {wall_s:.1f} s = {done / wall_s:.2f} /s "
+        f"({len(stats.planning_s)} plans, {stats.reached} reached the goal)"
     )
     print(
         f"         latency p50 {pct_ms(stats.latencies_s, 50):.0f} ms, "
@@ -224,12 +291,27 @@ def main(argv: list[str] | None = None) -> int:
     )
     detail = ", ".join(f"{k}: {v}" for k, v in sorted(stats.errors.items()))
     print(
-        f"errors:  {errors} (plans {plan_errors}{' — ' + detail if detail else ''}; "
-        f"health {health_errors})"
+        f"errors:  {errors} (requests {plan_errors}{' — ' + detail if detail else ''}; "
+        f"health {health_errors}); 5xx: {server_errors}"
     )
-    met = errors == 0 and health_p99 <= HEALTH_TARGET_P99_MS
+    worst_growth = 0.0
+    print("RSS:     process            before      after   growth")
+    for pid, (role, before) in sorted(rss_before.items()):
+        after = rss_after.get(pid, (role, 0))[1]
+        if pid not in rss_after:
+            print(f"         {role:<16} {before / 2**20:7.1f} MiB      (gone: replaced)")
+            worst_growth = math.inf
+            continue
+        growth = (after - before) / before if before else 0.0
+        worst_growth = max(worst_growth, growth)
+        print(
+            f"         {role:<16} {before / 2**20:7.1f} MiB {after / 2**20:7.1f} MiB "
+            f"{100 * growth:+6.1f} %"
+        )
+    met = errors == 0 and health_p99 <= HEALTH_TARGET_P99_MS and worst_growth <= RSS_GROWTH_TARGET
     print(
-        f"target (0 errors, health p99 <= {HEALTH_TARGET_P99_MS:g} ms): "
+        f"target (0 errors, health p99 <= {HEALTH_TARGET_P99_MS:g} ms, RSS growth <= "
+        f"{100 * RSS_GROWTH_TARGET:g} % per process over {args.soak_seconds:g} s): "
         f"{'met' if met else 'MISSED'}"
     )
     return 0 if met else 1
