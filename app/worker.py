@@ -3,10 +3,10 @@
 :func:`compute_plans` is the one place a transfer is planned for the service. It runs either
 in a thread of the server (the blocking :meth:`~app.service.PlanningService.plan`, or the
 thread pool in tests) or in a worker process of :class:`~app.pool.WorkerPool`
-(:func:`documents_in_process`; uploads: :func:`prepare_upload_in_process`). Worker processes keep the GIL away from the event loop and run
-at a lower CPU priority, so ``/api/health`` stays quick however busy the planners are; each
-one owns its arm model and reads demonstrations from the database itself (read only), caching
-their preparation.
+(:func:`documents_in_process`; uploads: :func:`prepare_upload_in_process`). Worker processes
+keep the GIL away from the event loop and run at a lower CPU priority, so ``/api/health`` stays
+quick however busy the planners are; each one owns its arm model and reads demonstrations from
+the database itself (read only), caching their preparation.
 
 Errors cross the process boundary as they are: every planner and service error pickles with
 its attributes (see :mod:`planner.errors` and :mod:`app.errors`).
