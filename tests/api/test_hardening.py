@@ -52,12 +52,11 @@ def _worker_pids(server: ServerProcess) -> list[int]:
     return [p for p in descendants(server.process.pid) if is_alive(p)]
 
 
-@pytest.mark.slow
-def test_a_jumping_arm_upload_is_refused_in_bounded_time_and_memory(
-    server: ServerProcess,
-) -> None:
-    joints, poses, task = jumping_arm_texts(24_000)  # ~4.9 MiB, under the 5 MiB file limit
-    assert len(joints) < 5 * 2**20
+def _timed_upload(server: ServerProcess, texts: tuple[str, str, str], name: str) -> httpx.Response:
+    """Upload a recording; assert it was answered within the time bound and that no server
+    process (API, workers) ever passed the memory bound."""
+    joints, poses, task = texts
+    assert len(joints) < 5 * 2**20  # under the file size limit
     files = {
         "joint_angles": ("joint_angles.csv", joints, "text/csv"),
         "object_poses": ("object_poses.csv", poses, "text/csv"),
@@ -65,14 +64,21 @@ def test_a_jumping_arm_upload_is_refused_in_bounded_time_and_memory(
     }
     started = time.monotonic()
     r = httpx.post(
-        f"{server.base}/api/demonstrations", files=files, data={"name": "jumping"}, timeout=60
+        f"{server.base}/api/demonstrations", files=files, data={"name": name}, timeout=60
     )
-    elapsed = time.monotonic() - started
-    assert r.status_code == 422, r.text
-    assert "moves too far between rows" in r.json()["detail"]
-    assert elapsed < UPLOAD_TIME_BOUND_S
+    assert time.monotonic() - started < UPLOAD_TIME_BOUND_S
     for pid in [server.process.pid, *_worker_pids(server)]:
         assert peak_rss_bytes(pid) < UPLOAD_RSS_BOUND_BYTES, pid
+    return r
+
+
+@pytest.mark.slow
+def test_a_jumping_arm_upload_is_refused_in_bounded_time_and_memory(
+    server: ServerProcess,
+) -> None:
+    r = _timed_upload(server, jumping_arm_texts(24_000), "jumping")  # 4.7 MiB
+    assert r.status_code == 422, r.text
+    assert "moves too far between rows" in r.json()["detail"]
     names = [d["name"] for d in httpx.get(f"{server.base}/api/demonstrations").json()]
     assert "jumping" not in names
 
@@ -83,21 +89,8 @@ def test_a_recording_just_inside_the_replay_budget_is_processed_in_bounds(
 ) -> None:
     # A jump every 20 rows: ~1.8 replay steps a row, under the 2 allowed; the longest replay
     # a file under the size limit can ask for.
-    joints, poses, task = jumping_arm_texts(24_000, hold_rows=20)
-    files = {
-        "joint_angles": ("joint_angles.csv", joints, "text/csv"),
-        "object_poses": ("object_poses.csv", poses, "text/csv"),
-        "task": ("task.json", task, "application/json"),
-    }
-    started = time.monotonic()
-    r = httpx.post(
-        f"{server.base}/api/demonstrations", files=files, data={"name": "slow jumps"}, timeout=60
-    )
-    elapsed = time.monotonic() - started
+    r = _timed_upload(server, jumping_arm_texts(24_000, hold_rows=20), "slow jumps")
     assert r.status_code == 201, r.text
-    assert elapsed < UPLOAD_TIME_BOUND_S
-    for pid in [server.process.pid, *_worker_pids(server)]:
-        assert peak_rss_bytes(pid) < UPLOAD_RSS_BOUND_BYTES, pid
 
 
 def test_a_stalled_request_is_closed_within_the_header_timeout(server: ServerProcess) -> None:
