@@ -1,7 +1,13 @@
 # motion-transfer: the REST API (port 8000) and the 3D scene (port 8080) in one process.
 #
 #   docker build -t motion-transfer .
-#   docker run --rm -p 8000:8000 -p 8080:8080 -v motion-transfer-data:/data motion-transfer
+#   docker run --rm -p 8000:8000 -p 8080:8080 -v motion-transfer-data:/data \
+#       -e MOTION_TRANSFER_TOKEN="$(openssl rand -hex 16)" motion-transfer
+#
+# The server binds 0.0.0.0 inside the container, so it refuses to start without a token (writes
+# then need "Authorization: Bearer <token>"). To publish on the host's loopback only, without a
+# token: -p 127.0.0.1:8000:8000 -p 127.0.0.1:8080:8080 and append
+# "motion-transfer serve --host 0.0.0.0 --allow-remote-without-token" to the command.
 #
 # then open http://localhost:8000/ (landing page, /docs, /scene). The scene link redirects to
 # port 8080 on the same host name, so publish both ports under the same numbers.
