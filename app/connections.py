@@ -20,6 +20,7 @@ import asyncio
 import logging
 import threading
 import time
+from collections.abc import Callable
 from typing import Any
 
 import h11
@@ -110,10 +111,16 @@ class RepeatFilter(logging.Filter):
     """Let at most ``burst`` records of one message template through per ``interval_s``;
     the first record after a quiet spell says how many were dropped."""
 
-    def __init__(self, burst: int = 5, interval_s: float = 10.0) -> None:
+    def __init__(
+        self,
+        burst: int = 5,
+        interval_s: float = 10.0,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
         super().__init__()
         self.burst = burst
         self.interval_s = interval_s
+        self._clock = clock
         self._lock = threading.Lock()
         self._windows: dict[tuple[str, str], tuple[float, int, int]] = {}
 
@@ -121,7 +128,7 @@ class RepeatFilter(logging.Filter):
         if record.levelno >= logging.ERROR:
             return True  # errors are rare and each one matters
         key = (record.name, str(record.msg))
-        now = time.monotonic()
+        now = self._clock()
         with self._lock:
             start, passed, dropped = self._windows.get(key, (now, 0, 0))
             if now - start >= self.interval_s:
