@@ -18,7 +18,37 @@ from planner.errors import DemonstrationFormatError
 router = APIRouter(prefix="/demonstrations", tags=["demonstrations"])
 
 
-@router.get("", response_model=list[DemonstrationSummary], summary="List demonstrations")
+def _demo_links(pointer: str) -> dict[str, dict[str, object]]:
+    """OpenAPI links from a demonstration (its id at JSON pointer ``pointer`` of a response)
+    to the operations that take its id: clients and the stateful API tests follow them."""
+    demo_id = f"$response.body#{pointer}"
+    return {
+        "GetDemonstration": {
+            "operationId": "get_demonstration_api_demonstrations__demo_id__get",
+            "parameters": {"demo_id": demo_id},
+        },
+        "DeleteDemonstration": {
+            "operationId": "delete_demonstration_api_demonstrations__demo_id__delete",
+            "parameters": {"demo_id": demo_id},
+        },
+        "PlanWithDemonstration": {
+            "operationId": "create_plan_api_plans_post",
+            "requestBody": {
+                "demonstration_id": demo_id,
+                "primary": {"preset": "tomato_soup_can"},
+                "passive": {"preset": "bowl"},
+                "passive_pose": {"x": 0.84, "y": 0.3, "yaw": 0.0},
+            },
+        },
+    }
+
+
+@router.get(
+    "",
+    response_model=list[DemonstrationSummary],
+    summary="List demonstrations",
+    responses={200: {"links": _demo_links("/0/id")}},  # built-in ones come first
+)
 def list_demonstrations(service: ServiceDep) -> list[DemonstrationSummary]:
     return [demonstration_summary(r) for r in service.list_demonstrations()]
 
@@ -48,28 +78,7 @@ async def _read_text(upload: UploadFile, filename: str, limit: int) -> str:
     ),
     dependencies=[Depends(require_multipart)],
     responses={
-        201: {
-            # What uses the new id (clients and stateful API tests follow these links).
-            "links": {
-                "GetDemonstration": {
-                    "operationId": "get_demonstration_api_demonstrations__demo_id__get",
-                    "parameters": {"demo_id": "$response.body#/id"},
-                },
-                "DeleteDemonstration": {
-                    "operationId": "delete_demonstration_api_demonstrations__demo_id__delete",
-                    "parameters": {"demo_id": "$response.body#/id"},
-                },
-                "PlanWithDemonstration": {
-                    "operationId": "create_plan_api_plans_post",
-                    "requestBody": {
-                        "demonstration_id": "$response.body#/id",
-                        "primary": {"preset": "tomato_soup_can"},
-                        "passive": {"preset": "bowl"},
-                        "passive_pose": {"x": 0.84, "y": 0.3, "yaw": 0.0},
-                    },
-                },
-            }
-        },
+        201: {"links": _demo_links("/id")},
         **ERRORS(400, 401, 403, 409, 413, 415, 422, 503),
     },
 )
