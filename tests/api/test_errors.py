@@ -58,13 +58,17 @@ def test_out_of_range_geometry(
 
 
 def test_wall_thicker_than_the_container_allows(shared_client: TestClient) -> None:
-    # Only the planner knows the cross-field rule wall_m ≤ min(a, b)/2.
-    r = shared_client.post(
-        "/api/plans",
-        json=plan_body(primary={"a": 0.02, "b": 0.02, "n": 2, "h": 0.1, "wall_m": 0.2}),
-    )
-    assert r.status_code == 422
-    assert "wall thickness" in r.json()["detail"]
+    # The cross-field rule wall_m ≤ min(a, b)/2, checked by the request model: the message
+    # names the container it is about.
+    for key in ("primary", "passive"):
+        r = shared_client.post(
+            "/api/plans",
+            json=plan_body(**{key: {"a": 0.02, "b": 0.03, "n": 2, "h": 0.1, "wall_m": 0.2}}),
+        )
+        assert r.status_code == 422
+        detail = r.json()["detail"]
+        assert detail.startswith(f"{key}: "), detail
+        assert "wall_m = 0.2 m" in detail and "min(a, b)/2 = 0.01 m" in detail
 
 
 def test_unknown_preset_lists_the_choices(shared_client: TestClient) -> None:
@@ -325,3 +329,62 @@ def test_json_with_charset_is_accepted(shared_client: TestClient) -> None:
 
 def test_wrong_method_is_405(shared_client: TestClient) -> None:
     assert shared_client.put("/api/plans/1").status_code == 405
+
+
+DEEP = 100_000
+
+
+def test_deeply_nested_json_body_is_422(shared_client: TestClient) -> None:
+    for text in (
+        "[" * DEEP + "]" * DEEP,
+        '{"options": ' + '{"a": ' * DEEP + "1" + "}" * DEEP + "}",
+    ):
+        r = _post_raw(shared_client, text)
+        assert r.status_code == 422, r.text
+        assert r.json()["detail"] == (
+            f"body: JSON nested {DEEP if text[0] == '[' else DEEP + 1} levels deep; "
+            "at most 32 are accepted"
+        )
+    # Brackets inside strings are text, not nesting.
+    r = _post_raw(shared_client, _raw_body(method='"' + "[" * 100 + '"'))
+    assert r.status_code == 422 and "method" in r.json()["detail"]
+
+
+def test_deeply_nested_task_json_is_422_naming_the_file(client: TestClient) -> None:
+    deep = "[" * DEEP + "]" * DEEP  # 200 kB: a form field may hold it
+    for task in (deep, ("task.json", deep, "application/json")):
+        files = demo_files(with_task=False)
+        data = {"name": "deep"}
+        if isinstance(task, str):
+            data["task"] = task
+        else:
+            files["task"] = task
+        r = client.post("/api/demonstrations", files=files, data=data)
+        assert r.status_code == 422, r.text
+        assert r.json()["detail"].startswith("task.json: JSON nested 100000 levels deep")
+    assert [d["name"] for d in client.get("/api/demonstrations").json() if not d["builtin"]] == []
+
+
+@pytest.mark.parametrize(
+    "name", ["nul\x00byte", "bell\x07", "esc\x1b[31mred", "rtl\u202eabc", "a\u2028b"]
+)
+def test_names_with_control_or_invisible_characters_are_422(client: TestClient, name: str) -> None:
+    r = client.post("/api/demonstrations", files=demo_files(), data={"name": name})
+    assert r.status_code == 422, r.text
+    assert r.json()["detail"].startswith("name: may not contain control or invisible characters")
+
+
+def test_printable_unicode_names_are_fine(client: TestClient) -> None:
+    r = client.post(
+        "/api/demonstrations", files=demo_files(), data={"name": "  Schöpfkelle → Ø 🥣 "}
+    )
+    assert r.status_code == 201, r.text
+    assert r.json()["name"] == "Schöpfkelle → Ø 🥣"
+
+
+def test_a_playback_too_slow_to_be_finite_is_422(shared_client: TestClient) -> None:
+    plan = shared_client.post("/api/plans", json=plan_body(method="baseline")).json()
+    for value in ("1e-300", "0.001"):
+        r = shared_client.get(f"/api/plans/{plan['id']}/csv?force=true&speed_fraction={value}")
+        assert r.status_code == 422, r.text
+        assert "speed_fraction" in r.json()["detail"]

@@ -18,7 +18,37 @@ from planner.errors import DemonstrationFormatError
 router = APIRouter(prefix="/demonstrations", tags=["demonstrations"])
 
 
-@router.get("", response_model=list[DemonstrationSummary], summary="List demonstrations")
+def _demo_links(pointer: str) -> dict[str, dict[str, object]]:
+    """OpenAPI links from a demonstration (its id at JSON pointer ``pointer`` of a response)
+    to the operations that take its id: clients and the stateful API tests follow them."""
+    demo_id = f"$response.body#{pointer}"
+    return {
+        "GetDemonstration": {
+            "operationId": "get_demonstration_api_demonstrations__demo_id__get",
+            "parameters": {"demo_id": demo_id},
+        },
+        "DeleteDemonstration": {
+            "operationId": "delete_demonstration_api_demonstrations__demo_id__delete",
+            "parameters": {"demo_id": demo_id},
+        },
+        "PlanWithDemonstration": {
+            "operationId": "create_plan_api_plans_post",
+            "requestBody": {
+                "demonstration_id": demo_id,
+                "primary": {"preset": "tomato_soup_can"},
+                "passive": {"preset": "bowl"},
+                "passive_pose": {"x": 0.84, "y": 0.3, "yaw": 0.0},
+            },
+        },
+    }
+
+
+@router.get(
+    "",
+    response_model=list[DemonstrationSummary],
+    summary="List demonstrations",
+    responses={200: {"links": _demo_links("/0/id")}},  # built-in ones come first
+)
 def list_demonstrations(service: ServiceDep) -> list[DemonstrationSummary]:
     return [demonstration_summary(r) for r in service.list_demonstrations()]
 
@@ -47,7 +77,10 @@ async def _read_text(upload: UploadFile, filename: str, limit: int) -> str:
         "and line."
     ),
     dependencies=[Depends(require_multipart)],
-    responses=ERRORS(400, 409, 413, 415, 422),
+    responses={
+        201: {"links": _demo_links("/id")},
+        **ERRORS(400, 401, 403, 409, 413, 415, 422, 503),
+    },
 )
 async def upload_demonstration(
     service: ServiceDep,
@@ -71,11 +104,8 @@ async def upload_demonstration(
     if task_text is not None and not task_text.strip():
         task_text = None
 
-    def work() -> DemonstrationDetail:
-        record = service.add_demonstration(joints_text, poses_text, task_text, name)
-        return demonstration_detail(record, service.prepared(record.id))
-
-    return await run_in_threadpool(work)
+    record = await service.add_demonstration_async(joints_text, poses_text, task_text, name)
+    return await run_in_threadpool(demonstration_detail, record, service.prepared(record.id))
 
 
 @router.get(
@@ -97,7 +127,7 @@ def get_demonstration(demo_id: IdPath, service: ServiceDep) -> DemonstrationDeta
         "Built-in demonstrations cannot be deleted (409). A demonstration with plans is "
         "refused (409) unless `cascade=true`, which deletes its plans too."
     ),
-    responses=ERRORS(404, 409, 422),
+    responses=ERRORS(401, 403, 404, 409, 422),
 )
 def delete_demonstration(
     demo_id: IdPath,
