@@ -10,6 +10,7 @@ __all__ = [
     "JACOBIAN_FD_ATOL",
     "MESH_AREA_RTOL",
     "MESH_GAP_ATOL_M",
+    "PLAN_REGRESSION_ATOL_RAD",
     "PLAYBACK_LIMIT_RTOL",
     "PLAYBACK_STEP_ATOL_S",
     "POLYLINE_AREA_RTOL",
@@ -45,3 +46,6 @@ REPLAY_ATOL_M = 0.02  # replay through the guiding poses vs the recorded tool pa
 # floating-point rounding of the differences, relative to the limit.
 PLAYBACK_LIMIT_RTOL = 1e-9
 PLAYBACK_STEP_ATOL_S = 1e-9  # the CSV's time column is k / 100 written to full precision
+# Joint paths planned before and after the speed-ups of issue 14 (same algorithm, reordered
+# floating-point operations) [rad].
+PLAN_REGRESSION_ATOL_RAD = 1e-6
