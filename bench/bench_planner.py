@@ -3,9 +3,10 @@ checks, batch throughput, CLI cold start — beside the figures stored in ``benc
 
 Every figure comes from the shipped synthetic demonstrations (``assets/demonstrations/``) and
 a fixed, seeded set of ``--instances`` task instances per demonstration (containers from the
-presets, the passive uniform on the table area with a yaw in [-45°, 45°]). Times are wall
-clock; on a shared machine compare the ratios measured in the same run (the overhead factor
-per-iteration / kinematics, checks / planning), not the absolute figures across runs.
+presets, the passive uniform on the table area with a yaw in [-45°, 45°]). Plan times are
+the thread's CPU time (wall clock for the batch and the CLI); on a shared machine compare the
+ratios measured in the same run (the overhead factor per-iteration / kinematics, checks /
+planning), not the absolute figures across runs.
 
     make bench                          # figures, and the baseline beside them
     python bench/bench_planner.py --write-baseline   # store this run as the new baseline
@@ -90,9 +91,9 @@ def _kinematics_us(Q: np.ndarray, repeat: int = 5) -> dict[str, float]:
 
     best = []
     for _ in range(repeat):
-        start = time.perf_counter()
+        start = time.thread_time()
         run()
-        best.append((time.perf_counter() - start) / len(Q))
+        best.append((time.thread_time() - start) / len(Q))
     return {"kinematics_us": 1e6 * statistics.median(best)}
 
 
@@ -111,14 +112,14 @@ def bench_demo(name: str, count: int, seed: int) -> tuple[dict[str, object], np.
     demo = read_demonstration(DEMOS / name)
     T = arm.fk_batch(demo.recording.q_left)
     T_passive = np.asarray(demo.T_world_passive)
-    started = time.perf_counter()
+    started = time.thread_time()
     prepared = prepare_demonstration(demo)
-    prepare_s = time.perf_counter() - started
+    prepare_s = time.thread_time() - started
     seg = []
     for _ in range(10):
-        started = time.perf_counter()
+        started = time.thread_time()
         guiding_poses(T, T_passive)
-        seg.append(time.perf_counter() - started)
+        seg.append(time.thread_time() - started)
     insts = instances(count, seed)
     opt = TransferOptions()
     direct_motion = replace(opt.motion, reroute_attempts=0)
@@ -126,7 +127,7 @@ def bench_demo(name: str, count: int, seed: int) -> tuple[dict[str, object], np.
     motion_s = 0.0
     reached = 0
     for inst in insts:
-        started = time.perf_counter()
+        started = time.thread_time()
         moved = transfer_guiding_poses(prepared, inst, Method.CFRAME)
         goals = _goals(prepared, inst)
         clearance = approach_clearance(
@@ -137,13 +138,13 @@ def bench_demo(name: str, count: int, seed: int) -> tuple[dict[str, object], np.
             opt.checks,
         )
         path = plan_through_poses(arm, prepared.q_start, goals, opt.motion, clearance)
-        plan_s.append(time.perf_counter() - started)
+        plan_s.append(time.thread_time() - started)
         # The resolved-rate loop alone (no re-routing: every iteration is counted).
-        t_motion = time.perf_counter()
+        t_motion = time.thread_time()
         direct = plan_through_poses(arm, prepared.q_start, goals, direct_motion)
-        motion_s += time.perf_counter() - t_motion
+        motion_s += time.thread_time() - t_motion
         iterations += direct.iterations
-        started = time.perf_counter()
+        started = time.thread_time()
         check_path(
             path.T_world_gripper @ moved.T_gripper_primary,
             moved.T_primary_cframe,
@@ -152,11 +153,11 @@ def bench_demo(name: str, count: int, seed: int) -> tuple[dict[str, object], np.
             np.asarray(inst.T_world_passive),
             opt.checks,
         )
-        check_s.append(time.perf_counter() - started)
+        check_s.append(time.thread_time() - started)
         rows.append(path.q)
-        started = time.perf_counter()
+        started = time.thread_time()
         report = plan_transfer(prepared, inst, Method.CFRAME).report
-        full_s.append(time.perf_counter() - started)
+        full_s.append(time.thread_time() - started)
         reached += report.reached_goal
     with_checks = [p + c for p, c in zip(plan_s, check_s, strict=True)]
     ratio = [w / p for w, p in zip(with_checks, plan_s, strict=True)]
@@ -190,7 +191,9 @@ def bench_batch(count: int, workers: int) -> dict[str, float]:
 
 
 def _cli(argv: list[str], repeat: int) -> float:
-    exe = shutil.which("motion-transfer", path=str(Path(sys.executable).parent)) or "motion-transfer"
+    exe = (
+        shutil.which("motion-transfer", path=str(Path(sys.executable).parent)) or "motion-transfer"
+    )
     times = []
     for _ in range(repeat):
         started = time.perf_counter()
@@ -269,7 +272,10 @@ def report(figures: dict[str, object], base: dict[str, object] | None) -> None:
         label = f"batch: full plans/s on {batch['workers']} processes"
         print(f"  {label:<44}{_fmt(now, _get(base, 'batch', 'plans_per_s'), 'plans/s', 1)}")
     if isinstance(cli, dict):
-        for label, key in (("CLI cold: motion-transfer --help", "help_s"), ("CLI cold: plan once", "plan_s")):
+        for label, key in (
+            ("CLI cold: motion-transfer --help", "help_s"),
+            ("CLI cold: plan once", "plan_s"),
+        ):
             now = _get(cli, key)
             assert now is not None
             print(f"  {label:<44}{_fmt(now, _get(base, 'cli', key), 's')}")
@@ -325,7 +331,9 @@ def main() -> None:
     if args.json:
         args.json.write_text(json.dumps(figures, indent=1))
     if args.write_baseline:
-        figures["label"] = f"main b0a4547 before issue 14, measured {time.strftime('%Y-%m-%d %H:%M')}"
+        figures["label"] = (
+            f"main b0a4547 before issue 14, measured {time.strftime('%Y-%m-%d %H:%M')}"
+        )
         BASELINE.write_text(json.dumps(figures, indent=1) + "\n")
         print(f"wrote {BASELINE}")
 

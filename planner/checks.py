@@ -114,7 +114,7 @@ def check_path(
         T_world_primary, max_point_step_m=opt.max_point_step_m, radius_m=primary.bounding_radius_m
     )
     hits = np.asarray(pair.first_hits(dense), dtype=bool)
-    table = np.array([pair.table_collides(T, table_z=opt.table_z_m) for T in dense], dtype=bool)
+    table = pair.table_hits(dense, table_z=opt.table_z_m)
     return PathChecks(
         tilt_deg=tilt,
         cframe_xy_passive=xy,
@@ -209,7 +209,7 @@ def approach_clearance(
         if not pairs:
             pairs.append(PairChecker(primary, passive, T_world_passive))
         pair = pairs[0]
-        if any(pair.table_collides(T, table_z=opt.table_z_m) for T in dense):
+        if pair.table_hits(dense, table_z=opt.table_z_m).any():
             return "the held container goes into the table"
         if np.any(pair.first_hits(dense)):
             return "the held container runs into the passive"

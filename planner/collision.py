@@ -17,10 +17,11 @@ import math
 
 import fcl
 import numpy as np
+from scipy.spatial import ConvexHull
 
 from planner.containers import Container
 from planner.errors import InvalidInputError
-from planner.se3 import as_pose, invert, log6, screw_curve
+from planner.se3 import as_pose, exp6_batch, invert, log6
 
 __all__ = [
     "TABLE_Z_M",
@@ -35,6 +36,10 @@ MESH_SECTIONS = 96  # rim vertices of the collision meshes
 
 # Table slab (x, y, thickness) [m]: centred under the robot base, far wider than its reach.
 _TABLE_SLAB_M = (10.0, 10.0, 1.0)
+
+# A primary whose lowest mesh vertex is this far above the table top is clear of it without
+# an FCL call; FCL decides every pose nearer than that [m].
+_TABLE_MARGIN_M = 1e-3
 
 # Bounding spheres are inflated by this much before they may rule out a contact [m].
 _SPHERE_MARGIN_M = 1e-4
@@ -54,6 +59,16 @@ def _bvh_model(container: Container, sections: int) -> fcl.BVHModel:
     return model
 
 
+@functools.lru_cache(maxsize=256)
+def _hull_points(container: Container, sections: int) -> np.ndarray:
+    """Vertices of the convex hull of the container's cup mesh (P, 3) [m], base frame: the
+    lowest point of the mesh in any pose is one of them."""
+    vertices = np.asarray(container.cup_mesh(sections).vertices, dtype=float)
+    hull = vertices[ConvexHull(vertices).vertices]
+    hull.flags.writeable = False
+    return hull
+
+
 class ContainerCollider:
     """An fcl collision object for one container's cup mesh, with a settable pose.
 
@@ -67,12 +82,14 @@ class ContainerCollider:
         object: The fcl collision object placed in the world.
         sphere_centre_m: Centre of a bounding sphere in the base frame (3,) [m].
         sphere_radius_m: Its radius [m].
+        hull_points_m: Vertices of the mesh's convex hull in the base frame (P, 3) [m].
     """
 
     def __init__(self, container: Container, sections: int = MESH_SECTIONS) -> None:
         self.container = container
         self.geometry = _bvh_model(container, sections)
         self.object = fcl.CollisionObject(self.geometry, fcl.Transform())
+        self.hull_points_m = _hull_points(container, sections)
         self.sphere_centre_m = np.array([0.0, 0.0, 0.5 * container.h])
         self.sphere_radius_m = math.hypot(container.rim_radius_m, 0.5 * container.h)
 
@@ -153,6 +170,30 @@ class PairChecker:
         Only the primary is checked: the passive stands on the table by design.
         """
         T = _pose(T_world_primary, "T_world_primary")
+        return self._table_fcl(T, self._table(table_z))
+
+    def table_hits(self, T_world_primary_seq: np.ndarray, table_z: float = TABLE_Z_M) -> np.ndarray:
+        """:meth:`table_collides` for poses (M, 4, 4) → bool (M,).
+
+        A pose whose lowest mesh vertex (the lowest point of the mesh) is more than
+        :data:`_TABLE_MARGIN_M` above the table top is clear without asking FCL; FCL decides
+        the others.
+        """
+        T_seq = _pose_stack(T_world_primary_seq, "T_world_primary_seq")
+        table = self._table(table_z)
+        lowest = np.min(T_seq[:, 2, :3] @ self.primary.hull_points_m.T, axis=1) + T_seq[:, 2, 3]
+        hits = np.zeros(len(T_seq), dtype=bool)
+        for i in np.flatnonzero(lowest <= table_z + _TABLE_MARGIN_M):
+            hits[i] = self._table_fcl(T_seq[i], table)
+        return hits
+
+    # ------------------------------------------------------------------ internals
+
+    def _spheres_apart(self, T: np.ndarray) -> bool:
+        centre = self.primary.sphere_centres_world(T)
+        return bool(np.linalg.norm(centre - self._passive_centre) > self._reach_m)
+
+    def _table(self, table_z: float) -> fcl.CollisionObject:
         if not math.isfinite(table_z):
             raise InvalidInputError(f"table_z must be finite, got {table_z!r}")
         table = self._tables.get(table_z)
@@ -163,14 +204,11 @@ class PairChecker:
             centre = np.array([0.0, 0.0, float(table_z) - 0.5 * _TABLE_SLAB_M[2]])
             table = fcl.CollisionObject(slab, fcl.Transform(centre))
             self._tables[table_z] = table
+        return table
+
+    def _table_fcl(self, T: np.ndarray, table: fcl.CollisionObject) -> bool:
         self.primary.set_pose(T)
         return fcl.collide(self.primary.object, table, self._request, fcl.CollisionResult()) > 0
-
-    # ------------------------------------------------------------------ internals
-
-    def _spheres_apart(self, T: np.ndarray) -> bool:
-        centre = self.primary.sphere_centres_world(T)
-        return bool(np.linalg.norm(centre - self._passive_centre) > self._reach_m)
 
     def _fcl_collides(self, T: np.ndarray) -> bool:
         self.primary.set_pose(T)
@@ -205,6 +243,7 @@ def swept_samples(
         raise InvalidInputError(f"max_point_step_m must be > 0, got {max_point_step_m!r}")
     if not (math.isfinite(radius_m) and radius_m >= 0.0):
         raise InvalidInputError(f"radius_m must be ≥ 0, got {radius_m!r}")
+    M = len(T_all)
     # Most consecutive poses of a dense path are closer than one step: decide those without
     # the logarithm. For a rotation angle θ ≤ 0.5 rad the body twist's ‖v‖ ≤ 1.1 ‖Δt‖ (the
     # inverse of the SE(3) left Jacobian differs from the identity by O(θ), < 5 % there), so
@@ -214,23 +253,29 @@ def swept_samples(
     theta = np.arccos(cos_theta)
     shift = np.linalg.norm(T_all[1:, :3, 3] - T_all[:-1, :3, 3], axis=1)
     single = (theta <= 0.5) & (1.1 * shift + theta * radius_m <= max_point_step_m)
-    poses = []
-    segments = []
-    for j in range(len(T_all) - 1):
-        if single[j]:
-            poses.append(T_all[j : j + 1])
-            segments.append(np.array([j]))
-            continue
-        xi = log6(invert(T_all[j]) @ T_all[j + 1])
-        bound_m = float(np.linalg.norm(xi[:3]) + np.linalg.norm(xi[3:]) * radius_m)
-        k = max(1, math.ceil(bound_m / max_point_step_m))
-        curve = screw_curve(T_all[j], xi, np.arange(k) / k)
-        curve[0] = T_all[j]
-        poses.append(curve)
-        segments.append(np.full(k, j))
-    poses.append(T_all[-1:])
-    segments.append(np.array([len(T_all) - 1]))
-    return np.concatenate(poses), np.concatenate(segments).astype(np.intp)
+    split = np.flatnonzero(~single)
+    counts = np.ones(M, dtype=np.intp)  # samples per segment; the last pose is one sample
+    xis = np.empty((len(split), 6))
+    if len(split):
+        # The relative poses of the split segments in one product, their logarithms from
+        # pinocchio (one call each, ~1 µs), and all curve points in one vectorised exp.
+        T_rel = invert(T_all[split]) @ T_all[split + 1]
+        for i, T in enumerate(T_rel):
+            xis[i] = log6(T)
+        bound_m = np.linalg.norm(xis[:, :3], axis=1) + np.linalg.norm(xis[:, 3:], axis=1) * radius_m
+        counts[split] = np.maximum(1, np.ceil(bound_m / max_point_step_m)).astype(np.intp)
+    segment = np.repeat(np.arange(M, dtype=np.intp), counts)
+    dense = T_all[segment]  # the first sample of every segment is its pose, exactly
+    if len(split):
+        starts = np.cumsum(counts) - counts
+        k = counts[split]
+        inner = np.repeat(np.arange(len(split)), k - 1)  # split segment of each inner sample
+        offset = np.arange(len(inner)) - np.repeat(np.cumsum(k - 1) - (k - 1), k - 1)
+        step = offset + 1  # τ·k of the inner samples: 1 … k − 1
+        taus = step / k[inner]
+        rows = starts[split][inner] + step
+        dense[rows] = T_all[split][inner] @ exp6_batch(taus[:, None] * xis[inner])
+    return dense, segment
 
 
 def _pose(T: np.ndarray, name: str) -> np.ndarray:

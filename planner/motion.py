@@ -31,11 +31,11 @@ from enum import StrEnum
 
 import numpy as np
 import pinocchio as pin
-from scipy.linalg.lapack import dposv as _dposv
 
+from planner import resolved_rate as rr
 from planner.errors import InvalidInputError, JointLimitError, UnreachableError
 from planner.robot import JOINT_LOWER, JOINT_NAMES, JOINT_UPPER, BaxterLeftArm
-from planner.se3 import as_pose, invert, log6
+from planner.se3 import as_pose, as_poses
 
 __all__ = [
     "ApproachCheck",
@@ -179,23 +179,27 @@ class JointPath:
 
 def _capped(v: np.ndarray, largest: float) -> np.ndarray:
     """``v`` scaled down (in place) so that no component exceeds ``largest`` in size."""
-    peak = float(np.max(np.abs(v)))
+    peak = float(np.abs(v).max())
     if peak > largest:
         v *= largest / peak
     return v
 
 
-def _pose_error(T_ref: np.ndarray, placement: pin.SE3) -> np.ndarray:
-    """World-aligned error (position, rotation vector) from the tool to the reference."""
+def _pose_error(T_ref: np.ndarray, T: np.ndarray) -> np.ndarray:
+    """World-aligned error (position, rotation vector) (6,) from the tool pose ``T`` (4, 4)
+    to the reference ``T_ref`` (4, 4)."""
     e = np.empty(6)
-    T = placement.homogeneous
     e[:3] = T_ref[:3, 3] - T[:3, 3]
     e[3:] = pin.log3(T_ref[:3, :3] @ T[:3, :3].T)
     return e
 
 
 class _Tracker:
-    """The inner resolved-rate loop, one instance per planning call."""
+    """The inner resolved-rate loop, one instance per planning call.
+
+    Each iteration is one pinocchio call for the kinematics and one compiled kernel of
+    :mod:`planner.resolved_rate` for everything else.
+    """
 
     def __init__(self, arm: BaxterLeftArm, options: MotionOptions) -> None:
         self.arm = arm
@@ -206,20 +210,26 @@ class _Tracker:
         self.mid = 0.5 * (arm.lower + arm.upper)
         self.half = 0.5 * (arm.upper - arm.lower)
         self.damp2 = options.damping**2
+        self.limits = rr.limits_table(self.lo, self.hi, self.mid, self.half)
+        self.params = np.array(
+            [
+                self.damp2,
+                options.gain,
+                options.nullspace_power * options.nullspace_gain,
+                options.nullspace_power - 1.0,
+                options.nullspace_max_rad,
+                options.lag_m**2,
+                float(options.stall_iterations),
+                options.position_tol_m,
+                options.rotation_tol_rad,
+            ]
+        )
+        self.ctx = rr.new_context(self.limits, self.params)
         self.iterations = 0
 
     def limit_gradient(self, q: np.ndarray) -> np.ndarray:
         """Gradient of the joint-limit potential Σ |(q − mid)/half|^p, bounded in size."""
-        opt = self.opt
-        u = (q - self.mid) / self.half
-        grad = (
-            (opt.nullspace_power * opt.nullspace_gain)
-            * np.sign(u)
-            * np.abs(u) ** (opt.nullspace_power - 1)
-            / self.half
-        )
-        # Bound the null-space motion: it must steer the redundancy, never swamp the task.
-        return _capped(grad, opt.nullspace_max_rad)
+        return rr.limit_gradient(q, self.limits, self.params)
 
     def step(
         self, q: np.ndarray, J: np.ndarray, e: np.ndarray, grad: np.ndarray | None = None
@@ -230,111 +240,56 @@ class _Tracker:
         is the null-space cost gradient, the joint-limit potential's by default. Returns the
         new joints and whether some joint had to be saturated.
         """
-        opt = self.opt
         if grad is None:
-            grad = self.limit_gradient(q)
-        dq = self._solve(J, opt.gain * e, grad)
-        trial = q + dq
-        over = (trial < self.lo) | (trial > self.hi)
-        if not over.any():
-            return trial, False
-        # Pin the offending joints at their (margin-shrunk) limits and re-solve the rest.
-        free = np.ones(7, dtype=bool)
-        dq = np.zeros(7)
-        while over.any():
-            dq[over] = np.clip(trial[over], self.lo[over], self.hi[over]) - q[over]
-            free &= ~over
-            if not free.any():
-                break
-            residual = opt.gain * e - J[:, ~free] @ dq[~free]
-            dq[free] = self._solve(J[:, free], residual, grad[free])
-            trial = q + dq
-            over = free & ((trial < self.lo) | (trial > self.hi))
-        return np.clip(q + dq, self.lo, self.hi), True
-
-    def _solve(self, J: np.ndarray, e: np.ndarray, grad: np.ndarray) -> np.ndarray:
-        """``J⁺ e − (I − J⁺J) grad`` with the damped pseudo-inverse ``J⁺ = Jᵀ(JJᵀ + λ²I)⁻¹``."""
-        A = J @ J.T
-        A.flat[:: len(e) + 1] += self.damp2
-        rhs = np.empty((len(e), 2))
-        rhs[:, 0] = e
-        rhs[:, 1] = J @ grad
-        _, x, info = _dposv(A, rhs)  # Cholesky solve: A is symmetric positive definite
-        if info != 0:
-            x = np.linalg.lstsq(A, rhs, rcond=None)[0]
-        sol = J.T @ x
-        return sol[:, 0] - grad + sol[:, 1]
+            grad = rr.limit_gradient(q, self.limits, self.params)
+        return rr.dls_step(q, J, e, grad, self.limits, self.params)  # type: ignore[no-any-return]
 
     def segment(
         self, q: np.ndarray, T_goal: np.ndarray, out_q: list[np.ndarray], out_T: list[np.ndarray]
     ) -> tuple[np.ndarray, StopReason, str]:
         """Follow the screw from the current tool pose to ``T_goal``."""
-        arm, opt = self.arm, self.opt
-        placement, J = arm.fk_and_jacobian(q)
-        T_a = placement.homogeneous
-        xi = log6(invert(T_a) @ T_goal)
-        length_m = float(np.linalg.norm(T_goal[:3, 3] - T_a[:3, 3]))
-        angle_rad = float(np.linalg.norm(xi[3:]))
+        opt = self.opt
+        kinematics = self.arm.fk_matrix_and_jacobian
+        T, J = kinematics(q)
+        T_a = T
+        xi = pin.log6(pin.SE3(T_a).actInv(pin.SE3(T_goal))).vector
+        length_m = math.dist(T_goal[:3, 3].tolist(), T_a[:3, 3].tolist())
+        angle_rad = math.hypot(*xi[3:].tolist())
         steps = max(length_m / opt.step_m, angle_rad / opt.step_rad, 1.0)
-        dtau = 1.0 / steps
         budget = int(opt.iterations_per_step * steps) + 10 * opt.stall_iterations
-        tau = 0.0
-        T_ref = T_a
-        best = math.inf
-        stall = 0
-        saturated = False
-        lag2 = opt.lag_m**2
-        best_lag, lag_stall = math.inf, 0
+        ctx = self.ctx
+        rr.start_screw(ctx, T_a, T_goal, xi, 1.0 / steps)
+        iterate = rr.track_iteration
+        code = rr.CONTINUE
         for _ in range(budget):
-            e = _pose_error(T_ref, placement)
-            if tau < 1.0:
-                lag = e[:3] @ e[:3]
-                if lag < lag2:
-                    tau = min(1.0, tau + dtau)
-                    T_ref = T_goal if tau >= 1.0 else self._ref(T_a, xi, tau)
-                    e = _pose_error(T_ref, placement)
-                    best_lag, lag_stall = math.inf, 0
-                elif lag < best_lag * (1.0 - 1e-3):
-                    best_lag, lag_stall = lag, 0
-                else:
-                    # The tool cannot catch up with the reference: a limit or a singularity.
-                    lag_stall += 1
-                    if lag_stall >= opt.stall_iterations:
-                        reason = StopReason.JOINT_LIMIT if saturated else StopReason.NO_PROGRESS
-                        limits = " with joints at their limits" if saturated else ""
-                        return (
-                            q,
-                            reason,
-                            (
-                                f"cannot follow the screw {math.sqrt(lag) * 1000:.1f} mm off it, "
-                                f"{100 * tau:.0f}% of the way{limits}"
-                            ),
-                        )
-            if tau >= 1.0:
-                pos_err = math.sqrt(e[:3] @ e[:3])
-                rot_err = math.sqrt(e[3:] @ e[3:])
-                if pos_err < opt.position_tol_m and rot_err < opt.rotation_tol_rad:
-                    return q, StopReason.CONVERGED, "reached"
-                err = pos_err + 0.1 * rot_err
-                if err < best - 1e-6:
-                    best, stall = err, 0
-                else:
-                    stall += 1
-                    if stall >= opt.stall_iterations:
-                        reason = StopReason.JOINT_LIMIT if saturated else StopReason.NO_PROGRESS
-                        where = f"{pos_err * 1000:.1f} mm / {math.degrees(rot_err):.1f}°"
-                        limits = " with joints at their limits" if saturated else ""
-                        return q, reason, f"stuck {where} from the goal{limits}"
-            q, saturated = self.step(q, J, e)
+            code, q_next = iterate(q, T, J, ctx)
+            if code != rr.CONTINUE:
+                break
+            q = q_next
             self.iterations += 1
-            placement, J = arm.fk_and_jacobian(q)
+            T, J = kinematics(q)
             out_q.append(q)
-            out_T.append(placement.homogeneous)
-        return q, StopReason.ITERATION_LIMIT, f"no convergence within {budget} iterations"
-
-    @staticmethod
-    def _ref(T_a: np.ndarray, xi: np.ndarray, tau: float) -> np.ndarray:
-        return T_a @ pin.exp6(pin.Motion(tau * xi)).homogeneous
+            out_T.append(T)
+        else:
+            return q, StopReason.ITERATION_LIMIT, f"no convergence within {budget} iterations"
+        state = rr.state_of(ctx)
+        if code == rr.CONVERGED:
+            return q, StopReason.CONVERGED, "reached"
+        saturated = bool(state[rr.SATURATED])
+        reason = StopReason.JOINT_LIMIT if saturated else StopReason.NO_PROGRESS
+        limits_note = " with joints at their limits" if saturated else ""
+        if code == rr.LAG_STALL:
+            off_mm = math.sqrt(state[rr.LAG]) * 1000
+            return (
+                q,
+                reason,
+                (
+                    f"cannot follow the screw {off_mm:.1f} mm off it, "
+                    f"{100 * state[rr.TAU]:.0f}% of the way{limits_note}"
+                ),
+            )
+        where = f"{state[rr.POS_ERR] * 1000:.1f} mm / {math.degrees(state[rr.ROT_ERR]):.1f}°"
+        return q, reason, f"stuck {where} from the goal{limits_note}"
 
     def solve_ik(self, q: np.ndarray, T_goal: np.ndarray, steps: int) -> np.ndarray:
         """Resolved-rate steps from ``q`` towards the fixed pose ``T_goal``; the last joints.
@@ -342,20 +297,16 @@ class _Tracker:
         Stops early at convergence or when the error has not shrunk for
         :data:`_IK_STALL_STEPS` steps (a start stuck against the limits).
         """
-        best, stall = math.inf, 0
+        kinematics = self.arm.fk_matrix_and_jacobian
+        ctx = self.ctx
+        rr.start_ik(ctx, T_goal)
+        iterate = rr.ik_iteration
         for _ in range(steps):
-            placement, J = self.arm.fk_and_jacobian(q)
-            e = _pose_error(T_goal, placement)
-            err = float(e[:3] @ e[:3] + 0.01 * (e[3:] @ e[3:]))
-            if e[:3] @ e[:3] < 1e-10 and e[3:] @ e[3:] < 1e-8:
+            T, J = kinematics(q)
+            code, q_next = iterate(q, T, J, ctx, _IK_STALL_STEPS)
+            if code != rr.CONTINUE:
                 break
-            if err < 0.98 * best:
-                best, stall = err, 0
-            else:
-                stall += 1
-                if stall >= _IK_STALL_STEPS:
-                    break
-            q, _ = self.step(q, J, e)
+            q = q_next
             self.iterations += 1
         return q
 
@@ -379,7 +330,7 @@ class _Tracker:
         span = float(np.max(np.abs(q_goal - q_from)))
         ramp = max(1, math.ceil(span / _REROUTE_STEP_RAD))
         cos_max = math.cos(_REROUTE_MAX_TILT_RAD)
-        placement, J = arm.fk_and_jacobian(q)
+        T, J = arm.fk_matrix_and_jacobian(q)
         for i in range(ramp + _REROUTE_SETTLE_ITERATIONS):
             s = min(1.0, i / ramp)
             q_ref = q_from + s * (q_goal - q_from)
@@ -388,16 +339,16 @@ class _Tracker:
             if norm < 1e-3:  # start and goal hold opposite directions up: nothing to keep
                 return False
             up /= norm
-            up_world = placement.rotation @ up
+            up_world = T[:3, :3] @ up
             if up_world[2] < cos_max:
                 return False
             e = np.cross(up_world, (0.0, 0.0, 1.0))[:2]
             pull = _capped(_REROUTE_PULL_GAIN * (q - q_ref), _REROUTE_PULL_MAX_RAD)
             q, _ = self.step(q, J[3:5], e, pull)
             self.iterations += 1
-            placement, J = arm.fk_and_jacobian(q)
+            T, J = arm.fk_matrix_and_jacobian(q)
             out_q.append(q)
-            out_T.append(placement.homogeneous)
+            out_T.append(T)
             if s >= 1.0 and float(np.max(np.abs(q - q_goal))) < _REROUTE_REACH_RAD:
                 return True
         return False
@@ -421,11 +372,7 @@ def plan_through_poses(
     q = arm.check_q(q_start)
     if not arm.within_limits(q, tol=1e-6):
         raise InvalidInputError("start configuration is outside the joint limits")
-    goals = np.asarray(goals_T_world_gripper, dtype=float)
-    if goals.ndim != 3 or goals.shape[1:] != (4, 4) or len(goals) == 0:
-        raise InvalidInputError(f"goal poses must have shape (K, 4, 4), got {goals.shape}")
-    for k, T in enumerate(goals):
-        as_pose(T, f"goal pose {k}")
+    goals = as_poses(goals_T_world_gripper, "goal pose")
     tracker = _Tracker(arm, opt)
     q = np.clip(q, tracker.lo, tracker.hi)
     direct = _plan_screws(tracker, q, goals)
@@ -568,8 +515,8 @@ def track_pose_sequence(
     residual = np.empty(len(T_world_gripper))
     for i, T in enumerate(T_world_gripper):
         for _ in range(iterations):
-            placement, J = arm.fk_and_jacobian(q)
-            e = _pose_error(T, placement)
+            T_now, J = arm.fk_matrix_and_jacobian(q)
+            e = _pose_error(T, T_now)
             if e[:3] @ e[:3] < 1e-10 and e[3:] @ e[3:] < 1e-8:
                 break
             q, _ = tracker.step(q, J, e)

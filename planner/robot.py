@@ -137,6 +137,14 @@ class BaxterLeftArm:
         J = pin.getFrameJacobian(m, d, tool, pin.LOCAL_WORLD_ALIGNED)
         return placement, J
 
+    def fk_matrix_and_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``T_world_gripper`` (4, 4) and the (6, 7) LOCAL_WORLD_ALIGNED Jacobian, both new
+        arrays: :meth:`fk_and_jacobian` for the planner's inner loop (no ``SE3`` object)."""
+        m, d, tool, _ = self._kin
+        pin.computeJointJacobians(m, d, q)
+        T = pin.updateFramePlacement(m, d, tool).homogeneous
+        return T, pin.getFrameJacobian(m, d, tool, pin.LOCAL_WORLD_ALIGNED)
+
     def jacobian(self, q: np.ndarray) -> np.ndarray:
         return self.fk_and_jacobian(q)[1].copy()
 

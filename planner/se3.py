@@ -15,8 +15,10 @@ from planner.errors import InvalidInputError
 
 __all__ = [
     "as_pose",
+    "as_poses",
     "axis_tilt_rad",
     "exp6",
+    "exp6_batch",
     "invert",
     "log6",
     "pose_from_xyz_yaw",
@@ -35,14 +37,45 @@ def as_pose(T: object, name: str = "pose") -> np.ndarray:
     A = np.asarray(T, dtype=float)
     if A.shape != (4, 4):
         raise InvalidInputError(f"{name} must have shape (4, 4), got {A.shape}")
-    if not np.all(np.isfinite(A)):
-        raise InvalidInputError(f"{name} contains NaN or infinite values")
-    R = A[:3, :3]
-    if not np.allclose(A[3], [0, 0, 0, 1], atol=1e-9) or not np.allclose(
-        R.T @ R, np.eye(3), atol=1e-6
-    ):
-        raise InvalidInputError(f"{name} is not a rigid transform")
+    _check_rigid(A[None], name)
     return A
+
+
+def as_poses(T: object, name: str = "poses") -> np.ndarray:
+    """Validate and return ``T`` as a float stack (K, 4, 4) of rigid transforms, K ≥ 1; the
+    message of a bad one names it ``f"{name} {k}"``."""
+    A = np.asarray(T, dtype=float)
+    if A.ndim != 3 or A.shape[1:] != (4, 4) or len(A) == 0:
+        raise InvalidInputError(f"{name} must have shape (K, 4, 4), got {A.shape}")
+    _check_rigid(A, name, stacked=True)
+    return A
+
+
+# Tolerances of the rigidity check: |x − x̂| ≤ atol + 1e-5·|x̂| as numpy.allclose.
+_BOTTOM_ATOL = 1e-9
+_ORTHO_ATOL = 1e-6
+_RTOL = 1e-5
+
+
+def _check_rigid(A: np.ndarray, name: str, stacked: bool = False) -> None:
+    """Raise for the first pose of ``A`` (K, 4, 4) that is not finite or not rigid."""
+    finite = np.isfinite(A).all(axis=(1, 2))
+    R = A[:, :3, :3]
+    bottom = (np.abs(A[:, 3] - _BOTTOM) <= _BOTTOM_ATOL + _RTOL * _BOTTOM).all(axis=1)
+    gram = np.abs(np.swapaxes(R, 1, 2) @ R - _EYE3)
+    ortho = (gram <= _ORTHO_ATOL + _RTOL * _EYE3).all(axis=(1, 2))
+    good = finite & bottom & ortho
+    if good.all():
+        return
+    k = int(np.argmin(good))
+    label = f"{name} {k}" if stacked else name
+    if not finite[k]:
+        raise InvalidInputError(f"{label} contains NaN or infinite values")
+    raise InvalidInputError(f"{label} is not a rigid transform")
+
+
+_BOTTOM = np.array([0.0, 0.0, 0.0, 1.0])
+_EYE3 = np.eye(3)
 
 
 def invert(T: np.ndarray) -> np.ndarray:
@@ -87,6 +120,20 @@ def _exp_coefficients(w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray
     b = np.where(small, 0.5, (1.0 - np.cos(th)) / th**2)
     c = np.where(small, 1.0 / 6.0, (th - np.sin(th)) / th**3)
     return _skew(w), a[:, None, None], b[:, None, None], c[:, None, None]
+
+
+def exp6_batch(xis: np.ndarray) -> np.ndarray:
+    """``exp(ξ)`` for many twists (K, 6) at once → (K, 4, 4), the closed form of
+    :func:`screw_curve` with one twist per row."""
+    xis = np.asarray(xis, dtype=float)
+    W, a, b, c = _exp_coefficients(xis[:, 3:])
+    W2 = W @ W
+    eye = np.eye(3)[None]
+    E = np.zeros((len(xis), 4, 4))
+    E[:, :3, :3] = eye + a * W + b * W2
+    E[:, :3, 3] = np.einsum("kij,kj->ki", eye + b * W + c * W2, xis[:, :3])
+    E[:, 3, 3] = 1.0
+    return E
 
 
 def screw_curve(T0: np.ndarray, xi: np.ndarray, taus: np.ndarray) -> np.ndarray:

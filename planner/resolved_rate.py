@@ -1,0 +1,519 @@
+"""Compiled kernels of the resolved-rate loop of :mod:`planner.motion` (numba).
+
+One resolved-rate iteration is ~40 small-array operations; from Python each costs 0.3–3 µs of
+interpreter and numpy dispatch, 20–50× the work itself, so an iteration took ~15 × the
+pinocchio kinematics it needs. These kernels do everything of an iteration but the kinematics
+in one compiled call: pinocchio stays the source of the forward kinematics and the Jacobian
+(:meth:`planner.robot.BaxterLeftArm.fk_matrix_and_jacobian`, called between kernels), and
+the kernels get the tool pose and Jacobian as arrays.
+
+numba cannot call pinocchio, so the two SE(3) maps the loop needs are written out here, each
+tested against pinocchio's (``tests/test_resolved_rate.py``):
+
+- ``log3(R)``: θ = arccos((tr R − 1)/2), ω = θ/(2 sin θ) · vee(R − Rᵀ), with the series
+  θ/(2 sin θ) ≈ 1/2 + θ²/12 near 0 and the symmetric part of R near π;
+- ``exp6(ξ)``, ξ = (v, ω): R = I + (sin θ/θ)[ω]× + ((1 − cos θ)/θ²)[ω]×²,
+  p = (I + ((1 − cos θ)/θ²)[ω]× + ((θ − sin θ)/θ³)[ω]×²) v, θ = ‖ω‖ (series near 0).
+
+The damped least-squares solve uses a Cholesky factorisation of ``JJᵀ + λ²I`` (m ≤ 6 rows,
+symmetric positive definite for λ > 0).
+
+Functions are compiled on first use and cached on disk (numba ``cache=True``; the first call
+in a fresh install compiles for a few seconds, later processes load the cache).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+__all__ = [
+    "CONTINUE",
+    "CONVERGED",
+    "GOAL_STALL",
+    "LAG_STALL",
+    "dls_step",
+    "exp6",
+    "ik_iteration",
+    "limit_gradient",
+    "limits_table",
+    "log3",
+    "new_context",
+    "start_ik",
+    "start_screw",
+    "state_of",
+    "track_iteration",
+]
+
+# Codes returned by track_iteration and ik_iteration.
+CONTINUE = 0  # stepped; the new joints are returned
+CONVERGED = 1  # the goal is reached
+LAG_STALL = 2  # the tool cannot catch up with the reference
+GOAL_STALL = 3  # the error at the goal stopped shrinking
+
+# Slots of the tracker state, read and written by the kernels.
+TAU, BEST, STALL, BEST_LAG, LAG_STALL_COUNT, SATURATED, DTAU, LAG, POS_ERR, ROT_ERR = range(10)
+STATE_SIZE = 10
+
+# Slots of the parameter array.
+P_DAMP2, P_GAIN, P_GRAD_SCALE, P_POWER, P_NULL_MAX, P_LAG2, P_STALL, P_POS_TOL, P_ROT_TOL = range(9)
+PARAM_SIZE = 9
+
+# One float64 context array per tracker carries everything but the joints, the pose and the
+# Jacobian: a compiled call costs ~0.15 µs per array argument, more than the work it does.
+C_REF = 0  # reference pose (4, 4), updated as the reference advances
+C_START = 16  # start of the screw T_a (4, 4)
+C_GOAL = 32  # goal pose (4, 4)
+C_XI = 48  # screw twist (6,)
+C_STATE = 54  # state (STATE_SIZE,)
+C_LIMITS = C_STATE + STATE_SIZE  # rows lo, hi, mid, half (4, 7)
+C_PARAMS = C_LIMITS + 28  # parameters (PARAM_SIZE,)
+C_WORK = C_PARAMS + PARAM_SIZE  # scratch of the kernels (no allocation per iteration)
+# e (6), gradient (7), then the step's: Cholesky A, L (36 each), right-hand sides (12), task
+# error (6), free / over flags, step, pinned step (7 each).
+WORK_SIZE = 13 + 84 + 6 + 4 * 7
+CONTEXT_SIZE = C_WORK + WORK_SIZE
+
+
+def new_context(limits: np.ndarray, params: np.ndarray) -> np.ndarray:
+    """A context array with the joint limits (4, 7) and parameters (PARAM_SIZE,) filled in."""
+    ctx = np.zeros(CONTEXT_SIZE)
+    ctx[C_LIMITS:C_PARAMS] = np.asarray(limits, dtype=float).ravel()
+    ctx[C_PARAMS:C_WORK] = params
+    return ctx
+
+
+def start_screw(
+    ctx: np.ndarray, T_a: np.ndarray, T_goal: np.ndarray, xi: np.ndarray, dtau: float
+) -> None:
+    """Reset ``ctx`` to follow ``T_a · exp(τ ξ)`` to ``T_goal`` by steps of ``dtau`` in τ."""
+    ctx[C_REF:C_START] = T_a.ravel()
+    ctx[C_START:C_GOAL] = T_a.ravel()
+    ctx[C_GOAL:C_XI] = np.asarray(T_goal, dtype=float).ravel()
+    ctx[C_XI:C_STATE] = xi
+    state = ctx[C_STATE:C_LIMITS]
+    state[:] = 0.0
+    state[BEST] = state[BEST_LAG] = math.inf
+    state[DTAU] = dtau
+
+
+def start_ik(ctx: np.ndarray, T_goal: np.ndarray) -> None:
+    """Reset ``ctx`` for :func:`ik_iteration` towards the fixed pose ``T_goal``."""
+    ctx[C_GOAL:C_XI] = np.asarray(T_goal, dtype=float).ravel()
+    state = ctx[C_STATE:C_LIMITS]
+    state[:] = 0.0
+    state[BEST] = math.inf
+
+
+def state_of(ctx: np.ndarray) -> np.ndarray:
+    """The state slots of ``ctx`` (a view)."""
+    return ctx[C_STATE:C_LIMITS]
+
+
+def limits_table(lo: np.ndarray, hi: np.ndarray, mid: np.ndarray, half: np.ndarray) -> np.ndarray:
+    """Rows lo, hi, mid, half (4, 7) as the kernels take them."""
+    return np.ascontiguousarray(np.stack([lo, hi, mid, half]), dtype=float)
+
+
+@njit(cache=True)
+def _log3(
+    r00: float,
+    r01: float,
+    r02: float,
+    r10: float,
+    r11: float,
+    r12: float,
+    r20: float,
+    r21: float,
+    r22: float,
+) -> tuple[float, float, float]:
+    """Rotation vector of the rotation matrix with entries r_ij (see the module docstring)."""
+    c = 0.5 * (r00 + r11 + r22 - 1.0)
+    c = min(1.0, max(-1.0, c))
+    theta = math.acos(c)
+    w0, w1, w2 = r21 - r12, r02 - r20, r10 - r01
+    if theta < 1e-4:
+        k = 0.5 + theta * theta / 12.0
+        return k * w0, k * w1, k * w2
+    if theta < math.pi - 1e-3:
+        k = theta / (2.0 * math.sin(theta))
+        return k * w0, k * w1, k * w2
+    # Near π the antisymmetric part vanishes: the axis comes from the symmetric part,
+    # R + Rᵀ = 2(cos θ I + (1 − cos θ) n nᵀ), its sign from the antisymmetric part.
+    d = 1.0 - c
+    if r00 >= r11 and r00 >= r22:
+        n0 = math.sqrt(max(0.0, (r00 - c) / d))
+        n1 = 0.5 * (r01 + r10) / (d * n0)
+        n2 = 0.5 * (r02 + r20) / (d * n0)
+    elif r11 >= r22:
+        n1 = math.sqrt(max(0.0, (r11 - c) / d))
+        n0 = 0.5 * (r01 + r10) / (d * n1)
+        n2 = 0.5 * (r12 + r21) / (d * n1)
+    else:
+        n2 = math.sqrt(max(0.0, (r22 - c) / d))
+        n0 = 0.5 * (r02 + r20) / (d * n2)
+        n1 = 0.5 * (r12 + r21) / (d * n2)
+    if n0 * w0 + n1 * w1 + n2 * w2 < 0.0:
+        n0, n1, n2 = -n0, -n1, -n2
+    return theta * n0, theta * n1, theta * n2
+
+
+@njit(cache=True)
+def log3(R: np.ndarray) -> np.ndarray:
+    """Rotation vector (3,) of a rotation matrix (3, 3) (see the module docstring)."""
+    w = _log3(R[0, 0], R[0, 1], R[0, 2], R[1, 0], R[1, 1], R[1, 2], R[2, 0], R[2, 1], R[2, 2])
+    return np.array([w[0], w[1], w[2]])
+
+
+@njit(cache=True)
+def _exp6_into(E: np.ndarray, xi: np.ndarray, scale: float) -> None:
+    """``E = exp(scale · ξ)`` (4, 4) for ξ = (v, ω) (see the module docstring)."""
+    vx, vy, vz = scale * xi[0], scale * xi[1], scale * xi[2]
+    wx, wy, wz = scale * xi[3], scale * xi[4], scale * xi[5]
+    t2 = wx * wx + wy * wy + wz * wz
+    theta = math.sqrt(t2)
+    if theta < 1e-4:
+        a = 1.0 - t2 / 6.0
+        b = 0.5 - t2 / 24.0
+        cc = 1.0 / 6.0 - t2 / 120.0
+    else:
+        s, co = math.sin(theta), math.cos(theta)
+        a = s / theta
+        b = (1.0 - co) / t2
+        cc = (theta - s) / (t2 * theta)
+    # [ω]× and [ω]×² = ω ωᵀ − θ² I
+    E[0, 0] = 1.0 + b * (wx * wx - t2)
+    E[1, 1] = 1.0 + b * (wy * wy - t2)
+    E[2, 2] = 1.0 + b * (wz * wz - t2)
+    E[0, 1] = -a * wz + b * wx * wy
+    E[1, 0] = a * wz + b * wx * wy
+    E[0, 2] = a * wy + b * wx * wz
+    E[2, 0] = -a * wy + b * wx * wz
+    E[1, 2] = -a * wx + b * wy * wz
+    E[2, 1] = a * wx + b * wy * wz
+    # p = v + b ω × v + c ω × (ω × v)
+    cx, cy, cz = wy * vz - wz * vy, wz * vx - wx * vz, wx * vy - wy * vx
+    ccx, ccy, ccz = wy * cz - wz * cy, wz * cx - wx * cz, wx * cy - wy * cx
+    E[0, 3] = vx + b * cx + cc * ccx
+    E[1, 3] = vy + b * cy + cc * ccy
+    E[2, 3] = vz + b * cz + cc * ccz
+    E[3, 0] = E[3, 1] = E[3, 2] = 0.0
+    E[3, 3] = 1.0
+
+
+@njit(cache=True)
+def exp6(xi: np.ndarray) -> np.ndarray:
+    """Homogeneous matrix (4, 4) of the twist ξ = (v, ω) (6,) (see the module docstring)."""
+    E = np.empty((4, 4))
+    _exp6_into(E, xi, 1.0)
+    return E
+
+
+@njit(cache=True)
+def _compose_into(out: np.ndarray, A: np.ndarray, B: np.ndarray) -> None:
+    """``out = A B`` for rigid transforms (4, 4), written out; ``out`` may not alias them."""
+    for i in range(3):
+        for j in range(4):
+            acc = A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j]
+            out[i, j] = acc + A[i, 3] if j == 3 else acc
+    out[3, 0] = out[3, 1] = out[3, 2] = 0.0
+    out[3, 3] = 1.0
+
+
+@njit(cache=True)
+def _limit_gradient_into(
+    grad: np.ndarray, q: np.ndarray, limits: np.ndarray, params: np.ndarray
+) -> None:
+    peak = 0.0
+    for j in range(7):
+        u = (q[j] - limits[2, j]) / limits[3, j]
+        g = math.copysign(abs(u) ** params[P_POWER], u) * params[P_GRAD_SCALE] / limits[3, j]
+        grad[j] = g
+        peak = max(peak, abs(g))
+    cap = params[P_NULL_MAX]
+    if peak > cap:
+        for j in range(7):
+            grad[j] *= cap / peak
+
+
+@njit(cache=True)
+def limit_gradient(q: np.ndarray, limits: np.ndarray, params: np.ndarray) -> np.ndarray:
+    """Gradient of the joint-limit potential Σ |(q − mid)/half|^p (7,), capped in size."""
+    grad = np.empty(7)
+    _limit_gradient_into(grad, q, limits, params)
+    return grad
+
+
+@njit(cache=True)
+def _solve_free(
+    dq: np.ndarray,
+    J: np.ndarray,
+    e: np.ndarray,
+    grad: np.ndarray,
+    free: np.ndarray,
+    damp2: float,
+    work: np.ndarray,
+) -> None:
+    """``dq = J⁺e − (I − J⁺J) grad`` over the free joints (0 for the others), with the
+    damped pseudo-inverse ``J⁺ = Jᵀ(JJᵀ + λ²I)⁻¹`` of the free columns."""
+    m = J.shape[0]
+    A = work[0:36].reshape(6, 6)
+    L = work[36:72].reshape(6, 6)
+    x = work[72:84].reshape(6, 2)
+    for r in range(m):
+        for s in range(r + 1):
+            acc = 0.0
+            for j in range(7):
+                if free[j]:
+                    acc += J[r, j] * J[s, j]
+            A[r, s] = acc
+        A[r, r] += damp2
+        acc = 0.0
+        for j in range(7):
+            if free[j]:
+                acc += J[r, j] * grad[j]
+        x[r, 0] = e[r]
+        x[r, 1] = acc
+    # Cholesky A = L Lᵀ of the lower triangle, then the two triangular solves in place.
+    ok = True
+    for r in range(m):
+        for s in range(r + 1):
+            acc = A[r, s]
+            for k in range(s):
+                acc -= L[r, k] * L[s, k]
+            if r == s:
+                if acc <= 0.0:
+                    ok = False
+                    break
+                L[r, r] = math.sqrt(acc)
+            else:
+                L[r, s] = acc / L[s, s]
+        if not ok:
+            break
+    if ok:
+        for c in range(2):
+            for r in range(m):
+                acc = x[r, c]
+                for k in range(r):
+                    acc -= L[r, k] * x[k, c]
+                x[r, c] = acc / L[r, r]
+            for r in range(m - 1, -1, -1):
+                acc = x[r, c]
+                for k in range(r + 1, m):
+                    acc -= L[k, r] * x[k, c]
+                x[r, c] = acc / L[r, r]
+    else:  # not reached for λ > 0; kept for a degenerate λ = 0
+        full = np.empty((m, m))
+        for r in range(m):
+            for s in range(r + 1):
+                full[r, s] = full[s, r] = A[r, s]
+        x[:m] = np.linalg.lstsq(full, x[:m].copy())[0]
+    for j in range(7):
+        if free[j]:
+            s0 = 0.0
+            s1 = 0.0
+            for r in range(m):
+                s0 += J[r, j] * x[r, 0]
+                s1 += J[r, j] * x[r, 1]
+            dq[j] = s0 - grad[j] + s1
+        else:
+            dq[j] = 0.0
+
+
+@njit(cache=True)
+def _dls_step(
+    q: np.ndarray,
+    J: np.ndarray,
+    e: np.ndarray,
+    grad: np.ndarray,
+    limits: np.ndarray,
+    params: np.ndarray,
+    work: np.ndarray,
+) -> tuple[np.ndarray, bool]:
+    m = J.shape[0]
+    gain = params[P_GAIN]
+    damp2 = params[P_DAMP2]
+    solve = work[0:84]
+    ge = work[84:90]
+    free = work[90:97]
+    dq = work[97:104]
+    for r in range(m):
+        ge[r] = e[r] * gain
+    free[:] = 1.0
+    _solve_free(dq, J, ge, grad, free, damp2, solve)
+    out = np.empty(7)
+    any_over = False
+    for j in range(7):
+        out[j] = q[j] + dq[j]
+        if out[j] < limits[0, j] or out[j] > limits[1, j]:
+            any_over = True
+    if not any_over:
+        return out, False
+    # Pin the offending joints at their limits and re-solve the rest, the pinned joints'
+    # motion taken off the task; until no free joint leaves its limits.
+    over = work[104:111]
+    pinned = work[111:118]
+    for j in range(7):
+        over[j] = 1.0 if out[j] < limits[0, j] or out[j] > limits[1, j] else 0.0
+        pinned[j] = 0.0
+    while any_over:
+        n_free = 0
+        for j in range(7):
+            if over[j]:
+                pinned[j] = min(max(out[j], limits[0, j]), limits[1, j]) - q[j]
+                free[j] = 0.0
+            if free[j]:
+                n_free += 1
+        if n_free == 0:
+            break
+        for r in range(m):
+            acc = e[r] * gain
+            for j in range(7):
+                if not free[j]:
+                    acc -= J[r, j] * pinned[j]
+            ge[r] = acc
+        _solve_free(dq, J, ge, grad, free, damp2, solve)
+        any_over = False
+        for j in range(7):
+            if free[j]:
+                pinned[j] = dq[j]
+            out[j] = q[j] + pinned[j]
+            over[j] = 1.0 if free[j] and (out[j] < limits[0, j] or out[j] > limits[1, j]) else 0.0
+            any_over = any_over or over[j] > 0.0
+    for j in range(7):
+        out[j] = min(max(q[j] + pinned[j], limits[0, j]), limits[1, j])
+    return out, True
+
+
+@njit(cache=True)
+def dls_step(
+    q: np.ndarray,
+    J: np.ndarray,
+    e: np.ndarray,
+    grad: np.ndarray,
+    limits: np.ndarray,
+    params: np.ndarray,
+) -> tuple[np.ndarray, bool]:
+    """One damped least-squares step with null-space descent and saturation.
+
+    ``J`` (m, 7) and ``e`` (m,) are the task rows; ``grad`` (7,) the null-space cost gradient.
+    A joint that would leave [lo, hi] is pinned at the limit and the rest re-solved with
+    the pinned joints' motion taken off the task. Returns the new joints and whether some
+    joint was saturated.
+    """
+    work = np.empty(WORK_SIZE)
+    return _dls_step(q, J, e, grad, limits, params, work)
+
+
+@njit(cache=True)
+def _errors(T_ref: np.ndarray, T: np.ndarray, e: np.ndarray) -> None:
+    """``e`` (6,) = (p_ref − p, log3(R_ref Rᵀ)): the world-aligned error from T to T_ref."""
+    for i in range(3):
+        e[i] = T_ref[i, 3] - T[i, 3]
+    m = np.empty(9)
+    for i in range(3):
+        for j in range(3):
+            m[3 * i + j] = T_ref[i, 0] * T[j, 0] + T_ref[i, 1] * T[j, 1] + T_ref[i, 2] * T[j, 2]
+    e[3], e[4], e[5] = _log3(m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7], m[8])
+
+
+@njit(cache=True)
+def track_iteration(
+    q: np.ndarray, T: np.ndarray, J: np.ndarray, ctx: np.ndarray
+) -> tuple[int, np.ndarray]:
+    """One iteration of following the screw of ``ctx`` (:func:`start_screw`) (REFERENCE §1).
+
+    ``T`` (4, 4) and ``J`` (6, 7) are the tool pose and Jacobian at ``q``. The reference
+    advances by the state's DTAU whenever the tool is within ``lag`` of it; at τ = 1 the
+    goal must be reached within the tolerances, and an iteration whose error did not shrink
+    counts as a stall. Returns a code and the new joints (``q`` itself unless the code is
+    :data:`CONTINUE`).
+    """
+    T_ref = ctx[C_REF:C_START].reshape(4, 4)
+    state = ctx[C_STATE:C_LIMITS]
+    limits = ctx[C_LIMITS:C_PARAMS].reshape(4, 7)
+    params = ctx[C_PARAMS:C_WORK]
+    work = ctx[C_WORK:]
+    e = work[0:6]
+    grad = work[6:13]
+    scratch = work[13:]
+    _errors(T_ref, T, e)
+    tau = state[TAU]
+    if tau < 1.0:
+        lag = e[0] * e[0] + e[1] * e[1] + e[2] * e[2]
+        state[LAG] = lag
+        if lag < params[P_LAG2]:
+            tau = min(1.0, tau + state[DTAU])
+            state[TAU] = tau
+            if tau >= 1.0:
+                T_ref[:, :] = ctx[C_GOAL:C_XI].reshape(4, 4)
+            else:
+                E = scratch[0:16].reshape(4, 4)
+                _exp6_into(E, ctx[C_XI:C_STATE], tau)
+                _compose_into(T_ref, ctx[C_START:C_GOAL].reshape(4, 4), E)
+            _errors(T_ref, T, e)
+            state[BEST_LAG] = math.inf
+            state[LAG_STALL_COUNT] = 0.0
+        elif lag < state[BEST_LAG] * (1.0 - 1e-3):
+            state[BEST_LAG] = lag
+            state[LAG_STALL_COUNT] = 0.0
+        else:
+            state[LAG_STALL_COUNT] += 1.0
+            if state[LAG_STALL_COUNT] >= params[P_STALL]:
+                return LAG_STALL, q
+    if tau >= 1.0:
+        pos_err = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
+        rot_err = math.sqrt(e[3] * e[3] + e[4] * e[4] + e[5] * e[5])
+        state[POS_ERR] = pos_err
+        state[ROT_ERR] = rot_err
+        if pos_err < params[P_POS_TOL] and rot_err < params[P_ROT_TOL]:
+            return CONVERGED, q
+        err = pos_err + 0.1 * rot_err
+        if err < state[BEST] - 1e-6:
+            state[BEST] = err
+            state[STALL] = 0.0
+        else:
+            state[STALL] += 1.0
+            if state[STALL] >= params[P_STALL]:
+                return GOAL_STALL, q
+    _limit_gradient_into(grad, q, limits, params)
+    q_new, saturated = _dls_step(q, J, e, grad, limits, params, scratch)
+    state[SATURATED] = 1.0 if saturated else 0.0
+    return CONTINUE, q_new
+
+
+@njit(cache=True)
+def ik_iteration(
+    q: np.ndarray, T: np.ndarray, J: np.ndarray, ctx: np.ndarray, stall_steps: int
+) -> tuple[int, np.ndarray]:
+    """One resolved-rate step towards the fixed pose of ``ctx`` (:func:`start_ik`).
+
+    :data:`CONVERGED` once within 1e-5 m and 1e-4 rad; :data:`GOAL_STALL` after
+    ``stall_steps`` steps without the error e_p² + 0.01 e_r² shrinking by 2 %.
+    """
+    T_goal = ctx[C_GOAL:C_XI].reshape(4, 4)
+    state = ctx[C_STATE:C_LIMITS]
+    limits = ctx[C_LIMITS:C_PARAMS].reshape(4, 7)
+    params = ctx[C_PARAMS:C_WORK]
+    work = ctx[C_WORK:]
+    e = work[0:6]
+    grad = work[6:13]
+    _errors(T_goal, T, e)
+    pos2 = e[0] * e[0] + e[1] * e[1] + e[2] * e[2]
+    rot2 = e[3] * e[3] + e[4] * e[4] + e[5] * e[5]
+    if pos2 < 1e-10 and rot2 < 1e-8:
+        return CONVERGED, q
+    err = pos2 + 0.01 * rot2
+    if err < 0.98 * state[BEST]:
+        state[BEST] = err
+        state[STALL] = 0.0
+    else:
+        state[STALL] += 1.0
+        if state[STALL] >= stall_steps:
+            return GOAL_STALL, q
+    _limit_gradient_into(grad, q, limits, params)
+    q_new, saturated = _dls_step(q, J, e, grad, limits, params, work[13:])
+    state[SATURATED] = 1.0 if saturated else 0.0
+    return CONTINUE, q_new
