@@ -16,8 +16,11 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
 COPY . /src
 # A regular install: the shipped demonstrations, presets (assets/) and the landing page
 # (static/) go to /usr/local/share/motion-transfer with the package, so the source can go.
+# warm_up compiles the planner's numba kernels into the package's cache (~10 s, once) so that
+# no request pays for it.
 RUN pip install /src \
     && rm -rf /src \
+    && python -c "from planner.resolved_rate import warm_up; warm_up()" \
     && useradd --create-home --uid 10001 app \
     && mkdir -p /data \
     && chown app /data

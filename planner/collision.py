@@ -41,6 +41,10 @@ _TABLE_SLAB_M = (10.0, 10.0, 1.0)
 # an FCL call; FCL decides every pose nearer than that [m].
 _TABLE_MARGIN_M = 1e-3
 
+# A primary whose lowest mesh vertex is this far above the passive's rim plane is clear of it
+# without an FCL call [m].
+_ABOVE_RIM_MARGIN_M = 1e-3
+
 # Bounding spheres are inflated by this much before they may rule out a contact [m].
 _SPHERE_MARGIN_M = 1e-4
 
@@ -48,13 +52,10 @@ _SPHERE_MARGIN_M = 1e-4
 @functools.lru_cache(maxsize=256)
 def _bvh_model(container: Container, sections: int) -> fcl.BVHModel:
     """The container's cup mesh as an fcl BVH, built once and shared by all colliders."""
-    mesh = container.cup_mesh(sections)
+    vertices, faces = container.cup_mesh_arrays(sections)
     model = fcl.BVHModel()
-    model.beginModel(len(mesh.vertices), len(mesh.faces))
-    model.addSubModel(
-        np.ascontiguousarray(mesh.vertices, dtype=float),
-        np.ascontiguousarray(mesh.faces, dtype=np.int64),
-    )
+    model.beginModel(len(vertices), len(faces))
+    model.addSubModel(vertices, faces)
     model.endModel()
     return model
 
@@ -63,7 +64,7 @@ def _bvh_model(container: Container, sections: int) -> fcl.BVHModel:
 def _hull_points(container: Container, sections: int) -> np.ndarray:
     """Vertices of the convex hull of the container's cup mesh (P, 3) [m], base frame: the
     lowest point of the mesh in any pose is one of them."""
-    vertices = np.asarray(container.cup_mesh(sections).vertices, dtype=float)
+    vertices = container.cup_mesh_arrays(sections)[0]
     hull = vertices[ConvexHull(vertices).vertices]
     hull.flags.writeable = False
     return hull
@@ -146,9 +147,18 @@ class PairChecker:
         """Per-pose collision flags for poses (M, 4, 4) → bool (M,)."""
         T_seq = _pose_stack(T_world_primary_seq, "T_world_primary_seq")
         centres = self.primary.sphere_centres_world(T_seq)
-        near = np.linalg.norm(centres - self._passive_centre, axis=1) <= self._reach_m
+        near = np.flatnonzero(
+            np.linalg.norm(centres - self._passive_centre, axis=1) <= self._reach_m
+        )
+        # A primary whose lowest hull vertex (along the passive's axis) is above the passive's
+        # rim plane cannot touch it: the passive's mesh lies between its base and rim planes.
+        axis = self.T_world_passive[:3, 2]
+        T_near = T_seq[near]
+        along = np.einsum("i,kij->kj", axis, T_near[:, :3, :3])
+        lowest = np.min(along @ self.primary.hull_points_m.T, axis=1)
+        lowest += (T_near[:, :3, 3] - self.T_world_passive[:3, 3]) @ axis
         hits = np.zeros(len(T_seq), dtype=bool)
-        for i in np.flatnonzero(near):
+        for i in near[lowest <= self.passive.container.h + _ABOVE_RIM_MARGIN_M]:
             hits[i] = self._fcl_collides(T_seq[i])
         return hits
 

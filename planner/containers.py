@@ -16,15 +16,17 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
-import trimesh
 from scipy.optimize import minimize_scalar
 from scipy.spatial import cKDTree
 
 from planner.defaults import WALL_M
 from planner.errors import ContainerError, InvalidInputError
+
+if TYPE_CHECKING:  # trimesh takes ~0.5 s to import: only cup_mesh needs it
+    import trimesh
 
 __all__ = ["MAX_EXPONENT", "MAX_SIZE_M", "MIN_EXPONENT", "MIN_SIZE_M", "Container", "RimPoint"]
 
@@ -258,8 +260,16 @@ class Container:
         ``A_out·wall + (A_out − A_in)·(h − wall)`` with the two polygon areas. The mesh is
         built once per (container, sections); a copy is returned so callers may transform it.
         """
+        import trimesh
+
+        vertices, faces = self.cup_mesh_arrays(sections)
+        return trimesh.Trimesh(vertices=vertices.copy(), faces=faces.copy(), process=False)
+
+    def cup_mesh_arrays(self, sections: int = 96) -> tuple[np.ndarray, np.ndarray]:
+        """The vertices (V, 3) [m] and triangles (F, 3) of :meth:`cup_mesh`, read-only (the
+        collision checks build their BVH from these without loading trimesh)."""
         _check_ring_size("cup mesh sections", sections)
-        return _cup_mesh(self, int(sections)).copy()
+        return _cup_mesh(self, int(sections))
 
 
 # ---------------------------------------------------------------------- implementation
@@ -405,7 +415,7 @@ def _signed_area2(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
 
 
 @functools.lru_cache(maxsize=256)
-def _cup_mesh(container: Container, sections: int) -> trimesh.Trimesh:
+def _cup_mesh(container: Container, sections: int) -> tuple[np.ndarray, np.ndarray]:
     N = sections
     outer = _rim_polyline(container, N)
     inner = _cavity_polyline(container, N)
@@ -451,5 +461,8 @@ def _cup_mesh(container: Container, sections: int) -> trimesh.Trimesh:
             np.column_stack([np.full(N, c_floor), fl, fl1]),  # cavity floor, normals +z
         ]
     )
-    mesh = trimesh.Trimesh(vertices=vertices, faces=faces, process=False)
-    return mesh
+    vertices = np.ascontiguousarray(vertices, dtype=float)
+    faces = np.ascontiguousarray(faces, dtype=np.int64)
+    vertices.flags.writeable = False
+    faces.flags.writeable = False
+    return vertices, faces

@@ -17,15 +17,20 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from planner.defaults import PLAYBACK_SPEED_FRACTION
 from planner.demonstration import JointRecording, container_to_json, format_joint_angles
 from planner.errors import InvalidInputError, NotExportableError
 from planner.se3 import quat_wxyz
-from planner.timing import DEFAULT_SPEED_FRACTION, Timing, time_parametrize
 from planner.transfer import Plan, PlanReport
+
+if TYPE_CHECKING:  # planner.timing loads toppra (and matplotlib, ~0.6 s): only when timing
+    from planner.timing import Timing
+
+DEFAULT_SPEED_FRACTION = PLAYBACK_SPEED_FRACTION  # planner.timing's default, without its import
 
 __all__ = [
     "check_exportable",
@@ -103,6 +108,8 @@ def plan_recording(
 ) -> JointRecording:
     """The plan as a recording whose right arm and grippers come from ``template``'s first
     row (not checked: see :func:`plan_to_csv`)."""
+    from planner.timing import time_parametrize
+
     return recording_from_timing(time_parametrize(plan.q, speed_fraction), template)
 
 
@@ -151,6 +158,8 @@ def plan_to_dict(
     time on the clock of the playback CSV at that speed (``path.time_s`` [s])."""
     r = plan.report
     inst = plan.instance
+    from planner.timing import time_parametrize
+
     timing = time_parametrize(plan.q, speed_fraction)
     doc: dict[str, Any] = {
         "method": plan.method.value,

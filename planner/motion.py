@@ -32,7 +32,7 @@ from enum import StrEnum
 import numpy as np
 import pinocchio as pin
 
-from planner import resolved_rate as rr
+import planner.resolved_rate as rr
 from planner.errors import InvalidInputError, JointLimitError, UnreachableError
 from planner.robot import JOINT_LOWER, JOINT_NAMES, JOINT_UPPER, BaxterLeftArm
 from planner.se3 import as_pose, as_poses
@@ -63,6 +63,7 @@ _REROUTE_PULL_MAX_RAD = 0.03  # cap on that pull per iteration
 _REROUTE_SETTLE_ITERATIONS = 300  # after the reference has arrived
 _REROUTE_REACH_RAD = 0.01  # the destination counts as reached this close
 _REROUTE_MAX_TILT_RAD = math.radians(5.0)  # tilt allowed away from the held direction
+_REROUTE_COS_TILT = math.cos(_REROUTE_MAX_TILT_RAD)
 # Why a re-routed approach, given as its tool poses (N, 4, 4), is unacceptable; None if it is fine.
 ApproachCheck = Callable[[np.ndarray], str | None]
 _IK_STEPS = 320  # resolved-rate steps of one IK attempt …
@@ -175,14 +176,6 @@ class JointPath:
                 self.message, self.q[-1], JOINT_NAMES, JOINT_LOWER, JOINT_UPPER, self
             )
         raise UnreachableError(self.message, self)
-
-
-def _capped(v: np.ndarray, largest: float) -> np.ndarray:
-    """``v`` scaled down (in place) so that no component exceeds ``largest`` in size."""
-    peak = float(np.abs(v).max())
-    if peak > largest:
-        v *= largest / peak
-    return v
 
 
 def _pose_error(T_ref: np.ndarray, T: np.ndarray) -> np.ndarray:
@@ -329,27 +322,21 @@ class _Tracker:
         up1 = arm.fk(q_goal)[:3, :3].T[:, 2]  # … and goal
         span = float(np.max(np.abs(q_goal - q_from)))
         ramp = max(1, math.ceil(span / _REROUTE_STEP_RAD))
-        cos_max = math.cos(_REROUTE_MAX_TILT_RAD)
-        T, J = arm.fk_matrix_and_jacobian(q)
+        constants = (_REROUTE_PULL_GAIN, _REROUTE_PULL_MAX_RAD, _REROUTE_REACH_RAD)
+        ctx = self.ctx
+        rr.start_upright(ctx, q_from, q_goal, up0, up1, (*constants, _REROUTE_COS_TILT))
+        kinematics, iterate = arm.fk_matrix_and_jacobian, rr.upright_iteration
+        T, J = kinematics(q)
         for i in range(ramp + _REROUTE_SETTLE_ITERATIONS):
-            s = min(1.0, i / ramp)
-            q_ref = q_from + s * (q_goal - q_from)
-            up = (1.0 - s) * up0 + s * up1
-            norm = float(np.linalg.norm(up))
-            if norm < 1e-3:  # start and goal hold opposite directions up: nothing to keep
+            code, q_next = iterate(q, T, J, ctx, min(1.0, i / ramp))
+            if code == rr.LAG_STALL:
                 return False
-            up /= norm
-            up_world = T[:3, :3] @ up
-            if up_world[2] < cos_max:
-                return False
-            e = np.cross(up_world, (0.0, 0.0, 1.0))[:2]
-            pull = _capped(_REROUTE_PULL_GAIN * (q - q_ref), _REROUTE_PULL_MAX_RAD)
-            q, _ = self.step(q, J[3:5], e, pull)
+            q = q_next
             self.iterations += 1
-            T, J = arm.fk_matrix_and_jacobian(q)
+            T, J = kinematics(q)
             out_q.append(q)
             out_T.append(T)
-            if s >= 1.0 and float(np.max(np.abs(q - q_goal))) < _REROUTE_REACH_RAD:
+            if code == rr.CONVERGED:
                 return True
         return False
 

@@ -43,8 +43,11 @@ __all__ = [
     "new_context",
     "start_ik",
     "start_screw",
+    "start_upright",
     "state_of",
     "track_iteration",
+    "upright_iteration",
+    "warm_up",
 ]
 
 # Codes returned by track_iteration and ik_iteration.
@@ -70,7 +73,9 @@ C_XI = 48  # screw twist (6,)
 C_STATE = 54  # state (STATE_SIZE,)
 C_LIMITS = C_STATE + STATE_SIZE  # rows lo, hi, mid, half (4, 7)
 C_PARAMS = C_LIMITS + 28  # parameters (PARAM_SIZE,)
-C_WORK = C_PARAMS + PARAM_SIZE  # scratch of the kernels (no allocation per iteration)
+C_UPRIGHT = C_PARAMS + PARAM_SIZE  # upright move: q_from, q_goal (7 each), up0, up1 (3 each),
+# pull gain, pull cap [rad], reach [rad], cos of the largest tilt
+C_WORK = C_UPRIGHT + 24  # scratch of the kernels (no allocation per iteration)
 # e (6), gradient (7), then the step's: Cholesky A, L (36 each), right-hand sides (12), task
 # error (6), free / over flags, step, pinned step (7 each).
 WORK_SIZE = 13 + 84 + 6 + 4 * 7
@@ -81,7 +86,7 @@ def new_context(limits: np.ndarray, params: np.ndarray) -> np.ndarray:
     """A context array with the joint limits (4, 7) and parameters (PARAM_SIZE,) filled in."""
     ctx = np.zeros(CONTEXT_SIZE)
     ctx[C_LIMITS:C_PARAMS] = np.asarray(limits, dtype=float).ravel()
-    ctx[C_PARAMS:C_WORK] = params
+    ctx[C_PARAMS:C_UPRIGHT] = params
     return ctx
 
 
@@ -105,6 +110,22 @@ def start_ik(ctx: np.ndarray, T_goal: np.ndarray) -> None:
     state = ctx[C_STATE:C_LIMITS]
     state[:] = 0.0
     state[BEST] = math.inf
+
+
+def start_upright(
+    ctx: np.ndarray,
+    q_from: np.ndarray,
+    q_goal: np.ndarray,
+    up0: np.ndarray,
+    up1: np.ndarray,
+    constants: tuple[float, float, float, float],
+) -> None:
+    """Reset ``ctx`` for :func:`upright_iteration`: from ``q_from`` to ``q_goal`` (7,), the
+    tool-frame up direction blending from ``up0`` to ``up1`` (3,); ``constants`` are the pull
+    gain, the pull cap [rad], the reach [rad] and the cosine of the largest tilt."""
+    u = ctx[C_UPRIGHT:C_WORK]
+    u[0:7], u[7:14], u[14:17], u[17:20] = q_from, q_goal, up0, up1
+    u[20:24] = constants
 
 
 def state_of(ctx: np.ndarray) -> np.ndarray:
@@ -434,7 +455,7 @@ def track_iteration(
     T_ref = ctx[C_REF:C_START].reshape(4, 4)
     state = ctx[C_STATE:C_LIMITS]
     limits = ctx[C_LIMITS:C_PARAMS].reshape(4, 7)
-    params = ctx[C_PARAMS:C_WORK]
+    params = ctx[C_PARAMS:C_UPRIGHT]
     work = ctx[C_WORK:]
     e = work[0:6]
     grad = work[6:13]
@@ -496,7 +517,7 @@ def ik_iteration(
     T_goal = ctx[C_GOAL:C_XI].reshape(4, 4)
     state = ctx[C_STATE:C_LIMITS]
     limits = ctx[C_LIMITS:C_PARAMS].reshape(4, 7)
-    params = ctx[C_PARAMS:C_WORK]
+    params = ctx[C_PARAMS:C_UPRIGHT]
     work = ctx[C_WORK:]
     e = work[0:6]
     grad = work[6:13]
@@ -517,3 +538,79 @@ def ik_iteration(
     q_new, saturated = _dls_step(q, J, e, grad, limits, params, work[13:])
     state[SATURATED] = 1.0 if saturated else 0.0
     return CONTINUE, q_new
+
+
+@njit(cache=True)
+def upright_iteration(
+    q: np.ndarray, T: np.ndarray, J: np.ndarray, ctx: np.ndarray, s: float
+) -> tuple[int, np.ndarray]:
+    """One step of the upright move of ``ctx`` (:func:`start_upright`) at blend ``s`` ∈ [0, 1].
+
+    The task is the two tilting components of the tool's rotation, (u_y, −u_x) of the world
+    direction u of the blended tool-frame up vector; the null space pulls the joints towards
+    the joint-space reference q_from + s (q_goal − q_from), capped. Returns
+    :data:`LAG_STALL` when the tilt left the allowed cone (or the blend vanished),
+    :data:`CONVERGED` with the new joints when ``s`` = 1 and they are within the reach of
+    q_goal, else :data:`CONTINUE`.
+    """
+    u = ctx[C_UPRIGHT:C_WORK]
+    limits = ctx[C_LIMITS:C_PARAMS].reshape(4, 7)
+    params = ctx[C_PARAMS:C_UPRIGHT]
+    work = ctx[C_WORK:]
+    gain, cap, reach, cos_max = u[20], u[21], u[22], u[23]
+    up = np.empty(3)
+    for i in range(3):
+        up[i] = (1.0 - s) * u[14 + i] + s * u[17 + i]
+    norm = math.sqrt(up[0] * up[0] + up[1] * up[1] + up[2] * up[2])
+    if norm < 1e-3:  # start and goal hold opposite directions up: nothing to keep
+        return LAG_STALL, q
+    for i in range(3):
+        up[i] /= norm
+    uw0 = T[0, 0] * up[0] + T[0, 1] * up[1] + T[0, 2] * up[2]
+    uw1 = T[1, 0] * up[0] + T[1, 1] * up[1] + T[1, 2] * up[2]
+    uw2 = T[2, 0] * up[0] + T[2, 1] * up[1] + T[2, 2] * up[2]
+    if uw2 < cos_max:
+        return LAG_STALL, q
+    e = work[0:2]
+    e[0], e[1] = uw1, -uw0  # u × (0, 0, 1), first two components
+    pull = work[6:13]
+    peak = 0.0
+    for j in range(7):
+        q_ref = u[j] + s * (u[7 + j] - u[j])
+        pull[j] = gain * (q[j] - q_ref)
+        peak = max(peak, abs(pull[j]))
+    if peak > cap:
+        for j in range(7):
+            pull[j] *= cap / peak
+    q_new, _ = _dls_step(q, J[3:5], e, pull, limits, params, work[13:])
+    if s >= 1.0:
+        far = 0.0
+        for j in range(7):
+            far = max(far, abs(q_new[j] - u[7 + j]))
+        if far < reach:
+            return CONVERGED, q_new
+    return CONTINUE, q_new
+
+
+def warm_up() -> float:
+    """Compile (or load from the on-disk cache) every kernel the planner calls; the seconds
+    it took. A fresh install compiles for ~10 s once; call this after installing (an image
+    build, a server start) so that no plan pays for it."""
+    import time
+
+    started = time.perf_counter()
+    limits = limits_table(-np.ones(7), np.ones(7), np.zeros(7), np.ones(7))
+    params = np.array([1e-4, 1.0, 0.2, 3.0, 0.01, 9e-6, 30.0, 5e-4, 3e-3])
+    ctx = new_context(limits, params)
+    q, T, J = np.zeros(7), np.eye(4), np.ascontiguousarray(np.eye(6, 7))
+    start_screw(ctx, T, T, np.zeros(6), 0.5)
+    track_iteration(q, T, J, ctx)
+    start_ik(ctx, T)
+    ik_iteration(q, T, J, ctx, 10)
+    start_upright(
+        ctx, q, q, np.array([0.0, 0.0, 1.0]), np.array([0.0, 0.0, 1.0]), (0.5, 0.03, 0.01, 0.99)
+    )
+    upright_iteration(q, T, J, ctx, 0.5)
+    grad = limit_gradient(q, limits, params)
+    dls_step(q, J, np.zeros(6), grad, limits, params)
+    return time.perf_counter() - started

@@ -156,3 +156,23 @@ def test_speed_fraction_sets_the_clock_of_both_json_and_csv(tmp_path: Path) -> N
     slow = tmp_path / "slow.csv"
     assert main([*argv, "--csv", str(slow)]) == 0  # the default, 0.3
     assert parse_joint_angles(slow.read_text(), str(slow)).n_rows > recording.n_rows
+
+
+def test_help_and_the_error_types_load_no_kinematics() -> None:
+    """``--help`` (and ``import planner.errors``) must not import pinocchio, FCL, trimesh,
+    numba or toppra: the command line starts in a fraction of a second."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, contextlib, io\n"
+        "from app.cli import main\n"
+        "import planner, planner.errors\n"
+        "with contextlib.redirect_stdout(io.StringIO()), contextlib.suppress(SystemExit):\n"
+        "    main(['--help'])\n"
+        "heavy = {'pinocchio', 'fcl', 'trimesh', 'numba', 'toppra', 'matplotlib'}\n"
+        "print(sorted(heavy & set(sys.modules)))\n"
+        "assert planner.TaskInstance.__name__ == 'TaskInstance'  # the public names still load\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"

@@ -228,3 +228,33 @@ def test_swept_samples_skip_the_logarithm_only_where_it_would_give_one_sample() 
     expected_segment.append(np.array([len(T_all) - 1]))
     assert_arrays_close(dense, np.concatenate(expected), atol=1e-12)
     assert np.array_equal(segment, np.concatenate(expected_segment))
+
+
+def test_table_hits_equal_the_per_pose_fcl_check(checker: PairChecker) -> None:
+    rng = np.random.default_rng(5)
+    M = 300
+    T_seq = np.tile(np.eye(4), (M, 1, 1))
+    T_seq[:, :3, :3] = Rotation.random(M, random_state=6).as_matrix()
+    T_seq[:, :3, 3] = np.column_stack(
+        [rng.uniform(0.6, 1.0, M), rng.uniform(-0.3, 0.3, M), rng.uniform(-0.2, 0.1, M)]
+    )
+    hits = checker.table_hits(T_seq)
+    assert 0.1 < hits.mean() < 0.9
+    assert hits.tolist() == [checker.table_collides(T) for T in T_seq]
+    # a pose far above the table is decided without FCL, a pose into it by FCL
+    assert checker.table_hits(
+        np.stack([pose([0.8, 0.0, 0.5]), pose([0.8, 0.0, -0.1])])
+    ).tolist() == [
+        False,
+        True,
+    ]
+
+
+def test_first_hits_above_the_rim_are_clear_without_fcl(checker: PairChecker) -> None:
+    # Upright primaries hovering just above the passive's rim plane, and just below it.
+    above = pose(PASSIVE_XYZ + np.array([0.0, 0.0, PASSIVE.h + 0.002]))
+    below = pose(PASSIVE_XYZ + np.array([PASSIVE.a, 0.0, PASSIVE.h - 0.01]))
+    assert checker.first_hits(np.stack([above, below])).tolist() == [
+        checker.distance(above) == 0.0,
+        checker.distance(below) == 0.0,
+    ]

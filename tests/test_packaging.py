@@ -70,6 +70,10 @@ def installed(tmp_path_factory: pytest.TempPathFactory) -> Path:
         capture_output=True,
     )
     shutil.rmtree(source)  # the install must not need its source any more
+    # Compile the planner's kernels once, as the README says to after an install (~10 s cold;
+    # a plan would otherwise pay for it within the server's plan timeout).
+    warm = "from planner.resolved_rate import warm_up; warm_up()"
+    subprocess.run([str(venv / "bin" / "python"), "-c", warm], cwd=work, check=True)
     return venv
 
 

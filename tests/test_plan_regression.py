@@ -42,9 +42,7 @@ def test_same_plans_as_before(before: dict[str, np.ndarray], after: dict[str, Pl
     assert {f"{k}/verdict" for k in after} == {k for k in before if k.endswith("/verdict")}
     for key, plan in after.items():
         np.testing.assert_array_equal(verdict(plan), before[f"{key}/verdict"], err_msg=key)
-        assert_arrays_close(
-            plan.q, before[f"{key}/q"], atol=PLAN_REGRESSION_ATOL_RAD, err_msg=key
-        )
+        assert_arrays_close(plan.q, before[f"{key}/q"], atol=PLAN_REGRESSION_ATOL_RAD, err_msg=key)
         assert_arrays_close(
             plan.report.max_tilt_outside_deg,
             before[f"{key}/max_tilt_outside_deg"],

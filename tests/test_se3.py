@@ -12,8 +12,10 @@ from scipy.linalg import expm, logm
 from planner.errors import InvalidInputError
 from planner.se3 import (
     as_pose,
+    as_poses,
     axis_tilt_rad,
     exp6,
+    exp6_batch,
     invert,
     pose_from_xyz_yaw,
     quat_chordal_distance,
@@ -98,3 +100,34 @@ def test_yaw_of_inverts_pose_from_xyz_yaw() -> None:
         T = pose_from_xyz_yaw(*rng.uniform(-1, 1, size=3), yaw)
         assert yaw_of(T) == pytest.approx(yaw, abs=ATOL)
         assert yaw_of(T[:3, :3]) == yaw_of(T)
+
+
+def test_as_poses_checks_a_stack_and_names_the_bad_pose() -> None:
+    good = np.stack([np.eye(4), pose_from_xyz_yaw(0.1, 0.2, 0.3, 0.4)])
+    assert_arrays_close(as_poses(good), good)
+    bad = good.copy()
+    bad[1, 0, 0] = 2.0
+    with pytest.raises(InvalidInputError, match="goal 1 is not a rigid transform"):
+        as_poses(bad, "goal")
+    bad[1, 0, 0] = np.nan
+    with pytest.raises(InvalidInputError, match="goal 1 contains NaN"):
+        as_poses(bad, "goal")
+    with pytest.raises(InvalidInputError, match=r"shape \(K, 4, 4\)"):
+        as_poses(np.eye(4), "goal")
+    # the same verdict as as_pose, pose by pose, near the tolerance
+    nearly = np.eye(4)
+    nearly[3, 0] = 5e-10
+    as_poses(nearly[None])
+    nearly[3, 0] = 2e-9
+    with pytest.raises(InvalidInputError):
+        as_pose(nearly)
+    with pytest.raises(InvalidInputError):
+        as_poses(nearly[None])
+
+
+def test_exp6_batch_matches_exp6() -> None:
+    rng = np.random.default_rng(9)
+    xis = np.r_[rng.normal(0, 1, (20, 6)), rng.normal(0, 1e-9, (3, 6))]
+    batch = exp6_batch(xis)
+    for xi, E in zip(xis, batch, strict=True):
+        assert_arrays_close(E, exp6(xi), atol=ATOL)

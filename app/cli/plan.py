@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING, Any
 
 from app.cli.demo import resolve_demo_dir
 from app.errors import CliError
-from planner.defaults import TILT_THRESHOLD_DEG
+from planner.defaults import PLAYBACK_SPEED_FRACTION, TILT_THRESHOLD_DEG
 from planner.files import write_text_atomic
 
 if TYPE_CHECKING:  # the planner loads pinocchio: import it only when a command plans
@@ -81,12 +81,14 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     from planner.export import export_refusal, plan_to_csv, plan_to_dict
     from planner.motion import MotionOptions
     from planner.presets import parse_container
-    from planner.timing import DEFAULT_SPEED_FRACTION, scaled_limits
     from planner.transfer import TaskInstance, TransferOptions, plan_transfer, prepare_demonstration
 
     methods = parse_methods(args.method)
-    speed = DEFAULT_SPEED_FRACTION if args.speed_fraction is None else args.speed_fraction
-    scaled_limits(_finite("speed-fraction", speed))  # a bad one fails before any planning
+    speed = PLAYBACK_SPEED_FRACTION if args.speed_fraction is None else args.speed_fraction
+    if args.speed_fraction is not None:  # planner.timing loads toppra: only when it is needed
+        from planner.timing import scaled_limits
+
+        scaled_limits(_finite("speed-fraction", speed))  # a bad one fails before any planning
     if args.csv and len(methods) > 1:
         raise CliError("--csv needs a single --method (cframe or baseline)")
     demo = read_demonstration(resolve_demo_dir(args.demo_dir))

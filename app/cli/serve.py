@@ -14,10 +14,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from pydantic import ValidationError
-
 from app.net import browser_host, port_is_free
-from app.settings import Settings
 
 __all__ = ["add_parser", "serve"]
 
@@ -49,7 +46,10 @@ def serve(
         data_dir: Folder of the database (default: per-user data directory).
         log_level: uvicorn log level.
     """
+    from pydantic import ValidationError  # pydantic and the settings: only when serving
+
     from app.api.errors import validation_message  # the web stack: only when serving
+    from app.settings import Settings
 
     overrides = {
         key: value

@@ -1,0 +1,117 @@
+"""The compiled resolved-rate kernels against independent references (pinocchio, numpy)."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from helpers import ATOL, assert_arrays_close
+from scipy.spatial.transform import Rotation
+
+import planner.resolved_rate as rr
+from planner.motion import MotionOptions, _Tracker
+from planner.robot import START_CONFIGURATION, BaxterLeftArm
+
+
+@pytest.fixture(scope="module")
+def tracker(arm: BaxterLeftArm) -> _Tracker:
+    return _Tracker(arm, MotionOptions())
+
+
+def test_log3_matches_pinocchio_from_zero_to_pi() -> None:
+    rng = np.random.default_rng(14)
+    axes = Rotation.random(300, random_state=15).as_rotvec()
+    axes /= np.linalg.norm(axes, axis=1)[:, None]
+    # small angles (series), the bulk, and angles within 1e-3 of π (the symmetric branch)
+    angles = np.r_[
+        rng.uniform(0, 1e-4, 100), rng.uniform(1e-4, 3.1, 100), math.pi - rng.uniform(0, 1e-3, 100)
+    ]
+    for axis, angle in zip(axes, angles, strict=True):
+        R = Rotation.from_rotvec(axis * angle).as_matrix()
+        assert_arrays_close(rr.log3(R), pin.log3(R), atol=1e-9, err_msg=f"angle {angle}")
+
+
+def test_exp6_matches_pinocchio() -> None:
+    rng = np.random.default_rng(16)
+    twists = np.r_[rng.normal(0, 1, (100, 6)), rng.normal(0, 1e-6, (20, 6))]
+    for xi in twists:
+        assert_arrays_close(rr.exp6(xi), pin.exp6(xi).homogeneous, atol=ATOL)
+
+
+def test_limit_gradient_is_the_capped_potential_gradient(tracker: _Tracker) -> None:
+    rng = np.random.default_rng(17)
+    opt = tracker.opt
+    for _ in range(50):
+        q = rng.uniform(tracker.lo, tracker.hi)
+        u = (q - tracker.mid) / tracker.half
+        p = opt.nullspace_power
+        expected = p * opt.nullspace_gain * np.sign(u) * np.abs(u) ** (p - 1) / tracker.half
+        peak = np.max(np.abs(expected))
+        if peak > opt.nullspace_max_rad:
+            expected *= opt.nullspace_max_rad / peak
+        assert_arrays_close(tracker.limit_gradient(q), expected, atol=1e-15)
+
+
+def test_unsaturated_step_is_the_damped_least_squares_solution(
+    arm: BaxterLeftArm, tracker: _Tracker
+) -> None:
+    rng = np.random.default_rng(18)
+    for rows in (slice(0, 6), slice(3, 5)):
+        J = np.ascontiguousarray(arm.jacobian(START_CONFIGURATION)[rows])
+        e = rng.normal(0, 1e-3, J.shape[0])
+        grad = rng.normal(0, 1e-3, 7)
+        q, saturated = tracker.step(START_CONFIGURATION, J, e, grad)
+        A = J @ J.T + tracker.damp2 * np.eye(len(e))
+        J_pinv = J.T @ np.linalg.inv(A)
+        expected = J_pinv @ e - (np.eye(7) - J_pinv @ J) @ grad
+        assert not saturated
+        assert_arrays_close(q - START_CONFIGURATION, expected, atol=1e-12)
+
+
+def test_saturated_step_pins_joints_at_their_limits_and_keeps_the_rest_free(
+    arm: BaxterLeftArm, tracker: _Tracker
+) -> None:
+    q0 = START_CONFIGURATION.copy()
+    q0[3] = tracker.hi[3] - 1e-4  # elbow just inside its (margin-shrunk) upper limit
+    J = arm.jacobian(q0)
+    e = J[:, 3] * 0.05  # a task asking the elbow to move 5 cm·rad further up
+    q, saturated = tracker.step(q0, J, e, np.zeros(7))
+    assert saturated
+    assert np.all(q >= tracker.lo) and np.all(q <= tracker.hi)
+    assert q[3] == pytest.approx(tracker.hi[3], abs=ATOL)
+    # the free joints solve the task that is left once the pinned joint's motion is taken off
+    pinned = np.isclose(q, tracker.lo, atol=ATOL) | np.isclose(q, tracker.hi, atol=ATOL)
+    Jf = J[:, ~pinned]
+    residual = e - J[:, pinned] @ (q - q0)[pinned]
+    A = Jf @ Jf.T + tracker.damp2 * np.eye(6)
+    assert_arrays_close((q - q0)[~pinned], Jf.T @ np.linalg.solve(A, residual), atol=1e-10)
+
+
+def test_track_iteration_reaches_a_nearby_goal_with_the_error_shrinking(
+    arm: BaxterLeftArm, tracker: _Tracker
+) -> None:
+    q = START_CONFIGURATION.copy()
+    T0 = arm.fk(q)
+    T_goal = T0.copy()
+    T_goal[:3, 3] += (0.0, 0.0, 0.004)  # within one step of the screw: τ reaches 1 at once
+    ctx = tracker.ctx
+    rr.start_screw(ctx, T0, T_goal, pin.log6(pin.SE3(T0).actInv(pin.SE3(T_goal))).vector, 1.0)
+    errors = []
+    for _ in range(50):
+        T, J = arm.fk_matrix_and_jacobian(q)
+        errors.append(float(np.linalg.norm(T_goal[:3, 3] - T[:3, 3])))
+        code, q = rr.track_iteration(q, T, J, ctx)
+        if code != rr.CONTINUE:
+            break
+    assert code == rr.CONVERGED
+    assert errors[-1] < MotionOptions().position_tol_m
+    assert all(b < a for a, b in itertools.pairwise(errors))
+
+
+def test_warm_up_compiles_every_kernel() -> None:
+    assert rr.warm_up() >= 0.0
+    for kernel in (rr.track_iteration, rr.ik_iteration, rr.upright_iteration, rr.dls_step):
+        assert kernel.signatures  # compiled (or loaded from the cache) for the planner's types
