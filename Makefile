@@ -26,9 +26,9 @@ lint: $(STAMP)
 test: lint
 	$(BIN)/pytest
 
-## bench: planner timings (segmentation, planning, transfer with checks)
+## bench: planner timings beside bench/baseline.json (per iteration vs kinematics, plans with and without checks, batch plans/s, CLI cold start; BENCH_ARGS=--study adds the paper study)
 bench: $(STAMP)
-	$(BIN)/python bench/bench_planner.py
+	$(BIN)/python bench/bench_planner.py $(BENCH_ARGS)
 
 ## bench-export: playback CSVs of the shipped demonstrations' plans, peak |q̇|, |q̈| vs the limits
 bench-export: $(STAMP)

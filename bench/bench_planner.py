@@ -218,6 +218,23 @@ def bench_cli(repeat: int) -> dict[str, float]:
     return {"help_s": _cli(["--help"], repeat), "plan_s": _cli(plan, repeat)}
 
 
+def bench_study(workers: int) -> dict[str, float]:
+    """The paper's study (``make study``: assets/experiments/paper.json) from an empty file."""
+    import tempfile
+
+    from planner.study import load_study, run_experiment
+
+    study = load_study(ROOT / "assets" / "experiments" / "paper.json")
+    with tempfile.TemporaryDirectory() as tmp:
+        summary = run_experiment(study, Path(tmp) / "results.csv", workers=workers, progress=False)
+    return {
+        "plans": summary.plans,
+        "wall_s": summary.wall_s,
+        "plans_per_s": summary.plans / summary.wall_s,
+        "workers": workers,
+    }
+
+
 def _fmt(now: float, before: float | None, unit: str, digits: int = 2) -> str:
     text = f"{now:10.{digits}f} {unit:<6}"
     if before is None:
@@ -271,6 +288,13 @@ def report(figures: dict[str, object], base: dict[str, object] | None) -> None:
         assert now is not None
         label = f"batch: full plans/s on {batch['workers']} processes"
         print(f"  {label:<44}{_fmt(now, _get(base, 'batch', 'plans_per_s'), 'plans/s', 1)}")
+    study = figures.get("study")
+    if isinstance(study, dict):
+        n = f"{study['plans']:.0f} plans, {study['workers']:.0f} processes"
+        print(f"  {'study (make study), ' + n:<44}", end="")
+        print(_fmt(float(study["wall_s"]), _get(base, "study", "wall_s"), "s", 1))
+        print(f"  {'  plans/s':<44}", end="")
+        print(_fmt(float(study["plans_per_s"]), _get(base, "study", "plans_per_s"), "plans/s", 1))
     if isinstance(cli, dict):
         for label, key in (
             ("CLI cold: motion-transfer --help", "help_s"),
@@ -289,6 +313,9 @@ def main() -> None:
     parser.add_argument("--cli-repeat", type=int, default=3)
     parser.add_argument("--no-batch", action="store_true")
     parser.add_argument("--no-cli", action="store_true")
+    parser.add_argument(
+        "--study", action="store_true", help="also run the paper's study (minutes) and time it"
+    )
     parser.add_argument("--write-baseline", action="store_true", help=f"store as {BASELINE.name}")
     parser.add_argument("--json", type=Path, help="also write this run's figures here")
     args = parser.parse_args()
@@ -324,6 +351,8 @@ def main() -> None:
         figures["batch"] = bench_batch(args.batch_instances, args.workers)
     if not args.no_cli:
         figures["cli"] = bench_cli(args.cli_repeat)
+    if args.study:
+        figures["study"] = bench_study(args.workers)
     base = json.loads(BASELINE.read_text()) if BASELINE.exists() else None
     if base is not None:
         print(f"baseline: {base.get('label', BASELINE.name)}")

@@ -17,7 +17,6 @@ import math
 
 import fcl
 import numpy as np
-from scipy.spatial import ConvexHull
 
 from planner.containers import Container
 from planner.errors import InvalidInputError
@@ -60,14 +59,12 @@ def _bvh_model(container: Container, sections: int) -> fcl.BVHModel:
     return model
 
 
-@functools.lru_cache(maxsize=256)
-def _hull_points(container: Container, sections: int) -> np.ndarray:
-    """Vertices of the convex hull of the container's cup mesh (P, 3) [m], base frame: the
-    lowest point of the mesh in any pose is one of them."""
+def _support_points(container: Container, sections: int) -> np.ndarray:
+    """The outer wall's vertices of the container's cup mesh (P, 3) [m], base frame: every
+    other vertex lies inside their convex hull, so the lowest point of the mesh in any pose
+    is one of them."""
     vertices = container.cup_mesh_arrays(sections)[0]
-    hull = vertices[ConvexHull(vertices).vertices]
-    hull.flags.writeable = False
-    return hull
+    return vertices[: 2 * sections]
 
 
 class ContainerCollider:
@@ -83,14 +80,15 @@ class ContainerCollider:
         object: The fcl collision object placed in the world.
         sphere_centre_m: Centre of a bounding sphere in the base frame (3,) [m].
         sphere_radius_m: Its radius [m].
-        hull_points_m: Vertices of the mesh's convex hull in the base frame (P, 3) [m].
+        hull_points_m: Outer-wall vertices of the mesh in the base frame (P, 3) [m]; the
+            mesh's extreme point along any direction is one of them.
     """
 
     def __init__(self, container: Container, sections: int = MESH_SECTIONS) -> None:
         self.container = container
         self.geometry = _bvh_model(container, sections)
         self.object = fcl.CollisionObject(self.geometry, fcl.Transform())
-        self.hull_points_m = _hull_points(container, sections)
+        self.hull_points_m = _support_points(container, sections)
         self.sphere_centre_m = np.array([0.0, 0.0, 0.5 * container.h])
         self.sphere_radius_m = math.hypot(container.rim_radius_m, 0.5 * container.h)
 

@@ -252,18 +252,22 @@ class _Tracker:
         budget = int(opt.iterations_per_step * steps) + 10 * opt.stall_iterations
         ctx = self.ctx
         rr.start_screw(ctx, T_a, T_goal, xi, 1.0 / steps)
-        iterate = rr.track_iteration
-        code = rr.CONTINUE
+        # The hot loop: local names only (each attribute look-up costs ~30 ns of ~6 µs).
+        iterate, continue_code = rr.track_iteration, rr.CONTINUE
+        append_q, append_T = out_q.append, out_T.append
+        code = continue_code
+        steps_done = 0
         for _ in range(budget):
             code, q_next = iterate(q, T, J, ctx)
-            if code != rr.CONTINUE:
+            if code != continue_code:
                 break
             q = q_next
-            self.iterations += 1
+            steps_done += 1
             T, J = kinematics(q)
-            out_q.append(q)
-            out_T.append(T)
-        else:
+            append_q(q)
+            append_T(T)
+        self.iterations += steps_done
+        if code == continue_code:
             return q, StopReason.ITERATION_LIMIT, f"no convergence within {budget} iterations"
         state = rr.state_of(ctx)
         if code == rr.CONVERGED:
