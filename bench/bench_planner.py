@@ -97,13 +97,11 @@ def _kinematics_us(Q: np.ndarray, repeat: int = 5) -> dict[str, float]:
     return {"kinematics_us": 1e6 * statistics.median(best)}
 
 
-def _goals(prepared: PreparedDemonstration, instance: TaskInstance) -> np.ndarray:
+def _goals(prepared: PreparedDemonstration, T_world_gripper: np.ndarray) -> np.ndarray:
     """The first candidate's goals, as :func:`plan_transfer` plans them."""
-    moved = transfer_guiding_poses(prepared, instance, Method.CFRAME)
-    goals = moved.T_world_gripper
-    if prepared.guiding.rows[0] == 0 and len(goals) > 1:
-        goals = goals[1:]
-    return goals
+    if prepared.guiding.rows[0] == 0 and len(T_world_gripper) > 1:
+        return T_world_gripper[1:]
+    return T_world_gripper
 
 
 def bench_demo(name: str, count: int, seed: int) -> tuple[dict[str, object], np.ndarray]:
@@ -125,11 +123,12 @@ def bench_demo(name: str, count: int, seed: int) -> tuple[dict[str, object], np.
     direct_motion = replace(opt.motion, reroute_attempts=0)
     plan_s, check_s, full_s, iterations, rows = [], [], [], 0, []
     motion_s = 0.0
+    motion_list: list[float] = []
     reached = 0
     for inst in insts:
         started = time.thread_time()
         moved = transfer_guiding_poses(prepared, inst, Method.CFRAME)
-        goals = _goals(prepared, inst)
+        goals = _goals(prepared, moved.T_world_gripper)
         clearance = approach_clearance(
             inst.primary,
             inst.passive,
@@ -142,7 +141,8 @@ def bench_demo(name: str, count: int, seed: int) -> tuple[dict[str, object], np.
         # The resolved-rate loop alone (no re-routing: every iteration is counted).
         t_motion = time.thread_time()
         direct = plan_through_poses(arm, prepared.q_start, goals, direct_motion)
-        motion_s += time.thread_time() - t_motion
+        motion_list.append(time.thread_time() - t_motion)
+        motion_s += motion_list[-1]
         iterations += direct.iterations
         started = time.thread_time()
         check_path(
@@ -167,6 +167,7 @@ def bench_demo(name: str, count: int, seed: int) -> tuple[dict[str, object], np.
         "prepare_ms": 1e3 * prepare_s,
         "iterations": iterations,
         "per_iteration_us": 1e6 * motion_s / max(1, iterations),
+        "screws": _ms(motion_list),
         "plan": _ms(plan_s),
         "plan_with_checks": _ms(with_checks),
         "checks_over_plan_median": float(np.median(ratio)),
@@ -265,6 +266,7 @@ def report(figures: dict[str, object], base: dict[str, object] | None) -> None:
 
         line("segmentation (median)", "segmentation_ms")
         line("one resolved-rate iteration", "per_iteration_us", unit="µs")
+        line("screws alone (no re-routing): median", "screws", "median_ms")
         line("plan, no checks: median", "plan", "median_ms")
         line("plan, no checks: p95", "plan", "p95_ms")
         line("plan + checks: median", "plan_with_checks", "median_ms")
