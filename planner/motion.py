@@ -204,18 +204,16 @@ class _Tracker:
         self.half = 0.5 * (arm.upper - arm.lower)
         self.damp2 = options.damping**2
         self.limits = rr.limits_table(self.lo, self.hi, self.mid, self.half)
-        self.params = np.array(
-            [
-                self.damp2,
-                options.gain,
-                options.nullspace_power * options.nullspace_gain,
-                options.nullspace_power - 1.0,
-                options.nullspace_max_rad,
-                options.lag_m**2,
-                float(options.stall_iterations),
-                options.position_tol_m,
-                options.rotation_tol_rad,
-            ]
+        self.params = rr.parameters(
+            damping=options.damping,
+            gain=options.gain,
+            nullspace_gain=options.nullspace_gain,
+            nullspace_power=options.nullspace_power,
+            nullspace_max_rad=options.nullspace_max_rad,
+            lag_m=options.lag_m,
+            stall_iterations=options.stall_iterations,
+            position_tol_m=options.position_tol_m,
+            rotation_tol_rad=options.rotation_tol_rad,
         )
         self.ctx = rr.new_context(self.limits, self.params)
         self.iterations = 0

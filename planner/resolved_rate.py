@@ -41,6 +41,7 @@ __all__ = [
     "limits_table",
     "log3",
     "new_context",
+    "parameters",
     "start_ik",
     "start_screw",
     "start_upright",
@@ -80,6 +81,33 @@ C_WORK = C_UPRIGHT + 24  # scratch of the kernels (no allocation per iteration)
 # error (6), free / over flags, step, pinned step (7 each).
 WORK_SIZE = 13 + 84 + 6 + 4 * 7
 CONTEXT_SIZE = C_WORK + WORK_SIZE
+
+
+def parameters(
+    *,
+    damping: float,
+    gain: float,
+    nullspace_gain: float,
+    nullspace_power: float,
+    nullspace_max_rad: float,
+    lag_m: float,
+    stall_iterations: int,
+    position_tol_m: float,
+    rotation_tol_rad: float,
+) -> np.ndarray:
+    """The parameter array (PARAM_SIZE,) of the kernels, from the tracker's options (named as
+    in :class:`planner.motion.MotionOptions`)."""
+    params = np.empty(PARAM_SIZE)
+    params[P_DAMP2] = damping**2
+    params[P_GAIN] = gain
+    params[P_GRAD_SCALE] = nullspace_power * nullspace_gain
+    params[P_POWER] = nullspace_power - 1.0
+    params[P_NULL_MAX] = nullspace_max_rad
+    params[P_LAG2] = lag_m**2
+    params[P_STALL] = float(stall_iterations)
+    params[P_POS_TOL] = position_tol_m
+    params[P_ROT_TOL] = rotation_tol_rad
+    return params
 
 
 def new_context(limits: np.ndarray, params: np.ndarray) -> np.ndarray:
@@ -600,7 +628,17 @@ def warm_up() -> float:
 
     started = time.perf_counter()
     limits = limits_table(-np.ones(7), np.ones(7), np.zeros(7), np.ones(7))
-    params = np.array([1e-4, 1.0, 0.2, 3.0, 0.01, 9e-6, 30.0, 5e-4, 3e-3])
+    params = parameters(
+        damping=0.02,
+        gain=1.0,
+        nullspace_gain=0.05,
+        nullspace_power=4.0,
+        nullspace_max_rad=0.01,
+        lag_m=0.003,
+        stall_iterations=30,
+        position_tol_m=5e-4,
+        rotation_tol_rad=3e-3,
+    )
     ctx = new_context(limits, params)
     q, T, J = np.zeros(7), np.eye(4), np.ascontiguousarray(np.eye(6, 7))
     start_screw(ctx, T, T, np.zeros(6), 0.5)
