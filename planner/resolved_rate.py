@@ -469,6 +469,20 @@ def _errors(T_ref: np.ndarray, T: np.ndarray, e: np.ndarray) -> None:
 
 
 @njit(cache=True)
+def _limited_step(q: np.ndarray, J: np.ndarray, e: np.ndarray, ctx: np.ndarray) -> np.ndarray:
+    """The step of :func:`dls_step` with the joint-limit gradient in the null space, using
+    the context's limits, parameters and scratch; records whether a joint saturated."""
+    limits = ctx[C_LIMITS:C_PARAMS].reshape(4, 7)
+    params = ctx[C_PARAMS:C_UPRIGHT]
+    work = ctx[C_WORK:]
+    grad = work[6:13]
+    _limit_gradient_into(grad, q, limits, params)
+    q_new, saturated = _dls_step(q, J, e, grad, limits, params, work[13:])
+    ctx[C_STATE + SATURATED] = 1.0 if saturated else 0.0
+    return q_new
+
+
+@njit(cache=True)
 def track_iteration(
     q: np.ndarray, T: np.ndarray, J: np.ndarray, ctx: np.ndarray
 ) -> tuple[int, np.ndarray]:
@@ -482,11 +496,9 @@ def track_iteration(
     """
     T_ref = ctx[C_REF:C_START].reshape(4, 4)
     state = ctx[C_STATE:C_LIMITS]
-    limits = ctx[C_LIMITS:C_PARAMS].reshape(4, 7)
     params = ctx[C_PARAMS:C_UPRIGHT]
     work = ctx[C_WORK:]
     e = work[0:6]
-    grad = work[6:13]
     scratch = work[13:]
     _errors(T_ref, T, e)
     tau = state[TAU]
@@ -527,10 +539,7 @@ def track_iteration(
             state[STALL] += 1.0
             if state[STALL] >= params[P_STALL]:
                 return GOAL_STALL, q
-    _limit_gradient_into(grad, q, limits, params)
-    q_new, saturated = _dls_step(q, J, e, grad, limits, params, scratch)
-    state[SATURATED] = 1.0 if saturated else 0.0
-    return CONTINUE, q_new
+    return CONTINUE, _limited_step(q, J, e, ctx)
 
 
 @njit(cache=True)
@@ -544,11 +553,8 @@ def ik_iteration(
     """
     T_goal = ctx[C_GOAL:C_XI].reshape(4, 4)
     state = ctx[C_STATE:C_LIMITS]
-    limits = ctx[C_LIMITS:C_PARAMS].reshape(4, 7)
-    params = ctx[C_PARAMS:C_UPRIGHT]
     work = ctx[C_WORK:]
     e = work[0:6]
-    grad = work[6:13]
     _errors(T_goal, T, e)
     pos2 = e[0] * e[0] + e[1] * e[1] + e[2] * e[2]
     rot2 = e[3] * e[3] + e[4] * e[4] + e[5] * e[5]
@@ -562,10 +568,7 @@ def ik_iteration(
         state[STALL] += 1.0
         if state[STALL] >= stall_steps:
             return GOAL_STALL, q
-    _limit_gradient_into(grad, q, limits, params)
-    q_new, saturated = _dls_step(q, J, e, grad, limits, params, work[13:])
-    state[SATURATED] = 1.0 if saturated else 0.0
-    return CONTINUE, q_new
+    return CONTINUE, _limited_step(q, J, e, ctx)
 
 
 @njit(cache=True)
