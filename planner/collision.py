@@ -20,7 +20,7 @@ import numpy as np
 
 from planner.containers import Container
 from planner.errors import InvalidInputError
-from planner.se3 import as_pose, invert, log6, screw_curve
+from planner.se3 import as_pose, exp6_batch, invert, log6
 
 __all__ = [
     "TABLE_Z_M",
@@ -36,6 +36,14 @@ MESH_SECTIONS = 96  # rim vertices of the collision meshes
 # Table slab (x, y, thickness) [m]: centred under the robot base, far wider than its reach.
 _TABLE_SLAB_M = (10.0, 10.0, 1.0)
 
+# A primary whose lowest mesh vertex is this far above the table top is clear of it without
+# an FCL call; FCL decides every pose nearer than that [m].
+_TABLE_MARGIN_M = 1e-3
+
+# A primary whose lowest mesh vertex is this far above the passive's rim plane is clear of it
+# without an FCL call [m].
+_ABOVE_RIM_MARGIN_M = 1e-3
+
 # Bounding spheres are inflated by this much before they may rule out a contact [m].
 _SPHERE_MARGIN_M = 1e-4
 
@@ -43,15 +51,20 @@ _SPHERE_MARGIN_M = 1e-4
 @functools.lru_cache(maxsize=256)
 def _bvh_model(container: Container, sections: int) -> fcl.BVHModel:
     """The container's cup mesh as an fcl BVH, built once and shared by all colliders."""
-    mesh = container.cup_mesh(sections)
+    vertices, faces = container.cup_mesh_arrays(sections)
     model = fcl.BVHModel()
-    model.beginModel(len(mesh.vertices), len(mesh.faces))
-    model.addSubModel(
-        np.ascontiguousarray(mesh.vertices, dtype=float),
-        np.ascontiguousarray(mesh.faces, dtype=np.int64),
-    )
+    model.beginModel(len(vertices), len(faces))
+    model.addSubModel(vertices, faces)
     model.endModel()
     return model
+
+
+def _support_points(container: Container, sections: int) -> np.ndarray:
+    """The outer wall's vertices of the container's cup mesh (P, 3) [m], base frame: every
+    other vertex lies inside their convex hull, so the lowest point of the mesh in any pose
+    is one of them."""
+    vertices = container.cup_mesh_arrays(sections)[0]
+    return vertices[: 2 * sections]
 
 
 class ContainerCollider:
@@ -67,12 +80,15 @@ class ContainerCollider:
         object: The fcl collision object placed in the world.
         sphere_centre_m: Centre of a bounding sphere in the base frame (3,) [m].
         sphere_radius_m: Its radius [m].
+        hull_points_m: Outer-wall vertices of the mesh in the base frame (P, 3) [m]; the
+            mesh's extreme point along any direction is one of them.
     """
 
     def __init__(self, container: Container, sections: int = MESH_SECTIONS) -> None:
         self.container = container
         self.geometry = _bvh_model(container, sections)
         self.object = fcl.CollisionObject(self.geometry, fcl.Transform())
+        self.hull_points_m = _support_points(container, sections)
         self.sphere_centre_m = np.array([0.0, 0.0, 0.5 * container.h])
         self.sphere_radius_m = math.hypot(container.rim_radius_m, 0.5 * container.h)
 
@@ -129,9 +145,18 @@ class PairChecker:
         """Per-pose collision flags for poses (M, 4, 4) → bool (M,)."""
         T_seq = _pose_stack(T_world_primary_seq, "T_world_primary_seq")
         centres = self.primary.sphere_centres_world(T_seq)
-        near = np.linalg.norm(centres - self._passive_centre, axis=1) <= self._reach_m
+        near = np.flatnonzero(
+            np.linalg.norm(centres - self._passive_centre, axis=1) <= self._reach_m
+        )
+        # A primary whose lowest hull vertex (along the passive's axis) is above the passive's
+        # rim plane cannot touch it: the passive's mesh lies between its base and rim planes.
+        axis = self.T_world_passive[:3, 2]
+        T_near = T_seq[near]
+        along = np.einsum("i,kij->kj", axis, T_near[:, :3, :3])
+        lowest = np.min(along @ self.primary.hull_points_m.T, axis=1)
+        lowest += (T_near[:, :3, 3] - self.T_world_passive[:3, 3]) @ axis
         hits = np.zeros(len(T_seq), dtype=bool)
-        for i in np.flatnonzero(near):
+        for i in near[lowest <= self.passive.container.h + _ABOVE_RIM_MARGIN_M]:
             hits[i] = self._fcl_collides(T_seq[i])
         return hits
 
@@ -153,6 +178,30 @@ class PairChecker:
         Only the primary is checked: the passive stands on the table by design.
         """
         T = _pose(T_world_primary, "T_world_primary")
+        return self._table_fcl(T, self._table(table_z))
+
+    def table_hits(self, T_world_primary_seq: np.ndarray, table_z: float = TABLE_Z_M) -> np.ndarray:
+        """:meth:`table_collides` for poses (M, 4, 4) → bool (M,).
+
+        A pose whose lowest mesh vertex (the lowest point of the mesh) is more than
+        :data:`_TABLE_MARGIN_M` above the table top is clear without asking FCL; FCL decides
+        the others.
+        """
+        T_seq = _pose_stack(T_world_primary_seq, "T_world_primary_seq")
+        table = self._table(table_z)
+        lowest = np.min(T_seq[:, 2, :3] @ self.primary.hull_points_m.T, axis=1) + T_seq[:, 2, 3]
+        hits = np.zeros(len(T_seq), dtype=bool)
+        for i in np.flatnonzero(lowest <= table_z + _TABLE_MARGIN_M):
+            hits[i] = self._table_fcl(T_seq[i], table)
+        return hits
+
+    # ------------------------------------------------------------------ internals
+
+    def _spheres_apart(self, T: np.ndarray) -> bool:
+        centre = self.primary.sphere_centres_world(T)
+        return bool(np.linalg.norm(centre - self._passive_centre) > self._reach_m)
+
+    def _table(self, table_z: float) -> fcl.CollisionObject:
         if not math.isfinite(table_z):
             raise InvalidInputError(f"table_z must be finite, got {table_z!r}")
         table = self._tables.get(table_z)
@@ -163,14 +212,11 @@ class PairChecker:
             centre = np.array([0.0, 0.0, float(table_z) - 0.5 * _TABLE_SLAB_M[2]])
             table = fcl.CollisionObject(slab, fcl.Transform(centre))
             self._tables[table_z] = table
+        return table
+
+    def _table_fcl(self, T: np.ndarray, table: fcl.CollisionObject) -> bool:
         self.primary.set_pose(T)
         return fcl.collide(self.primary.object, table, self._request, fcl.CollisionResult()) > 0
-
-    # ------------------------------------------------------------------ internals
-
-    def _spheres_apart(self, T: np.ndarray) -> bool:
-        centre = self.primary.sphere_centres_world(T)
-        return bool(np.linalg.norm(centre - self._passive_centre) > self._reach_m)
 
     def _fcl_collides(self, T: np.ndarray) -> bool:
         self.primary.set_pose(T)
@@ -205,6 +251,7 @@ def swept_samples(
         raise InvalidInputError(f"max_point_step_m must be > 0, got {max_point_step_m!r}")
     if not (math.isfinite(radius_m) and radius_m >= 0.0):
         raise InvalidInputError(f"radius_m must be ≥ 0, got {radius_m!r}")
+    M = len(T_all)
     # Most consecutive poses of a dense path are closer than one step: decide those without
     # the logarithm. For a rotation angle θ ≤ 0.5 rad the body twist's ‖v‖ ≤ 1.1 ‖Δt‖ (the
     # inverse of the SE(3) left Jacobian differs from the identity by O(θ), < 5 % there), so
@@ -214,23 +261,29 @@ def swept_samples(
     theta = np.arccos(cos_theta)
     shift = np.linalg.norm(T_all[1:, :3, 3] - T_all[:-1, :3, 3], axis=1)
     single = (theta <= 0.5) & (1.1 * shift + theta * radius_m <= max_point_step_m)
-    poses = []
-    segments = []
-    for j in range(len(T_all) - 1):
-        if single[j]:
-            poses.append(T_all[j : j + 1])
-            segments.append(np.array([j]))
-            continue
-        xi = log6(invert(T_all[j]) @ T_all[j + 1])
-        bound_m = float(np.linalg.norm(xi[:3]) + np.linalg.norm(xi[3:]) * radius_m)
-        k = max(1, math.ceil(bound_m / max_point_step_m))
-        curve = screw_curve(T_all[j], xi, np.arange(k) / k)
-        curve[0] = T_all[j]
-        poses.append(curve)
-        segments.append(np.full(k, j))
-    poses.append(T_all[-1:])
-    segments.append(np.array([len(T_all) - 1]))
-    return np.concatenate(poses), np.concatenate(segments).astype(np.intp)
+    split = np.flatnonzero(~single)
+    counts = np.ones(M, dtype=np.intp)  # samples per segment; the last pose is one sample
+    xis = np.empty((len(split), 6))
+    if len(split):
+        # The relative poses of the split segments in one product, their logarithms from
+        # pinocchio (one call each, ~1 µs), and all curve points in one vectorised exp.
+        T_rel = invert(T_all[split]) @ T_all[split + 1]
+        for i, T in enumerate(T_rel):
+            xis[i] = log6(T)
+        bound_m = np.linalg.norm(xis[:, :3], axis=1) + np.linalg.norm(xis[:, 3:], axis=1) * radius_m
+        counts[split] = np.maximum(1, np.ceil(bound_m / max_point_step_m)).astype(np.intp)
+    segment = np.repeat(np.arange(M, dtype=np.intp), counts)
+    dense = T_all[segment]  # the first sample of every segment is its pose, exactly
+    if len(split):
+        starts = np.cumsum(counts) - counts
+        k = counts[split]
+        inner = np.repeat(np.arange(len(split)), k - 1)  # split segment of each inner sample
+        offset = np.arange(len(inner)) - np.repeat(np.cumsum(k - 1) - (k - 1), k - 1)
+        step = offset + 1  # τ·k of the inner samples: 1 … k − 1
+        taus = step / k[inner]
+        rows = starts[split][inner] + step
+        dense[rows] = T_all[split][inner] @ exp6_batch(taus[:, None] * xis[inner])
+    return dense, segment
 
 
 def _pose(T: np.ndarray, name: str) -> np.ndarray:

@@ -14,6 +14,7 @@ __all__ = [
     "JACOBIAN_FD_ATOL",
     "MESH_AREA_RTOL",
     "MESH_GAP_ATOL_M",
+    "PLAN_REGRESSION_ATOL_RAD",
     "PLAYBACK_LIMIT_RTOL",
     "PLAYBACK_STEP_ATOL_S",
     "POLYLINE_AREA_RTOL",
@@ -73,3 +74,8 @@ def jumping_arm_texts(
         (folder / "object_poses.csv").read_text(encoding="utf-8"),
         (folder / "task.json").read_text(encoding="utf-8"),
     )
+
+
+# Joint paths planned before and after the speed-ups of issue 14 (same algorithm, reordered
+# floating-point operations) [rad].
+PLAN_REGRESSION_ATOL_RAD = 1e-6

@@ -177,3 +177,23 @@ def test_plan_without_a_placement_transfers_onto_the_recorded_task(tmp_path: Pat
     T = json.loads(moved.read_text())["instance"]["T_world_passive"]
     assert T[0][3] == 0.85 and T[1][3] == pytest.approx(demo.T_world_passive[1, 3])
     assert math.atan2(T[1][0], T[0][0]) == pytest.approx(yaw_of(demo.T_world_passive))
+
+
+def test_help_and_the_error_types_load_no_kinematics() -> None:
+    """``--help`` (and ``import planner.errors``) must not import pinocchio, FCL, trimesh,
+    numba or toppra: the command line starts in a fraction of a second."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, contextlib, io\n"
+        "from app.cli import main\n"
+        "import planner, planner.errors\n"
+        "with contextlib.redirect_stdout(io.StringIO()), contextlib.suppress(SystemExit):\n"
+        "    main(['--help'])\n"
+        "heavy = {'pinocchio', 'fcl', 'trimesh', 'numba', 'toppra', 'matplotlib'}\n"
+        "print(sorted(heavy & set(sys.modules)))\n"
+        "assert planner.TaskInstance.__name__ == 'TaskInstance'  # the public names still load\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"

@@ -14,11 +14,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from pydantic import ValidationError
-
 from app.net import browser_host, port_is_free
-from app.security import is_loopback
-from app.settings import Settings
 
 __all__ = ["add_parser", "serve"]
 
@@ -53,7 +49,11 @@ def serve(
         allow_remote_without_token: Listen on a non-loopback interface without
             ``MOTION_TRANSFER_TOKEN`` (refused otherwise).
     """
+    from pydantic import ValidationError  # pydantic and the settings: only when serving
+
     from app.api.errors import validation_message  # the web stack: only when serving
+    from app.security import is_loopback
+    from app.settings import Settings
 
     overrides = {
         key: value
