@@ -338,6 +338,9 @@ class PlanningService:
         ids = [r.id for r in self.storage.list_demonstrations() if r.builtin]
 
         def work() -> None:
+            from planner.resolved_rate import warm_up
+
+            warm_up()  # the compiled kernels, for plans run in this process (the scene's)
             for demo_id in ids:
                 if self._closed:
                     return

@@ -107,6 +107,11 @@ def init_process(db_path: str, warm_ids: tuple[int, ...] = ()) -> None:
         os.nice(PLANNER_NICENESS)
     _db_path = Path(db_path)
     _arm = BaxterLeftArm()
+    # The planner's compiled kernels: loaded from numba's on-disk cache (~0.4 s), compiled
+    # only on the first start after an install; either way not on a request's clock.
+    from planner.resolved_rate import warm_up
+
+    warm_up()
     warm_process(list(warm_ids))
 
 

@@ -10,6 +10,14 @@ from planner.robot import BaxterLeftArm, load_left_arm
 from planner.transfer import PreparedDemonstration, prepare_demonstration
 
 
+def pytest_sessionstart(session: pytest.Session) -> None:
+    """Compile the planner's kernels before the first test (once after a fresh install, ~10 s;
+    later sessions load numba's cache), so that no test with a deadline pays for it."""
+    from planner.resolved_rate import warm_up
+
+    warm_up()
+
+
 @pytest.fixture(scope="session")
 def arm() -> BaxterLeftArm:
     return load_left_arm()
