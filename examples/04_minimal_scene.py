@@ -2,7 +2,7 @@
 
 Plans one instance, then draws the table, both containers as cup meshes, the tool path and
 the primary's C-frame; the slider moves the held container along the plan. The full scene
-of ``motion-transfer serve`` (robot, controls, replay, comparison) is in ``app/scene*.py``.
+of ``motion-transfer serve`` (robot, controls, replay, comparison) is in ``app/scene/``.
 
     .venv/bin/python examples/04_minimal_scene.py --port 8081   # then open the printed URL
 """

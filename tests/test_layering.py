@@ -34,7 +34,7 @@ APP_LAYERS: tuple[tuple[str, ...], ...] = (
     ("app.storage", "app.options"),
     ("app.worker", "app.pool", "app.pool.*"),
     ("app.service", "app.service.*"),
-    ("app.scene", "app.scene.*", "app.scene_*"),
+    ("app.scene", "app.scene.*"),
     ("app.api", "app.api.*"),
     ("app.cli", "app.cli.*"),
 )
@@ -197,5 +197,5 @@ def test_the_checks_catch_a_circle_and_an_upward_import() -> None:
     graph = {"app.a": {"app.b"}, "app.b": {"app.c"}, "app.c": {"app.a"}, "app.d": {"app.a"}}
     assert circles(graph) == [["app.a", "app.b", "app.c"]]
     assert layer_of("app.storage") < layer_of("app.service") < layer_of("app.api.routes.plans")  # type: ignore[operator]
-    assert layer_of("app.scene_client") == layer_of("app.scene") == layer_of("app.scene.robot")
+    assert layer_of("app.scene.session") == layer_of("app.scene") == layer_of("app.scene.robot")
     assert layer_of("app.made_up") is None

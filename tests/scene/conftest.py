@@ -17,7 +17,8 @@ from typing import Any
 import pytest
 
 from app.scene import SceneHandle, start_scene
-from app.scene_client import ClientState, SceneSession
+from app.scene.session import SceneSession
+from app.scene.state import ClientState
 from app.service import PlanningService
 from app.settings import Settings
 

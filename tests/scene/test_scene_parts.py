@@ -11,10 +11,12 @@ import viser
 from helpers import assert_arrays_close
 
 from app.scene import ScenePortInUseError, start_scene
-from app.scene_client import ClientState, container_slider_bounds_cm
-from app.scene_ik import solve_start
-from app.scene_plan import PlanView, step_times_s, verdict_markdown
-from app.scene_robot import RobotDrawing, load_baxter_urdf, resolve_package_uri
+from app.scene.containers import container_slider_bounds_cm
+from app.scene.ik import solve_start
+from app.scene.plan_view import PlanView, step_times_s
+from app.scene.robot import RobotDrawing, load_baxter_urdf, resolve_package_uri
+from app.scene.state import ClientState
+from app.scene.verdict import verdict_markdown
 from app.service import PlanningService, PlanRecord
 from planner.presets import get_preset, load_presets
 from planner.robot import START_CONFIGURATION, BaxterLeftArm

@@ -1,291 +1,75 @@
-"""One browser tab of the 3D scene: its state, its controls, its drawing and its replay.
+"""One browser tab of the 3D scene: its state, its controls' callbacks, its drawing.
 
 Each tab that connects gets a :class:`SceneSession` with its own Baxter, containers, gizmos
-and GUI (viser's per-client ``client.scene`` / ``client.gui``) and an immutable
-:class:`ClientState` snapshot that is replaced on every change. Plans go through the same
-:class:`~app.service.PlanningService` as the REST routes and are stored like theirs.
+and panel (viser's per-client ``client.scene`` / ``client.gui``) and an immutable
+:class:`~app.scene.state.ClientState` snapshot that is replaced on every change. Plans go
+through the same :class:`~app.service.PlanningService` as the REST routes and are stored like
+theirs.
 
 Threading: viser runs callbacks in a thread pool, possibly out of order, so every callback
 takes the session's lock; planning runs without it (and a result whose instance was edited
-meanwhile is dropped); the replay is one daemon thread per tab that ends when the replay
-ends, is paused, or the tab closes.
+meanwhile is dropped); the replay is one daemon thread per tab (:mod:`app.scene.replay`).
 """
 
 from __future__ import annotations
 
 import functools
-import json
 import logging
 import math
 import threading
-import time
-import uuid
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
 import viser
 import viser.transforms as vtf
-from viser import uplot
-from viser._messages import RunJavascriptMessage
 
 from app.options import PlanningOptions
-from app.scene_ik import StartSolution, solve_start
-from app.scene_plan import METHOD_TITLES, PlanView, verdict_markdown
-from app.scene_robot import RobotDrawing
-from app.service import (
-    PASSIVE_WORKSPACE_X_M,
-    PASSIVE_WORKSPACE_Y_M,
-    DemonstrationRecord,
-    PlanningService,
-    ServiceError,
+from app.scene.containers import (
+    CUSTOM_CHOICE,
+    DEMO_CHOICE,
+    ContainerControls,
+    draw_container,
 )
+from app.scene.handles import assign, set_pose, wxyz
+from app.scene.ik import StartSolution, solve_start
+from app.scene.page_query import read_page_query
+from app.scene.panel import Panel
+from app.scene.plan_view import PlanView
+from app.scene.plot import tilt_plot
+from app.scene.replay import Replay
+from app.scene.robot import RobotDrawing
+from app.scene.state import (
+    LIP_CHOICES,
+    METHOD_CHOICES,
+    ClientState,
+    clamp_to_workspace,
+)
+from app.scene.style import (
+    COLLISION_RGB,
+    DEMO_RGB,
+    METHOD_RGB,
+    PASSIVE_RGB,
+    PRIMARY_RGB,
+)
+from app.scene.verdict import verdict_markdown
+from app.service import DemonstrationRecord, PlanningService, ServiceError
 from planner.cframes import LipRule
 from planner.containers import Container
 from planner.errors import PlannerError
-from planner.presets import Preset, load_presets
-from planner.robot import TABLE_Z_M, BaxterLeftArm
-from planner.se3 import invert, pose_from_xyz_yaw
-from planner.transfer import Method, TaskInstance, transfer_guiding_poses
+from planner.presets import load_presets
+from planner.robot import BaxterLeftArm
+from planner.se3 import invert, yaw_of
+from planner.transfer import Method, transfer_guiding_poses
 
-__all__ = [
-    "METHOD_CHOICES",
-    "ClientState",
-    "SceneSession",
-    "container_slider_bounds_cm",
-]
+__all__ = ["SceneSession"]
 
 log = logging.getLogger(__name__)
 
-# Lip-rule picker label → planner.cframes.LipRule value.
-LIP_CHOICES = {"As demonstrated": "demonstration", "Paper's rule": "paper"}
-# Method picker label → methods planned (the first one drives the robot).
-METHOD_CHOICES: Mapping[str, tuple[str, ...]] = {
-    "C-frame": ("cframe",),
-    "Baseline": ("baseline",),
-    "Both side by side": ("cframe", "baseline"),
-}
-DEMO_CHOICE = "Demonstration's"
-CUSTOM_CHOICE = "Custom"
-
-REPLAY_HZ = 20.0
 AUTO_REPLAN_DELAY_S = 0.6
 URL_QUERY_TIMEOUT_S = 5.0
-
-PRIMARY_RGB = (242, 169, 59)
-PASSIVE_RGB = (96, 165, 250)
-METHOD_RGB: Mapping[str, tuple[int, int, int]] = {
-    "cframe": (37, 99, 235),
-    "baseline": (234, 88, 12),
-}
 GHOST_RGB = METHOD_RGB["baseline"]
-DEMO_RGB = (120, 120, 120)
-COLLISION_RGB = (220, 38, 38)
-THRESHOLD_RGB = (120, 120, 120)
-
-
-def _rgb_css(rgb: tuple[int, int, int]) -> str:
-    return f"rgb({rgb[0]}, {rgb[1]}, {rgb[2]})"
-
-
-# ------------------------------------------------------------------------------- state
-
-
-@dataclass(frozen=True)
-class ClientState:
-    """What one tab shows, replaced as a whole on every change (safe to read from any thread).
-
-    Attributes:
-        client_id: viser's id of the tab.
-        demonstration_id: Demonstration transferred from.
-        method: ``"cframe"``, ``"baseline"`` or ``"both"``.
-        primary: Held container [m].
-        passive: Receiving container [m].
-        passive_xy_yaw: Passive base on the table: x, y [m], yaw [rad].
-        q_start: Start configuration of the next plan (7,) [rad].
-        q_shown: Left-arm joints the drawn robot has now (7,) [rad].
-        plans: Last plan of each planned method, by method.
-        replay_step: Row of the driving plan shown.
-        playing: Replay running.
-        status: Last message shown to the user.
-    """
-
-    client_id: int
-    demonstration_id: int
-    method: str
-    primary: Container
-    passive: Container
-    passive_xy_yaw: tuple[float, float, float]
-    q_start: np.ndarray
-    q_shown: np.ndarray
-    plans: Mapping[str, PlanView] = field(default_factory=dict)
-    replay_step: int = 0
-    playing: bool = False
-    status: str = ""
-
-    @property
-    def methods(self) -> tuple[str, ...]:
-        return ("cframe", "baseline") if self.method == "both" else (self.method,)
-
-    @property
-    def driving_plan(self) -> PlanView | None:
-        """The plan the robot replays (C-frame when both are shown)."""
-        for method in self.methods:
-            if method in self.plans:
-                return self.plans[method]
-        return None
-
-    @property
-    def T_world_passive(self) -> np.ndarray:
-        x, y, yaw = self.passive_xy_yaw
-        return pose_from_xyz_yaw(x, y, TABLE_Z_M, yaw)
-
-    def instance(self) -> TaskInstance:
-        x, y, yaw = self.passive_xy_yaw
-        return TaskInstance.on_table(self.primary, self.passive, x, y, yaw, q_start=self.q_start)
-
-
-def container_slider_bounds_cm(
-    presets: Mapping[str, Preset], role: str
-) -> dict[str, tuple[float, float]]:
-    """Slider ranges [cm] (n unitless) that hold every preset usable in ``role``.
-
-    From half the smallest to 1.25× the largest preset value, on a 0.5 cm grid.
-    """
-    fitting = [p.container for p in presets.values() if p.role in (role, "either")]
-    bounds: dict[str, tuple[float, float]] = {}
-    for key in ("a", "b", "h"):
-        values = [getattr(c, key) * 100.0 for c in fitting]
-        lo = max(1.0, math.floor(min(values) * 0.5 * 2.0) / 2.0)
-        hi = math.ceil(max(values) * 1.25 * 2.0) / 2.0
-        bounds[key] = (lo, hi)
-    bounds["n"] = (0.5, max(10.0, *(c.n for c in fitting)))
-    return bounds
-
-
-def _assign(handle: Any, value: object) -> None:
-    """``handle.value = value`` (viser 1.1.1's ``value`` setter is invisible to mypy)."""
-    handle.value = value
-
-
-def _wxyz(T: np.ndarray) -> np.ndarray:
-    return vtf.SO3.from_matrix(T[:3, :3]).wxyz
-
-
-def _set_pose(node: Any, T: np.ndarray) -> None:
-    node.wxyz = _wxyz(T)
-    node.position = T[:3, 3]
-
-
-def _yaw(wxyz: np.ndarray) -> float:
-    R = vtf.SO3(np.asarray(wxyz, dtype=float)).as_matrix()
-    return math.atan2(R[1, 0], R[0, 0])
-
-
-def _clamp_to_workspace(x: float, y: float) -> tuple[float, float]:
-    (x0, x1), (y0, y1) = PASSIVE_WORKSPACE_X_M, PASSIVE_WORKSPACE_Y_M
-    return float(np.clip(x, x0, x1)), float(np.clip(y, y0, y1))
-
-
-def read_page_query(client: viser.ClientHandle, key: str, timeout_s: float) -> str | None:
-    """Value of ``?key=`` in the tab's own URL, or ``None``.
-
-    viser does not pass the page URL to the server (its websocket URL drops the query), so a
-    one-line script copies the value into the tab's localStorage under a key unique to this
-    connection, which the server then reads through viser's localStorage API. Relies on
-    viser 1.1.1 internals (the RunJavascript message and the ``viser-user:`` key prefix).
-    """
-    token = f"motion-transfer-query-{uuid.uuid4().hex}"
-    script = (
-        "try { localStorage.setItem("
-        f"{json.dumps('viser-user:' + token)}, "
-        f"new URLSearchParams(window.location.search).get({json.dumps(key)}) ?? ''"
-        "); } catch (e) {}"
-    )
-    client._websock_connection.queue_message(RunJavascriptMessage(source=script))
-    try:
-        value = client.local_storage.get_item(token, timeout=timeout_s)
-    except (RuntimeError, TimeoutError):
-        return None
-    client.local_storage.remove_item(token)
-    return value or None
-
-
-# ------------------------------------------------------------------------------- controls
-
-
-class _ContainerControls:
-    """Preset picker and a, b, n, h sliders of one container."""
-
-    def __init__(
-        self,
-        gui: viser.GuiApi,
-        title: str,
-        role: str,
-        presets: Mapping[str, Preset],
-    ) -> None:
-        self.title = title
-        self.presets = {p.display_name: p.container for p in presets.values()}
-        bounds = container_slider_bounds_cm(presets, role)
-        self.preset = gui.add_dropdown(
-            f"{title} preset",
-            options=(DEMO_CHOICE, *sorted(self.presets), CUSTOM_CHOICE),
-            initial_value=DEMO_CHOICE,
-        )
-        self.sliders: dict[str, viser.GuiSliderHandle[float]] = {}
-        for key in ("a", "b", "n", "h"):
-            lo, hi = bounds[key]
-            label = f"{title} n" if key == "n" else f"{title} {key} [cm]"
-            self.sliders[key] = gui.add_slider(
-                label, min=lo, max=hi, step=0.1, initial_value=lo, hint=_HINTS[key]
-            )
-        self.wall_m = 0.003
-
-    def read(self) -> Container:
-        """The container the sliders describe [m] (raises ``ContainerError``)."""
-        v = {k: float(s.value) for k, s in self.sliders.items()}
-        return Container(
-            a=v["a"] / 100.0, b=v["b"] / 100.0, n=v["n"], h=v["h"] / 100.0, wall_m=self.wall_m
-        )
-
-    def show(self, container: Container, demo: Container) -> None:
-        """Set the sliders (and the picker) to ``container`` without triggering edits."""
-        values = {
-            "a": container.a * 100,
-            "b": container.b * 100,
-            "n": container.n,
-            "h": container.h * 100,
-        }
-        for key, value in values.items():
-            slider = self.sliders[key]
-            # A plan made through the API may hold a container beyond the presets' range.
-            if value < slider.min:
-                slider.min = math.floor(value * 10.0) / 10.0
-            if value > slider.max:
-                slider.max = math.ceil(value * 10.0) / 10.0
-            _assign(slider, round(value, 2))
-        self.wall_m = container.wall_m
-        _assign(self.preset, self.choice_for(container, demo))
-
-    def choice_for(self, container: Container, demo: Container) -> str:
-        if container == demo:
-            return DEMO_CHOICE
-        for name, preset in self.presets.items():
-            if preset == container:
-                return name
-        return CUSTOM_CHOICE
-
-
-_HINTS = {
-    "a": "half-width along the container's x axis",
-    "b": "half-width along the container's y axis",
-    "n": "super-ellipse exponent: 2 ellipse, large box-like, below 1 star-like",
-    "h": "height of the rim above the base",
-}
-
-
-# ------------------------------------------------------------------------------- session
 
 
 class SceneSession:
@@ -312,7 +96,13 @@ class SceneSession:
         self._arm = BaxterLeftArm()  # not thread-safe: used under self._lock only
         self._lock = threading.RLock()
         self._closed = threading.Event()
-        self._replay_thread: threading.Thread | None = None
+        self._replay = Replay(
+            self._lock,
+            self._closed,
+            f"scene-replay-{client.client_id}",
+            tick=self._replay_tick,
+            ended=lambda: setattr(self, "_state", replace(self._state, playing=False)),
+        )
         self._replay_clock_s = 0.0
         self._generation = 0  # bumped by every edit of the instance
         self._planning = False
@@ -349,8 +139,7 @@ class SceneSession:
 
     @property
     def replaying(self) -> bool:
-        thread = self._replay_thread
-        return thread is not None and thread.is_alive()
+        return self._replay.running
 
     def close(self) -> None:
         """Stop the replay and any pending replan; the tab is gone (idempotent)."""
@@ -358,9 +147,7 @@ class SceneSession:
         with self._lock:
             if self._replan_timer is not None:
                 self._replan_timer.cancel()
-            thread = self._replay_thread
-        if thread is not None and thread is not threading.current_thread():
-            thread.join(timeout=2.0)
+        self._replay.join()
 
     def plan(self) -> None:
         """Plan the current instance with the selected method(s) (blocking)."""
@@ -372,12 +159,12 @@ class SceneSession:
             self._replan_pending = False
             generation = self._generation
             state = self._state
-            self._gui_plan.disabled = True
+            self._panel.plan.disabled = True
             self._set_status("Planning…")
         try:
             try:
                 instance = state.instance()
-                options = PlanningOptions(lip_rule=LipRule(LIP_CHOICES[self._gui_lip.value]))
+                options = PlanningOptions(lip_rule=LipRule(LIP_CHOICES[self._panel.lip.value]))
                 if len(state.methods) == 2:
                     pair = self._service.compare(state.demonstration_id, instance, options)
                     records = [pair[m] for m in state.methods]
@@ -409,7 +196,7 @@ class SceneSession:
         finally:
             with self._lock:
                 self._planning = False
-                self._gui_plan.disabled = False
+                self._panel.plan.disabled = False
                 again = self._replan_pending and not self._closed.is_set()
             if again:
                 self._schedule_replan()
@@ -436,11 +223,11 @@ class SceneSession:
                 method=view.method,
                 primary=view.primary,
                 passive=view.passive,
-                passive_xy_yaw=(float(T[0, 3]), float(T[1, 3]), math.atan2(T[1, 0], T[0, 0])),
+                passive_xy_yaw=(float(T[0, 3]), float(T[1, 3]), yaw_of(T)),
                 q_start=view.q[0].copy(),
             )
-            _assign(
-                self._gui_method,
+            assign(
+                self._panel.method,
                 next(label for label, ms in METHOD_CHOICES.items() if ms == (view.method,)),
             )
             self._show_instance(demo)
@@ -465,13 +252,7 @@ class SceneSession:
             if self._state.replay_step >= view.steps - 1:
                 self._replay_clock_s = 0.0
             self._state = replace(self._state, playing=True)
-            if self._replay_thread is None:  # the thread clears this, under the lock, as it ends
-                self._replay_thread = threading.Thread(
-                    target=self._replay_loop,
-                    name=f"scene-replay-{self.client.client_id}",
-                    daemon=True,
-                )
-                self._replay_thread.start()
+            self._replay.start()
 
     def pause(self) -> None:
         with self._lock:
@@ -483,7 +264,7 @@ class SceneSession:
         While ``dragging`` the gizmo (the user's hand) is not moved back by the server.
         """
         with self._lock:
-            cx, cy = _clamp_to_workspace(x, y)
+            cx, cy = clamp_to_workspace(x, y)
             self._set_passive_pose(cx, cy, yaw, from_gizmo=dragging)
             if (cx, cy) != (x, y):
                 self._set_status("The passive stays inside the table workspace.")
@@ -522,7 +303,7 @@ class SceneSession:
         demo = record.demonstration
         prepared = self._service.prepared(record.id)
         T = np.asarray(demo.T_world_passive)
-        x, y = _clamp_to_workspace(float(T[0, 3]), float(T[1, 3]))
+        x, y = clamp_to_workspace(float(T[0, 3]), float(T[1, 3]))
         q = np.asarray(prepared.q_start, dtype=float).copy()
         return ClientState(
             client_id=self.client.client_id,
@@ -530,7 +311,7 @@ class SceneSession:
             method=method,
             primary=demo.task.primary,
             passive=demo.task.passive,
-            passive_xy_yaw=(x, y, math.atan2(T[1, 0], T[0, 0])),
+            passive_xy_yaw=(x, y, yaw_of(T)),
             q_start=q,
             q_shown=q,
         )
@@ -571,90 +352,30 @@ class SceneSession:
         self._passive_gizmo.on_update(self._wrap_drag(self._on_passive_drag))
 
     def _build_gui(self, demos: list[DemonstrationRecord]) -> None:
-        gui = self.client.gui
         self._demo_ids = {r.name: r.id for r in demos}
-        with gui.add_folder("Task"):
-            self._gui_demo = gui.add_dropdown(
-                "Demonstration", options=tuple(self._demo_ids), initial_value=demos[0].name
-            )
-            self._gui_method = gui.add_dropdown(
-                "Method", options=tuple(METHOD_CHOICES), initial_value="C-frame"
-            )
-            self._gui_lip = gui.add_dropdown(
-                "Lip rule",
-                options=tuple(LIP_CHOICES),
-                initial_value=next(iter(LIP_CHOICES)),
-                hint="where the new primary pours from: placed like the demonstrated lip "
-                "(least turn of the grasp), or the paper's rule (the rim point towards the "
-                "passive)",
-            )
-            self._gui_plan = gui.add_button("Plan", color="green", hint="transfer and plan")
-            self._gui_auto = gui.add_checkbox("Auto-replan", initial_value=False)
-            self._gui_status = gui.add_markdown("")
-        with gui.add_folder("Verdict"):
-            self._gui_verdict = gui.add_markdown(verdict_markdown([]))
-            series, data = self._plot_args({})
-            self._gui_plot = gui.add_uplot(
-                data,
-                series,
-                aspect=1.6,
-                title="Tilt of the primary over the path",
-                scales={"x": uplot.Scale(time=False)},
-                axes=(uplot.Axis(label="path [%]"), uplot.Axis(label="tilt [°]")),
-                legend=uplot.Legend(show=True, live=False),
-            )
-        with gui.add_folder("Replay"):
-            self._gui_replay = gui.add_button_group("Replay", ("Play", "Pause", "Restart"))
-            self._gui_step = gui.add_slider(
-                "Replay step", min=0, max=1, step=1, initial_value=0, disabled=True
-            )
-            self._gui_speed = gui.add_slider(
-                "Speed [×]", min=0.25, max=4.0, step=0.25, initial_value=1.0
-            )
-            self._gui_csv = gui.add_button("Download plan CSV", disabled=True)
-            self._gui_csv_note = gui.add_markdown("")
-        with gui.add_folder("Passive container (on the table)"):
-            self._gui_passive = _ContainerControls(gui, "Passive", "passive", self._presets)
-            (x0, x1), (y0, y1) = PASSIVE_WORKSPACE_X_M, PASSIVE_WORKSPACE_Y_M
-            self._gui_x = gui.add_slider(
-                "Passive x [m]", min=x0, max=x1, step=0.005, initial_value=x0
-            )
-            self._gui_y = gui.add_slider(
-                "Passive y [m]", min=y0, max=y1, step=0.005, initial_value=y0
-            )
-            self._gui_yaw = gui.add_slider(
-                "Passive yaw [°]", min=-180.0, max=180.0, step=1.0, initial_value=0.0
-            )
-        with gui.add_folder("Primary container (held)"):
-            self._gui_primary = _ContainerControls(gui, "Primary", "primary", self._presets)
-            self._gui_reset_start = gui.add_button(
-                "Reset start pose", hint="back to the demonstration's first configuration"
-            )
-        with gui.add_folder("Open a plan", expand_by_default=False):
-            self._gui_plan_id = gui.add_text("Plan id", initial_value="")
-            self._gui_open = gui.add_button("Open plan")
-        with gui.add_folder("Show", expand_by_default=False):
-            self._gui_show_guiding = gui.add_checkbox("Guiding poses", initial_value=True)
-            self._gui_show_frames = gui.add_checkbox("C-frames", initial_value=True)
-            self._gui_show_path = gui.add_checkbox("Tool path", initial_value=True)
+        self._panel = Panel(self.client.gui, [r.name for r in demos], self._presets)
 
-        self._on(self._gui_demo, lambda: self._select_demo(self._demo_ids[self._gui_demo.value]))
-        self._on(self._gui_method, self._on_method)
-        self._gui_plan.on_click(lambda _: self._guarded(self.plan))
-        self._gui_replay.on_click(lambda e: self._guarded(lambda: self._on_replay(e.target.value)))
-        self._on(self._gui_step, lambda: self.scrub(int(self._gui_step.value)))
-        self._gui_csv.on_click(lambda _: self._guarded(self._download_csv))
-        self._gui_open.on_click(
-            lambda _: self._guarded(lambda: self.open_plan(self._gui_plan_id.value))
+        self._on(
+            self._panel.demo, lambda: self._select_demo(self._demo_ids[self._panel.demo.value])
         )
-        self._gui_reset_start.on_click(lambda _: self._guarded(self._reset_start))
-        for controls, role in ((self._gui_passive, "passive"), (self._gui_primary, "primary")):
+        self._on(self._panel.method, self._on_method)
+        self._panel.plan.on_click(lambda _: self._guarded(self.plan))
+        self._panel.replay.on_click(
+            lambda e: self._guarded(lambda: self._on_replay(e.target.value))
+        )
+        self._on(self._panel.step, lambda: self.scrub(int(self._panel.step.value)))
+        self._panel.csv.on_click(lambda _: self._guarded(self._download_csv))
+        self._panel.open.on_click(
+            lambda _: self._guarded(lambda: self.open_plan(self._panel.plan_id.value))
+        )
+        self._panel.reset_start.on_click(lambda _: self._guarded(self._reset_start))
+        for controls, role in ((self._panel.passive, "passive"), (self._panel.primary, "primary")):
             self._on(controls.preset, functools.partial(self._on_preset, controls, role))
             for slider in controls.sliders.values():
                 self._on(slider, functools.partial(self._on_container_sliders, controls, role))
-        for slider in (self._gui_x, self._gui_y, self._gui_yaw):
+        for slider in (self._panel.x, self._panel.y, self._panel.yaw):
             self._on(slider, self._on_pose_sliders)
-        for box in (self._gui_show_guiding, self._gui_show_frames, self._gui_show_path):
+        for box in (self._panel.show_guiding, self._panel.show_frames, self._panel.show_path):
             self._on(box, self._apply_visibility)
 
     # ------------------------------------------------------------------ callbacks
@@ -707,14 +428,14 @@ class SceneSession:
         return callback
 
     def _on_method(self) -> None:
-        methods = METHOD_CHOICES[self._gui_method.value]
+        methods = METHOD_CHOICES[self._panel.method.value]
         method = "both" if len(methods) == 2 else methods[0]
         if method == self._state.method:
             return
         self._state = replace(self._state, method=method)
         self._edited()
 
-    def _on_preset(self, controls: _ContainerControls, role: str) -> None:
+    def _on_preset(self, controls: ContainerControls, role: str) -> None:
         choice = controls.preset.value
         demo_task = self._demo_record.demonstration.task
         demo_container = demo_task.primary if role == "primary" else demo_task.passive
@@ -724,20 +445,25 @@ class SceneSession:
         controls.show(container, demo_container)
         self._set_container(role, container)
 
-    def _on_container_sliders(self, controls: _ContainerControls, role: str) -> None:
+    def _on_container_sliders(self, controls: ContainerControls, role: str) -> None:
         container = controls.read()
         demo_task = self._demo_record.demonstration.task
         demo_container = demo_task.primary if role == "primary" else demo_task.passive
-        _assign(controls.preset, controls.choice_for(container, demo_container))
+        assign(controls.preset, controls.choice_for(container, demo_container))
         self._set_container(role, container)
 
     def _on_pose_sliders(self) -> None:
-        yaw = math.radians(self._gui_yaw.value)
-        self.move_passive(float(self._gui_x.value), float(self._gui_y.value), yaw)
+        yaw = math.radians(self._panel.yaw.value)
+        self.move_passive(float(self._panel.x.value), float(self._panel.y.value), yaw)
 
     def _on_passive_drag(self, gizmo: viser.TransformControlsHandle, released: bool) -> None:
         x, y, _ = (float(v) for v in gizmo.position)
-        self.move_passive(x, y, _yaw(gizmo.wxyz), dragging=not released)
+        self.move_passive(
+            x,
+            y,
+            yaw_of(vtf.SO3(np.asarray(gizmo.wxyz, dtype=float)).as_matrix()),
+            dragging=not released,
+        )
 
     def _on_start_drag(self, gizmo: viser.TransformControlsHandle, released: bool) -> None:
         self.move_start(np.asarray(gizmo.position, dtype=float), dragging=not released)
@@ -778,7 +504,7 @@ class SceneSession:
             np.asarray(rec.q_right[0]), (float(rec.gripper_left[0]), float(rec.gripper_right[0]))
         )
         self._show_instance(record)
-        if self._gui_auto.value:
+        if self._panel.auto.value:
             self._schedule_replan()
 
     def _set_container(self, role: str, container: Container) -> None:
@@ -795,7 +521,7 @@ class SceneSession:
         yaw = math.remainder(yaw, 2.0 * math.pi)
         self._state = replace(self._state, passive_xy_yaw=(x, y, yaw))
         if not from_gizmo:
-            _set_pose(self._passive_gizmo, self._state.T_world_passive)
+            set_pose(self._passive_gizmo, self._state.T_world_passive)
         self._show_pose_sliders()
         self._edited()
 
@@ -806,7 +532,7 @@ class SceneSession:
         if move_start_gizmo:
             self._place_start_gizmo()
         self._show_frames()
-        if self._gui_auto.value:
+        if self._panel.auto.value:
             self._schedule_replan()
 
     def _invalidate(self) -> None:
@@ -832,8 +558,8 @@ class SceneSession:
     def _refresh_demo_choices(self, current: DemonstrationRecord) -> None:
         demos = self._service.list_demonstrations()
         self._demo_ids = {r.name: r.id for r in demos}
-        self._gui_demo.options = tuple(self._demo_ids)
-        _assign(self._gui_demo, current.name)
+        self._panel.demo.options = tuple(self._demo_ids)
+        assign(self._panel.demo, current.name)
 
     # ------------------------------------------------------------------ drawing
 
@@ -857,11 +583,11 @@ class SceneSession:
         """Put every control and drawing in line with the state (after a load)."""
         state = self._state
         task = record.demonstration.task
-        _assign(self._gui_demo, record.name)
-        self._gui_primary.show(state.primary, task.primary)
-        self._gui_passive.show(state.passive, task.passive)
+        assign(self._panel.demo, record.name)
+        self._panel.primary.show(state.primary, task.primary)
+        self._panel.passive.show(state.passive, task.passive)
         self._show_pose_sliders()
-        _set_pose(self._passive_gizmo, state.T_world_passive)
+        set_pose(self._passive_gizmo, state.T_world_passive)
         self._draw_container("primary")
         self._draw_container("passive")
         prepared = self._service.prepared(record.id)
@@ -872,22 +598,18 @@ class SceneSession:
 
     def _show_pose_sliders(self) -> None:
         x, y, yaw = self._state.passive_xy_yaw
-        _assign(self._gui_x, round(x, 4))
-        _assign(self._gui_y, round(y, 4))
-        _assign(self._gui_yaw, round(math.degrees(yaw), 1))
+        assign(self._panel.x, round(x, 4))
+        assign(self._panel.y, round(y, 4))
+        assign(self._panel.yaw, round(math.degrees(yaw), 1))
 
     def _draw_container(self, role: str) -> None:
         container: Container = getattr(self._state, role)
-        mesh = container.cup_mesh()  # the very mesh the collision check uses
         if role == "primary":
             # The held primary, and its translucent twin that follows the baseline.
-            drawings = [("/primary/mesh", PRIMARY_RGB, None), ("/ghost/mesh", GHOST_RGB, 0.45)]
+            draw_container(self.client.scene, "/primary/mesh", container, PRIMARY_RGB)
+            draw_container(self.client.scene, "/ghost/mesh", container, GHOST_RGB, 0.45)
         else:
-            drawings = [("/passive/mesh", PASSIVE_RGB, None)]
-        for name, rgb, opacity in drawings:
-            self.client.scene.add_mesh_simple(
-                name, mesh.vertices, mesh.faces, color=rgb, opacity=opacity, side="double"
-            )
+            draw_container(self.client.scene, "/passive/mesh", container, PASSIVE_RGB)
 
     def _draw_guiding(
         self, name: str, T: np.ndarray, rgb: tuple[int, int, int], length_m: float
@@ -900,11 +622,11 @@ class SceneSession:
             return
         self._guiding_nodes[name] = sc.add_batched_axes(
             name,
-            batched_wxyzs=np.array([_wxyz(t) for t in T]),
+            batched_wxyzs=np.array([wxyz(t) for t in T]),
             batched_positions=T[:, :3, 3],
             axes_length=length_m,
             axes_radius=length_m * 0.06,
-            visible=bool(self._gui_show_guiding.value),
+            visible=bool(self._panel.show_guiding.value),
         )
         sc.add_point_cloud(
             f"{name}/origins",
@@ -916,7 +638,7 @@ class SceneSession:
 
     def _show_q(self, q: np.ndarray) -> None:
         self._robot.show(q)
-        _set_pose(self._primary_node, self._T_world_primary(q, self._state.primary))
+        set_pose(self._primary_node, self._T_world_primary(q, self._state.primary))
         self._state = replace(self._state, q_shown=np.asarray(q, dtype=float).copy())
 
     def _show_frames(self) -> None:
@@ -942,21 +664,21 @@ class SceneSession:
             T_primary_cframe = frames.T_primary_cframe
             T_world_cs = frames.T_world_passive_cframe
             guiding = {m: t.T_world_gripper for m, t in moved.items()}
-        _set_pose(self._primary_cframe, T_primary_cframe)
-        _set_pose(self._passive_cframe, invert(state.T_world_passive) @ T_world_cs)
+        set_pose(self._primary_cframe, T_primary_cframe)
+        set_pose(self._passive_cframe, invert(state.T_world_passive) @ T_world_cs)
         for method in ("cframe", "baseline"):
             T = guiding.get(method, np.zeros((0, 4, 4)))
             self._draw_guiding(f"/guiding/{method}", T, METHOD_RGB[method], 0.03)
         self._apply_visibility()
 
     def _apply_visibility(self) -> None:
-        show_frames = bool(self._gui_show_frames.value)
+        show_frames = bool(self._panel.show_frames.value)
         self._primary_cframe.visible = show_frames
         self._passive_cframe.visible = show_frames
         for guiding in self._guiding_nodes.values():
-            guiding.visible = bool(self._gui_show_guiding.value)
+            guiding.visible = bool(self._panel.show_guiding.value)
         for path in self._path_nodes.values():
-            path.visible = bool(self._gui_show_path.value)
+            path.visible = bool(self._panel.show_path.value)
 
     def _show_plans(self, views: Mapping[str, PlanView]) -> None:
         """Show ``views``: paths, verdict, plot, their C-frames, the robot at their start."""
@@ -983,61 +705,28 @@ class SceneSession:
                 colors=colors,
                 thickness=4.0,
                 thickness_units="screen",
-                visible=bool(self._gui_show_path.value),
+                visible=bool(self._panel.show_path.value),
             )
-        self._gui_verdict.content = verdict_markdown(list(views.values()))
+        self._panel.verdict.content = verdict_markdown(list(views.values()))
         with self.client.atomic():
-            series, data = self._plot_args(views)
-            self._gui_plot.series = series
-            self._gui_plot.data = data
+            series, data = tilt_plot(views)
+            self._panel.plot.series = series
+            self._panel.plot.data = data
         main = self._state.driving_plan
         self._ghost_node.visible = (
             "baseline" in views and main is not None and main.method != "baseline"
         )
-        self._gui_step.max = max(1, main.steps - 1) if main is not None else 1
-        self._gui_step.disabled = main is None
-        _assign(self._gui_step, 0)
+        self._panel.step.max = max(1, main.steps - 1) if main is not None else 1
+        self._panel.step.disabled = main is None
+        assign(self._panel.step, 0)
         refused = {v.title: v.export_refusal for v in views.values() if v.export_refusal}
-        self._gui_csv.disabled = len(refused) == len(views)
-        self._gui_csv_note.content = "\n\n".join(
+        self._panel.csv.disabled = len(refused) == len(views)
+        self._panel.csv_note.content = "\n\n".join(
             f"⚠ No CSV for {title}: {reason}." for title, reason in refused.items()
         )
         self._replay_clock_s = 0.0
         if main is not None:
             self._show_step(0)
-
-    @staticmethod
-    def _plot_args(
-        views: Mapping[str, PlanView],
-    ) -> tuple[tuple[uplot.Series, ...], tuple[np.ndarray, ...]]:
-        """Tilt of the primary over path progress [%], one line per plan, and the threshold."""
-        x = np.linspace(0.0, 100.0, 301)
-        series: list[uplot.Series] = [uplot.Series(label="path")]
-        data: list[np.ndarray] = [x]
-        threshold = 40.0
-        for method in ("cframe", "baseline"):
-            view = views.get(method)
-            if view is not None:
-                progress = np.linspace(0.0, 100.0, view.steps)
-                data.append(np.interp(x, progress, view.tilt_deg))
-                threshold = float(view.report["tilt_threshold_deg"])
-            else:
-                data.append(np.zeros_like(x))
-            series.append(
-                uplot.Series(
-                    label=f"{METHOD_TITLES[method]} tilt [°]",
-                    stroke=_rgb_css(METHOD_RGB[method]),
-                    width=2,
-                    show=view is not None,
-                )
-            )
-        series.append(
-            uplot.Series(
-                label="pour threshold", stroke=_rgb_css(THRESHOLD_RGB), width=1, dash=(4.0, 4.0)
-            )
-        )
-        data.append(np.full_like(x, threshold))
-        return tuple(series), tuple(data)
 
     def _show_step(self, step: int) -> None:
         """Robot, held container and ghost at row ``step`` of the driving plan."""
@@ -1047,32 +736,14 @@ class SceneSession:
             return
         with self.client.atomic():
             self._robot.show(view.q[step])
-            _set_pose(self._primary_node, view.T_world_primary(step))
+            set_pose(self._primary_node, view.T_world_primary(step))
             ghost = state.plans.get("baseline")
             if ghost is not None and ghost is not view:
                 j = ghost.step_at(float(view.time_s[step]))
-                _set_pose(self._ghost_node, ghost.T_world_primary(j))
-            _assign(self._gui_step, step)
+                set_pose(self._ghost_node, ghost.T_world_primary(j))
+            assign(self._panel.step, step)
             self._start_gizmo.visible = step == 0  # it marks the start, not the replayed pose
         self._state = replace(state, replay_step=step, q_shown=view.q[step].copy())
-
-    def _replay_loop(self) -> None:
-        last = time.monotonic()
-        running = True
-        while running:
-            self._closed.wait(1.0 / REPLAY_HZ)
-            with self._lock:
-                now = time.monotonic()
-                try:
-                    running = self._replay_tick(now - last)
-                except Exception:
-                    if not self._closed.is_set():
-                        log.exception("replay failed (client %s)", self.client.client_id)
-                    running = False
-                last = now
-                if not running:
-                    self._replay_thread = None
-                    self._state = replace(self._state, playing=False)
 
     def _replay_tick(self, dt_s: float) -> bool:
         """Advance the replay clock by ``dt_s`` [s] × speed; False when the replay is over."""
@@ -1081,11 +752,11 @@ class SceneSession:
             return False
         if not self._state.playing or view is None:
             return False
-        self._replay_clock_s += dt_s * float(self._gui_speed.value)
+        self._replay_clock_s += dt_s * float(self._panel.speed.value)
         step = view.step_at(self._replay_clock_s)
         self._show_step(step)
         return step < view.steps - 1
 
     def _set_status(self, text: str) -> None:
         self._state = replace(self._state, status=text)
-        self._gui_status.content = text
+        self._panel.status.content = text
