@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: serve test lint bench bench-export bench-study bench-transfer load demos study study-all clean
+.PHONY: serve test lint bench bench-export bench-feasibility bench-study bench-transfer load demos study study-all clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -33,6 +33,10 @@ bench: $(STAMP)
 ## bench-export: playback CSVs of the shipped demonstrations' plans, peak |q̇|, |q̈| vs the limits
 bench-export: $(STAMP)
 	$(BIN)/python bench/bench_export.py
+## bench-feasibility: time of a 20 × 20 feasibility map, in one loop and through the worker pool
+bench-feasibility: $(STAMP)
+	$(BIN)/python bench/feasibility_grid.py
+
 ## bench-transfer: every shipped demonstration × ten container pairs × seeded bowl poses, both methods and lip rules
 bench-transfer: $(STAMP)
 	$(BIN)/python bench/transfer_robustness.py

@@ -33,7 +33,7 @@ APP_LAYERS: tuple[tuple[str, ...], ...] = (
     ("app", "app.errors", "app.net", "app.settings"),
     ("app.storage", "app.options"),
     ("app.worker", "app.pool", "app.pool.*"),
-    ("app.service", "app.service.*"),
+    ("app.service", "app.service.*", "app.feasibility"),
     ("app.scene", "app.scene.*"),
     ("app.api", "app.api.*"),
     ("app.cli", "app.cli.*"),

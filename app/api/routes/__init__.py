@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from fastapi import APIRouter
 
-from app.api.routes import demonstrations, health, links, objects, plans
+from app.api.routes import demonstrations, feasibility, health, links, objects, plans
 
 __all__ = ["api_router", "page_router"]
 
@@ -13,6 +13,7 @@ api_router.include_router(health.router)
 api_router.include_router(objects.router)
 api_router.include_router(demonstrations.router)
 api_router.include_router(plans.router)
+api_router.include_router(feasibility.router)
 
 # Routes outside /api (links for browsers).
 page_router = APIRouter()

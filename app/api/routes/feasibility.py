@@ -1,0 +1,150 @@
+"""The feasibility map: where on the table a transfer works (``POST /api/feasibility``)."""
+
+from __future__ import annotations
+
+import asyncio
+import dataclasses
+import math
+import time
+from typing import Annotated, Literal
+
+import numpy as np
+from fastapi import APIRouter, Depends
+from pydantic import Field
+
+from app.api.convert import container_from_spec, planning_options
+from app.api.deps import ERRORS, ServiceDep, require_json
+from app.api.schemas import (
+    ContainerSpec,
+    MethodName,
+    PlanOptions,
+    PlanReportOut,
+    _Request,
+    _Response,
+)
+from app.feasibility import FeasibilityRequest, start_feasibility
+from planner.explain import failure_reasons
+from planner.export import export_refusal
+from planner.feasibility import DEFAULT_GRID, MAX_GRID_SIDE, Cell, Outcome
+from planner.robot import PASSIVE_WORKSPACE_X_M, PASSIVE_WORKSPACE_Y_M
+
+router = APIRouter(prefix="/feasibility", tags=["feasibility"])
+
+Side = Annotated[int, Field(ge=1, le=MAX_GRID_SIDE)]
+
+
+class GridIn(_Request):
+    """Cells along x and y over the passive's workspace (x ∈ [0.706, 1.080] m, y ∈
+    [−0.237, 0.783] m); each cell is planned with the passive at its centre."""
+
+    nx: Side = DEFAULT_GRID[0]
+    ny: Side = DEFAULT_GRID[1]
+
+
+class FeasibilityIn(_Request):
+    """A map: the same containers, yaw and method planned with the passive in every cell."""
+
+    demonstration_id: int = Field(ge=1, le=2**62)
+    primary: ContainerSpec = Field(description="held container: a preset or a, b, n, h")
+    passive: ContainerSpec = Field(description="receiving container: a preset or a, b, n, h")
+    yaw: float = Field(
+        default=0.0, ge=-2 * math.pi, le=2 * math.pi, description="passive yaw [rad]"
+    )
+    method: MethodName = "cframe"
+    grid: GridIn = Field(default_factory=GridIn)
+    options: PlanOptions = Field(default_factory=PlanOptions)
+    q_start: list[Annotated[float, Field(ge=-math.pi, le=math.pi)]] | None = Field(
+        default=None, min_length=7, max_length=7, description="start joints (7,) [rad]"
+    )
+
+
+class CellOut(_Response):
+    x: float = Field(description="passive base x [m]")
+    y: float = Field(description="passive base y [m]")
+    outcome: Literal["passes", "fails_checks", "unreachable"] = Field(
+        description="passes: every check passes (green); fails_checks: reaches every guiding "
+        "pose but collides or spills (amber); unreachable: the arm cannot (red)"
+    )
+    reasons: list[str] = Field(description="why it does not pass, for people (empty: passes)")
+    report: PlanReportOut
+
+
+class GridOut(_Response):
+    nx: int
+    ny: int
+    x_range_m: tuple[float, float]
+    y_range_m: tuple[float, float]
+
+
+class FeasibilityOut(_Response):
+    demonstration_id: int
+    method: MethodName
+    yaw: float
+    grid: GridOut
+    counts: dict[str, int] = Field(description="cells per outcome")
+    elapsed_s: float = Field(description="wall time of the whole map [s]")
+    cells: list[CellOut] = Field(description="x fastest, then y")
+
+
+def cell_out(cell: Cell) -> CellOut:
+    r = cell.report
+    report = {
+        **dataclasses.asdict(r),
+        "colliding_steps": list(r.colliding_steps),
+        "export_refusal": export_refusal(r),
+    }
+    reasons = failure_reasons(r, cell.q_last, cell.goal_index, cell.goal_count)
+    return CellOut(
+        x=cell.x,
+        y=cell.y,
+        outcome=cell.outcome.value,
+        reasons=list(reasons),
+        report=PlanReportOut.model_validate(report),
+    )
+
+
+@router.post(
+    "",
+    response_model=FeasibilityOut,
+    summary="Plan the transfer with the passive on a grid of table positions",
+    description=(
+        "Each cell is one plan with the passive at the cell's centre (same containers, yaw, "
+        "method and options), classified as `passes` (every check), `fails_checks` (reached "
+        "but collides or spills) or `unreachable`. Computed in the planning pool (503 when it "
+        "is full); nothing is stored. A 20 × 20 grid takes tens of seconds (README)."
+    ),
+    dependencies=[Depends(require_json)],
+    responses=ERRORS(400, 404, 413, 415, 422, 503),
+)
+async def feasibility(body: FeasibilityIn, service: ServiceDep) -> FeasibilityOut:
+    request = FeasibilityRequest(
+        demonstration_id=body.demonstration_id,
+        primary=container_from_spec(body.primary),
+        passive=container_from_spec(body.passive),
+        yaw=body.yaw,
+        method=body.method,
+        grid=(body.grid.nx, body.grid.ny),
+        options=planning_options(body.options),
+        q_start=None if body.q_start is None else np.asarray(body.q_start, dtype=float),
+    )
+    started = time.perf_counter()
+    job = await asyncio.to_thread(start_feasibility, service, request)
+    try:
+        cells = await asyncio.to_thread(job.wait)
+    finally:
+        job.cancel()  # the client went away: stop planning cells nobody will read
+    counts = {o.value: sum(c.outcome is o for c in cells) for o in Outcome}
+    return FeasibilityOut(
+        demonstration_id=body.demonstration_id,
+        method=body.method,
+        yaw=body.yaw,
+        grid=GridOut(
+            nx=body.grid.nx,
+            ny=body.grid.ny,
+            x_range_m=PASSIVE_WORKSPACE_X_M,
+            y_range_m=PASSIVE_WORKSPACE_Y_M,
+        ),
+        counts=counts,
+        elapsed_s=time.perf_counter() - started,
+        cells=[cell_out(c) for c in cells],
+    )

@@ -1,0 +1,227 @@
+"""The feasibility map on the service's worker pool: one job per map, cancellable, with
+progress, for the scene's map toggle and ``POST /api/feasibility``.
+
+A job holds one admission slot of the pool (so a full pool answers it with
+:class:`~app.errors.Overloaded`, a 503, like a plan) and keeps at most ``settings.workers``
+chunks of cells in flight, so plans submitted meanwhile wait for one chunk at most. Cells are
+planned by :func:`planner.feasibility.plan_cell`, in worker processes
+(:func:`cells_in_process`) or threads, exactly as :func:`planner.feasibility.feasibility_map`
+would plan them in one loop. Nothing is stored.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import math
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from app import worker
+from app.errors import NotFound, Overloaded
+from app.options import PlanningOptions
+from app.service import DEFAULT_OPTIONS, PlanningService
+from planner.containers import Container
+from planner.errors import InvalidInputError, NotAPourError, PlannerError
+from planner.feasibility import DEFAULT_GRID, Cell, grid_positions, plan_cell
+from planner.transfer import Method
+
+__all__ = ["FeasibilityJob", "FeasibilityRequest", "cells_in_process", "start_feasibility"]
+
+MAX_CHUNK_CELLS = 10
+
+
+@dataclass(frozen=True)
+class FeasibilityRequest:
+    """What a map is computed for.
+
+    Attributes:
+        demonstration_id: Demonstration transferred from.
+        primary: Held container.
+        passive: Receiving container, moved over the grid.
+        yaw: Passive yaw in every cell [rad].
+        method: ``"cframe"`` or ``"baseline"``.
+        grid: Cells along x and y over the passive's workspace.
+        options: Planning options of every cell.
+        q_start: Start configuration (7,) [rad]; ``None``: the demonstration's.
+    """
+
+    demonstration_id: int
+    primary: Container
+    passive: Container
+    yaw: float
+    method: str
+    grid: tuple[int, int] = DEFAULT_GRID
+    options: PlanningOptions = DEFAULT_OPTIONS
+    q_start: np.ndarray | None = None
+
+
+def _plan_cells(
+    prepared: object, request: FeasibilityRequest, positions: np.ndarray, arm: object
+) -> list[Cell]:
+    transfer = request.options.transfer_options()
+    return [
+        plan_cell(
+            prepared,  # type: ignore[arg-type]
+            request.primary,
+            request.passive,
+            float(x),
+            float(y),
+            request.yaw,
+            request.method,
+            transfer,
+            arm,  # type: ignore[arg-type]
+            request.q_start,
+        )
+        for x, y in positions
+    ]
+
+
+def cells_in_process(request: FeasibilityRequest, positions: np.ndarray) -> list[Cell]:
+    """Worker-process entry point: plan the cells at ``positions`` (N, 2) [m]."""
+    # The worker process's own cache of prepared demonstrations and its arm model.
+    prepared = worker._load_prepared(request.demonstration_id)
+    return _plan_cells(prepared, request, positions, worker._arm)
+
+
+class FeasibilityJob:
+    """A map being computed; see :func:`start_feasibility`.
+
+    Attributes:
+        request: What it computes.
+        total: Cells of the grid.
+    """
+
+    def __init__(
+        self,
+        service: PlanningService,
+        request: FeasibilityRequest,
+        on_cell: Callable[[Cell], None] | None = None,
+    ) -> None:
+        self.request = request
+        self._service = service
+        self._positions = grid_positions(*request.grid)
+        self.total = len(self._positions)
+        self._on_cell = on_cell
+        self._lock = threading.Lock()
+        self._cells: list[Cell] = []
+        self._cancelled = threading.Event()
+        self._done = threading.Event()
+        self._error: BaseException | None = None
+        self._thread = threading.Thread(target=self._run, name="feasibility", daemon=True)
+
+    @property
+    def cells(self) -> list[Cell]:
+        """The cells done so far, in the order they finished."""
+        with self._lock:
+            return list(self._cells)
+
+    @property
+    def done(self) -> bool:
+        return self._done.is_set()
+
+    @property
+    def cancelled(self) -> bool:
+        return self._cancelled.is_set()
+
+    def cancel(self) -> None:
+        """Stop: queued chunks are dropped, running ones finish and are discarded."""
+        self._cancelled.set()
+
+    def wait(self, timeout_s: float | None = None) -> list[Cell]:
+        """The cells in grid order, once done (raises what the computation raised).
+
+        Raises:
+            TimeoutError: Not done within ``timeout_s``.
+        """
+        if not self._done.wait(timeout_s):
+            raise TimeoutError(f"the feasibility map was not done within {timeout_s} s")
+        if self._error is not None:
+            raise self._error
+        index = {(float(x), float(y)): i for i, (x, y) in enumerate(self._positions)}
+        return sorted(self.cells, key=lambda c: index[(c.x, c.y)])
+
+    def _submit(self, positions: np.ndarray) -> concurrent.futures.Future[list[Cell]]:
+        svc = self._service
+        if svc.settings.executor == "process":
+            return svc._executor.submit(cells_in_process, self.request, positions)
+        return svc._executor.submit(
+            lambda: _plan_cells(
+                svc.prepared(self.request.demonstration_id), self.request, positions, svc._arm()
+            )
+        )
+
+    def _run(self) -> None:
+        svc = self._service
+        size = max(1, min(MAX_CHUNK_CELLS, self.total // (4 * svc.settings.workers)))
+        chunks = [self._positions[i : i + size] for i in range(0, self.total, size)]
+        pending: set[concurrent.futures.Future[list[Cell]]] = set()
+        try:
+            while (chunks or pending) and not self._cancelled.is_set():
+                while chunks and len(pending) < svc.settings.workers:
+                    pending.add(self._submit(chunks.pop(0)))
+                finished, pending = concurrent.futures.wait(
+                    pending, timeout=0.2, return_when=concurrent.futures.FIRST_COMPLETED
+                )
+                for future in finished:
+                    for cell in future.result():
+                        with self._lock:
+                            self._cells.append(cell)
+                        if self._on_cell is not None and not self._cancelled.is_set():
+                            self._on_cell(cell)
+        except concurrent.futures.BrokenExecutor:
+            self._error = Overloaded(
+                "a planning worker stopped unexpectedly; retry", svc.settings.retry_after_s
+            )
+        except (RuntimeError, PlannerError) as exc:  # RuntimeError: the pool shut down
+            self._error = (
+                exc
+                if isinstance(exc, PlannerError)
+                else Overloaded("the server is shutting down", svc.settings.retry_after_s)
+            )
+        except BaseException as exc:  # a bug: handed to the waiter, who logs it
+            self._error = exc
+        finally:
+            for future in pending:
+                future.cancel()
+            svc._release()
+            self._done.set()
+
+
+def _check(service: PlanningService, request: FeasibilityRequest) -> None:
+    if service.storage.get_demonstration(request.demonstration_id, texts=False) is None:
+        raise NotFound(f"demonstration {request.demonstration_id} not found")
+    Method.parse(request.method)
+    if not math.isfinite(request.yaw):
+        raise InvalidInputError(f"yaw must be a finite number of radians, got {request.yaw!r}")
+    grid_positions(*request.grid)  # raises on a bad grid
+    tilt = request.options.tilt_threshold_deg
+    if not (math.isfinite(tilt) and 0.0 < tilt < 180.0):
+        raise InvalidInputError(f"tilt threshold must be in (0, 180) degrees, got {tilt!r}")
+    prepared = service.prepared(request.demonstration_id)
+    if prepared.warnings and not request.options.allow_non_pour:
+        raise NotAPourError(prepared.demo.name, prepared.warnings)
+
+
+def start_feasibility(
+    service: PlanningService,
+    request: FeasibilityRequest,
+    on_cell: Callable[[Cell], None] | None = None,
+) -> FeasibilityJob:
+    """Check the request, take a pool slot and start computing the map in the background.
+
+    ``on_cell`` is called (from a background thread) with each cell as it is done.
+
+    Raises:
+        NotFound: Unknown demonstration.
+        InvalidInputError: Bad method, yaw, grid or threshold.
+        NotAPourError: The demonstration is not a pour (unless ``allow_non_pour``).
+        Overloaded: The pool and its queue are full.
+    """
+    _check(service, request)
+    service._admit()
+    job = FeasibilityJob(service, request, on_cell)
+    job._thread.start()
+    return job
