@@ -22,7 +22,8 @@ A demonstration is a folder with three files:
     container's z axis must be within :data:`MAX_PASSIVE_TILT_DEG` of world +Z, since
     containers stand upright on the table.
 
-``task.json`` (optional; missing means :data:`DEFAULT_TASK`)
+``task.json`` or the lab's ``geometry.txt`` (optional; missing means :data:`DEFAULT_TASK`;
+``geometry.txt`` is converted by :mod:`~planner.demonstration.geometry_file`)
     The objects of the demonstration. Every key is optional; missing keys keep the value of
     :data:`DEFAULT_TASK`, unknown keys are an error::
 
@@ -51,6 +52,7 @@ from planner.demonstration.folder import (
     read_demonstration,
     write_demonstration,
 )
+from planner.demonstration.geometry_file import GEOMETRY_FILE, task_json_from_geometry
 from planner.demonstration.object_pose import (
     MAX_PASSIVE_TILT_DEG,
     OBJECT_POSES_FILE,
@@ -78,6 +80,7 @@ from planner.demonstration.task_file import (
 
 __all__ = [
     "DEFAULT_TASK",
+    "GEOMETRY_FILE",
     "GRIPPER_RANGE",
     "JOINT_ANGLES_FILE",
     "JOINT_LIMIT_SLACK_RAD",
@@ -96,6 +99,7 @@ __all__ = [
     "parse_object_pose",
     "read_demonstration",
     "task_from_json",
+    "task_json_from_geometry",
     "task_to_json",
     "write_demonstration",
     "write_joint_angles",

@@ -125,3 +125,46 @@ def test_bad_names_are_rejected(client: TestClient, name: str) -> None:
     r = client.post("/api/demonstrations", files=demo_files(), data={"name": name})
     assert r.status_code == 422
     assert "name" in r.json()["detail"]
+
+
+GEOMETRY_TXT = (
+    '{"source": {"a": 0.0325, "b": 0.0325, "n": 2, "height": 0.11},\n'
+    ' "destination": {"a": 0.075, "b": 0.07, "n": 2.5, "height": 0.06}}\n'
+)
+
+
+def test_upload_with_the_labs_geometry_txt(client: TestClient) -> None:
+    files = demo_files(with_task=False)
+    files["geometry"] = ("geometry.txt", GEOMETRY_TXT, "text/plain")
+    r = client.post("/api/demonstrations", files=files, data={"name": "lab folder"})
+    assert r.status_code == 201, r.text
+    body = r.json()
+    assert (body["primary"]["a"], body["primary"]["h"]) == (0.0325, 0.11)
+    passive = body["passive"]
+    assert (passive["a"], passive["b"], passive["n"], passive["h"]) == (0.075, 0.07, 2.5, 0.06)
+
+
+@pytest.mark.parametrize(
+    ("text", "words"),
+    [
+        ('{"source": {"a": 0.03, "b": 0.03, "n": 2}}', "source.height"),
+        ("not json", "not valid JSON"),
+        (GEOMETRY_TXT.replace("0.075", "-0.075"), "destination.a"),
+    ],
+)
+def test_a_bad_geometry_txt_is_a_422_naming_the_key(
+    client: TestClient, text: str, words: str
+) -> None:
+    files = demo_files(with_task=False)
+    files["geometry"] = ("geometry.txt", text, "text/plain")
+    r = client.post("/api/demonstrations", files=files, data={"name": "bad lab folder"})
+    assert r.status_code == 422, r.text
+    assert "geometry.txt" in r.json()["detail"] and words in r.json()["detail"]
+    assert "bad lab folder" not in [d["name"] for d in client.get("/api/demonstrations").json()]
+
+
+def test_task_and_geometry_together_are_refused(client: TestClient) -> None:
+    files = demo_files()
+    files["geometry"] = ("geometry.txt", GEOMETRY_TXT, "text/plain")
+    r = client.post("/api/demonstrations", files=files, data={"name": "both"})
+    assert r.status_code in (400, 422) and "not both" in r.json()["detail"]

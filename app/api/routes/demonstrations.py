@@ -12,8 +12,14 @@ from app.api.deps import ERRORS, IdPath, ServiceDep, SettingsDep, require_multip
 from app.api.errors import PayloadTooLarge
 from app.api.schemas import DeletedOut, DemonstrationDetail, DemonstrationSummary
 from app.service import MAX_NAME_LENGTH
-from planner.demonstration import JOINT_ANGLES_FILE, OBJECT_POSES_FILE, TASK_FILE
-from planner.errors import DemonstrationFormatError
+from planner.demonstration import (
+    GEOMETRY_FILE,
+    JOINT_ANGLES_FILE,
+    OBJECT_POSES_FILE,
+    TASK_FILE,
+    task_json_from_geometry,
+)
+from planner.errors import DemonstrationFormatError, InvalidInputError
 
 router = APIRouter(prefix="/demonstrations", tags=["demonstrations"])
 
@@ -43,8 +49,9 @@ async def _read_text(upload: UploadFile, filename: str, limit: int) -> str:
     description=(
         "Multipart form with the recorder's files: `joint_angles` (joint_angles.csv), "
         "`object_poses` (object_poses.csv), optional `task` (task.json, as a file or as a "
-        "JSON text field) and a unique `name`. A malformed file is a 422 naming the file "
-        "and line."
+        "JSON text field) or `geometry` (the lab's geometry.txt: `source` and `destination` "
+        "a, b, n, height, converted to the primary and passive) and a unique `name`. A "
+        "malformed file is a 422 naming the file and line."
     ),
     dependencies=[Depends(require_multipart)],
     responses=ERRORS(400, 409, 413, 415, 422),
@@ -58,6 +65,9 @@ async def upload_demonstration(
     task: Annotated[
         UploadFile | str | None, File(description="task.json (file or JSON text)")
     ] = None,
+    geometry: Annotated[
+        UploadFile | None, File(description="geometry.txt of the lab's browser tool")
+    ] = None,
 ) -> DemonstrationDetail:
     limit = settings.max_upload_bytes
     joints_text = await _read_text(joint_angles, JOINT_ANGLES_FILE, limit)
@@ -70,6 +80,10 @@ async def upload_demonstration(
         task_text = await _read_text(task, TASK_FILE, limit)
     if task_text is not None and not task_text.strip():
         task_text = None
+    if geometry is not None:
+        if task_text is not None:
+            raise InvalidInputError(f"give {TASK_FILE} or {GEOMETRY_FILE}, not both")
+        task_text = task_json_from_geometry(await _read_text(geometry, GEOMETRY_FILE, limit))
 
     def work() -> DemonstrationDetail:
         record = service.add_demonstration(joints_text, poses_text, task_text, name)
