@@ -72,7 +72,7 @@ class ContainerControls:
             lo, hi = bounds[key]
             label = f"{title} n" if key == "n" else f"{title} {key} [cm]"
             self.sliders[key] = gui.add_slider(
-                label, min=lo, max=hi, step=0.1, initial_value=lo, hint=HINTS[key]
+                label, min=lo, max=hi, step=0.05, initial_value=lo, hint=HINTS[key]
             )
         self.wall_m = WALL_M
 

@@ -1,7 +1,8 @@
 """The control panel of one tab: every widget, in the order the panel shows them.
 
 :class:`Panel` only builds the widgets; :class:`~app.scene.session.SceneSession` connects
-them to what they do. Each attribute is named after the control's label.
+them to what they do. Each attribute is named after the control's label. Folders that are
+not needed to plan start closed, so the panel stays short and off the work area.
 """
 
 from __future__ import annotations
@@ -11,14 +12,20 @@ from collections.abc import Mapping, Sequence
 import viser
 from viser import uplot
 
+from app.scene.camera import FOLLOW, PRESETS
 from app.scene.containers import ContainerControls
 from app.scene.plot import tilt_plot
 from app.scene.state import LIP_CHOICES, METHOD_CHOICES
+from app.scene.style import legend_markdown
 from app.scene.verdict import verdict_markdown
+from planner.feasibility import DEFAULT_GRID, MAX_GRID_SIDE
 from planner.presets import Preset
 from planner.robot import PASSIVE_WORKSPACE_X_M, PASSIVE_WORKSPACE_Y_M
 
-__all__ = ["Panel"]
+__all__ = ["MAP_METHODS", "Panel"]
+
+# Feasibility-map method picker label → method.
+MAP_METHODS: Mapping[str, str] = {"C-frame": "cframe", "Baseline": "baseline"}
 
 
 class Panel:
@@ -49,17 +56,21 @@ class Panel:
                 "passive)",
             )
             self.plan = gui.add_button("Plan", color="green", hint="transfer and plan")
+            self.save = gui.add_button(
+                "Save", disabled=True, hint="store the shown plan(s) like an API plan"
+            )
             self.auto = gui.add_checkbox("Auto-replan", initial_value=False)
             self.status = gui.add_markdown("")
+            self.badge = gui.add_markdown("")
         with gui.add_folder("Verdict"):
             self.verdict = gui.add_markdown(verdict_markdown([]))
-            series, data = tilt_plot({})
+            plot = tilt_plot({})
             self.plot = gui.add_uplot(
-                data,
-                series,
-                aspect=1.6,
+                plot.data,
+                plot.series,
+                aspect=1.7,
                 title="Tilt of the primary over the path",
-                scales={"x": uplot.Scale(time=False)},
+                scales=plot.scales,
                 axes=(uplot.Axis(label="path [%]"), uplot.Axis(label="tilt [°]")),
                 legend=uplot.Legend(show=True, live=False),
             )
@@ -73,6 +84,24 @@ class Panel:
             )
             self.csv = gui.add_button("Download plan CSV", disabled=True)
             self.csv_note = gui.add_markdown("")
+        with gui.add_folder("Feasibility map", expand_by_default=False):
+            self.map_show = gui.add_checkbox(
+                "Show feasibility map",
+                initial_value=False,
+                hint="plan every cell of a grid of passive positions; click a cell to move the "
+                "passive there",
+            )
+            self.map_method = gui.add_dropdown(
+                "Map method", options=tuple(MAP_METHODS), initial_value="C-frame"
+            )
+            self.map_nx = gui.add_slider(
+                "Map cells x", min=2, max=MAX_GRID_SIDE, step=1, initial_value=DEFAULT_GRID[0]
+            )
+            self.map_ny = gui.add_slider(
+                "Map cells y", min=2, max=MAX_GRID_SIDE, step=1, initial_value=DEFAULT_GRID[1]
+            )
+            self.map_cancel = gui.add_button("Cancel map", disabled=True)
+            self.map_progress = gui.add_markdown("")
         with gui.add_folder("Passive container (on the table)"):
             self.passive = ContainerControls(gui, "Passive", "passive", presets)
             (x0, x1), (y0, y1) = PASSIVE_WORKSPACE_X_M, PASSIVE_WORKSPACE_Y_M
@@ -86,10 +115,28 @@ class Panel:
             self.reset_start = gui.add_button(
                 "Reset start pose", hint="back to the demonstration's first configuration"
             )
+        with gui.add_folder("View", expand_by_default=False):
+            self.camera = gui.add_button_group("Camera", (*PRESETS, "Follow"))
+            self.follow_note = gui.add_markdown("")
+            self.show_guiding = gui.add_checkbox("Guiding poses", initial_value=True)
+            self.show_demo_guiding = gui.add_checkbox(
+                "Demonstration's poses",
+                initial_value=False,
+                hint="the recorded guiding poses, where the demonstration's passive stood",
+            )
+            self.show_frames = gui.add_checkbox("C-frames", initial_value=True)
+            self.show_path = gui.add_checkbox("Tool path", initial_value=True)
+            self.legend = gui.add_markdown(legend_markdown(("cframe",), False))
+        with gui.add_folder("Upload a demonstration", expand_by_default=False):
+            self.upload = gui.add_upload_button(
+                "Add a file",
+                hint="joint_angles.csv, object_poses.csv and, optionally, task.json or the "
+                "lab's geometry.txt; one file at a time",
+            )
+            self.upload_files = gui.add_markdown("")
+            self.upload_name = gui.add_text("Name", initial_value="")
+            self.upload_add = gui.add_button("Add demonstration", disabled=True)
         with gui.add_folder("Open a plan", expand_by_default=False):
             self.plan_id = gui.add_text("Plan id", initial_value="")
             self.open = gui.add_button("Open plan")
-        with gui.add_folder("Show", expand_by_default=False):
-            self.show_guiding = gui.add_checkbox("Guiding poses", initial_value=True)
-            self.show_frames = gui.add_checkbox("C-frames", initial_value=True)
-            self.show_path = gui.add_checkbox("Tool path", initial_value=True)
+        self.follow_label = FOLLOW

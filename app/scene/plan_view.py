@@ -9,17 +9,19 @@ JSON, so both are shown the same way, exactly as the API returns them.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 import viser.transforms as vtf
 
 from app.service import CSV_SPEED_FRACTION, PlanRecord
+from planner.checks import lowest_point_z
 from planner.containers import Container
 from planner.errors import InvalidInputError
+from planner.explain import failure_reasons
 from planner.export import export_refusal, report_from_dict
-from planner.robot import BaxterLeftArm
+from planner.robot import TABLE_Z_M, BaxterLeftArm
 from planner.timing import time_parametrize
 
 __all__ = ["METHOD_TITLES", "PlanView", "step_times_s"]
@@ -50,7 +52,7 @@ class PlanView:
     """A stored plan in the form the scene draws and replays.
 
     Attributes:
-        plan_id: Database id.
+        plan_id: Database id; ``None`` until the plan is saved.
         demonstration_id: Demonstration it was transferred from.
         method: ``"cframe"`` or ``"baseline"``.
         q: Joint path (M, 7) [rad].
@@ -59,6 +61,7 @@ class PlanView:
         tilt_deg: Primary's axis from vertical (M,) [deg].
         inside_rim: Primary C-frame above the passive's opening (M,).
         colliding_steps: Rows where the primary hits the passive.
+        table_steps: Rows where the primary's lowest point is below the table top.
         guiding_T_world_gripper: Transferred guiding poses (K, 4, 4).
         T_gripper_primary: Grasp (4, 4).
         T_primary_cframe: ``Cr`` in the primary's base (4, 4).
@@ -67,9 +70,11 @@ class PlanView:
         passive: Receiving container.
         T_world_passive: Passive base pose (4, 4).
         report: The plan's report, as the API returns it.
+        goal_index: Guiding pose the arm was heading to at the last row.
+        document: The plan document it was built from (kept to save it later).
     """
 
-    plan_id: int
+    plan_id: int | None
     demonstration_id: int
     method: str
     q: np.ndarray
@@ -78,6 +83,7 @@ class PlanView:
     tilt_deg: np.ndarray
     inside_rim: np.ndarray
     colliding_steps: tuple[int, ...]
+    table_steps: tuple[int, ...]
     guiding_T_world_gripper: np.ndarray
     T_gripper_primary: np.ndarray
     T_primary_cframe: np.ndarray
@@ -86,26 +92,51 @@ class PlanView:
     passive: Container
     T_world_passive: np.ndarray
     report: Mapping[str, Any]
+    goal_index: int | None = None
+    document: Mapping[str, Any] | None = field(default=None, repr=False, compare=False)
 
     @classmethod
     def from_record(cls, record: PlanRecord, arm: BaxterLeftArm) -> PlanView:
-        """The view of a record that carries its document with the path.
+        """The view of a stored record that carries its document with the path.
 
         Raises:
             InvalidInputError: The record has no path (listed without documents).
         """
-        doc = record.document
-        if doc is None or "path" not in doc:
+        if record.document is None:
             raise InvalidInputError(f"plan {record.id} was read without its joint path")
+        return cls.from_document(record.document, record.demonstration_id, arm, record.id)
+
+    @classmethod
+    def from_document(
+        cls,
+        doc: Mapping[str, Any],
+        demonstration_id: int,
+        arm: BaxterLeftArm,
+        plan_id: int | None = None,
+    ) -> PlanView:
+        """The view of a plan document (:func:`planner.export.plan_to_dict`), stored under
+        ``plan_id`` or not stored yet (``None``).
+
+        Raises:
+            InvalidInputError: The document has no path.
+        """
+        if "path" not in doc:
+            raise InvalidInputError(f"plan {plan_id} was read without its joint path")
         path = doc["path"]
         q = np.asarray(path["q"], dtype=float).reshape(-1, 7)
         inst = doc["instance"]
+        primary = _container(inst["primary"])
+        T_world_gripper = arm.fk_batch(q)
+        T_gripper_primary = np.asarray(doc["T_gripper_primary"], dtype=float)
+        low = lowest_point_z(primary, T_world_gripper @ T_gripper_primary)
+        report = dict(doc["report"])
+        segment = path.get("segment")
         return cls(
-            plan_id=record.id,
-            demonstration_id=record.demonstration_id,
-            method=record.method,
+            plan_id=plan_id,
+            demonstration_id=demonstration_id,
+            method=str(doc["method"]),
             q=q,
-            T_world_gripper=arm.fk_batch(q),
+            T_world_gripper=T_world_gripper,
             time_s=(
                 np.asarray(path["time_s"], dtype=float)
                 if path.get("time_s") is not None
@@ -113,17 +144,20 @@ class PlanView:
             ),
             tilt_deg=np.asarray(path["tilt_deg"], dtype=float),
             inside_rim=np.asarray(path["inside_rim"], dtype=bool),
-            colliding_steps=tuple(int(i) for i in record.report["colliding_steps"]),
+            colliding_steps=tuple(int(i) for i in report["colliding_steps"]),
+            table_steps=tuple(int(i) for i in np.flatnonzero(low < TABLE_Z_M)),
             guiding_T_world_gripper=np.array([_pose(p) for p in doc["guiding_poses"]]).reshape(
                 -1, 4, 4
             ),
-            T_gripper_primary=np.asarray(doc["T_gripper_primary"], dtype=float),
+            T_gripper_primary=T_gripper_primary,
             T_primary_cframe=np.asarray(doc["T_primary_cframe"], dtype=float),
             T_world_passive_cframe=np.asarray(doc["T_world_passive_cframe"], dtype=float),
-            primary=_container(inst["primary"]),
+            primary=primary,
             passive=_container(inst["passive"]),
             T_world_passive=np.asarray(inst["T_world_passive"], dtype=float),
-            report=dict(record.report),
+            report=report,
+            goal_index=int(segment[-1]) if segment else None,
+            document=doc,
         )
 
     @property
@@ -146,3 +180,25 @@ class PlanView:
 
     def T_world_primary(self, step: int) -> np.ndarray:
         return self.T_world_gripper[step] @ self.T_gripper_primary
+
+    @property
+    def passed(self) -> bool:
+        return self.export_refusal is None
+
+    def colliding_at(self, step: int) -> tuple[str, ...]:
+        """What the held primary touches at row ``step``: ``"passive"``, ``"table"``."""
+        out = []
+        if step in self.colliding_steps:
+            out.append("passive")
+        if step in self.table_steps:
+            out.append("table")
+        return tuple(out)
+
+    def reasons(self) -> tuple[str, ...]:
+        """Why the plan does not pass, for people (:func:`planner.explain.failure_reasons`)."""
+        return failure_reasons(
+            report_from_dict(self.report),
+            self.q[-1],
+            self.goal_index,
+            len(self.guiding_T_world_gripper),
+        )

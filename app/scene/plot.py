@@ -1,50 +1,129 @@
-"""The tilt plot: the primary's tilt over path progress, one line per shown plan."""
+"""The tilt plot: the primary's tilt over path progress, one line per shown plan, the
+stretches where it collides shaded, and a playhead at the replayed row.
+
+The y range is set explicitly with every new set of plans: viser's chart keeps its scales
+across data pushes (``resetScales=false``), so an auto-ranged axis would keep the range of
+the plot before (a 106° pour drawn in the 0–40° frame of the empty plot).
+"""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
+from dataclasses import dataclass
 
 import numpy as np
 from viser import uplot
 
 from app.scene.plan_view import METHOD_TITLES, PlanView
-from app.scene.style import METHOD_RGB, THRESHOLD_RGB, rgb_css
+from app.scene.style import COLLISION_RGB, METHOD_RGB, THRESHOLD_RGB, rgb_css
 from planner.defaults import TILT_THRESHOLD_DEG
 
-__all__ = ["PLOT_SAMPLES", "tilt_plot"]
+__all__ = ["PLOT_SAMPLES", "TiltPlot", "tilt_plot"]
 
 PLOT_SAMPLES = 301  # points along path progress 0–100 %
+METHODS = ("cframe", "baseline")
+PLAYHEAD_RGB = (30, 41, 59)
 
 
-def tilt_plot(
-    views: Mapping[str, PlanView],
-) -> tuple[tuple[uplot.Series, ...], tuple[np.ndarray, ...]]:
-    """Series and data of the plot: tilt [°] over path progress [%] per method, and the
-    pouring threshold."""
+def _rgba_css(rgb: tuple[int, int, int], alpha: float) -> str:
+    return f"rgba({rgb[0]}, {rgb[1]}, {rgb[2]}, {alpha})"
+
+
+@dataclass(frozen=True)
+class TiltPlot:
+    """What the chart shows: its series, its data without the playhead, the y range.
+
+    Attributes:
+        series: x, one tilt line per method, one shaded band of collisions per method, the
+            pouring threshold, the playhead.
+        data: One array (PLOT_SAMPLES,) per series; the playhead's is zero.
+        y_max_deg: Top of the y axis [deg].
+    """
+
+    series: tuple[uplot.Series, ...]
+    data: tuple[np.ndarray, ...]
+    y_max_deg: float
+
+    @property
+    def scales(self) -> dict[str, uplot.Scale]:
+        return {
+            "x": uplot.Scale(time=False, auto=False, range=(0.0, 100.0)),
+            "y": uplot.Scale(auto=False, range=(0.0, self.y_max_deg)),
+        }
+
+    def with_playhead(self, progress: float | None) -> tuple[np.ndarray, ...]:
+        """The data with the playhead at ``progress`` ∈ [0, 1] of the path (``None``: none)."""
+        head = np.zeros(PLOT_SAMPLES)
+        if progress is not None:
+            head[self.playhead_sample(progress)] = self.y_max_deg
+        return (*self.data[:-1], head)
+
+    @staticmethod
+    def playhead_sample(progress: float) -> int:
+        """Sample of the plot nearest to ``progress`` ∈ [0, 1] of the path."""
+        return round(float(np.clip(progress, 0.0, 1.0)) * (PLOT_SAMPLES - 1))
+
+
+def tilt_plot(views: Mapping[str, PlanView]) -> TiltPlot:
+    """The plot of ``views`` (by method); empty lines for methods not shown."""
     x = np.linspace(0.0, 100.0, PLOT_SAMPLES)
-    series: list[uplot.Series] = [uplot.Series(label="path")]
-    data: list[np.ndarray] = [x]
     threshold = TILT_THRESHOLD_DEG
-    for method in ("cframe", "baseline"):
+    tilts: dict[str, np.ndarray] = {}
+    hits: dict[str, np.ndarray] = {}
+    for method in METHODS:
         view = views.get(method)
-        if view is not None:
-            progress = np.linspace(0.0, 100.0, view.steps)
-            data.append(np.interp(x, progress, view.tilt_deg))
-            threshold = float(view.report["tilt_threshold_deg"])
-        else:
-            data.append(np.zeros_like(x))
+        if view is None:
+            tilts[method] = np.zeros_like(x)
+            hits[method] = np.zeros_like(x, dtype=bool)
+            continue
+        progress = np.linspace(0.0, 100.0, view.steps)
+        tilts[method] = np.interp(x, progress, view.tilt_deg)
+        rows = np.clip(np.round(x / 100.0 * (view.steps - 1)).astype(int), 0, view.steps - 1)
+        bad = np.zeros(view.steps, dtype=bool)
+        bad[list(view.colliding_steps) + list(view.table_steps)] = True
+        hits[method] = bad[rows]
+        threshold = float(view.report["tilt_threshold_deg"])
+    top = max([threshold, *(float(t.max()) for t in tilts.values())])
+    y_max = float(math.ceil(top * 1.1 / 10.0) * 10.0)
+    series: list[uplot.Series] = [uplot.Series(label="path [%]")]
+    data: list[np.ndarray] = [x]
+    for method in METHODS:
         series.append(
             uplot.Series(
                 label=f"{METHOD_TITLES[method]} tilt [°]",
                 stroke=rgb_css(METHOD_RGB[method]),
                 width=2,
-                show=view is not None,
+                show=method in views,
             )
         )
+        data.append(tilts[method])
+    for method in METHODS:
+        series.append(
+            uplot.Series(
+                label=f"{METHOD_TITLES[method]} colliding",
+                stroke=_rgba_css(COLLISION_RGB, 0.0),
+                fill=_rgba_css(COLLISION_RGB, 0.22 if method == "cframe" else 0.14),
+                width=0,
+                points={"show": False},
+                show=bool(hits[method].any()),
+            )
+        )
+        data.append(np.where(hits[method], y_max, 0.0))
     series.append(
         uplot.Series(
             label="pour threshold", stroke=rgb_css(THRESHOLD_RGB), width=1, dash=(4.0, 4.0)
         )
     )
     data.append(np.full_like(x, threshold))
-    return tuple(series), tuple(data)
+    series.append(
+        uplot.Series(
+            label="replay",
+            stroke=rgb_css(PLAYHEAD_RGB),
+            width=1.5,
+            points={"show": False},
+            show=bool(views),
+        )
+    )
+    data.append(np.zeros_like(x))
+    return TiltPlot(tuple(series), tuple(data), y_max)

@@ -17,6 +17,7 @@ import viser
 import yourdfpy
 from viser.extras import ViserUrdf
 
+from app.scene.handles import wxyz
 from planner.robot import JOINT_NAMES, baxter_share_dir, baxter_urdf_path
 
 __all__ = ["PACKAGE_PREFIX", "RobotDrawing", "load_baxter_urdf", "resolve_package_uri"]
@@ -65,6 +66,8 @@ class RobotDrawing:
         q_right: Right-arm joints held fixed (7,) [rad].
         gripper_open: Left and right gripper opening in percent (0 = closed).
         root: Scene node the robot hangs under (Baxter's ``base`` = world).
+        rgba: One colour (0–1 floats, with opacity) for every mesh instead of the URDF's
+            (a second, translucent arm); ``None`` keeps the URDF's.
     """
 
     def __init__(
@@ -73,13 +76,25 @@ class RobotDrawing:
         q_right: np.ndarray,
         gripper_open: tuple[float, float] = (100.0, 100.0),
         root: str = "/robot",
+        rgba: tuple[float, float, float, float] | None = None,
     ) -> None:
         self._urdf = load_baxter_urdf()
         self._names = list(self._urdf.actuated_joint_names)
         self._left = np.array([self._names.index(n) for n in JOINT_NAMES])
         self._cfg = np.zeros(len(self._names))
         self.root = client.scene.add_frame(root, show_axes=False)
-        self._drawing = ViserUrdf(client, self._urdf, root_node_name=root)
+        # ViserUrdf reads the shared URDF's scene graph while it adds the meshes, which
+        # another tab's update_cfg rewrites: build it under the same lock.
+        with _URDF_LOCK:
+            self._drawing = ViserUrdf(
+                client, self._urdf, root_node_name=root, mesh_color_override=rgba
+            )
+        # viser 1.1.1 internals: the joint frames in URDF joint order, to send only the
+        # frames that moved (update_cfg sends every frame of the robot on every call).
+        self._joints = list(
+            zip(self._drawing._joint_map_values, self._drawing._joint_frames, strict=True)
+        )
+        self._sent: dict[int, np.ndarray] = {}
         self.q_left = np.zeros(7)
         self.hold(q_right, gripper_open)
 
@@ -87,18 +102,35 @@ class RobotDrawing:
         """Set the joints the scene does not plan: right arm (7,) [rad], grippers [% open]."""
         index = self._names.index
         self._cfg[[index(n) for n in RIGHT_ARM_NAMES]] = np.asarray(q_right, dtype=float)
+        self._sent.clear()  # the right arm and the fingers move: send every frame once
         for finger, percent in zip((LEFT_FINGER, RIGHT_FINGER), gripper_open, strict=True):
             upper = self._urdf.joint_map[finger].limit.upper
             self._cfg[index(finger)] = upper * float(np.clip(percent, 0.0, 100.0)) / 100.0
         self.show(self.q_left)
 
     def show(self, q_left: np.ndarray) -> None:
-        """Pose the drawing at left-arm joints ``q_left`` (7,) [rad]."""
+        """Pose the drawing at left-arm joints ``q_left`` (7,) [rad].
+
+        Only the joint frames whose pose changed are sent (nothing when ``q_left`` is the
+        pose shown): a replay step moves the seven left-arm frames, not the forty of the robot.
+        """
         q = np.asarray(q_left, dtype=float)
+        if np.array_equal(q, self.q_left) and self._sent:
+            return
         cfg = self._cfg.copy()
         cfg[self._left] = q
         with _URDF_LOCK:
-            self._drawing.update_cfg(cfg)
+            self._urdf.update_cfg(cfg)
+            poses = [
+                self._urdf.get_transform(joint.child, joint.parent) for joint, _ in self._joints
+            ]
+        for i, ((_, frame), T) in enumerate(zip(self._joints, poses, strict=True)):
+            last = self._sent.get(i)
+            if last is not None and np.array_equal(last, T):
+                continue
+            frame.wxyz = wxyz(T)
+            frame.position = T[:3, 3]
+            self._sent[i] = T.copy()
         self.q_left = q.copy()
 
     def remove(self) -> None:

@@ -31,6 +31,8 @@ __all__ = ["SceneHandle", "ScenePortInUseError", "start_scene"]
 
 log = logging.getLogger(__name__)
 
+DEMO_POLL_S = 2.0  # how often the tabs' pickers look for new demonstrations [s]
+
 
 class SceneHandle:
     """The running scene.
@@ -47,7 +49,13 @@ class SceneHandle:
         self._lock = threading.Lock()
         self._sessions: dict[int, SceneSession] = {}
         self._gone: set[int] = set()  # disconnected before their session was built
-        self._stopped = False
+        self._stopped = threading.Event()
+        self._demo_ids = self._stored_demo_ids()
+        # Uploads through the API (or another tab) appear in every open tab's picker.
+        self._watcher = threading.Thread(
+            target=self._watch_demonstrations, name="scene-demo-watch", daemon=True
+        )
+        self._watcher.start()
 
     @property
     def port(self) -> int:
@@ -67,9 +75,9 @@ class SceneHandle:
     def stop(self) -> None:
         """Close every tab's session and stop the server (idempotent)."""
         with self._lock:
-            if self._stopped:
+            if self._stopped.is_set():
                 return
-            self._stopped = True
+            self._stopped.set()
             sessions = list(self._sessions.values())
             self._sessions.clear()
         for session in sessions:
@@ -80,7 +88,10 @@ class SceneHandle:
         try:
             cid = client.client_id
             session = SceneSession(
-                client, self._service, connected=lambda: cid in self.server.get_clients()
+                client,
+                self._service,
+                connected=lambda: cid in self.server.get_clients(),
+                demonstrations_changed=self.refresh_demonstrations,
             )
         except Exception:
             if client.client_id not in self.server.get_clients():
@@ -88,12 +99,35 @@ class SceneHandle:
             log.exception("building the scene for client %s failed", client.client_id)
             return
         with self._lock:
-            gone = self._stopped or client.client_id in self._gone
+            gone = self._stopped.is_set() or client.client_id in self._gone
             self._gone.discard(client.client_id)
             if not gone:
                 self._sessions[client.client_id] = session
         if gone:
             session.close()
+
+    def refresh_demonstrations(self) -> None:
+        """List the stored demonstrations in every tab's picker."""
+        self._demo_ids = self._stored_demo_ids()
+        with self._lock:
+            sessions = list(self._sessions.values())
+        for session in sessions:
+            try:
+                session.refresh_demonstrations()
+            except Exception:  # a tab closing meanwhile
+                log.debug("refreshing the picker of client %s failed", session.client.client_id)
+
+    def _stored_demo_ids(self) -> tuple[int, ...]:
+        return tuple(r.id for r in self._service.storage.list_demonstrations())
+
+    def _watch_demonstrations(self) -> None:
+        while not self._stopped.wait(DEMO_POLL_S):
+            try:
+                ids = self._stored_demo_ids()
+            except Exception:  # the storage is closing with the server
+                continue
+            if ids != self._demo_ids:
+                self.refresh_demonstrations()
 
     def _disconnect(self, client: viser.ClientHandle) -> None:
         with self._lock:
@@ -134,7 +168,7 @@ def start_scene(service: PlanningService, settings: Settings) -> SceneHandle:
     server.on_client_connect(handle._connect)
     server.on_client_disconnect(handle._disconnect)
     server.gui.configure_theme(
-        control_width="large", show_share_button=False, brand_color=(37, 99, 235)
+        control_width="medium", show_share_button=False, brand_color=(37, 99, 235)
     )
     server.gui.set_panel_label("motion-transfer")
     add_shared_geometry(server)  # broadcast state: tabs that connect later get it too

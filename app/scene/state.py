@@ -10,6 +10,7 @@ import numpy as np
 
 from app.scene.plan_view import PlanView
 from planner.containers import Container
+from planner.feasibility import Cell
 from planner.robot import PASSIVE_WORKSPACE_X_M, PASSIVE_WORKSPACE_Y_M, TABLE_Z_M
 from planner.se3 import pose_from_xyz_yaw
 from planner.transfer import TaskInstance
@@ -43,6 +44,16 @@ class ClientState:
         replay_step: Row of the driving plan shown.
         playing: Replay running.
         status: Last message shown to the user.
+        q_second: Joints of the second arm (the baseline's, when both are shown) (7,) [rad].
+        colliding: What collides at the replayed row: ``"passive"``, ``"table"`` (the held
+            primary in them), ``"second_passive"``, ``"second_table"`` (the second arm's).
+        body_rgb: Colour each body is drawn in now: ``"primary"``, ``"passive"``,
+            ``"second_primary"``, ``"table"`` (red while colliding).
+        map_cells: Feasibility-map cells planned so far.
+        map_total: Cells of the map being shown (0: no map).
+        map_done: The map is complete (or was cancelled).
+        map_method: Method of the map.
+        map_generation: Edit count of the task the map was made for.
     """
 
     client_id: int
@@ -57,6 +68,14 @@ class ClientState:
     replay_step: int = 0
     playing: bool = False
     status: str = ""
+    q_second: np.ndarray | None = None
+    colliding: tuple[str, ...] = ()
+    body_rgb: Mapping[str, tuple[int, int, int]] = field(default_factory=dict)
+    map_cells: tuple[Cell, ...] = ()
+    map_total: int = 0
+    map_done: bool = False
+    map_method: str | None = None
+    map_generation: int | None = None
 
     @property
     def methods(self) -> tuple[str, ...]:

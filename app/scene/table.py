@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import viser
 
+from app.scene.camera import DEFAULT_VIEW, frame
 from planner.robot import PASSIVE_WORKSPACE_X_M, PASSIVE_WORKSPACE_Y_M, TABLE_Z_M
 
 __all__ = ["FLOOR_Z_M", "TABLE_X_M", "TABLE_Y_M", "add_shared_geometry"]
@@ -73,8 +74,4 @@ def add_shared_geometry(server: viser.ViserServer) -> None:
         thickness=2.0,
         thickness_units="screen",
     )
-    # From the front right of the table: the arm, the held container and the passive in view.
-    server.initial_camera.position = (2.05, -0.95, 0.75)
-    server.initial_camera.look_at = (0.62, 0.3, -0.02)
-    server.initial_camera.up = (0.0, 0.0, 1.0)
-    server.initial_camera.fov = np.radians(55.0)
+    frame(server.initial_camera, DEFAULT_VIEW)

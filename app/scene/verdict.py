@@ -5,8 +5,11 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from app.scene.plan_view import PlanView
+from app.scene.style import METHOD_RGB, swatch
 
-__all__ = ["verdict_markdown"]
+__all__ = ["NOT_CHECKED", "verdict_markdown"]
+
+NOT_CHECKED = "—"
 
 
 def _yes_no(ok: bool, yes: str, no: str) -> str:
@@ -30,42 +33,53 @@ def _chosen(view: PlanView) -> str:
 
 
 def verdict_markdown(views: Sequence[PlanView]) -> str:
-    """A table of the verdicts, one column per plan."""
+    """A table of the verdicts, one column per plan (headed in the method's colour)."""
     if not views:
         return "No plan yet: press **Plan**."
-    rows: list[tuple[str, list[str]]] = [("", [f"**{v.title}**" for v in views])]
+    rows: list[tuple[str, list[str]]] = [
+        ("", [swatch(METHOD_RGB[v.method], f"**{v.title}**") for v in views])
+    ]
 
     def row(label: str, cells: list[str]) -> None:
         rows.append((label, cells))
 
     reports = [v.report for v in views]
-    row(
-        "Collision-free",
-        [
-            _yes_no(r["collision_free"], "yes", f"no ({len(r['colliding_steps'])} steps)")
-            for r in reports
-        ],
-    )
-    row("Pours in", [_yes_no(r["pours_in"], "yes", "no") for r in reports])
-    row("Max tilt outside rim", [f"{r['max_tilt_outside_deg']:.1f}°" for r in reports])
-    row("Planning time", [f"{r['planning_time_s']:.2f} s" for r in reports])
+    reached = [bool(r["reached_goal"]) for r in reports]
+
+    def checked(cells: list[str]) -> list[str]:
+        # The checks of a path that stops short say nothing about the task: not "✓".
+        return [cell if ok else NOT_CHECKED for cell, ok in zip(cells, reached, strict=True)]
+
     row(
         "Goal reached",
         [
             _yes_no(
                 r["reached_goal"],
                 "yes, approach re-routed" if r.get("rerouted") else "yes",
-                f"no: {r['message']}",
+                "no",
             )
             for r in reports
         ],
     )
-    row("Table clear", [_yes_no(r["table_collision_free"], "yes", "no") for r in reports])
+    row(
+        "Collision-free",
+        checked(
+            [
+                _yes_no(r["collision_free"], "yes", f"no ({len(r['colliding_steps'])} steps)")
+                for r in reports
+            ]
+        ),
+    )
+    row("Table clear", checked([_yes_no(r["table_collision_free"], "yes", "no") for r in reports]))
+    row("Pours in", checked([_yes_no(r["pours_in"], "yes", "no") for r in reports]))
+    row("Max tilt outside rim", checked([f"{r['max_tilt_outside_deg']:.1f}°" for r in reports]))
+    row("Why not", ["; ".join(v.reasons()) or "—" for v in views])
     if any(v.method == "cframe" for v in views):
         row("C-frames chosen", [_chosen(v) for v in views])
     row("Robot CSV", [_yes_no(v.export_refusal is None, "passed", "withheld") for v in views])
     row("Steps · duration", [f"{v.steps} · {v.time_s[-1]:.1f} s" for v in views])
-    row("Plan id", [str(v.plan_id) for v in views])
+    row("Planning time", [f"{r['planning_time_s']:.2f} s" for r in reports])
+    row("Plan id", [str(v.plan_id) if v.plan_id is not None else "not saved" for v in views])
     header, *body = rows
     lines = [
         "| " + " | ".join(["", *header[1]]) + " |",

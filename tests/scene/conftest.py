@@ -177,7 +177,8 @@ class ScenePage:
         return self.page.get_by_role("cell", name=text, exact=True)
 
     def verdict_column(self, title: str) -> Any:
-        return self.page.get_by_role("columnheader", name=title, exact=True)
+        """The verdict table's column of a method (headed by its colour swatch and title)."""
+        return self.page.get_by_role("columnheader", name=re.compile(rf"^\W*{re.escape(title)}$"))
 
     def screenshot(self, name: str) -> Path:
         ARTIFACTS.mkdir(exist_ok=True)

@@ -46,8 +46,16 @@ def test_edit_plan_scrub_in_the_page(open_tab: OpenTab, service: PlanningService
     tab.button("Plan").click()
     tab.page.get_by_text("Collision-free", exact=True).wait_for()
     view = tab.wait_state(lambda s: "cframe" in s.plans, "a C-frame plan").plans["cframe"]
+    tab.verdict_cell("not saved").wait_for()
+    before = service.count_plans()
+    tab.button("Save").click()
+    view = tab.wait_state(
+        lambda s: s.plans["cframe"].plan_id is not None, "the plan to be saved"
+    ).plans["cframe"]
+    assert view.plan_id is not None
     tab.verdict_cell(str(view.plan_id)).wait_for()
-    # Planned through the service: the stored plan is the edited instance.
+    assert service.count_plans() == before + 1
+    # Planned through the service's pool, stored on Save: the stored plan is the edited instance.
     stored = service.get_plan(view.plan_id)
     assert stored.document is not None
     assert stored.document["instance"]["passive"]["a"] == pytest.approx(0.10)

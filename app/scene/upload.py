@@ -1,0 +1,114 @@
+"""Upload a demonstration folder through the page, one file at a time.
+
+The files are told apart by name (``joint_angles.csv``, ``object_poses.csv``, ``task.json``,
+``geometry.txt``), else by content (the recorder's header, a 4 × 4 matrix, JSON with
+``source`` and ``destination`` is a ``geometry.txt``, other JSON a ``task.json``). A
+``geometry.txt`` is converted to a ``task.json`` (:func:`planner.demonstration.
+task_json_from_geometry`); the service then parses, prepares and stores the demonstration like
+``POST /api/demonstrations``.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field, replace
+
+from planner.demonstration import (
+    GEOMETRY_FILE,
+    JOINT_ANGLES_FILE,
+    OBJECT_POSES_FILE,
+    RECORDER_HEADER,
+    TASK_FILE,
+    task_json_from_geometry,
+)
+from planner.errors import DemonstrationFormatError
+
+__all__ = ["MAX_FILE_BYTES", "PendingUpload", "kind_of"]
+
+MAX_FILE_BYTES = 20 * 1024 * 1024
+KINDS = (JOINT_ANGLES_FILE, OBJECT_POSES_FILE, TASK_FILE, GEOMETRY_FILE)
+
+
+def kind_of(name: str, text: str) -> str:
+    """Which file of a folder ``text`` is (one of :data:`KINDS`).
+
+    Raises:
+        DemonstrationFormatError: Neither its name nor its content says.
+    """
+    base = name.rsplit("/", 1)[-1].strip().lower()
+    if base in KINDS:
+        return base
+    body = text.removeprefix("\ufeff").lstrip()
+    if body.startswith(RECORDER_HEADER[0] + ","):
+        return JOINT_ANGLES_FILE
+    if body.startswith("{"):
+        try:
+            obj = json.loads(body)
+        except json.JSONDecodeError:
+            obj = None
+        if isinstance(obj, dict):
+            return GEOMETRY_FILE if {"source", "destination"} <= set(obj) else TASK_FILE
+    rows = [line for line in body.splitlines() if line.strip()]
+    if len(rows) == 4 and all(len(r.split(",")) == 4 for r in rows):
+        return OBJECT_POSES_FILE
+    raise DemonstrationFormatError(
+        name, f"not a file of a demonstration folder (expected one of {', '.join(KINDS)})"
+    )
+
+
+@dataclass(frozen=True)
+class PendingUpload:
+    """The files of a folder received so far, by kind (text)."""
+
+    files: dict[str, str] = field(default_factory=dict)
+
+    def add(self, name: str, content: bytes) -> PendingUpload:
+        """With one more file (a later file of the same kind replaces the earlier one).
+
+        Raises:
+            DemonstrationFormatError: Too large, not UTF-8, or not a file of a folder.
+        """
+        if len(content) > MAX_FILE_BYTES:
+            raise DemonstrationFormatError(name, f"larger than {MAX_FILE_BYTES} bytes")
+        try:
+            text = content.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            raise DemonstrationFormatError(name, f"not UTF-8 text ({exc.reason})") from None
+        kind = kind_of(name, text)
+        files = dict(self.files)
+        if kind in (TASK_FILE, GEOMETRY_FILE):  # one description of the objects
+            files.pop(TASK_FILE, None)
+            files.pop(GEOMETRY_FILE, None)
+        files[kind] = text
+        return replace(self, files=files)
+
+    @property
+    def complete(self) -> bool:
+        return JOINT_ANGLES_FILE in self.files and OBJECT_POSES_FILE in self.files
+
+    def task_json(self) -> str | None:
+        """The ``task.json`` text: given, converted from ``geometry.txt``, or ``None``."""
+        if GEOMETRY_FILE in self.files:
+            return task_json_from_geometry(self.files[GEOMETRY_FILE])
+        return self.files.get(TASK_FILE)
+
+    def suggested_name(self) -> str:
+        """The ``"name"`` of the task file, if it has one."""
+        text = self.files.get(TASK_FILE)
+        if text:
+            try:
+                name = json.loads(text).get("name")
+            except (json.JSONDecodeError, AttributeError):
+                return ""
+            return name if isinstance(name, str) else ""
+        return ""
+
+    def summary(self) -> str:
+        """Markdown list of what is in hand and what is missing."""
+        lines = [f"✓ {kind}" for kind in KINDS if kind in self.files]
+        lines += [
+            f"… {kind} (needed)"
+            for kind in (JOINT_ANGLES_FILE, OBJECT_POSES_FILE)
+            if kind not in self.files
+        ]
+        return "  \n".join(lines)
