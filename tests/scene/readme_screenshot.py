@@ -1,10 +1,15 @@
-"""Regenerate the README's screenshot of the scene mid-replay (not a test).
+"""Regenerate the README's screenshots of the scene (not a test).
 
-    .venv/bin/python tests/scene/readme_screenshot.py [assets/screenshots/scene.png]
+    .venv/bin/python tests/scene/readme_screenshot.py [assets/screenshots]
 
-Starts the scene on a temporary data directory, plans a soup can poured into a tall coffee
-can with both methods side by side (the baseline's path hits the can: drawn red), stops the
-replay at the C-frame plan's largest tilt and saves the page as seen by Debian chromium.
+Starts the scene on a temporary data directory and saves, as Debian chromium sees them:
+
+- ``scene.png``: a soup can poured into a tall coffee can with both methods side by side, the
+  replay stopped where the baseline's container (on the second, translucent arm) is inside
+  the coffee can: the can and that container drawn red, the "colliding" badge, the shaded
+  stretch and the playhead on the tilt plot.
+- ``feasibility_map.png``: the same task's baseline feasibility map on a 12 × 12 grid, seen
+  from the top preset.
 """
 
 from __future__ import annotations
@@ -13,8 +18,6 @@ import sys
 import tempfile
 from pathlib import Path
 
-import numpy as np
-
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from app.scene import start_scene
@@ -22,8 +25,15 @@ from app.service import PlanningService
 from scene.conftest import CHROMIUM, CHROMIUM_ARGS, REPO, VIEWPORT, ScenePage, scene_settings
 
 
+def _settle(tab: ScenePage) -> None:
+    for close in tab.page.locator(".mantine-Notification-closeButton").all():
+        close.click()  # the "software WebGL" notice of the headless browser
+    tab.page.wait_for_timeout(6000)  # SwiftShader: let the frame settle
+
+
 def main() -> int:
-    out = Path(sys.argv[1]) if len(sys.argv) > 1 else REPO / "assets" / "screenshots" / "scene.png"
+    out = Path(sys.argv[1]) if len(sys.argv) > 1 else REPO / "assets" / "screenshots"
+    out.mkdir(parents=True, exist_ok=True)
     from playwright.sync_api import sync_playwright
 
     with tempfile.TemporaryDirectory() as data:
@@ -38,29 +48,49 @@ def main() -> int:
                 tab = ScenePage(page, scene).open()
                 tab.choose("Primary preset", "Tomato soup can (YCB 005)")
                 tab.choose("Passive preset", "Master Chef coffee can (YCB 002)")
+                tab.wait_state(lambda s: s.passive.h > 0.13, "the coffee can")
                 tab.set_number("Passive x [m]", 0.86)
+                tab.wait_state(lambda s: abs(s.passive_xy_yaw[0] - 0.86) < 1e-9, "x")
                 tab.set_number("Passive y [m]", 0.24)
+                tab.wait_state(lambda s: abs(s.passive_xy_yaw[1] - 0.24) < 1e-9, "y")
                 tab.choose("Method", "Both side by side")
                 tab.wait_state(lambda s: s.method == "both", "both methods")
                 tab.button("Plan").click()
-                state = tab.wait_state(lambda s: len(s.plans) == 2, "both plans")
-                view = state.plans["cframe"]
-                step = int(np.argmax(view.tilt_deg))
+                state = tab.wait_state(
+                    lambda s: len(s.plans) == 2 and s.status.startswith("Planned"), "both plans"
+                )
+                cframe, baseline = state.plans["cframe"], state.plans["baseline"]
+                # The C-frame row at which the baseline arm is deepest in its collision.
+                hits = baseline.colliding_steps
+                j = hits[len(hits) // 2]
+                step = next(
+                    (
+                        k
+                        for k in range(cframe.steps)
+                        if baseline.step_at(float(cframe.time_s[k])) >= j
+                    ),
+                    cframe.steps // 2,
+                )
                 tab.set_number("Replay step", step)
-                tab.wait_state(lambda s: s.replay_step == step, "the pour")
-                camera = scene.server.get_clients()[tab.client_id].camera
-                camera.position = (1.6, -0.55, 0.45)
-                camera.look_at = (0.76, 0.3, 0.0)
-                for close in page.locator(".mantine-Notification-closeButton").all():
-                    close.click()  # the "software WebGL" notice of the headless browser
-                page.wait_for_timeout(6000)  # SwiftShader: let the frame settle
-                out.parent.mkdir(parents=True, exist_ok=True)
-                page.screenshot(path=str(out))
+                tab.wait_state(lambda s: s.replay_step == step and s.colliding, "the collision")
+                _settle(tab)
+                page.screenshot(path=str(out / "scene.png"))
+
+                tab.open_folder("Feasibility map")
+                tab.choose("Map method", "Baseline")
+                tab.set_number("Map cells x", 12)
+                tab.set_number("Map cells y", 12)
+                page.get_by_label("Show feasibility map").check()
+                tab.wait_state(lambda s: s.map_done and s.map_total == 144, "the map")
+                tab.open_folder("View")
+                tab.button("Top").click()
+                _settle(tab)
+                page.screenshot(path=str(out / "feasibility_map.png"))
                 browser.close()
         finally:
             scene.stop()
             service.close()
-    print(f"wrote {out}")
+    print(f"wrote {out / 'scene.png'} and {out / 'feasibility_map.png'}")
     return 0
 
 
