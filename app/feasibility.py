@@ -26,7 +26,7 @@ from app.service import DEFAULT_OPTIONS, PlanningService
 from planner.containers import Container
 from planner.errors import InvalidInputError, NotAPourError, PlannerError
 from planner.feasibility import DEFAULT_GRID, Cell, grid_positions, plan_cell
-from planner.transfer import Method
+from planner.transfer import Method, TaskInstance
 
 __all__ = ["FeasibilityJob", "FeasibilityRequest", "cells_in_process", "start_feasibility"]
 
@@ -196,10 +196,12 @@ def _check(service: PlanningService, request: FeasibilityRequest) -> None:
     Method.parse(request.method)
     if not math.isfinite(request.yaw):
         raise InvalidInputError(f"yaw must be a finite number of radians, got {request.yaw!r}")
-    grid_positions(*request.grid)  # raises on a bad grid
-    tilt = request.options.tilt_threshold_deg
-    if not (math.isfinite(tilt) and 0.0 < tilt < 180.0):
-        raise InvalidInputError(f"tilt threshold must be in (0, 180) degrees, got {tilt!r}")
+    first = grid_positions(*request.grid)[0]  # raises on a bad grid
+    # The request checks of a plan (threshold, on the table), on the grid's first cell.
+    instance = TaskInstance.on_table(
+        request.primary, request.passive, float(first[0]), float(first[1]), request.yaw
+    )
+    service._check_request(instance, request.options)
     prepared = service.prepared(request.demonstration_id)
     if prepared.warnings and not request.options.allow_non_pour:
         raise NotAPourError(prepared.demo.name, prepared.warnings)

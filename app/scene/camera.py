@@ -37,12 +37,12 @@ _CENTRE = (
     TABLE_Z_M + 0.12,
 )
 # The work area (table, arm, both containers) fills the canvas left of the panel at 1400 × 900.
-DEFAULT_VIEW = CameraView(position=(2.05, -0.55, 0.62), look_at=_CENTRE, fov_deg=46.0)
+DEFAULT_VIEW = CameraView(position=(2.3, -1.25, 0.95), look_at=(0.62, 0.42, -0.12), fov_deg=46.0)
 PRESETS: Mapping[str, CameraView] = {
     "Front": DEFAULT_VIEW,
     "Side": CameraView(position=(0.75, -1.55, 0.35), look_at=_CENTRE, fov_deg=46.0),
     "Top": CameraView(
-        position=(_CENTRE[0] + 0.001, _CENTRE[1], 1.95), look_at=_CENTRE, fov_deg=46.0
+        position=(_CENTRE[0] + 0.35, _CENTRE[1], 1.85), look_at=_CENTRE, fov_deg=46.0
     ),
 }
 FOLLOW = "Follow held container"

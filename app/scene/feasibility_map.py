@@ -75,7 +75,7 @@ class MapDrawing:
             batched_wxyzs=np.tile([1.0, 0.0, 0.0, 0.0], (n, 1)),
             batched_positions=np.hstack([self._positions, z]),
             batched_colors=self._colors,
-            opacity=0.7,
+            opacity=0.92,
             cast_shadow=False,
             receive_shadow=False,
         )

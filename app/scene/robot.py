@@ -68,6 +68,7 @@ class RobotDrawing:
         root: Scene node the robot hangs under (Baxter's ``base`` = world).
         rgba: One colour (0–1 floats, with opacity) for every mesh instead of the URDF's
             (a second, translucent arm); ``None`` keeps the URDF's.
+        left_arm_only: Draw only the left arm's links (a second arm over the first robot).
     """
 
     def __init__(
@@ -77,6 +78,7 @@ class RobotDrawing:
         gripper_open: tuple[float, float] = (100.0, 100.0),
         root: str = "/robot",
         rgba: tuple[float, float, float, float] | None = None,
+        left_arm_only: bool = False,
     ) -> None:
         self._urdf = load_baxter_urdf()
         self._names = list(self._urdf.actuated_joint_names)
@@ -95,6 +97,10 @@ class RobotDrawing:
             zip(self._drawing._joint_map_values, self._drawing._joint_frames, strict=True)
         )
         self._sent: dict[int, np.ndarray] = {}
+        if left_arm_only:  # mesh nodes are named by their chain of links from the base
+            for mesh in self._drawing._meshes:
+                if "left_" not in mesh.name and "l_gripper" not in mesh.name:
+                    mesh.visible = False
         self.q_left = np.zeros(7)
         self.hold(q_right, gripper_open)
 

@@ -29,7 +29,7 @@ from viser._messages import RunJavascriptMessage
 
 from app.feasibility import FeasibilityJob, FeasibilityRequest, start_feasibility
 from app.options import PlanningOptions
-from app.scene import camera
+from app.scene.camera import DEFAULT_VIEW, PRESETS, follow, frame
 from app.scene.containers import CUSTOM_CHOICE, DEMO_CHOICE, ContainerControls, draw_container
 from app.scene.feasibility_map import MapDrawing
 from app.scene.handles import assign, set_pose, wxyz
@@ -482,7 +482,7 @@ class SceneSession:
         self._map = MapDrawing(sc, self._on_map_pick)
         self._start_gizmo.on_update(self._wrap_drag(self._on_start_drag))
         self._passive_gizmo.on_update(self._wrap_drag(self._on_passive_drag))
-        camera.frame(self.client.camera, camera.DEFAULT_VIEW)
+        frame(self.client.camera, DEFAULT_VIEW)
 
     def _build_gui(self, demos: list[DemonstrationRecord]) -> None:
         self._demo_ids = {r.name: r.id for r in demos}
@@ -623,10 +623,10 @@ class SceneSession:
         with self._lock:
             self._following = choice == "Follow"
             if self._following:
-                camera.follow(self.client.camera, self._primary_centre())
+                follow(self.client.camera, self._primary_centre())
                 self._panel.follow_note.content = "Following the held container."
             else:
-                camera.frame(self.client.camera, camera.PRESETS[choice])
+                frame(self.client.camera, PRESETS[choice])
                 self._panel.follow_note.content = ""
 
     def _on_map_pick(self, x: float, y: float) -> None:
@@ -957,6 +957,7 @@ class SceneSession:
                 gripper_open=(float(rec.gripper_left[0]), float(rec.gripper_right[0])),
                 root="/robot_second",
                 rgba=_rgba(METHOD_RGB[SECOND], SECOND_ARM_OPACITY),
+                left_arm_only=True,
             )
         return self._second_arm
 
@@ -1113,7 +1114,7 @@ class SceneSession:
                 self._panel.plot.data = self._plot.with_playhead(progress)
             self._paint_bodies(tuple(colliding))
             if self._following:
-                camera.follow(self.client.camera, view.T_world_primary(step)[:3, 3])
+                follow(self.client.camera, view.T_world_primary(step)[:3, 3])
         self._state = replace(
             self._state, replay_step=step, q_shown=view.q[step].copy(), q_second=q_second
         )

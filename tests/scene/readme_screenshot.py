@@ -8,7 +8,7 @@ Starts the scene on a temporary data directory and saves, as Debian chromium see
   replay stopped where the baseline's container (on the second, translucent arm) is inside
   the coffee can: the can and that container drawn red, the "colliding" badge, the shaded
   stretch and the playhead on the tilt plot.
-- ``feasibility_map.png``: the same task's baseline feasibility map on a 12 × 12 grid, seen
+- ``feasibility_map.png``: the same task's C-frame feasibility map on a 12 × 12 grid, seen
   from the top preset.
 """
 
@@ -77,7 +77,6 @@ def main() -> int:
                 page.screenshot(path=str(out / "scene.png"))
 
                 tab.open_folder("Feasibility map")
-                tab.choose("Map method", "Baseline")
                 tab.set_number("Map cells x", 12)
                 tab.set_number("Map cells y", 12)
                 page.get_by_label("Show feasibility map").check()

@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 import pytest
 from helpers import assert_arrays_close
+from playwright.sync_api import expect
 
 from app.scene import SceneHandle
 from app.scene.style import COLLISION_RGB, MAP_RGB, PASSIVE_RGB
@@ -54,6 +55,7 @@ def _colliding_baseline(tab: ScenePage) -> Any:
 @pytest.mark.usefixtures("no_errors_logged")
 def test_a_colliding_baseline_step_turns_the_passive_red(open_tab: OpenTab) -> None:
     tab = open_tab()
+    expect(tab.number_input("Primary a [cm]")).to_have_value("3.25")  # the paper's can
     view = _colliding_baseline(tab)
     assert view.colliding_steps, "the baseline should hit the tall can"
     hit = view.colliding_steps[len(view.colliding_steps) // 2]
