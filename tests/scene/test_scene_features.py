@@ -323,3 +323,21 @@ def test_dragging_the_replay_slider_with_the_mouse_during_replay(open_tab: OpenT
         "the robot at the thumb",
     )
     assert_arrays_close(state.q_shown, view.q[state.replay_step])
+
+
+@pytest.mark.usefixtures("no_errors_logged")
+def test_a_click_on_the_tilt_plot_seeks_the_replay(open_tab: OpenTab) -> None:
+    tab = open_tab()
+    tab.button("Plan").click()
+    view = tab.wait_state(
+        lambda s: "cframe" in s.plans and s.status.startswith("Planned"), "a plan"
+    ).plans["cframe"]
+    thumb = tab._row("Replay step").locator("[role=slider]")
+    expect(thumb).to_have_attribute("aria-valuemax", str(view.steps - 1))
+    over = tab.page.locator(".u-over").first
+    box = over.bounding_box()
+    assert box is not None
+    tab.page.mouse.click(box["x"] + 0.6 * box["width"], box["y"] + box["height"] / 2)
+    target = round(0.6 * (view.steps - 1))
+    state = tab.wait_state(lambda s: abs(s.replay_step - target) <= 1, "the replay at the click")
+    assert_arrays_close(state.q_shown, view.q[state.replay_step])
