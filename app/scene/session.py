@@ -748,11 +748,12 @@ class SceneSession:
 
     def _set_passive_pose(self, x: float, y: float, yaw: float, from_gizmo: bool = False) -> None:
         yaw = math.remainder(yaw, 2.0 * math.pi)
+        turned = not math.isclose(yaw, self._state.passive_xy_yaw[2], abs_tol=1e-6)
         self._state = replace(self._state, passive_xy_yaw=(x, y, yaw))
         if not from_gizmo:
             set_pose(self._passive_gizmo, self._state.T_world_passive)
         self._show_pose_sliders()
-        self._edited(keep_map=True)
+        self._edited(keep_map=not turned)  # the map's cells all have the passive's old yaw
 
     def _edited(self, move_start_gizmo: bool = True, keep_map: bool = False) -> None:
         """The instance changed: drop the stale plans, preview the new transfer.

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -62,14 +63,14 @@ def test_default_grid_and_openapi(shared_client: TestClient) -> None:
     op = spec["paths"]["/api/feasibility"]["post"]
     assert "503" in op["responses"] and "422" in op["responses"]
     schema = spec["components"]["schemas"]["GridIn"]["properties"]
-    assert schema["nx"]["default"] == 10 and schema["nx"]["maximum"] == 40
+    assert schema["nx"]["default"] == 10 and schema["nx"]["maximum"] == 20
 
 
 @pytest.mark.parametrize(
     ("change", "status", "words"),
     [
         ({"grid": {"nx": 0, "ny": 3}}, 422, "nx"),
-        ({"grid": {"nx": 41, "ny": 3}}, 422, "nx"),
+        ({"grid": {"nx": 21, "ny": 3}}, 422, "nx"),
         ({"method": "teleport"}, 422, "method"),
         ({"demonstration_id": 999}, 404, "999"),
         ({"yaw": "north"}, 422, "yaw"),
@@ -94,3 +95,17 @@ def test_a_full_pool_is_503(app_factory: Callable[..., TestClient]) -> None:
         service._release()
     assert r.status_code == 503 and r.headers["retry-after"] == "3"
     assert client.post("/api/feasibility", json=BODY).status_code == 200
+
+
+def test_a_map_longer_than_its_time_limit_is_503_and_stops(
+    app_factory: Callable[..., TestClient],
+) -> None:
+    client = app_factory(workers=1, plan_timeout_s=0.01, retry_after_s=2)
+    service: PlanningService = client.app.state.service  # type: ignore[attr-defined]
+    r = client.post("/api/feasibility", json={**BODY, "grid": {"nx": 20, "ny": 20}})
+    assert r.status_code == 503 and "smaller grid" in r.json()["detail"]
+    # The job let its pool slot go once it stopped.
+    deadline = time.monotonic() + 30
+    while service.status()["running"] and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert service.status()["running"] == 0

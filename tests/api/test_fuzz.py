@@ -32,10 +32,13 @@ _DATA_DIR = tempfile.TemporaryDirectory(prefix="motion-transfer-fuzz-")
 # Worker processes, as the server runs by default.
 _APP = create_app(make_settings(Path(_DATA_DIR.name), executor="process", plan_timeout_s=120.0))
 schema = schemathesis.openapi.from_asgi("/openapi.json", _APP)
+# A feasibility map is up to 400 plans (tens of seconds each on a loaded machine): it is left
+# out here; tests/api/test_feasibility.py covers its bad inputs (4xx), its 503s and its cells.
+MAP_PATH = "/api/feasibility"
 
 
 @pytest.mark.slow
-@schema.parametrize()
+@schema.exclude(path=MAP_PATH).parametrize()
 @settings(
     max_examples=MAX_EXAMPLES,
     deadline=None,

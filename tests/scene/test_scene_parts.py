@@ -16,8 +16,10 @@ from app.scene.ik import solve_start
 from app.scene.plan_view import PlanView, step_times_s
 from app.scene.robot import RobotDrawing, load_baxter_urdf, resolve_package_uri
 from app.scene.state import ClientState
+from app.scene.upload import PendingUpload, kind_of
 from app.scene.verdict import verdict_markdown
 from app.service import PlanningService, PlanRecord
+from planner.errors import DemonstrationFormatError
 from planner.presets import get_preset, load_presets
 from planner.robot import START_CONFIGURATION, BaxterLeftArm
 from planner.se3 import invert, log6
@@ -211,3 +213,60 @@ def test_scene_handle_url_and_stop(tmp_path: Path) -> None:
         handle.stop()
         handle.stop()  # idempotent
         svc.close()
+
+
+def test_robot_drawing_sends_the_urdf_poses_of_its_frames(arm: BaxterLeftArm) -> None:
+    """Only changed frames are sent, but every frame ends where yourdfpy puts it."""
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        drawing = RobotDrawing(server, q_right=np.zeros(7))
+        urdf = load_baxter_urdf()
+        rng = np.random.default_rng(3)
+        for _ in range(2):
+            q = rng.uniform(arm.lower, arm.upper)
+            drawing.show(q)
+            drawing.show(q)  # the same pose again: nothing to send, nothing changes
+            for joint, frame in drawing._joints:
+                T = urdf.get_transform(joint.child, joint.parent)
+                assert_arrays_close(np.asarray(frame.position), T[:3, 3], atol=1e-9)
+    finally:
+        server.stop()
+
+
+@pytest.mark.parametrize(
+    ("name", "text", "kind"),
+    [
+        ("joint_angles.csv", "anything", "joint_angles.csv"),
+        ("rec.csv", "time,left_s0,left_s1\n0,0,0\n", "joint_angles.csv"),
+        ("pose.csv", "1,0,0,0.8\n0,1,0,0.3\n0,0,1,-0.06\n0,0,0,1\n", "object_poses.csv"),
+        ("lab.txt", '{"source": {}, "destination": {}}', "geometry.txt"),
+        ("mine.json", '{"primary": {"a": 0.04}}', "task.json"),
+    ],
+)
+def test_uploaded_files_are_told_apart(name: str, text: str, kind: str) -> None:
+    assert kind_of(name, text) == kind
+
+
+def test_an_unknown_uploaded_file_is_refused_by_name() -> None:
+    with pytest.raises(DemonstrationFormatError, match=r"notes\.txt"):
+        kind_of("notes.txt", "hello")
+    pending = PendingUpload().add("geometry.txt", b'{"source": {}, "destination": {}}')
+    pending = pending.add("task.json", b"{}")  # one description of the objects: the last
+    assert set(pending.files) == {"task.json"} and not pending.complete
+
+
+def test_checks_of_a_plan_that_stops_short_read_as_not_checked(
+    service: PlanningService, arm: BaxterLeftArm
+) -> None:
+    task = service.get_demonstration(1).demonstration.task
+    record = service.plan(
+        1, TaskInstance.on_table(task.primary, task.passive, 1.043, 0.681, 0.0), "baseline"
+    )
+    assert not record.report["reached_goal"]
+    view = PlanView.from_record(record, arm)
+    table = verdict_markdown([view])
+    for label in ("Collision-free", "Table clear", "Pours in", "Max tilt outside rim"):
+        (row,) = [line for line in table.splitlines() if line.startswith(f"| {label} |")]
+        assert row == f"| {label} | — |"
+    (why,) = [line for line in table.splitlines() if line.startswith("| Why not |")]
+    assert "the arm cannot reach" in why and "iteration" not in why

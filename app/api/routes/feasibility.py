@@ -22,6 +22,7 @@ from app.api.schemas import (
     _Request,
     _Response,
 )
+from app.errors import PlanTimeout
 from app.feasibility import FeasibilityRequest, start_feasibility
 from planner.explain import failure_reasons
 from planner.export import export_refusal
@@ -30,7 +31,12 @@ from planner.robot import PASSIVE_WORKSPACE_X_M, PASSIVE_WORKSPACE_Y_M
 
 router = APIRouter(prefix="/feasibility", tags=["feasibility"])
 
-Side = Annotated[int, Field(ge=1, le=MAX_GRID_SIDE)]
+# A request waits for its whole map: at most 20 × 20 = 400 plans (the scene's map goes to
+# MAX_GRID_SIDE, cell colours arriving as they are planned).
+MAX_API_GRID_SIDE = min(20, MAX_GRID_SIDE)
+# How much longer than one plan a whole map may take before the answer is a 503.
+MAP_TIMEOUT_FACTOR = 4.0
+Side = Annotated[int, Field(ge=1, le=MAX_API_GRID_SIDE)]
 
 
 class GridIn(_Request):
@@ -111,7 +117,8 @@ def cell_out(cell: Cell) -> CellOut:
         "Each cell is one plan with the passive at the cell's centre (same containers, yaw, "
         "method and options), classified as `passes` (every check), `fails_checks` (reached "
         "but collides or spills) or `unreachable`. Computed in the planning pool (503 when it "
-        "is full); nothing is stored. A 20 × 20 grid takes tens of seconds (README)."
+        "is full, or when the map takes longer than 4 × the plan timeout); nothing is stored. "
+        "A 20 × 20 grid takes about 6–15 s (README)."
     ),
     dependencies=[Depends(require_json)],
     responses=ERRORS(400, 404, 413, 415, 422, 503),
@@ -129,10 +136,16 @@ async def feasibility(body: FeasibilityIn, service: ServiceDep) -> FeasibilityOu
     )
     started = time.perf_counter()
     job = await asyncio.to_thread(start_feasibility, service, request)
+    timeout_s = MAP_TIMEOUT_FACTOR * service.settings.plan_timeout_s
     try:
-        cells = await asyncio.to_thread(job.wait)
+        cells = await asyncio.to_thread(job.wait, timeout_s)
+    except TimeoutError:
+        raise PlanTimeout(
+            f"the map took longer than {timeout_s:g} s; try a smaller grid",
+            service.settings.retry_after_s,
+        ) from None
     finally:
-        job.cancel()  # the client went away: stop planning cells nobody will read
+        job.cancel()  # done, timed out, or the client went away: plan no more cells
     counts = {o.value: sum(c.outcome is o for c in cells) for o in Outcome}
     return FeasibilityOut(
         demonstration_id=body.demonstration_id,
