@@ -273,6 +273,12 @@ class WorkerPool:
         """:meth:`submit`, then wait for the result (for threads, e.g. the 3D scene)."""
         return self.submit(fn, *args).result()
 
+    @property
+    def closed(self) -> bool:
+        """Whether :meth:`close` was called (every later :meth:`submit` is refused)."""
+        with self._lock:
+            return self._closed
+
     def status(self) -> PoolStatus:
         with self._lock:
             admitted, running = self._admitted, len(self._running)

@@ -53,7 +53,7 @@ import math
 import threading
 import time
 import unicodedata
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -780,6 +780,26 @@ class PlanningService:
         if self.settings.executor == "process":
             return self.pool.submit(documents_in_process, demo_id, instance, methods, options)
         return self.pool.submit(self._compute_documents, demo_id, instance, methods, options)
+
+    def store_documents(
+        self,
+        demo_id: int,
+        instance: TaskInstance,
+        options: PlanningOptions,
+        documents: Sequence[PlanDocument],
+        source: str = "scene",
+    ) -> list[PlanRecord]:
+        """Store plan documents from :meth:`submit_plans` (one transaction), as the API
+        stores its own plans; the records with their ids.
+
+        Raises:
+            NotFound: The demonstration was deleted meanwhile.
+            InvalidInputError: An unknown ``source``.
+        """
+        self._check_source(source)
+        return self._records(
+            demo_id, instance, options, list(documents), None, None, store=True, source=source
+        )
 
     def save_plan(self, record: PlanRecord, source: str | None = None) -> PlanRecord:
         """Store an unsaved record (``store=False``) and return it with its id and time.

@@ -17,7 +17,8 @@ from typing import Any
 import pytest
 
 from app.scene import SceneHandle, start_scene
-from app.scene_client import ClientState, SceneSession
+from app.scene.session import SceneSession
+from app.scene.state import ClientState
 from app.service import PlanningService
 from app.settings import Settings
 
@@ -177,7 +178,8 @@ class ScenePage:
         return self.page.get_by_role("cell", name=text, exact=True)
 
     def verdict_column(self, title: str) -> Any:
-        return self.page.get_by_role("columnheader", name=title, exact=True)
+        """The verdict table's column of a method (headed by its colour swatch and title)."""
+        return self.page.get_by_role("columnheader", name=re.compile(rf"^\W*{re.escape(title)}$"))
 
     def screenshot(self, name: str) -> Path:
         ARTIFACTS.mkdir(exist_ok=True)
