@@ -191,11 +191,14 @@ def test_feasibility_map_fills_in_and_a_click_moves_the_passive(open_tab: OpenTa
     target = max((c for c in cells if on_page(c)), key=lambda c: (c.x - x0) ** 2 + (c.y - y0) ** 2)
     px, py = _pixel(tab, np.array([target.x, target.y, -0.06]))
     tab.page.mouse.click(canvas["x"] + px, canvas["y"] + py)
+    # The move is published before the status line that names it: wait for both.
     state = tab.wait_state(
-        lambda s: s.passive_xy_yaw[:2] == pytest.approx((target.x, target.y)),
-        "the passive at the clicked cell",
+        lambda s: (
+            s.passive_xy_yaw[:2] == pytest.approx((target.x, target.y)) and "map cell" in s.status
+        ),
+        "the passive at the clicked cell, and the status saying so",
     )
-    assert "map cell" in state.status
+    assert state.passive_xy_yaw[:2] == pytest.approx((target.x, target.y))
     tab.screenshot("feasibility_map.png")
 
 

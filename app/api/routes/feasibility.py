@@ -10,7 +10,7 @@ from typing import Annotated, Literal
 
 import numpy as np
 from fastapi import APIRouter, Depends
-from pydantic import Field
+from pydantic import ConfigDict, Field
 
 from app.api.convert import container_from_spec, planning_options
 from app.api.deps import ERRORS, ServiceDep, require_json
@@ -49,6 +49,23 @@ class GridIn(_Request):
 
 class FeasibilityIn(_Request):
     """A map: the same containers, yaw and method planned with the passive in every cell."""
+
+    # Shown by /docs and sent by a test (expects 200): demonstration 1's own containers on a
+    # small grid.
+    model_config = ConfigDict(
+        json_schema_extra={
+            "examples": [
+                {
+                    "demonstration_id": 1,
+                    "primary": {"preset": "tomato_soup_can"},
+                    "passive": {"preset": "bowl"},
+                    "yaw": 0.0,
+                    "method": "cframe",
+                    "grid": {"nx": 4, "ny": 3},
+                }
+            ]
+        }
+    )
 
     demonstration_id: int = Field(ge=1, le=2**62)
     primary: ContainerSpec = Field(description="held container: a preset or a, b, n, h")
