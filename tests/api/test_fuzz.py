@@ -4,7 +4,8 @@ Every operation gets generated requests, valid and invalid by the schema, with *
 check of schemathesis on: no 5xx, documented status codes, content types, headers and response
 schemas, invalid data rejected, valid data accepted, deleted resources gone, created ones
 available. Then a stateful phase follows the OpenAPI links (upload → get, plan with it,
-delete; plan → get, csv, delete) in generated sequences.
+delete; plan → get, csv, delete) in generated sequences. ``POST /api/feasibility`` (a map is
+up to 400 plans) is fuzzed on its own with fewer examples, every check on as well.
 
 Valid data may be refused with a 422 by design in three operations, because JSON Schema cannot
 express the rules (``positive_data_acceptance`` accepts 422 there, and only there): an upload's
@@ -46,6 +47,10 @@ CONFIG = SchemathesisConfig.from_str(
     [[operations]]
     include-operation-id = "compare_plans_api_plans_compare_post"
     checks.positive_data_acceptance.expected-statuses = ["2xx", "404", "422"]
+
+    [[operations]]
+    include-operation-id = "feasibility_api_feasibility_post"
+    checks.positive_data_acceptance.expected-statuses = ["2xx", "404", "422"]
     """
 )
 
@@ -55,9 +60,11 @@ _DATA_DIR = tempfile.TemporaryDirectory(prefix="motion-transfer-fuzz-")
 # Worker processes, as the server runs by default.
 _APP = create_app(make_settings(Path(_DATA_DIR.name), executor="process", plan_timeout_s=120.0))
 schema = schemathesis.openapi.from_asgi("/openapi.json", _APP, config=CONFIG)
-# A feasibility map is up to 400 plans (tens of seconds each on a loaded machine): it is left
-# out here; tests/api/test_feasibility.py covers its bad inputs (4xx), its 503s and its cells.
+# A feasibility map is up to 400 plans (seconds each): fuzzed on its own with fewer examples.
 MAP_PATH = "/api/feasibility"
+MAP_EXAMPLES = 8
+# Every operation but the map left out (``include`` is not honoured by ``parametrize`` here).
+map_schema = schema.exclude(path_regex=r"^(?!/api/feasibility$)")
 
 
 @pytest.mark.slow
@@ -69,6 +76,20 @@ MAP_PATH = "/api/feasibility"
     derandomize=True,
 )
 def test_no_server_errors_and_no_schema_violations(case: schemathesis.Case) -> None:
+    case.call_and_validate()  # every check
+
+
+@pytest.mark.slow
+@map_schema.parametrize()
+@settings(
+    max_examples=MAP_EXAMPLES,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
+    derandomize=True,
+)
+def test_the_feasibility_map_has_no_server_errors_and_no_schema_violations(
+    case: schemathesis.Case,
+) -> None:
     case.call_and_validate()  # every check
 
 
