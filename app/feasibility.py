@@ -230,13 +230,7 @@ def start_feasibility(
         Overloaded: The pool and its queue are full.
     """
     _check(service, request)
-    load = service.pool.status()
-    if load.running + load.queued >= load.capacity:
-        raise Overloaded(
-            f"all {load.workers} planning workers are busy and {load.queued} request(s) are "
-            "waiting; retry later",
-            service.settings.retry_after_s,
-        )
+    service.pool.check_room()
     job = FeasibilityJob(service, request, on_cell)
     job._thread.start()
     return job

@@ -251,19 +251,31 @@ class WorkerPool:
             Overloaded: The pool and its queue are full, or the pool is closed.
         """
         with self._lock:
-            if self._closed:
-                raise Overloaded("the server is shutting down", self.retry_after_s)
-            if self._admitted >= self.capacity:
-                raise Overloaded(
-                    f"all {self.workers} planning workers are busy and "
-                    f"{self.capacity - self.workers} request(s) are waiting; retry later",
-                    self.retry_after_s,
-                )
+            self._refuse_if_full()
             self._admitted += 1
             task = _Task(fn, args, time.monotonic() + self.timeout_s)
             self._waiting.add(task)
         self._queue.put(task)
         return task.future
+
+    def check_room(self) -> None:
+        """Raise what :meth:`submit` would raise now if it could not admit a task.
+
+        Raises:
+            Overloaded: The pool and its queue are full, or the pool is closed.
+        """
+        with self._lock:
+            self._refuse_if_full()
+
+    def _refuse_if_full(self) -> None:  # with self._lock held
+        if self._closed:
+            raise Overloaded("the server is shutting down", self.retry_after_s)
+        if self._admitted >= self.capacity:
+            raise Overloaded(
+                f"all {self.workers} planning workers are busy and "
+                f"{self.capacity - self.workers} request(s) are waiting; retry later",
+                self.retry_after_s,
+            )
 
     async def run(self, fn: Callable[..., Any], *args: Any) -> Any:
         """:meth:`submit`, then await the result (for event-loop callers)."""

@@ -771,9 +771,12 @@ class PlanningService:
         :meth:`plan` would raise; a crashed worker gives :class:`Overloaded`.
 
         Raises:
+            NotFound: No such demonstration (checked first).
             Overloaded: At once when the pool and its queue are full (retry later).
             InvalidInputError: The instance or options are invalid (checked before).
         """
+        if self.storage.get_demonstration(demo_id, texts=False) is None:
+            raise NotFound(f"demonstration {demo_id} not found")  # before taking a slot
         self._check_request(instance, options)
         # The JSON documents are made by the worker: encoding a path is the costliest part of
         # a plan outside the planner, and in a process it does not take the server's GIL.
@@ -830,17 +833,6 @@ class PlanningService:
             record, id=stored.id, created_at=stored.created_at, source=source
         )
 
-    def _pooled_documents(
-        self,
-        demo_id: int,
-        instance: TaskInstance,
-        methods: tuple[Method, ...],
-        options: PlanningOptions,
-    ) -> concurrent.futures.Future[list[PlanDocument]]:
-        if self.storage.get_demonstration(demo_id, texts=False) is None:
-            raise NotFound(f"demonstration {demo_id} not found")
-        return self.submit_plans(demo_id, instance, methods, options)
-
     def plan_pooled(
         self,
         demo_id: int,
@@ -863,7 +855,7 @@ class PlanningService:
         """
         methods = (Method.parse(method),)
         self._check_source(source)
-        documents = self._pooled_documents(demo_id, instance, methods, options).result()
+        documents = self.submit_plans(demo_id, instance, methods, options).result()
         return self._records(
             demo_id, instance, options, documents, request, None, store=store, source=source
         )[0]
@@ -881,7 +873,7 @@ class PlanningService:
         """:meth:`compare` in the bounded pool, blocking (one slot for both plans)."""
         methods = (Method.CFRAME, Method.BASELINE)
         self._check_source(source)
-        documents = self._pooled_documents(demo_id, instance, methods, options).result()
+        documents = self.submit_plans(demo_id, instance, methods, options).result()
         records = self._records(
             demo_id, instance, options, documents, request, None, store=store, source=source
         )
@@ -903,7 +895,7 @@ class PlanningService:
         nothing behind (a worker process past its deadline is killed and replaced).
         """
         self._check_source(source)
-        future = self._pooled_documents(demo_id, instance, methods, options)
+        future = self.submit_plans(demo_id, instance, methods, options)
         documents = await asyncio.wrap_future(future)
         return await asyncio.to_thread(
             self._records,

@@ -37,7 +37,6 @@ def plan_unsaved(
         ResourceLimitExceeded: The worker passed its memory ceiling.
         NotFound, InvalidInputError: As :meth:`PlanningService.plan`.
     """
-    service.get_demonstration(demo_id)  # NotFound before taking a slot
     parsed = tuple(Method.parse(m) for m in methods)
     return service.submit_plans(demo_id, instance, parsed, options).result()
 
