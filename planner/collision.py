@@ -20,6 +20,7 @@ import numpy as np
 
 from planner.containers import Container
 from planner.errors import InvalidInputError
+from planner.robot import TABLE_Z_M  # table surface in base (REFERENCE §3) [m]
 from planner.se3 import as_pose, exp6_batch, invert, log6
 
 __all__ = [
@@ -28,8 +29,6 @@ __all__ = [
     "PairChecker",
     "swept_samples",
 ]
-
-TABLE_Z_M = -0.0645  # table surface in Baxter's base frame (REFERENCE §3) [m]
 
 MESH_SECTIONS = 96  # rim vertices of the collision meshes
 
