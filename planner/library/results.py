@@ -12,8 +12,6 @@ resuming with another config is refused with :class:`~planner.study.ResultsConfi
 from __future__ import annotations
 
 import json
-import os
-import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -22,7 +20,6 @@ from typing import Any
 from pydantic import TypeAdapter, ValidationError
 
 from planner.containers import Container
-from planner.files import write_text_atomic
 from planner.library.bounds import BoundMethod
 from planner.library.config import EvaluationConfig
 from planner.library.plan import LibraryBudget
@@ -30,7 +27,7 @@ from planner.library.regions import RegionGrid
 from planner.library.sampling import InstanceDistribution
 from planner.study.config import DemonstrationSource
 from planner.study.errors import ResultsConfigMismatchError, ResultsFileError
-from planner.study.results import new_session
+from planner.study.store import AppendOnlyStore, meta_path_for, read_sidecar
 
 __all__ = [
     "ROWS_FORMAT",
@@ -45,7 +42,6 @@ __all__ = [
 ]
 
 ROWS_FORMAT = "motion-transfer-library-rows/1"
-_META_REFRESH_S = 10.0
 
 
 @dataclass(frozen=True)
@@ -113,22 +109,9 @@ class InstanceRow:
 _ROW = TypeAdapter(InstanceRow)
 
 
-def _meta_path(rows_path: Path) -> Path:
-    return rows_path.with_name(rows_path.stem + ".meta.json")
-
-
 def read_meta(rows_path: str | Path) -> dict[str, Any] | None:
     """The sidecar of a rows file, or ``None`` when it has none."""
-    path = _meta_path(Path(rows_path))
-    if not path.exists():
-        return None
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, json.JSONDecodeError) as exc:
-        raise ResultsFileError(path, f"unreadable metadata: {exc}") from None
-    if not isinstance(data, dict) or data.get("format") != ROWS_FORMAT:
-        raise ResultsFileError(path, f"not a {ROWS_FORMAT} metadata file")
-    return data
+    return read_sidecar(rows_path, (ROWS_FORMAT,))
 
 
 def _scan(path: Path) -> tuple[list[InstanceRow], int]:
@@ -157,7 +140,7 @@ def read_rows(rows_path: str | Path) -> list[InstanceRow]:
     return _scan(path)[0]
 
 
-class RowStore:
+class RowStore(AppendOnlyStore):
     """Append-only writer of instance rows, plus the metadata sidecar.
 
     Args:
@@ -171,7 +154,7 @@ class RowStore:
         self, path: Path, config: EvaluationConfig, resume: bool, session: dict[str, Any]
     ) -> None:
         self.path = path
-        self.meta_path = _meta_path(path)
+        self.meta_path = meta_path_for(path)
         self.digest = config.digest()
         self.rows: list[InstanceRow] = []
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -206,35 +189,14 @@ class RowStore:
                 "sessions": [],
             }
         self.done = {row.key for row in self.rows}
-        self.session = new_session(session)
-        self.meta["sessions"].append(self.session)
-        self.started = time.perf_counter()
-        self.last_meta = 0.0
-        self.write_meta()
-        self.file = path.open("a", encoding="utf-8")
+        self._start(session)
 
     def append(self, row: InstanceRow) -> None:
         """Write one row with a single write, flushed and fsync'd."""
-        self.file.write(json.dumps(asdict(row), separators=(",", ":")) + "\n")
-        self.file.flush()
-        os.fsync(self.file.fileno())
+        text = json.dumps(asdict(row), separators=(",", ":")) + "\n"
+        self._write_record(text, plans=row.plans_computed)
         self.rows.append(row)
         self.done.add(row.key)
-        self.session["instances"] += 1
-        self.session["plans"] += row.plans_computed
-        if time.perf_counter() - self.last_meta > _META_REFRESH_S:
-            self.write_meta()
-
-    def write_meta(self, state: str | None = None) -> None:
-        self.session["wall_s"] = round(time.perf_counter() - self.started, 3)
-        if state is not None:
-            self.session["state"] = state
-        write_text_atomic(self.meta_path, json.dumps(self.meta, indent=2) + "\n")
-        self.last_meta = time.perf_counter()
-
-    def close(self, state: str) -> None:
-        self.file.close()
-        self.write_meta(state)
 
     @property
     def wall_s(self) -> float:

@@ -22,18 +22,14 @@ from __future__ import annotations
 import csv
 import dataclasses
 import io
-import json
 import os
-import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from datetime import UTC, datetime
 from pathlib import Path
 from typing import Annotated, Any
 
 from pydantic import BeforeValidator, TypeAdapter, ValidationError
 
-from planner.files import write_text_atomic
 from planner.study.config import (
     InstanceKey,
     Study,
@@ -44,6 +40,7 @@ from planner.study.config import (
     hashed_view,
 )
 from planner.study.errors import ResultsConfigMismatchError, ResultsFileError
+from planner.study.store import AppendOnlyStore, meta_path_for, new_session, read_sidecar
 from planner.transfer import PlanReport
 
 __all__ = [
@@ -65,7 +62,6 @@ __all__ = [
 
 RESULTS_FORMAT = "motion-transfer-experiment-results/2"
 _READABLE_FORMATS = ("motion-transfer-experiment-results/1", RESULTS_FORMAT)
-_META_REFRESH_S = 10.0
 
 # PlanReport fields that are no columns, and why.
 NOT_IN_ROWS: dict[str, str] = {
@@ -115,20 +111,6 @@ def _csv_optional_bool(value: Any) -> Any:
 
 CsvOptionalBool = Annotated[bool | None, BeforeValidator(_csv_optional_bool)]
 CsvOptionalInt = Annotated[int | None, BeforeValidator(_csv_none)]
-
-
-def new_session(session: Mapping[str, Any]) -> dict[str, Any]:
-    """The metadata record of one run of a results file: when it started, on how many CPUs,
-    ``session``'s own keys, and its counters (updated as rows are written)."""
-    return {
-        "started_utc": datetime.now(UTC).isoformat(timespec="seconds"),
-        **session,
-        "cpu_count": os.cpu_count(),
-        "wall_s": 0.0,
-        "instances": 0,
-        "plans": 0,
-        "state": "running",
-    }
 
 
 @dataclass(frozen=True)
@@ -259,24 +241,9 @@ def _legacy_cells(meta: Mapping[str, Any] | None) -> dict[str, str]:
 # ----------------------------------------------------------------------------- metadata
 
 
-def meta_path_for(results_path: str | Path) -> Path:
-    """``results.csv`` → ``results.meta.json`` (same folder)."""
-    p = Path(results_path)
-    return p.with_name(p.stem + ".meta.json")
-
-
 def read_meta(results_path: str | Path) -> dict[str, Any] | None:
     """The sidecar metadata of a results file, or ``None`` when it has none."""
-    path = meta_path_for(results_path)
-    if not path.exists():
-        return None
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, json.JSONDecodeError) as exc:
-        raise ResultsFileError(path, f"unreadable metadata: {exc}") from None
-    if not isinstance(data, dict) or data.get("format") not in _READABLE_FORMATS:
-        raise ResultsFileError(path, f"not a {RESULTS_FORMAT} metadata file")
-    return data
+    return read_sidecar(results_path, _READABLE_FORMATS)
 
 
 # ------------------------------------------------------------------------------ reading
@@ -396,7 +363,7 @@ def _demonstrations_meta(study: Study) -> list[dict[str, str]]:
     ]
 
 
-class ResultsStore:
+class ResultsStore(AppendOnlyStore):
     """Append-only writer of whole instances, plus the metadata sidecar.
 
     Args:
@@ -455,12 +422,7 @@ class ResultsStore:
                 "columns": list(columns_for(study.config.task)),
                 "sessions": [],
             }
-        self.session = new_session(session)
-        self.meta["sessions"].append(self.session)
-        self.started = time.perf_counter()
-        self.last_meta = 0.0
-        self.write_meta()
-        self.file = path.open("a", encoding="utf-8", newline="")
+        self._start(session, newline="")
 
     def _differing_keys(self, meta: Mapping[str, Any]) -> list[str]:
         old = dict(flatten(meta.get("config_hashed", {})))
@@ -479,22 +441,5 @@ class ResultsStore:
         writer = csv.writer(buffer, lineterminator="\n")
         for row in rows:
             writer.writerow(row.cells())
-        self.file.write(buffer.getvalue())
-        self.file.flush()
-        os.fsync(self.file.fileno())
+        self._write_record(buffer.getvalue(), plans=len(rows))
         self.done.add(rows[0].key)
-        self.session["instances"] += 1
-        self.session["plans"] += len(rows)
-        if time.perf_counter() - self.last_meta > _META_REFRESH_S:
-            self.write_meta()
-
-    def write_meta(self, state: str | None = None) -> None:
-        self.session["wall_s"] = round(time.perf_counter() - self.started, 3)
-        if state is not None:
-            self.session["state"] = state
-        write_text_atomic(self.meta_path, json.dumps(self.meta, indent=2) + "\n")
-        self.last_meta = time.perf_counter()
-
-    def close(self, state: str) -> None:
-        self.file.close()
-        self.write_meta(state)

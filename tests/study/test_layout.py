@@ -13,6 +13,7 @@ STUDY = Path(__file__).resolve().parents[2] / "planner" / "study"
 ORDER = (
     "errors",
     "protocol",
+    "store",
     "config",
     "sampling",
     "results",
