@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from app.cli.runs import add_run_arguments, run_keywords
 from planner.files import write_text_atomic
 
 __all__ = ["add_parser"]
@@ -16,16 +17,7 @@ __all__ = ["add_parser"]
 def _cmd_run(args: argparse.Namespace) -> int:
     from planner.study import load_study, run_experiment
 
-    summary = run_experiment(
-        load_study(args.config),
-        args.out,
-        workers=args.workers,
-        resume=not args.no_resume,
-        progress=not args.quiet,
-        stop_after=args.stop_after,
-        backend=args.backend,
-        address=args.address,
-    )
+    summary = run_experiment(load_study(args.config), args.out, **run_keywords(args))
     print(
         f"{summary.written} instances ({summary.plans} plans) in {summary.wall_s:.1f} s "
         f"with {summary.workers} {summary.backend} workers, {summary.plans_per_s:.1f} plans/s; "
@@ -65,25 +57,7 @@ def add_parser(subparsers: Any) -> None:
     run = exp.add_parser("run", help="run or resume a study from a config file")
     run.add_argument("config", help="experiment config JSON (e.g. assets/experiments/paper.json)")
     run.add_argument("--out", required=True, help="results CSV (metadata beside it)")
-    run.add_argument(
-        "--workers", type=int, default=None, help="processes or Ray actors (default: all CPUs)"
-    )
-    run.add_argument(
-        "--backend",
-        choices=("local", "ray"),
-        default="local",
-        help="local: a process pool on this machine (default); ray: Ray actors",
-    )
-    run.add_argument(
-        "--address",
-        default=None,
-        help="Ray cluster to join (e.g. auto, ray://head:10001); default: start a local Ray",
-    )
-    run.add_argument(
-        "--no-resume", action="store_true", help="overwrite the results file instead of resuming"
-    )
-    run.add_argument("--stop-after", type=int, default=None, help="stop after N new instances")
-    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_run_arguments(run, resume_help="overwrite the results file instead of resuming")
     run.set_defaults(func=_cmd_run)
     report = exp.add_parser("report", help="write REPORT.md and figures from a results file")
     report.add_argument("results", help="results CSV written by 'experiment run'")

@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from app.cli.demo import resolve_demo_dir
+from app.cli.runs import add_run_arguments, run_keywords
 from app.errors import CliError
 
 if TYPE_CHECKING:  # the planner loads pinocchio: import it only when a command plans
@@ -80,16 +81,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     from planner.library.results import read_rows, run_totals
 
     config = _config(args)
-    run = run_evaluation(
-        config,
-        args.out,
-        workers=args.workers,
-        resume=not args.no_resume,
-        progress=not args.quiet,
-        backend=args.backend,
-        address=args.address,
-        stop_after=args.stop_after,
-    )
+    run = run_evaluation(config, args.out, **run_keywords(args))
     print(
         f"{run.written} instances in {run.wall_s:.1f} s with {run.workers} {run.backend} "
         f"worker(s); {run.already_done + run.written}/{run.total} done → {run.rows_path}"
@@ -183,16 +175,9 @@ def add_parser(subparsers: Any) -> None:
         help=f"LOW,HIGH of the passive's yaw [deg] (default {lo:g},{hi:g})",
     )
     add_budget_arguments(ev)
-    ev.add_argument("--workers", type=int, default=None, help="processes or Ray actors")
-    ev.add_argument("--backend", choices=("local", "ray"), default="local")
-    ev.add_argument("--address", default=None, help="Ray cluster to join (ray only)")
     ev.add_argument("--out", required=True, help="output folder (rows.jsonl, report, figures)")
     ev.add_argument("--name", default=None, help="title of the report (default: the folder)")
-    ev.add_argument(
-        "--no-resume", action="store_true", help="start over instead of resuming OUT/rows.jsonl"
-    )
-    ev.add_argument("--stop-after", type=int, default=None, help="stop after N new instances")
-    ev.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_run_arguments(ev, resume_help="start over instead of resuming OUT/rows.jsonl")
     ev.set_defaults(func=_cmd_evaluate)
     rep = sub.add_parser(
         "report",
