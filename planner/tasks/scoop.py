@@ -9,43 +9,34 @@ a shallower or deeper passive alike; a taller wall is cleared by the candidate s
 (:meth:`ScoopRules.clearance_lift`).
 
 Checks of a path, each reported (:class:`ScoopChecks`, :class:`~planner.transfer.PlanReport`):
-
-(a) ``tip_enters`` — the tip goes down through the opening (inside the cavity's outline from
-    where it crosses the rim's plane) and reaches the contents (below their surface, at
-    ``contents_fraction`` of the cavity's depth, inside the wall);
-(b) ``collision_free`` — the tool (bowl and handle) never touches the passive's wall or bottom
-    (FCL against the hollow cup: the cavity is free space), swept between path steps;
-(c) ``carried_level`` — from leaving the contents to the end of the path the bowl's axis stays
-    within ``level_tolerance_deg`` of vertical. The carry starts once the tip, after its last
-    step in the contents, is :data:`CARRY_MARGIN_M` above the rim or outside the opening's
-    outline: what falls from the bowl before that falls back into the passive;
-(d) ``table_collision_free`` — the tool never goes into the table.
-
-When ``task.json`` gives no tool (the lab's recordings), :func:`estimate_tool` estimates one.
+the tip enters the contents, the tool clears the walls and bottom, the bowl is carried
+level, the tool clears the table (:mod:`planner.tasks.scoop_checks`). When ``task.json``
+gives no tool (the lab's recordings), :func:`estimate_tool` estimates one
+(:mod:`planner.tasks.scoop_tool`).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
-import pinocchio as pin
 
 from planner.cframes import DemoCFrames, LipCandidate, frame_from_x
-from planner.checks import CheckOptions, PathChecks, swept_hits
+from planner.checks import CheckOptions, PathChecks
 from planner.collision import PairChecker, swept_samples
 from planner.containers import Container
 from planner.defaults import CONTENTS_FRACTION
 from planner.demonstration import Demonstration
 from planner.errors import NotAScoopError, PlannerError, UnclearTaskError
-from planner.presets import get_tool_preset
 from planner.robot import BaxterLeftArm
-from planner.se3 import axis_tilt_rad, invert
+from planner.se3 import invert
 from planner.tasks import TaskKind
 from planner.tasks.base import Held
-from planner.tools import MAX_HANDLE_M, Tool, ToolShape
+from planner.tasks.scoop_checks import CARRY_MARGIN_M, ScoopChecks, check_scoop, inside_cavity
+from planner.tasks.scoop_tool import ESTIMATE_BOWL_PRESET, TIP_FLOOR_CLEARANCE_M, estimate_tool
+from planner.tools import Tool
 
 if TYPE_CHECKING:  # planner.transfer asks these rules; only its types are named here
     from planner.transfer.types import (
@@ -73,35 +64,13 @@ __all__ = [
     "inside_cavity",
 ]
 
-# The estimated tip sits this far above the cavity's floor at the deepest point [m]: a tip on
-# the floor itself would count as touching it.
-TIP_FLOOR_CLEARANCE_M = 0.01
-# The estimated tool's bowl is this preset's (the recordings do not say which tool was held).
-ESTIMATE_BOWL_PRESET = "spoon"
-# The carry (check (c)) starts once the tip, out of the contents, is this far above the rim's
-# plane or outside the opening's outline [m].
-CARRY_MARGIN_M = 0.01
 # The narrowed scoop keeps the tip within this fraction of the cavity's inscribed radius.
 SCOOP_FIT_FRACTION = 0.6
-# The gripper counts as near the passive (for the deepest point of a scoop) within this
-# horizontal distance of its rim [m].
-_NEAR_M = 0.15
-_ESTIMATE_ROUNDS = 8
 
 
 def _tool(held: Held) -> Tool:
     assert isinstance(held.body, Tool), "a scoop holds a tool"
     return held.body
-
-
-def inside_cavity(passive: Container, xy: np.ndarray) -> np.ndarray:
-    """Whether points (..., 2) in the passive's frame are inside its cavity (..., ) bool: the
-    opening shrunk by the wall on both axes, ``|x/(a−w)|^n + |y/(b−w)|^n < 1`` (the cup
-    mesh's cavity is the opening eroded by the wall; this is its super-ellipse stand-in)."""
-    pts = np.asarray(xy, dtype=float)
-    a, b = passive.a - passive.wall_m, passive.b - passive.wall_m
-    level = np.abs(pts[..., 0] / a) ** passive.n + np.abs(pts[..., 1] / b) ** passive.n
-    return np.asarray(level < 1.0)
 
 
 def cavity_cframe(passive: Container, towards_local: np.ndarray) -> np.ndarray:
@@ -112,177 +81,6 @@ def cavity_cframe(passive: Container, towards_local: np.ndarray) -> np.ndarray:
     if float(np.hypot(direction[0], direction[1])) < 1e-9:
         direction = np.array([1.0, 0.0, 0.0])
     return frame_from_x(origin, direction)
-
-
-@dataclass(frozen=True)
-class ScoopChecks(PathChecks):
-    """A scoop's per-step geometry and verdicts; the :class:`PathChecks` fields hold the
-    tip (``cframe_xy_passive``, ``inside_rim``), the bowl's tilt (``tilt_deg``) and the tool's
-    collisions; ``pours_in`` is False.
-
-    Attributes:
-        tip_passive: The tip in the passive's frame at each step (M, 3) [m].
-        in_contents: Steps with the tip in the contents (inside the cavity, below their
-            surface) (M,).
-        tip_enters: Check (a).
-        tip_enter_index: First step in the contents, or ``None``.
-        tip_depth_m: Deepest the tip goes below the rim inside the cavity [m] (0 if never).
-        carry_start_index: First step of the carry (tip :data:`CARRY_MARGIN_M` above the rim
-            or outside the opening after its last step in the contents), or ``None`` when it
-            never gets out.
-        max_carry_tilt_deg: Largest bowl tilt over the carry [deg] (0 without one).
-        carried_level: Check (c).
-        level_tolerance_deg: Tolerance of (c) [deg].
-    """
-
-    tip_passive: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
-    in_contents: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
-    tip_enters: bool = False
-    tip_enter_index: int | None = None
-    tip_depth_m: float = 0.0
-    carry_start_index: int | None = None
-    max_carry_tilt_deg: float = 0.0
-    carried_level: bool = False
-    level_tolerance_deg: float = 0.0
-
-
-def check_scoop(
-    T_world_gripper: np.ndarray,
-    tool: Tool,
-    passive: Container,
-    T_world_passive: np.ndarray,
-    options: CheckOptions | None = None,
-    checker: PairChecker | None = None,
-) -> ScoopChecks:
-    """The scoop checks (a)–(d) of the module docstring on a tool path (M, 4, 4)."""
-    opt = options or CheckOptions()
-    T_W_Bs = np.asarray(T_world_passive, dtype=float)
-    T_world_tool = np.asarray(T_world_gripper, dtype=float) @ tool.T_gripper_tool
-    tilt = np.degrees(axis_tilt_rad(T_world_tool))
-    tip_world = T_world_tool @ np.r_[tool.T_tool_tip[:3, 3], 1.0]
-    tip = (tip_world @ invert(T_W_Bs).T)[:, :3]
-    inside = np.asarray(passive.inside_opening(tip[:, :2]), dtype=bool)
-    in_cavity = inside_cavity(passive, tip[:, :2])
-    surface_z = passive.wall_m + opt.contents_fraction * (passive.h - passive.wall_m)
-    in_contents = in_cavity & (tip[:, 2] < surface_z)
-    above_rim = tip[:, 2] >= passive.h
-
-    enter = int(np.argmax(in_contents)) if in_contents.any() else None
-    enters = False
-    if enter is not None:
-        before = np.flatnonzero(above_rim[:enter])
-        # Down through the opening: inside the cavity's outline from the last step above
-        # the rim's plane to the first in the contents.
-        enters = bool(len(before)) and bool(np.all(in_cavity[before[-1] + 1 : enter + 1]))
-    below = in_cavity & ~above_rim
-    depth = float(np.max(passive.h - tip[below, 2])) if below.any() else 0.0
-
-    carry_start = None
-    if enter is not None:
-        last = int(np.flatnonzero(in_contents)[-1])
-        # Out once over the rim by a margin or outside the opening: a bowl still tilted at
-        # the rim's height spills back into the passive.
-        clear = ~inside | (tip[:, 2] >= passive.h + CARRY_MARGIN_M)
-        out = np.flatnonzero(clear[last + 1 :])
-        carry_start = last + 1 + int(out[0]) if len(out) else None
-    carry_tilt = float(tilt[carry_start:].max()) if carry_start is not None else 0.0
-    level = carry_start is not None and carry_tilt <= opt.level_tolerance_deg
-
-    outside = ~inside
-    max_tilt_outside = float(tilt[outside].max()) if outside.any() else 0.0
-    pair = checker or PairChecker(tool, passive, T_W_Bs)
-    swept = swept_hits(T_world_tool, pair, tool.bounding_radius_m, opt)
-    return ScoopChecks(
-        tilt_deg=tilt,
-        cframe_xy_passive=tip[:, :2],
-        inside_rim=inside,
-        colliding_steps=swept.colliding_steps,
-        table_steps=swept.table_steps,
-        pour_start_index=None,
-        pours_in=False,
-        max_tilt_outside_deg=max_tilt_outside,
-        collision_checks=swept.checks,
-        tip_passive=tip,
-        in_contents=in_contents,
-        tip_enters=enters,
-        tip_enter_index=enter,
-        tip_depth_m=depth,
-        carry_start_index=carry_start,
-        max_carry_tilt_deg=carry_tilt,
-        carried_level=level,
-        level_tolerance_deg=opt.level_tolerance_deg,
-    )
-
-
-def estimate_tool(demo: Demonstration, T_world_gripper: np.ndarray) -> Tool:
-    """The tool a scoop recording (N, 4, 4) implies, when ``task.json`` declares none.
-
-    * The tip: the point fixed to the gripper that lies :data:`TIP_FLOOR_CLEARANCE_M` above
-      the centre of the passive's cavity floor at the deepest point of the scoop — the row
-      where that point is lowest, among the rows with the gripper within :data:`_NEAR_M` of
-      the passive's rim (found from the row where the gripper is lowest, a few rounds).
-    * The bowl's axis: the gripper-frame direction of world up averaged over the carry (the
-      rows after the tip, so placed, is back above the rim) — a person carries a scoop level;
-      over the rows before the dip if it never gets out.
-    * The bowl: the :data:`ESTIMATE_BOWL_PRESET` preset's; the handle: from the bowl's back
-      rim towards the gripper's origin, as long as that is (at most the longest handle).
-
-    The tool says ``estimated`` and how, in its ``note``.
-    """
-    passive = demo.task.passive
-    T_W_Bs = np.asarray(demo.T_world_passive, dtype=float)
-    T = np.asarray(T_world_gripper, dtype=float)
-    g = (T[:, :, 3] @ invert(T_W_Bs).T)[:, :3]  # gripper origin in the passive frame
-    near = np.hypot(g[:, 0], g[:, 1]) <= passive.rim_radius_m + _NEAR_M
-    rows = np.flatnonzero(near) if near.any() else np.arange(len(T))
-    deepest = int(rows[np.argmin(g[rows, 2])])
-    target = T_W_Bs @ np.array([0.0, 0.0, passive.wall_m + TIP_FLOOR_CLEARANCE_M, 1.0])
-    # The tip is where the target is at the deepest row; the deepest row is where the tip
-    # (not the gripper) is lowest: a few rounds of both settle them.
-    for _ in range(_ESTIMATE_ROUNDS):
-        tip_gripper = (invert(T[deepest]) @ target)[:3]
-        tip_local = ((T @ np.r_[tip_gripper, 1.0]) @ invert(T_W_Bs).T)[:, :3]
-        lowest = int(rows[np.argmin(tip_local[rows, 2])])
-        if lowest == deepest:
-            break
-        deepest = lowest
-    tip_gripper = (invert(T[deepest]) @ target)[:3]
-    tip_local = ((T @ np.r_[tip_gripper, 1.0]) @ invert(T_W_Bs).T)[:, :3]
-    out = np.flatnonzero(tip_local[deepest:, 2] >= passive.h)
-    carry = np.arange(deepest + int(out[0]), len(T)) if len(out) else np.arange(deepest)
-    if len(carry) == 0:
-        carry = np.arange(len(T))
-    up = T[carry, 2, :3]  # world +Z in gripper coordinates: the rows of R_world_gripper's z
-    axis = up.mean(axis=0)
-    axis /= np.linalg.norm(axis)
-
-    bowl = get_tool_preset(ESTIMATE_BOWL_PRESET).tool.bowl
-    x = tip_gripper - float(tip_gripper @ axis) * axis  # from the grip towards the tip
-    if float(np.linalg.norm(x)) < 1e-6:
-        x = np.cross(axis, [1.0, 0.0, 0.0] if abs(axis[0]) < 0.9 else [0.0, 1.0, 0.0])
-    x /= np.linalg.norm(x)
-    R = np.column_stack([x, np.cross(axis, x), axis])
-    origin = tip_gripper - R @ np.array([bowl.a, 0.0, bowl.h])
-    back = origin + R @ np.array([-bowl.a, 0.0, bowl.h])
-    handle = float(np.clip(back @ x, 0.0, MAX_HANDLE_M))
-    t = np.asarray(demo.recording.time_s, dtype=float)
-    note = (
-        f"tip {100 * np.linalg.norm(tip_gripper):.1f} cm from the fingers, put "
-        f"{100 * TIP_FLOOR_CLEARANCE_M:.0f} cm above the centre of the passive's floor at the "
-        f"deepest point ({t[deepest] - t[0]:.1f} s); bowl level as carried after the scoop "
-        f"({len(carry)} rows); bowl of the '{ESTIMATE_BOWL_PRESET}' preset"
-    )
-    rpy = tuple(float(v) for v in pin.rpy.matrixToRpy(R))
-    return Tool(
-        ToolShape.SPOON,
-        bowl,
-        handle,
-        get_tool_preset(ESTIMATE_BOWL_PRESET).tool.handle_width_m,
-        grip_offset_m=tuple(float(v) for v in origin),  # type: ignore[arg-type]
-        grip_rpy_rad=rpy,  # type: ignore[arg-type]
-        estimated=True,
-        note=note,
-    )
 
 
 @dataclass(frozen=True)
