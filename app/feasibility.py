@@ -24,6 +24,7 @@ from app import worker
 from app.errors import Overloaded
 from app.options import PlanningOptions
 from app.service import DEFAULT_OPTIONS, PlanningService, check_request, thread_arm
+from app.service.pooled import run_units
 from planner.containers import Container
 from planner.errors import InvalidInputError, PlannerError
 from planner.feasibility import DEFAULT_GRID, Cell, grid_positions, plan_cell
@@ -35,7 +36,6 @@ from planner.transfer import Method, TaskInstance
 __all__ = ["FeasibilityJob", "FeasibilityRequest", "cells_in_process", "start_feasibility"]
 
 MAX_CHUNK_CELLS = 10
-RETRY_WHEN_BUSY_S = 0.2  # a chunk refused by a full pool is submitted again after this [s]
 
 
 @dataclass(frozen=True)
@@ -171,29 +171,16 @@ class FeasibilityJob:
         svc = self._service
         size = max(1, min(MAX_CHUNK_CELLS, self.total // (4 * svc.settings.workers)))
         chunks = [self._positions[i : i + size] for i in range(0, self.total, size)]
-        pending: set[concurrent.futures.Future[list[Cell]]] = set()
+
+        def take(cells: list[Cell]) -> None:
+            for cell in cells:
+                with self._lock:
+                    self._cells.append(cell)
+                if self._on_cell is not None and not self._cancelled.is_set():
+                    self._on_cell(cell)
+
         try:
-            while (chunks or pending) and not self._cancelled.is_set():
-                while chunks and len(pending) < svc.settings.workers:
-                    try:
-                        pending.add(self._submit(chunks[0]))
-                    except Overloaded:
-                        if svc.pool.closed or self._cancelled.is_set():
-                            raise
-                        break  # the pool is busy with other requests: this chunk waits
-                    chunks.pop(0)
-                if not pending:
-                    self._cancelled.wait(RETRY_WHEN_BUSY_S)
-                    continue
-                finished, pending = concurrent.futures.wait(
-                    pending, timeout=0.2, return_when=concurrent.futures.FIRST_COMPLETED
-                )
-                for future in finished:
-                    for cell in future.result():
-                        with self._lock:
-                            self._cells.append(cell)
-                        if self._on_cell is not None and not self._cancelled.is_set():
-                            self._on_cell(cell)
+            run_units(chunks, self._submit, take, svc.pool, self._cancelled, svc.settings.workers)
         except (RuntimeError, PlannerError) as exc:  # RuntimeError: the pool shut down
             self._error = (
                 exc
@@ -203,8 +190,6 @@ class FeasibilityJob:
         except BaseException as exc:  # a bug: handed to the waiter, who logs it
             self._error = exc
         finally:
-            for future in pending:
-                future.cancel()
             self._done.set()
 
 

@@ -23,39 +23,35 @@ one cancelled through :meth:`Evaluations.remove` is forgotten) and are gone afte
 from __future__ import annotations
 
 import concurrent.futures
-import hashlib
 import itertools
 import logging
 import threading
 import time
-from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from enum import StrEnum
-from pathlib import Path
 from typing import Any
 
-from app import worker
 from app.errors import NotFound, Overloaded
 from app.pool import WorkerPool
 from app.service.arm import thread_arm
 from app.service.catalogue import Catalogue
+from app.service.evaluation_request import (
+    MAX_INSTANCES_PER_REGION,
+    MAX_LIBRARY,
+    MAX_REGION_SIDE,
+    EvaluationRequest,
+    evaluation_config,
+    stored_source,
+)
+from app.service.evaluation_units import check_kinds, kinds_in_process, units_in_process
+from app.service.pooled import run_units
 from app.settings import Settings
-from planner.containers import Container
-from planner.demonstration import container_to_json
 from planner.errors import InvalidInputError, PlannerError
-from planner.library import DemonstrationLibrary, LibraryBudget, RegionGrid
-from planner.library.bounds import BoundMethod
-from planner.library.config import DEFAULT_CONFIDENCE, EvaluationConfig
+from planner.library import DemonstrationLibrary
+from planner.library.config import EvaluationConfig
 from planner.library.coverage import Coverage, coverage_from_rows, coverage_to_dict
 from planner.library.evaluate import LibraryWorker
 from planner.library.results import InstanceRow, rows_in_order
-from planner.library.sampling import (
-    DEFAULT_SIZE_SPREAD,
-    DEFAULT_YAW_RANGE_DEG,
-    InstanceDistribution,
-)
-from planner.study.config import DemonstrationSource
-from planner.transfer import Method, PreparedDemonstration
 
 __all__ = [
     "KEEP_FINISHED",
@@ -71,164 +67,7 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
-MAX_REGION_SIDE = 8  # regions along x and along y, at most
-MAX_INSTANCES_PER_REGION = 16
-MAX_LIBRARY = 8  # recordings of one evaluation, at most
 KEEP_FINISHED = 16  # finished jobs kept readable (oldest forgotten first)
-RETRY_WHEN_BUSY_S = 0.2  # a unit refused by a full pool is submitted again after this [s]
-
-
-@dataclass(frozen=True)
-class EvaluationRequest:
-    """What an evaluation runs (the instance distribution of
-    :class:`~planner.library.sampling.InstanceDistribution`).
-
-    Attributes:
-        demonstration_ids: The library (1–:data:`MAX_LIBRARY` stored demonstrations of one
-            task kind).
-        primary: Nominal held container.
-        passive: Nominal receiving container.
-        regions: (nx, ny) regions over the passive's workspace, each side
-            1–:data:`MAX_REGION_SIDE`.
-        instances_per_region: 1–:data:`MAX_INSTANCES_PER_REGION`.
-        seed: Root seed of the draws (≥ 0).
-        confidence: Of the lower bounds, in (0, 1).
-        bound: ``"clopper-pearson"`` or ``"hoeffding"``.
-        budget: Of each library plan (``None``: the default).
-        method: ``"cframe"`` or ``"baseline"``.
-        size_spread: Relative spread of a, b, h of both containers, in [0, 0.5].
-        yaw_range_deg: Passive yaw range [deg].
-    """
-
-    demonstration_ids: tuple[int, ...]
-    primary: Container
-    passive: Container
-    regions: tuple[int, int] = (4, 4)
-    instances_per_region: int = 2
-    seed: int = 0
-    confidence: float = DEFAULT_CONFIDENCE
-    bound: str = BoundMethod.CLOPPER_PEARSON.value
-    budget: LibraryBudget | None = None
-    method: str = Method.CFRAME.value
-    size_spread: float = DEFAULT_SIZE_SPREAD
-    yaw_range_deg: tuple[float, float] = DEFAULT_YAW_RANGE_DEG
-
-    def to_json(self) -> dict[str, Any]:
-        """The request as JSON-ready data (containers as a, b, n, h, wall_m)."""
-        budget = self.budget or LibraryBudget()
-        return {
-            "demonstration_ids": list(self.demonstration_ids),
-            "primary": container_to_json(self.primary),
-            "passive": container_to_json(self.passive),
-            "regions": {"nx": self.regions[0], "ny": self.regions[1]},
-            "instances_per_region": self.instances_per_region,
-            "seed": self.seed,
-            "confidence": self.confidence,
-            "bound": BoundMethod.parse(self.bound).value,
-            "method": Method.parse(self.method).value,
-            "budget": {"max_recordings": budget.max_recordings, "max_plans": budget.max_plans},
-            "size_spread": self.size_spread,
-            "yaw_range_deg": list(self.yaw_range_deg),
-        }
-
-    def check(self) -> None:
-        """The bounds of the module docstring.
-
-        Raises:
-            InvalidInputError: A bound broken; the message names it.
-        """
-        ids = self.demonstration_ids
-        if not 1 <= len(ids) <= MAX_LIBRARY:
-            raise InvalidInputError(
-                f"an evaluation takes 1–{MAX_LIBRARY} demonstrations, got {len(ids)}"
-            )
-        if len(set(ids)) != len(ids):
-            raise InvalidInputError(f"demonstration_ids name a demonstration twice: {list(ids)}")
-        nx, ny = self.regions
-        if not (1 <= nx <= MAX_REGION_SIDE and 1 <= ny <= MAX_REGION_SIDE):
-            raise InvalidInputError(
-                f"regions must be 1–{MAX_REGION_SIDE} along each side, got {nx} × {ny}"
-            )
-        n = self.instances_per_region
-        if not 1 <= n <= MAX_INSTANCES_PER_REGION:
-            raise InvalidInputError(
-                f"instances_per_region must be 1–{MAX_INSTANCES_PER_REGION}, got {n}"
-            )
-        Method.parse(self.method)
-        BoundMethod.parse(self.bound)
-
-
-def _source(catalogue: Catalogue, demo_id: int) -> DemonstrationSource:
-    """A stored demonstration as an evaluation's recording: its name, a folder-like label
-    (``demonstrations/<id>``, not read) and the digest of its stored texts."""
-    row = catalogue.storage.get_demonstration(demo_id)
-    if row is None:
-        raise NotFound(f"demonstration {demo_id} not found")
-    digest = hashlib.sha256()
-    for text in (row.joint_angles, row.object_poses, row.task_json):
-        digest.update((text or "").encode())
-        digest.update(b"\0")
-    return DemonstrationSource(row.name, Path("demonstrations") / str(demo_id), digest.hexdigest())
-
-
-def _config(request: EvaluationRequest, sources: Sequence[DemonstrationSource]) -> EvaluationConfig:
-    nx, ny = request.regions
-    return EvaluationConfig(
-        demonstrations=tuple(sources),
-        distribution=InstanceDistribution(
-            request.primary, request.passive, request.size_spread, request.yaw_range_deg
-        ),
-        grid=RegionGrid(nx, ny),
-        instances_per_region=request.instances_per_region,
-        seed=request.seed,
-        confidence=request.confidence,
-        bound=BoundMethod.parse(request.bound),
-        budget=request.budget or LibraryBudget(),
-        method=Method.parse(request.method),
-        name="library evaluation",
-    )
-
-
-# ------------------------------------------------------------------------------- units
-
-
-def _kinds(library: Sequence[PreparedDemonstration]) -> None:
-    DemonstrationLibrary.of(library)  # MixedTaskKindsError names the kinds
-
-
-def kinds_in_process(demo_ids: tuple[int, ...]) -> None:
-    """Worker-process entry point: raise ``MixedTaskKindsError`` for a library of mixed
-    task kinds (the preparations stay cached for the units)."""
-    _kinds([worker._load_prepared(i) for i in demo_ids])
-
-
-# One LibraryWorker per evaluation config in each worker process (the last few).
-_workers: dict[str, LibraryWorker] = {}
-_MAX_CACHED_WORKERS = 2
-
-
-def _library_worker(
-    config: EvaluationConfig, library: Callable[[], DemonstrationLibrary], arm: Any
-) -> LibraryWorker:
-    key = config.digest()
-    cached = _workers.get(key)
-    if cached is None:
-        while len(_workers) >= _MAX_CACHED_WORKERS:
-            _workers.pop(next(iter(_workers)))
-        cached = _workers[key] = LibraryWorker(config, {}, library(), arm)
-    return cached
-
-
-def units_in_process(
-    config: EvaluationConfig, demo_ids: tuple[int, ...], keys: list[tuple[int, int]]
-) -> list[InstanceRow]:
-    """Worker-process entry point: the rows of units ``keys`` (region, index)."""
-    lib = lambda: DemonstrationLibrary.of(worker._load_prepared(i) for i in demo_ids)  # noqa: E731
-    runner = _library_worker(config, lib, worker._arm)
-    return [runner.run(k) for k in keys]
-
-
-# ------------------------------------------------------------------------------- jobs
 
 
 class EvaluationStatus(StrEnum):
@@ -363,34 +202,31 @@ class EvaluationJob:
             self._state.finished_at = time.time()
         self._done.set()
 
+    def _take_slot(
+        self, key: tuple[int, int]
+    ) -> concurrent.futures.Future[list[InstanceRow]] | None:
+        """:meth:`_submit` within a slot shared by every evaluation (together they leave a
+        worker for plans); ``None`` when every slot is taken."""
+        if not self._slots.acquire(blocking=False):
+            return None
+        try:
+            future = self._submit(key)
+        except BaseException:
+            self._slots.release()
+            raise
+        future.add_done_callback(lambda _: self._slots.release())
+        return future
+
+    def _take_rows(self, rows: list[InstanceRow]) -> None:
+        with self._lock:
+            self._state.rows.extend(rows)
+
     def _run(self) -> None:
-        todo = list(self.config.keys)
-        pending: set[concurrent.futures.Future[list[InstanceRow]]] = set()
         status, error = EvaluationStatus.DONE, None
         try:
-            while (todo or pending) and not self._cancelled.is_set():
-                # A slot shared by every evaluation: together they leave a worker for plans.
-                while todo and self._slots.acquire(blocking=False):
-                    try:
-                        future = self._submit(todo[0])
-                    except Overloaded:
-                        self._slots.release()
-                        if self._pool.closed:
-                            raise
-                        break  # the pool is busy with other requests: this unit waits
-                    future.add_done_callback(lambda _: self._slots.release())
-                    pending.add(future)
-                    todo.pop(0)
-                if not pending:
-                    self._cancelled.wait(RETRY_WHEN_BUSY_S)
-                    continue
-                finished, pending = concurrent.futures.wait(
-                    pending, timeout=0.2, return_when=concurrent.futures.FIRST_COMPLETED
-                )
-                for future in finished:
-                    rows = future.result()
-                    with self._lock:
-                        self._state.rows.extend(rows)
+            run_units(
+                self.config.keys, self._take_slot, self._take_rows, self._pool, self._cancelled
+            )
             if self._cancelled.is_set():
                 status = EvaluationStatus.CANCELLED
         except (PlannerError, RuntimeError) as exc:  # RuntimeError: a unit crashed, or shutdown
@@ -399,8 +235,6 @@ class EvaluationJob:
             log.exception("library evaluation %s crashed", self.id)
             status, error = EvaluationStatus.FAILED, f"{type(exc).__name__}: {exc}"
         finally:
-            for future in pending:
-                future.cancel()
             self._finish(status, error)
 
 
@@ -445,15 +279,17 @@ class Evaluations:
                 f"(MOTION_TRANSFER_EVALUATION_MAX_INSTANCES); {request.regions[0]} × "
                 f"{request.regions[1]} regions × {request.instances_per_region} asks for {total}"
             )
-        sources = [_source(self._catalogue, i) for i in request.demonstration_ids]
-        config = _config(request, sources)
+        sources = [stored_source(self._catalogue, i) for i in request.demonstration_ids]
+        config = evaluation_config(request, sources)
         with self._lock:
             self._check_room()
         ids = request.demonstration_ids
         if self._settings.executor == "process":
             self._pool.submit(kinds_in_process, ids).result()
         else:
-            self._pool.submit(lambda: _kinds([self._catalogue.prepared(i) for i in ids])).result()
+            self._pool.submit(
+                lambda: check_kinds([self._catalogue.prepared(i) for i in ids])
+            ).result()
         with self._lock:
             self._check_room()
             job = EvaluationJob(
