@@ -29,7 +29,13 @@ from planner.study.figures import (
     figure_tilt,
 )
 from planner.study.protocol import column_title
-from planner.study.report_checks import check_report_lines, cm_range, write_check_figures
+from planner.study.report_checks import (
+    check_report_lines,
+    cm_range,
+    figure_names,
+    variant_parts,
+    write_check_figures,
+)
 from planner.study.report_checks import markdown_table as _markdown_table
 from planner.study.results import ResultRow, read_meta, read_results
 from planner.study.summary import (
@@ -410,12 +416,6 @@ def _variant_lines(rows: Sequence[ResultRow]) -> list[str]:
     ]
 
 
-def _figure_names(variant: str | None) -> dict[str, str]:
-    if variant is None:
-        return dict(FIGURES)
-    return {k: v.replace(".png", f"_{variant}.png") for k, v in FIGURES.items()}
-
-
 def report_text(
     rows: Sequence[ResultRow],
     config: ExperimentConfig | None,
@@ -432,7 +432,6 @@ def report_text(
     pair = tuple(methods) == (CFRAME, BASELINE)
     title = config.name if config else "study"
     demonstrations = list(dict.fromkeys(r.demonstration for r in rows))
-    variants = list(dict.fromkeys(r.variant for r in rows))
     out = [
         f"# Kinematic-simulation study `{title}`",
         "",
@@ -451,13 +450,11 @@ def report_text(
         *_demonstration_lines(rows, DEMONSTRATIONS_FIGURE),
         *_variant_lines(rows),
     ]
-    for variant in variants:
-        several = len(variants) > 1
-        part = [r for r in rows if r.variant == variant] if several else list(rows)
-        suffix = f" — variant `{variant}`" if several else ""
+    for variant, part in variant_parts(rows):
+        suffix = f" — variant `{variant}`" if variant else ""
         if len(demonstrations) > 1:
             suffix += f", {len(demonstrations)} demonstrations pooled"
-        out += _paper_sections(summarize(part), _figure_names(variant if several else None), suffix)
+        out += _paper_sections(summarize(part), figure_names(FIGURES, variant), suffix)
         out.append("")
     return "\n".join(out).rstrip("\n") + "\n"
 
@@ -493,20 +490,18 @@ def write_report(
             config = None  # a config of another version; the report still has the numbers
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    variants = list(dict.fromkeys(r.variant for r in rows))
+    parts = variant_parts(rows)
     if rows[0].task != "pour":
         write_check_figures(rows, out)
-        variants = []  # the pour's figures are not this kind's
-    for variant in variants:
-        several = len(variants) > 1
-        part = [r for r in rows if r.variant == variant] if several else list(rows)
-        names = _figure_names(variant if several else None)
+        parts = []  # the pour's figures are not this kind's
+    for variant, part in parts:
+        names = figure_names(FIGURES, variant)
         summary = summarize(part)
         figure_table_i(summary, out / names["table1"])
         figure_table_ii(summary, out / names["table2"])
         figure_tilt(part, summary, out / names["tilt"])
         figure_by_n(summary, out / names["by_n"])
-    if variants:
+    if parts:
         figure_demonstrations(rank_demonstrations(rows), out / DEMONSTRATIONS_FIGURE)
     if config is not None:
         (out / "config.json").write_text(

@@ -33,7 +33,9 @@ __all__ = [
     "CHECK_FIGURES",
     "check_report_lines",
     "cm_range",
+    "figure_names",
     "markdown_table",
+    "variant_parts",
     "write_check_figures",
 ]
 
@@ -399,13 +401,16 @@ def _kinematic_lines(summary: StudySummary, methods: Sequence[str], corner: str)
     return out
 
 
-def _figure_names(variant: str | None) -> dict[str, str]:
+def figure_names(figures: Mapping[str, str], variant: str | None) -> dict[str, str]:
+    """The file names of ``figures`` for ``variant`` (``None``: the only one, unsuffixed)."""
     if variant is None:
-        return dict(CHECK_FIGURES)
-    return {k: v.replace(".png", f"_{variant}.png") for k, v in CHECK_FIGURES.items()}
+        return dict(figures)
+    return {k: v.replace(".png", f"_{variant}.png") for k, v in figures.items()}
 
 
-def _variant_parts(rows: Sequence[ResultRow]) -> list[tuple[str | None, list[ResultRow]]]:
+def variant_parts(rows: Sequence[ResultRow]) -> list[tuple[str | None, list[ResultRow]]]:
+    """The rows of each variant, in order of appearance; one part named ``None`` when there
+    is only one variant."""
     variants = list(dict.fromkeys(r.variant for r in rows))
     if len(variants) == 1:
         return [(None, list(rows))]
@@ -424,7 +429,7 @@ def check_report_lines(
     vs = " vs ".join(_title(m) for m in methods)
     title = config.name if config else "study"
     demonstrations = list(dict.fromkeys(r.demonstration for r in rows))
-    parts = _variant_parts(rows)
+    parts = variant_parts(rows)
     out = [
         f"# Kinematic-simulation study `{title}` — {task.gerund}",
         "",
@@ -458,7 +463,7 @@ def check_report_lines(
     corner = f"passive \\ {task.columns}"
     for variant, part in parts:
         suffix = f" — variant `{variant}`" if variant else ""
-        figures = _figure_names(variant)
+        figures = figure_names(CHECK_FIGURES, variant)
         summary = summarize(part)
         counts = check_counts(part, task)
         out += [
@@ -503,8 +508,8 @@ def check_report_lines(
 def write_check_figures(rows: Sequence[ResultRow], out: Path) -> None:
     """The figures :func:`check_report_lines` links, into ``out``."""
     task = study_task(rows[0].task)
-    for variant, part in _variant_parts(rows):
-        names = _figure_names(variant)
+    for variant, part in variant_parts(rows):
+        names = figure_names(CHECK_FIGURES, variant)
         summary = summarize(part)
         counts = check_counts(part, task)
         cells = {cell: check_counts(p, task) for cell, p in _cells(part).items()}
