@@ -25,6 +25,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
+from typing import Literal
 
 from app.errors import Conflict, NotFound, StorageError
 
@@ -242,19 +243,18 @@ class Storage:
         return [self._demo(r) for r in rows]
 
     def get_demonstration(self, demo_id: int, texts: bool = True) -> DemonstrationRow | None:
-        cols = self._DEMO_ALL if texts else self._DEMO_META
-        row = (
-            self._connect()
-            .execute(f"SELECT {cols} FROM demonstrations WHERE id = ?", (demo_id,))
-            .fetchone()
-        )
-        return None if row is None else self._demo(row)
+        return self._one_demonstration("id", demo_id, texts)
 
     def find_demonstration(self, name: str, texts: bool = True) -> DemonstrationRow | None:
+        return self._one_demonstration("name", name, texts)
+
+    def _one_demonstration(
+        self, column: Literal["id", "name"], value: int | str, texts: bool
+    ) -> DemonstrationRow | None:
         cols = self._DEMO_ALL if texts else self._DEMO_META
         row = (
             self._connect()
-            .execute(f"SELECT {cols} FROM demonstrations WHERE name = ?", (name,))
+            .execute(f"SELECT {cols} FROM demonstrations WHERE {column} = ?", (value,))
             .fetchone()
         )
         return None if row is None else self._demo(row)

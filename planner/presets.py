@@ -9,9 +9,10 @@ from __future__ import annotations
 
 import functools
 import json
+from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Literal
+from typing import Literal, TypeVar
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
@@ -21,6 +22,8 @@ from planner.defaults import WALL_M
 from planner.errors import InvalidInputError, PlannerError, UnknownPresetError
 from planner.jsonfile import Number, Text, problem
 from planner.tools import Tool, ToolShape, cup_tool, spoon_tool
+
+_P = TypeVar("_P")
 
 __all__ = [
     "OBJECTS_PATH",
@@ -101,17 +104,21 @@ def _cached_tools() -> dict[str, ToolPreset]:
     return _read_presets(OBJECTS_PATH)[1]
 
 
+def _named(table: Mapping[str, _P], name: str) -> _P:
+    """``table[name]``; an :class:`UnknownPresetError` listing the names otherwise."""
+    try:
+        return table[name]
+    except KeyError:
+        raise UnknownPresetError(name, list(table)) from None
+
+
 def get_tool_preset(name: str) -> ToolPreset:
     """The tool preset called ``name``.
 
     Raises:
         UnknownPresetError: No such tool; the error lists the valid names.
     """
-    tools = _cached_tools()
-    try:
-        return tools[name]
-    except KeyError:
-        raise UnknownPresetError(name, list(tools)) from None
+    return _named(_cached_tools(), name)
 
 
 def make_tool(
@@ -163,11 +170,7 @@ def get_preset(name: str) -> Preset:
     Raises:
         UnknownPresetError: No such preset; the error lists the valid names.
     """
-    presets = _cached_presets()
-    try:
-        return presets[name]
-    except KeyError:
-        raise UnknownPresetError(name, list(presets)) from None
+    return _named(_cached_presets(), name)
 
 
 def parse_container(spec: str) -> Container:
