@@ -186,6 +186,27 @@ def _tremor(rng: np.random.Generator, t: np.ndarray, amplitude: float) -> np.nda
     return amplitude * out / max(1e-12, float(np.std(out)))
 
 
+def _pour_scene(
+    spec: SyntheticSpec,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """What every pour's keyframes start from: the grasp ``T_gripper_primary``, the start
+    pose ``T_world_gripper`` (4, 4 each), the passive's pose and the centre of its rim (3,)
+    [m]."""
+    grasp_T = spec.grasp.T_gripper_base(spec.primary)
+    T_start = load_left_arm().fk(np.asarray(spec.q_start)).copy()
+    x, y, yaw = spec.passive_xy_yaw
+    T_world_passive = pose_from_xyz_yaw(x, y, TABLE_Z_M, yaw)
+    rim_centre = T_world_passive[:3, 3] + np.array([0.0, 0.0, spec.passive.h])
+    return grasp_T, T_start, T_world_passive, rim_centre
+
+
+def _near(T_start: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """The pose a hand returns to: ``T_start`` moved by about a centimetre."""
+    T_back = T_start.copy()
+    T_back[:3, 3] += rng.normal(0.0, 0.01, size=3)
+    return T_back
+
+
 def _keyframes(
     spec: SyntheticSpec, rng: np.random.Generator
 ) -> tuple[list[np.ndarray], list[float], list[bool]]:
@@ -200,12 +221,7 @@ def _keyframes(
     if spec.pour_side is not None:
         frames, durations = _sideways_keyframes(spec, rng, spec.pour_side)
         return frames, durations, [False] * len(frames)
-    arm = load_left_arm()
-    grasp_T = spec.grasp.T_gripper_base(spec.primary)
-    T_start = arm.fk(np.asarray(spec.q_start)).copy()
-    x, y, yaw = spec.passive_xy_yaw
-    T_world_passive = pose_from_xyz_yaw(x, y, TABLE_Z_M, yaw)
-    rim_centre = T_world_passive[:3, 3] + np.array([0.0, 0.0, spec.passive.h])
+    grasp_T, T_start, T_world_passive, rim_centre = _pour_scene(spec)
     T_world_primary0 = T_start @ grasp_T
     # Pour by rolling the wrist about the horizontal approach axis (tool z).
     u = T_start[:3, 2].copy()
@@ -271,8 +287,7 @@ def _keyframes(
     T_hold = pose_with_lip_at(tilt + math.radians(rng.uniform(2.0, 5.0)), lip - 0.005 * up)
     T_untilt = pose_with_lip_at(0.5 * tilt, lip + max(0.4 * z_above, lift_needed(0.5 * tilt)) * up)
     T_away = pose_with_lip_at(0.0, lip + 1.2 * z_above * up + 0.05 * toward_robot)
-    T_back = T_start.copy()
-    T_back[:3, 3] += rng.normal(0.0, 0.01, size=3)
+    T_back = _near(T_start, rng)
     frames = [T_start, T_lift, T_above, *T_tilting, T_hold, T_untilt, T_away, T_back, T_back]
     durations = [
         rng.uniform(0.6, 1.2),  # hold at the start
@@ -305,12 +320,7 @@ def _sideways_keyframes(
     than 89–109°) before the container is
     tilted back and brought home. Durations are short and uneven: 8–12 s in all.
     """
-    arm = load_left_arm()
-    grasp_T = spec.grasp.T_gripper_base(spec.primary)
-    T_start = arm.fk(np.asarray(spec.q_start)).copy()
-    x, y, yaw = spec.passive_xy_yaw
-    T_world_passive = pose_from_xyz_yaw(x, y, TABLE_Z_M, yaw)
-    rim_centre = T_world_passive[:3, 3] + np.array([0.0, 0.0, spec.passive.h])
+    grasp_T, T_start, _, rim_centre = _pour_scene(spec)
     # People turn the wrist towards where they go: yaw about the vertical.
     T_yaw = pose_from_xyz_yaw(0.0, 0.0, 0.0, rng.uniform(-0.6, -0.25))
     R0 = T_yaw[:3, :3] @ (T_start @ grasp_T)[:3, :3]
@@ -369,8 +379,7 @@ def _sideways_keyframes(
     T_hold = pose(tilt + math.radians(rng.uniform(2.0, 5.0)), lip_pour - 0.004 * up)
     T_untilt = pose(0.3 * tilt, lip_pour + lip_height(0.3 * tilt, clear + 0.04) * up)
     T_away = pose(0.0, lip_pour + rng.uniform(0.12, 0.18) * up + 0.08 * w)
-    T_back = T_start.copy()
-    T_back[:3, 3] += rng.normal(0.0, 0.01, size=3)
+    T_back = _near(T_start, rng)
     frames = [
         T_start,
         T_approach,
