@@ -19,8 +19,6 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
-from scipy.optimize import minimize_scalar
-from scipy.spatial import cKDTree
 
 from planner.defaults import WALL_M
 from planner.errors import ContainerError, InvalidInputError
@@ -357,6 +355,7 @@ def _rim_radius(container: Container) -> float:
     if container.n <= 2.0:
         # For n ≤ 2: x² + y² ≤ max(a, b)² (|x/a|² + |y/b|²) ≤ max(a, b)² (|x/a|^n + |y/b|^n).
         return max(container.a, container.b)
+    from scipy.optimize import minimize_scalar  # ~0.5 s of imports: only for a squarish rim
 
     def neg_r2(s: float) -> float:
         return -float(np.sum(container.rim_point(s) ** 2))
@@ -372,6 +371,8 @@ def _rim_radius(container: Container) -> float:
 
 @functools.lru_cache(maxsize=256)
 def _cavity_polyline(container: Container, count: int) -> np.ndarray:
+    from scipy.spatial import cKDTree  # ~0.3 s of imports: only when a cavity is needed
+
     outer = _rim_polyline(container, count)
     # Dense rim samples stand in for the curve in the distance queries; a vertex spacing of
     # wall/4 overestimates a distance by < spacing²/(8·wall) ≈ wall/128.

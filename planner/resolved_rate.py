@@ -19,15 +19,20 @@ The damped least-squares solve uses a Cholesky factorisation of ``JJᵀ + λ²I`
 symmetric positive definite for λ > 0).
 
 Functions are compiled on first use and cached on disk (numba ``cache=True``; the first call
-in a fresh install compiles for a few seconds, later processes load the cache).
+in a fresh install compiles for a few seconds, later processes load the cache). numba itself
+is imported then too, not with this module (~0.35 s CPU): a process that only reads prepared
+results (a cached ``demo inspect``, the API's catalogue) never loads it.
 """
 
 from __future__ import annotations
 
+import functools
 import math
+import threading
+from collections.abc import Callable
+from typing import Any, TypeVar
 
 import numpy as np
-from numba import njit
 
 __all__ = [
     "CONTEXT_LAYOUT",
@@ -209,7 +214,41 @@ def limits_table(lo: np.ndarray, hi: np.ndarray, mid: np.ndarray, half: np.ndarr
     return np.ascontiguousarray(np.stack([lo, hi, mid, half]), dtype=float)
 
 
-@njit(cache=True)
+_F = TypeVar("_F", bound=Callable[..., Any])
+_PYTHON_KERNELS: dict[str, Callable[..., Any]] = {}
+_compile_lock = threading.Lock()
+
+
+def _kernel(fn: _F) -> _F:
+    """Mark ``fn`` as a kernel: on the first call of any kernel, every one is replaced in this
+    module's namespace by its numba dispatcher (:func:`_compile_kernels`), so ``rr.<kernel>``
+    is the compiled function from then on."""
+    _PYTHON_KERNELS[fn.__name__] = fn
+
+    @functools.wraps(fn)
+    def first_call(*args: Any) -> Any:
+        _compile_kernels()
+        return globals()[fn.__name__](*args)
+
+    return first_call  # type: ignore[return-value]
+
+
+def _compile_kernels() -> None:
+    """Replace every kernel by ``numba.njit(cache=True)`` of it (compiled, or loaded from the
+    on-disk cache, when first called). Kernels calling kernels find the dispatchers as
+    globals when numba compiles them."""
+    with _compile_lock:
+        if not _PYTHON_KERNELS:
+            return
+        from numba import njit
+
+        namespace = globals()
+        for name, fn in _PYTHON_KERNELS.items():
+            namespace[name] = njit(cache=True)(fn)
+        _PYTHON_KERNELS.clear()
+
+
+@_kernel
 def _log3(
     r00: float,
     r01: float,
@@ -252,14 +291,14 @@ def _log3(
     return theta * n0, theta * n1, theta * n2
 
 
-@njit(cache=True)
+@_kernel
 def log3(R: np.ndarray) -> np.ndarray:
     """Rotation vector (3,) of a rotation matrix (3, 3) (see the module docstring)."""
     w = _log3(R[0, 0], R[0, 1], R[0, 2], R[1, 0], R[1, 1], R[1, 2], R[2, 0], R[2, 1], R[2, 2])
     return np.array([w[0], w[1], w[2]])
 
 
-@njit(cache=True)
+@_kernel
 def _exp6_into(E: np.ndarray, xi: np.ndarray, scale: float) -> None:
     """``E = exp(scale · ξ)`` (4, 4) for ξ = (v, ω) (see the module docstring)."""
     vx, vy, vz = scale * xi[0], scale * xi[1], scale * xi[2]
@@ -295,7 +334,7 @@ def _exp6_into(E: np.ndarray, xi: np.ndarray, scale: float) -> None:
     E[3, 3] = 1.0
 
 
-@njit(cache=True)
+@_kernel
 def exp6(xi: np.ndarray) -> np.ndarray:
     """Homogeneous matrix (4, 4) of the twist ξ = (v, ω) (6,) (see the module docstring)."""
     E = np.empty((4, 4))
@@ -303,7 +342,7 @@ def exp6(xi: np.ndarray) -> np.ndarray:
     return E
 
 
-@njit(cache=True)
+@_kernel
 def _compose_into(out: np.ndarray, A: np.ndarray, B: np.ndarray) -> None:
     """``out = A B`` for rigid transforms (4, 4), written out; ``out`` may not alias them."""
     for i in range(3):
@@ -314,7 +353,7 @@ def _compose_into(out: np.ndarray, A: np.ndarray, B: np.ndarray) -> None:
     out[3, 3] = 1.0
 
 
-@njit(cache=True)
+@_kernel
 def _limit_gradient_into(
     grad: np.ndarray, q: np.ndarray, limits: np.ndarray, params: np.ndarray
 ) -> None:
@@ -330,7 +369,7 @@ def _limit_gradient_into(
             grad[j] *= cap / peak
 
 
-@njit(cache=True)
+@_kernel
 def limit_gradient(q: np.ndarray, limits: np.ndarray, params: np.ndarray) -> np.ndarray:
     """Gradient of the joint-limit potential Σ |(q − mid)/half|^p (7,), capped in size."""
     grad = np.empty(7)
@@ -338,7 +377,7 @@ def limit_gradient(q: np.ndarray, limits: np.ndarray, params: np.ndarray) -> np.
     return grad
 
 
-@njit(cache=True)
+@_kernel
 def _solve_free(
     dq: np.ndarray,
     J: np.ndarray,
@@ -414,7 +453,7 @@ def _solve_free(
             dq[j] = 0.0
 
 
-@njit(cache=True)
+@_kernel
 def _dls_step(
     q: np.ndarray,
     J: np.ndarray,
@@ -479,7 +518,7 @@ def _dls_step(
     return out, True
 
 
-@njit(cache=True)
+@_kernel
 def dls_step(
     q: np.ndarray,
     J: np.ndarray,
@@ -499,7 +538,7 @@ def dls_step(
     return _dls_step(q, J, e, grad, limits, params, work)
 
 
-@njit(cache=True)
+@_kernel
 def _errors(T_ref: np.ndarray, T: np.ndarray, e: np.ndarray) -> None:
     """``e`` (6,) = (p_ref − p, log3(R_ref Rᵀ)): the world-aligned error from T to T_ref."""
     for i in range(3):
@@ -511,7 +550,7 @@ def _errors(T_ref: np.ndarray, T: np.ndarray, e: np.ndarray) -> None:
     e[3], e[4], e[5] = _log3(m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7], m[8])
 
 
-@njit(cache=True)
+@_kernel
 def _limited_step(q: np.ndarray, J: np.ndarray, e: np.ndarray, ctx: np.ndarray) -> np.ndarray:
     """The step of :func:`dls_step` with the joint-limit gradient in the null space, using
     the context's limits, parameters and scratch; records whether a joint saturated."""
@@ -525,7 +564,7 @@ def _limited_step(q: np.ndarray, J: np.ndarray, e: np.ndarray, ctx: np.ndarray) 
     return q_new
 
 
-@njit(cache=True)
+@_kernel
 def track_iteration(
     q: np.ndarray, T: np.ndarray, J: np.ndarray, ctx: np.ndarray
 ) -> tuple[int, np.ndarray]:
@@ -585,7 +624,7 @@ def track_iteration(
     return CONTINUE, _limited_step(q, J, e, ctx)
 
 
-@njit(cache=True)
+@_kernel
 def ik_iteration(
     q: np.ndarray, T: np.ndarray, J: np.ndarray, ctx: np.ndarray, stall_steps: int
 ) -> tuple[int, np.ndarray]:
@@ -614,7 +653,7 @@ def ik_iteration(
     return CONTINUE, _limited_step(q, J, e, ctx)
 
 
-@njit(cache=True)
+@_kernel
 def upright_iteration(
     q: np.ndarray, T: np.ndarray, J: np.ndarray, ctx: np.ndarray, s: float
 ) -> tuple[int, np.ndarray]:

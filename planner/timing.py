@@ -25,19 +25,53 @@ the CSV rows, so the JSON, the CSV, the API and the scene share one clock.
 
 from __future__ import annotations
 
+import importlib
 import math
+import sys
+import types
 from dataclasses import dataclass
 
 import numpy as np
-import toppra
-import toppra.algorithm
-import toppra.constraint
-from scipy.interpolate import PchipInterpolator
-from toppra.interpolator import AbstractGeometricPath
 
 from planner.defaults import PLAYBACK_RATE_HZ, PLAYBACK_SPEED_FRACTION
 from planner.errors import InvalidInputError, PlannerError
 from planner.robot import ACCELERATION_LIMIT, JOINT_LOWER, JOINT_UPPER, VELOCITY_LIMIT
+
+
+class _LazyModule(types.ModuleType):
+    """Stands for a module and imports the real one on first attribute access."""
+
+    def __getattr__(self, name: str) -> object:
+        if name.startswith("__") or sys.modules.get(self.__name__) is self:
+            raise AttributeError(name)  # the import machinery's probes, while standing in
+        return getattr(importlib.import_module(self.__name__), name)
+
+
+def _import_toppra_without_pyplot() -> None:
+    """Import toppra without matplotlib (~0.4 s): toppra imports ``matplotlib.pyplot`` at
+    import time for plotting methods this module never calls. During the import, stand-ins
+    take the place of ``matplotlib`` and ``matplotlib.pyplot``; toppra keeps its stand-in
+    (which imports the real pyplot if ever used), and later imports get the real modules."""
+    names = ("matplotlib", "matplotlib.pyplot")
+    if "toppra" in sys.modules or any(n in sys.modules for n in names):
+        return
+    for name in names:
+        sys.modules[name] = _LazyModule(name)
+    sys.modules["matplotlib"].pyplot = sys.modules["matplotlib.pyplot"]  # type: ignore[attr-defined]
+    try:
+        import toppra  # noqa: F401
+    finally:
+        for name in names:
+            del sys.modules[name]
+
+
+_import_toppra_without_pyplot()
+
+import toppra  # noqa: E402
+import toppra.algorithm  # noqa: E402
+import toppra.constraint  # noqa: E402
+from scipy.interpolate import PchipInterpolator  # noqa: E402
+from toppra.interpolator import AbstractGeometricPath  # noqa: E402
 
 __all__ = [
     "DEFAULT_SPEED_FRACTION",

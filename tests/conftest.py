@@ -13,8 +13,13 @@ from planner.transfer import PreparedDemonstration, prepare_demonstration
 def pytest_sessionstart(session: pytest.Session) -> None:
     """Compile the planner's kernels before the first test (once after a fresh install, ~10 s;
     later sessions load numba's cache), so that no test with a deadline pays for it."""
+    import os
+    import tempfile
+
     from planner.resolved_rate import warm_up
 
+    # The CLI caches prepared recordings on disk: not in the user's cache during tests.
+    os.environ["MOTION_TRANSFER_CACHE_DIR"] = tempfile.mkdtemp(prefix="mt-prepared-cache-")
     warm_up()
 
 

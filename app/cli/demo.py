@@ -30,13 +30,14 @@ def _cmd_inspect(args: argparse.Namespace) -> int:
     from planner.cframes import heading_rad
     from planner.defaults import TILT_THRESHOLD_DEG
     from planner.demonstration import read_demonstration
+    from planner.prepared_cache import prepare_cached
     from planner.segmentation import SegmentationOptions, guiding_poses
     from planner.tasks.scoop import ScoopChecks
-    from planner.transfer import ROI_FACTOR, prepare_demonstration
+    from planner.transfer import ROI_FACTOR
 
     demo = read_demonstration(resolve_demo_dir(args.path))
     rec = demo.recording
-    prepared = prepare_demonstration(demo, task=parse_task(args.task))
+    prepared = prepare_cached(demo, task=parse_task(args.task))
     T = prepared.T_world_gripper
     T_passive = np.asarray(demo.T_world_passive)
     every = guiding_poses(T, T_passive, SegmentationOptions())

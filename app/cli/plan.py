@@ -141,7 +141,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     from planner.demonstration import read_demonstration
     from planner.export import export_refusal, plan_to_csv, plan_to_dict
     from planner.motion import MotionOptions
-    from planner.transfer import TransferOptions, plan_transfer, prepare_demonstration
+    from planner.prepared_cache import prepare_cached
+    from planner.transfer import TransferOptions, plan_transfer
 
     if (args.demo_dir is None) == (args.library is None):
         raise CliError("give a demonstration folder or --library PATTERN (one of the two)")
@@ -183,7 +184,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     else:
         demo = read_demonstration(resolve_demo_dir(args.demo_dir))
         instance = _instance(args, demo)
-        prepared = prepare_demonstration(demo, options, task=task)
+        prepared = prepare_cached(demo, options, task)
         if prepared.tool is not None:
             print(f"tool: {(instance.tool or prepared.tool).describe()}")
         plans = [plan_transfer(prepared, instance, m, options) for m in methods]

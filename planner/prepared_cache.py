@@ -1,0 +1,150 @@
+"""Prepared demonstrations cached by content, so a second look at a recording is free.
+
+:func:`planner.transfer.prepare_demonstration` costs 30–90 ms of work on a real recording,
+and in a fresh process ~1 s more: the compiled kernels' target is initialised (numba loads
+scipy.linalg for it), the cavity outline and the collision meshes are built. The command line
+runs one process per command, so an in-process cache alone would never hit; this one keeps
+the result on disk, keyed by what the preparation reads:
+
+- the recording, the passive's pose and the task (their pickled bytes, so the same recording
+  under another folder or name hits, and an edited file misses),
+- the declared task kind and the options,
+- the code: the size and modification time of every file of ``planner/`` and the versions of
+  Python, numpy and pinocchio (a changed planner never reads an old result).
+
+Entries live under ``$MOTION_TRANSFER_CACHE_DIR`` if set (empty: no disk cache), else
+``$XDG_CACHE_HOME/motion-transfer/prepared`` (``~/.cache/…``), as pickles in a folder made
+0700: only the user's own cache is read. The newest :data:`DISK_ENTRIES` are kept. A small
+in-process LRU (:data:`MEMORY_ENTRIES`) sits in front, for services and loops that prepare
+the same recording again.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import os
+import pickle
+import sys
+import tempfile
+from collections import OrderedDict
+from dataclasses import replace
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # planner.transfer loads the kernels: only on a miss
+    from planner.demonstration import Demonstration
+    from planner.tasks import TaskKind
+    from planner.transfer import PreparedDemonstration, TransferOptions
+
+__all__ = ["DISK_ENTRIES", "MEMORY_ENTRIES", "cache_dir", "cache_key", "prepare_cached"]
+
+DISK_ENTRIES = 64
+MEMORY_ENTRIES = 16
+_FORMAT = b"prepared-v1"
+_PLANNER_DIR = Path(__file__).resolve().parent
+_memory: OrderedDict[str, PreparedDemonstration] = OrderedDict()
+_code: bytes | None = None
+
+
+def cache_dir() -> Path | None:
+    """The disk cache's folder, or ``None`` when ``MOTION_TRANSFER_CACHE_DIR`` is empty."""
+    configured = os.environ.get("MOTION_TRANSFER_CACHE_DIR")
+    if configured is not None:
+        return Path(configured).expanduser() if configured.strip() else None
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "motion-transfer" / "prepared"
+
+
+def _code_fingerprint() -> bytes:
+    """Size and mtime of every file of ``planner/`` and the versions the results depend on."""
+    global _code
+    if _code is None:
+        import numpy as np
+        import pinocchio as pin
+
+        h = hashlib.sha256(_FORMAT)
+        h.update(f"{sys.version}|{np.__version__}|{pin.__version__}".encode())
+        for path in sorted(_PLANNER_DIR.rglob("*")):
+            if path.suffix in (".py", ".json", ".urdf", ".csv") and "__pycache__" not in path.parts:
+                st = path.stat()
+                h.update(f"{path.relative_to(_PLANNER_DIR)}|{st.st_size}|{st.st_mtime_ns}".encode())
+        _code = h.digest()
+    return _code
+
+
+def cache_key(
+    demo: Demonstration,
+    options: TransferOptions | None = None,
+    task: TaskKind | str | None = None,
+) -> str:
+    """Hex digest naming the preparation of ``demo`` with ``options`` and ``task``."""
+    h = hashlib.sha256(_code_fingerprint())
+    content = (demo.recording, demo.T_world_passive, demo.task, options, task)
+    h.update(pickle.dumps(content, protocol=pickle.HIGHEST_PROTOCOL))
+    return h.hexdigest()
+
+
+def _read(path: Path) -> PreparedDemonstration | None:
+    try:
+        with path.open("rb") as f:
+            prepared = pickle.load(f)
+    except FileNotFoundError:
+        return None
+    except Exception:  # a truncated or stale entry is a miss, and is replaced
+        return None
+    with contextlib.suppress(OSError):
+        os.utime(path)  # recently used: kept longest
+    return prepared
+
+
+def _write(directory: Path, path: Path, prepared: PreparedDemonstration) -> None:
+    try:
+        directory.mkdir(parents=True, exist_ok=True, mode=0o700)
+        fd, tmp = tempfile.mkstemp(dir=directory, prefix=".entry.", suffix=".tmp")
+        with os.fdopen(fd, "wb") as f:
+            pickle.dump(prepared, f, protocol=pickle.HIGHEST_PROTOCOL)
+        os.replace(tmp, path)
+        entries = sorted(directory.glob("*.pickle"), key=lambda p: p.stat().st_mtime_ns)
+        for old in entries[:-DISK_ENTRIES]:
+            old.unlink(missing_ok=True)
+    except OSError:  # a read-only or full cache only costs the next look its preparation
+        with contextlib.suppress(NameError, OSError):
+            os.unlink(tmp)
+
+
+def prepare_cached(
+    demo: Demonstration,
+    options: TransferOptions | None = None,
+    task: TaskKind | str | None = None,
+    *,
+    directory: Path | bool | None = True,
+) -> PreparedDemonstration:
+    """:func:`planner.transfer.prepare_demonstration` of ``demo``, from the cache when the same
+    content was prepared before (by any process, with the default arm).
+
+    The result holds ``demo`` itself (its name and folder), whichever recording of the same
+    content filled the cache. Errors of the preparation are raised as it raises them and are
+    not cached.
+
+    Args:
+        directory: The disk cache's folder; ``True`` for :func:`cache_dir`, ``None`` or
+            ``False`` for the in-process cache only.
+    """
+    key = cache_key(demo, options, task)
+    prepared = _memory.get(key)
+    folder = cache_dir() if directory is True else directory or None
+    path = folder / f"{key}.pickle" if folder is not None else None
+    if prepared is None and path is not None:
+        prepared = _read(path)
+    if prepared is None:
+        from planner.transfer import prepare_demonstration
+
+        prepared = prepare_demonstration(demo, options, task=task)
+        if folder is not None and path is not None:
+            _write(folder, path, prepared)
+    _memory[key] = prepared
+    _memory.move_to_end(key)
+    while len(_memory) > MEMORY_ENTRIES:
+        _memory.popitem(last=False)
+    return replace(prepared, demo=demo)

@@ -1,0 +1,86 @@
+"""Prepared demonstrations cached by content (:mod:`planner.prepared_cache`)."""
+
+from __future__ import annotations
+
+import pickle
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import planner.prepared_cache as pc
+from planner.demonstration import Demonstration
+from planner.transfer import PreparedDemonstration, TransferOptions
+from tests.helpers import assert_arrays_close
+
+
+@pytest.fixture(autouse=True)
+def _empty_memory() -> None:
+    pc._memory.clear()
+
+
+def _same(a: PreparedDemonstration, b: PreparedDemonstration) -> None:
+    assert_arrays_close(a.T_world_gripper, b.T_world_gripper, atol=0)
+    assert_arrays_close(a.replay.q, b.replay.q, atol=0)
+    assert_arrays_close(a.cframes.T_primary_cframe, b.cframes.T_primary_cframe, atol=0)
+    assert np.array_equal(a.guiding.rows, b.guiding.rows)
+    assert a.recorded.pours_in == b.recorded.pours_in
+    assert a.warnings == b.warnings and a.kind == b.kind
+
+
+def test_a_second_look_reads_the_disk_and_equals_the_preparation(
+    demo1: Demonstration, prepared1: PreparedDemonstration, tmp_path: Path
+) -> None:
+    first = pc.prepare_cached(demo1, directory=tmp_path)
+    entries = list(tmp_path.glob("*.pickle"))
+    assert len(entries) == 1
+    pc._memory.clear()
+    # A stand-in entry proves the second look comes from the disk, not a new preparation.
+    marked = replace(first, warnings=("from the disk",))
+    entries[0].write_bytes(pickle.dumps(marked))
+    second = pc.prepare_cached(demo1, directory=tmp_path)
+    assert second.warnings == ("from the disk",)
+    _same(first, prepared1)
+    assert first.demo is demo1 and second.demo is demo1
+
+
+def test_the_same_content_under_another_name_hits_and_keeps_its_own_name(
+    demo1: Demonstration, tmp_path: Path
+) -> None:
+    pc.prepare_cached(demo1, directory=tmp_path)
+    renamed = replace(demo1, name="another folder", source_dir=None)
+    assert pc.cache_key(renamed) == pc.cache_key(demo1)
+    got = pc.prepare_cached(renamed, directory=tmp_path)
+    assert got.demo is renamed
+    assert len(list(tmp_path.glob("*.pickle"))) == 1
+
+
+def test_other_content_options_or_task_miss(demo1: Demonstration) -> None:
+    q = np.array(demo1.recording.q_left)
+    q[5, 0] += 1e-6
+    edited = replace(demo1, recording=replace(demo1.recording, q_left=q))
+    keys = {
+        pc.cache_key(demo1),
+        pc.cache_key(edited),
+        pc.cache_key(demo1, TransferOptions(roi_keeps_pour=False)),
+        pc.cache_key(demo1, task="pour"),
+    }
+    assert len(keys) == 4
+
+
+def test_a_broken_entry_is_a_miss_and_is_replaced(
+    demo1: Demonstration, prepared1: PreparedDemonstration, tmp_path: Path
+) -> None:
+    (tmp_path / f"{pc.cache_key(demo1)}.pickle").write_bytes(b"not a pickle")
+    _same(pc.prepare_cached(demo1, directory=tmp_path), prepared1)
+    pc._memory.clear()
+    _same(pc.prepare_cached(demo1, directory=tmp_path), prepared1)
+
+
+def test_an_empty_setting_turns_the_disk_cache_off(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("MOTION_TRANSFER_CACHE_DIR", "")
+    assert pc.cache_dir() is None
+    monkeypatch.delenv("MOTION_TRANSFER_CACHE_DIR")
+    monkeypatch.setenv("XDG_CACHE_HOME", "/somewhere")
+    assert pc.cache_dir() == Path("/somewhere/motion-transfer/prepared")
