@@ -39,8 +39,12 @@ __all__ = [
     "CONTEXT_SIZE",
     "CONTINUE",
     "CONVERGED",
+    "DLS_LAYOUT",
     "GOAL_STALL",
     "LAG_STALL",
+    "SOLVE_LAYOUT",
+    "UPRIGHT_LAYOUT",
+    "WORK_LAYOUT",
     "context_offsets",
     "dls_step",
     "exp6",
@@ -73,30 +77,6 @@ STATE_SIZE = 10
 P_DAMP2, P_GAIN, P_GRAD_SCALE, P_POWER, P_NULL_MAX, P_LAG2, P_STALL, P_POS_TOL, P_ROT_TOL = range(9)
 PARAM_SIZE = 9
 
-# Scratch of the kernels (no allocation per iteration): e (6), gradient (7), then the step's:
-# Cholesky A, L (36 each), right-hand sides (12), task error (6), free / over flags, step,
-# pinned step (7 each).
-WORK_SIZE = 13 + 84 + 6 + 4 * 7
-# Upright move: q_from, q_goal (7 each), up0, up1 (3 each), pull gain, pull cap [rad], reach
-# [rad], cos of the largest tilt.
-UPRIGHT_SIZE = 7 + 7 + 3 + 3 + 4
-
-# One float64 context array per tracker carries everything but the joints, the pose and the
-# Jacobian: a compiled call costs ~0.15 µs per array argument, more than the work it does.
-# Its slots, in order, as (name, size); the offsets below are derived from this table and
-# checked at import, so a new slot is one line here.
-CONTEXT_LAYOUT: tuple[tuple[str, int], ...] = (
-    ("ref", 16),  # reference pose (4, 4), updated as the reference advances
-    ("start", 16),  # start of the screw T_a (4, 4)
-    ("goal", 16),  # goal pose (4, 4)
-    ("xi", 6),  # screw twist (6,)
-    ("state", STATE_SIZE),  # tracker state (TAU, BEST, …)
-    ("limits", 4 * 7),  # rows lo, hi, mid, half (4, 7)
-    ("params", PARAM_SIZE),  # parameters (P_DAMP2, P_GAIN, …)
-    ("upright", UPRIGHT_SIZE),  # the upright move's goal and gains
-    ("work", WORK_SIZE),  # scratch
-)
-
 
 def context_offsets(layout: tuple[tuple[str, int], ...]) -> dict[str, int]:
     """Start offset of every slot of ``layout``, plus ``"end"`` (the array's size).
@@ -117,6 +97,86 @@ def context_offsets(layout: tuple[tuple[str, int], ...]) -> dict[str, int]:
     return offsets
 
 
+# The context's nested slots, innermost first; each table as (name, size) in order, its
+# offsets derived by :func:`context_offsets` and checked at import (:func:`_check_layouts`).
+# The damped least-squares solve's scratch: JJᵀ + λ²I, its Cholesky factor (6, 6 each) and
+# the right-hand sides / solutions (6, 2).
+SOLVE_LAYOUT: tuple[tuple[str, int], ...] = (("A", 36), ("L", 36), ("rhs", 12))
+# One limited step's scratch (_dls_step): the solve's (also the reference's exp (4, 4) before
+# the step), the gained task error (6), free-joint flags, the step, the flags of joints over
+# a limit and the pinned joints' step (7 each).
+DLS_LAYOUT: tuple[tuple[str, int], ...] = (
+    ("solve", context_offsets(SOLVE_LAYOUT)["end"]),
+    ("task_error", 6),
+    ("free", 7),
+    ("dq", 7),
+    ("over", 7),
+    ("pinned", 7),
+)
+# The kernels' scratch (no allocation per iteration): the task error e (6; the upright move
+# uses 2), the null-space gradient or pull (7), then the step's.
+WORK_LAYOUT: tuple[tuple[str, int], ...] = (
+    ("error", 6),
+    ("gradient", 7),
+    ("step", context_offsets(DLS_LAYOUT)["end"]),
+)
+# Upright move: q_from, q_goal (7 each), up0, up1 (3 each), then its constants in the order
+# start_upright takes them: pull gain, pull cap [rad], reach [rad], cos of the largest tilt.
+UPRIGHT_LAYOUT: tuple[tuple[str, int], ...] = (
+    ("q_from", 7),
+    ("q_goal", 7),
+    ("up0", 3),
+    ("up1", 3),
+    ("gain", 1),
+    ("cap", 1),
+    ("reach", 1),
+    ("cos_max", 1),
+)
+_SOLVE = context_offsets(SOLVE_LAYOUT)
+_DLS = context_offsets(DLS_LAYOUT)
+_WORK = context_offsets(WORK_LAYOUT)
+_UPRIGHT = context_offsets(UPRIGHT_LAYOUT)
+# numba needs plain int globals: slices ``work[W_A:W_B]`` between neighbouring slots.
+S_A, S_L, S_RHS, SOLVE_SIZE = _SOLVE["A"], _SOLVE["L"], _SOLVE["rhs"], _SOLVE["end"]
+D_SOLVE, D_TASK_ERROR, D_FREE = _DLS["solve"], _DLS["task_error"], _DLS["free"]
+D_DQ, D_OVER, D_PINNED, DLS_SIZE = _DLS["dq"], _DLS["over"], _DLS["pinned"], _DLS["end"]
+W_ERROR, W_GRADIENT, W_STEP, WORK_SIZE = (
+    _WORK["error"],
+    _WORK["gradient"],
+    _WORK["step"],
+    _WORK["end"],
+)
+U_Q_FROM, U_Q_GOAL, U_UP0, U_UP1 = (
+    _UPRIGHT["q_from"],
+    _UPRIGHT["q_goal"],
+    _UPRIGHT["up0"],
+    _UPRIGHT["up1"],
+)
+U_GAIN, U_CAP, U_REACH, U_COS_MAX = (
+    _UPRIGHT["gain"],
+    _UPRIGHT["cap"],
+    _UPRIGHT["reach"],
+    _UPRIGHT["cos_max"],
+)
+UPRIGHT_SIZE = _UPRIGHT["end"]
+
+# One float64 context array per tracker carries everything but the joints, the pose and the
+# Jacobian: a compiled call costs ~0.15 µs per array argument, more than the work it does.
+# Its slots, in order, as (name, size); the offsets below are derived from this table and
+# checked at import, so a new slot is one line here.
+CONTEXT_LAYOUT: tuple[tuple[str, int], ...] = (
+    ("ref", 16),  # reference pose (4, 4), updated as the reference advances
+    ("start", 16),  # start of the screw T_a (4, 4)
+    ("goal", 16),  # goal pose (4, 4)
+    ("xi", 6),  # screw twist (6,)
+    ("state", STATE_SIZE),  # tracker state (TAU, BEST, …)
+    ("limits", 4 * 7),  # rows lo, hi, mid, half (4, 7)
+    ("params", PARAM_SIZE),  # parameters (P_DAMP2, P_GAIN, …)
+    ("upright", UPRIGHT_SIZE),  # the upright move's goal and gains
+    ("work", WORK_SIZE),  # scratch
+)
+
+
 _OFFSETS = context_offsets(CONTEXT_LAYOUT)
 # The kernels slice ``ctx[C_A:C_B]`` between neighbouring slots; numba needs plain int globals.
 C_REF = _OFFSETS["ref"]
@@ -129,6 +189,27 @@ C_PARAMS = _OFFSETS["params"]
 C_UPRIGHT = _OFFSETS["upright"]
 C_WORK = _OFFSETS["work"]
 CONTEXT_SIZE = _OFFSETS["end"]
+
+
+def _check_layouts() -> None:
+    """Each nested table fills its parent's slot exactly, and the slots the kernels index
+    past a slot's start fit (checked at import: a slip fails here, not in a plan)."""
+    nested = (
+        ("ctx", CONTEXT_LAYOUT, "work", WORK_LAYOUT),
+        ("ctx", CONTEXT_LAYOUT, "upright", UPRIGHT_LAYOUT),
+        ("work", WORK_LAYOUT, "step", DLS_LAYOUT),
+        ("step", DLS_LAYOUT, "solve", SOLVE_LAYOUT),
+    )
+    for parent, layout, slot, inner in nested:
+        if dict(layout)[slot] != context_offsets(inner)["end"]:
+            raise AssertionError(f"{parent}[{slot!r}] does not hold its table's slots")
+    if SOLVE_SIZE < 16:
+        raise AssertionError("the step's solve scratch must hold the reference's exp (4, 4)")
+    if (U_CAP, U_REACH, U_COS_MAX) != (U_GAIN + 1, U_GAIN + 2, U_GAIN + 3):
+        raise AssertionError("the upright constants must follow each other (start_upright)")
+
+
+_check_layouts()
 
 
 def parameters(
@@ -200,8 +281,9 @@ def start_upright(
     tool-frame up direction blending from ``up0`` to ``up1`` (3,); ``constants`` are the pull
     gain, the pull cap [rad], the reach [rad] and the cosine of the largest tilt."""
     u = ctx[C_UPRIGHT:C_WORK]
-    u[0:7], u[7:14], u[14:17], u[17:20] = q_from, q_goal, up0, up1
-    u[20:24] = constants
+    u[U_Q_FROM:U_Q_GOAL], u[U_Q_GOAL:U_UP0] = q_from, q_goal
+    u[U_UP0:U_UP1], u[U_UP1:U_GAIN] = up0, up1
+    u[U_GAIN : U_COS_MAX + 1] = constants
 
 
 def state_of(ctx: np.ndarray) -> np.ndarray:
@@ -390,9 +472,9 @@ def _solve_free(
     """``dq = J⁺e − (I − J⁺J) grad`` over the free joints (0 for the others), with the
     damped pseudo-inverse ``J⁺ = Jᵀ(JJᵀ + λ²I)⁻¹`` of the free columns."""
     m = J.shape[0]
-    A = work[0:36].reshape(6, 6)
-    L = work[36:72].reshape(6, 6)
-    x = work[72:84].reshape(6, 2)
+    A = work[S_A:S_L].reshape(6, 6)
+    L = work[S_L:S_RHS].reshape(6, 6)
+    x = work[S_RHS:SOLVE_SIZE].reshape(6, 2)
     for r in range(m):
         for s in range(r + 1):
             acc = 0.0
@@ -466,10 +548,10 @@ def _dls_step(
     m = J.shape[0]
     gain = params[P_GAIN]
     damp2 = params[P_DAMP2]
-    solve = work[0:84]
-    ge = work[84:90]
-    free = work[90:97]
-    dq = work[97:104]
+    solve = work[D_SOLVE:D_TASK_ERROR]
+    ge = work[D_TASK_ERROR:D_FREE]
+    free = work[D_FREE:D_DQ]
+    dq = work[D_DQ:D_OVER]
     for r in range(m):
         ge[r] = e[r] * gain
     free[:] = 1.0
@@ -484,8 +566,8 @@ def _dls_step(
         return out, False
     # Pin the offending joints at their limits and re-solve the rest, the pinned joints'
     # motion taken off the task; until no free joint leaves its limits.
-    over = work[104:111]
-    pinned = work[111:118]
+    over = work[D_OVER:D_PINNED]
+    pinned = work[D_PINNED:DLS_SIZE]
     for j in range(7):
         over[j] = 1.0 if out[j] < limits[0, j] or out[j] > limits[1, j] else 0.0
         pinned[j] = 0.0
@@ -534,7 +616,7 @@ def dls_step(
     the pinned joints' motion taken off the task. Returns the new joints and whether some
     joint was saturated.
     """
-    work = np.empty(WORK_SIZE)
+    work = np.empty(DLS_SIZE)
     return _dls_step(q, J, e, grad, limits, params, work)
 
 
@@ -557,9 +639,9 @@ def _limited_step(q: np.ndarray, J: np.ndarray, e: np.ndarray, ctx: np.ndarray) 
     limits = ctx[C_LIMITS:C_PARAMS].reshape(4, 7)
     params = ctx[C_PARAMS:C_UPRIGHT]
     work = ctx[C_WORK:]
-    grad = work[6:13]
+    grad = work[W_GRADIENT:W_STEP]
     _limit_gradient_into(grad, q, limits, params)
-    q_new, saturated = _dls_step(q, J, e, grad, limits, params, work[13:])
+    q_new, saturated = _dls_step(q, J, e, grad, limits, params, work[W_STEP:])
     ctx[C_STATE + SATURATED] = 1.0 if saturated else 0.0
     return q_new
 
@@ -580,8 +662,8 @@ def track_iteration(
     state = ctx[C_STATE:C_LIMITS]
     params = ctx[C_PARAMS:C_UPRIGHT]
     work = ctx[C_WORK:]
-    e = work[0:6]
-    scratch = work[13:]
+    e = work[W_ERROR:W_GRADIENT]
+    scratch = work[W_STEP:]
     _errors(T_ref, T, e)
     tau = state[TAU]
     if tau < 1.0:
@@ -593,7 +675,7 @@ def track_iteration(
             if tau >= 1.0:
                 T_ref[:, :] = ctx[C_GOAL:C_XI].reshape(4, 4)
             else:
-                E = scratch[0:16].reshape(4, 4)
+                E = scratch[D_SOLVE : D_SOLVE + 16].reshape(4, 4)
                 _exp6_into(E, ctx[C_XI:C_STATE], tau)
                 _compose_into(T_ref, ctx[C_START:C_GOAL].reshape(4, 4), E)
             _errors(T_ref, T, e)
@@ -636,7 +718,7 @@ def ik_iteration(
     T_goal = ctx[C_GOAL:C_XI].reshape(4, 4)
     state = ctx[C_STATE:C_LIMITS]
     work = ctx[C_WORK:]
-    e = work[0:6]
+    e = work[W_ERROR:W_GRADIENT]
     _errors(T_goal, T, e)
     pos2 = e[0] * e[0] + e[1] * e[1] + e[2] * e[2]
     rot2 = e[3] * e[3] + e[4] * e[4] + e[5] * e[5]
@@ -670,10 +752,10 @@ def upright_iteration(
     limits = ctx[C_LIMITS:C_PARAMS].reshape(4, 7)
     params = ctx[C_PARAMS:C_UPRIGHT]
     work = ctx[C_WORK:]
-    gain, cap, reach, cos_max = u[20], u[21], u[22], u[23]
+    gain, cap, reach, cos_max = u[U_GAIN], u[U_CAP], u[U_REACH], u[U_COS_MAX]
     up = np.empty(3)
     for i in range(3):
-        up[i] = (1.0 - s) * u[14 + i] + s * u[17 + i]
+        up[i] = (1.0 - s) * u[U_UP0 + i] + s * u[U_UP1 + i]
     norm = math.sqrt(up[0] * up[0] + up[1] * up[1] + up[2] * up[2])
     if norm < 1e-3:  # start and goal hold opposite directions up: nothing to keep
         return LAG_STALL, q
@@ -684,22 +766,22 @@ def upright_iteration(
     uw2 = T[2, 0] * up[0] + T[2, 1] * up[1] + T[2, 2] * up[2]
     if uw2 < cos_max:
         return LAG_STALL, q
-    e = work[0:2]
+    e = work[W_ERROR : W_ERROR + 2]
     e[0], e[1] = uw1, -uw0  # u × (0, 0, 1), first two components
-    pull = work[6:13]
+    pull = work[W_GRADIENT:W_STEP]
     peak = 0.0
     for j in range(7):
-        q_ref = u[j] + s * (u[7 + j] - u[j])
+        q_ref = u[U_Q_FROM + j] + s * (u[U_Q_GOAL + j] - u[U_Q_FROM + j])
         pull[j] = gain * (q[j] - q_ref)
         peak = max(peak, abs(pull[j]))
     if peak > cap:
         for j in range(7):
             pull[j] *= cap / peak
-    q_new, _ = _dls_step(q, J[3:5], e, pull, limits, params, work[13:])
+    q_new, _ = _dls_step(q, J[3:5], e, pull, limits, params, work[W_STEP:])
     if s >= 1.0:
         far = 0.0
         for j in range(7):
-            far = max(far, abs(q_new[j] - u[7 + j]))
+            far = max(far, abs(q_new[j] - u[U_Q_GOAL + j]))
         if far < reach:
             return CONVERGED, q_new
     return CONTINUE, q_new

@@ -131,6 +131,42 @@ def test_context_constants_follow_the_layout_table() -> None:
     assert (sizes["state"], sizes["params"]) == (rr.STATE_SIZE, rr.PARAM_SIZE)
 
 
+UPRIGHT_CONSTANTS = [rr.U_GAIN, rr.U_CAP, rr.U_REACH, rr.U_COS_MAX]
+
+
+def test_the_nested_scratch_tables_fill_their_slots_and_give_the_constants() -> None:
+    # (table, the slot of the parent table it fills, constants the kernels slice with)
+    nested = (
+        (rr.WORK_LAYOUT, dict(rr.CONTEXT_LAYOUT)["work"], [rr.W_ERROR, rr.W_GRADIENT, rr.W_STEP]),
+        (
+            rr.DLS_LAYOUT,
+            dict(rr.WORK_LAYOUT)["step"],
+            [rr.D_SOLVE, rr.D_TASK_ERROR, rr.D_FREE, rr.D_DQ, rr.D_OVER, rr.D_PINNED],
+        ),
+        (rr.SOLVE_LAYOUT, dict(rr.DLS_LAYOUT)["solve"], [rr.S_A, rr.S_L, rr.S_RHS]),
+        (
+            rr.UPRIGHT_LAYOUT,
+            dict(rr.CONTEXT_LAYOUT)["upright"],
+            [rr.U_Q_FROM, rr.U_Q_GOAL, rr.U_UP0, rr.U_UP1, *UPRIGHT_CONSTANTS],
+        ),
+    )
+    for layout, slot_size, constants in nested:
+        offsets = rr.context_offsets(layout)
+        assert constants == [offsets[name] for name, _ in layout]
+        assert offsets["end"] == sum(size for _, size in layout) == slot_size
+    # the sizes the kernels' comments state: e (6) + gradient (7) + the step's 118
+    assert (rr.WORK_SIZE, rr.DLS_SIZE, rr.SOLVE_SIZE, rr.UPRIGHT_SIZE) == (131, 118, 84, 24)
+
+
+def test_start_upright_writes_the_upright_slots() -> None:
+    ctx = rr.new_context(np.zeros((4, 7)), np.zeros(rr.PARAM_SIZE))
+    q_from, q_goal = np.arange(7.0), np.arange(7.0) + 10
+    up0, up1 = np.array([1.0, 2.0, 3.0]), np.array([4.0, 5.0, 6.0])
+    rr.start_upright(ctx, q_from, q_goal, up0, up1, (0.1, 0.2, 0.3, 0.4))
+    u = ctx[rr.C_UPRIGHT : rr.C_WORK]
+    assert_arrays_close(u, np.r_[q_from, q_goal, up0, up1, 0.1, 0.2, 0.3, 0.4], atol=0)
+
+
 def test_context_offsets_refuse_a_repeated_name_or_a_bad_size() -> None:
     with pytest.raises(ValueError, match="named twice"):
         rr.context_offsets((("a", 2), ("a", 3)))
