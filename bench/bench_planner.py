@@ -1,43 +1,55 @@
-"""Planner benchmarks: per-iteration cost against the kinematics, plan times with and without
-checks, batch throughput, CLI cold start — beside the figures stored in ``bench/baseline.json``.
+"""Planner benchmarks: the figures of issue 24 beside their targets and the previous figures
+(``bench/baseline.json``), with the kinematics cost measured in the same run and a per-plan
+profile of where the time goes.
 
-Every figure comes from the shipped synthetic demonstrations (``assets/demonstrations/``) and
-a fixed, seeded set of ``--instances`` task instances per demonstration (containers from the
-presets, the passive uniform on the table area with a yaw in [-45°, 45°]). Plan times are
-the thread's CPU time (wall clock for the batch and the CLI); on a shared machine compare the
-ratios measured in the same run (the overhead factor per-iteration / kinematics, checks /
-planning), not the absolute figures across runs.
+Instances are the kind the lab's planner is compared on: every recording (the shipped
+demonstrations #1–#4 by default, or ``--recordings DIR``: a demonstration folder or a folder of
+them, e.g. real recordings) × the same ``--poses`` bowl poses (seeded, uniform over the lab's
+table area, yaw in [-45°, 45°]), each recording's own containers, its recorded start. Plan
+times are the thread's CPU time; batch, study and CLI figures are wall time (the CLI's CPU
+time beside it). On a shared machine compare ratios measured in the same run (iteration /
+kinematics), not absolute figures across runs; the targets hold on an idle machine.
 
-    make bench                          # figures, and the baseline beside them
-    python bench/bench_planner.py --write-baseline   # store this run as the new baseline
+    make bench                                       # shipped demonstrations #1–#4
+    make bench BENCH_ARGS="--recordings /work/real/pour"   # real recordings
+    python bench/bench_planner.py --write-baseline   # store this run as the new previous figures
 
-Figures, not assertions.
+Figures, not assertions. kinlib (the lab's C++ planner) is measured outside the project (its
+code has no licence); its planning-only median on the same kind of instances is
+:data:`KINLIB_PLAN_MS`, from which two targets derive.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
+import resource
 import shutil
 import statistics
 import subprocess
 import sys
 import time
+from collections.abc import Callable, Iterator
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
+import planner.checks
+import planner.tasks.pour
+import planner.transfer.search
 from planner.batch import BatchPlanner
 from planner.checks import approach_clearance, check_path
+from planner.containers import Container
 from planner.data import DEMONSTRATIONS_DIR as DEMOS
 from planner.demonstration import read_demonstration
 from planner.motion import plan_through_poses
 from planner.presets import load_presets
-from planner.robot import load_left_arm
-from planner.segmentation import guiding_poses
+from planner.robot import PASSIVE_WORKSPACE_X_M, PASSIVE_WORKSPACE_Y_M, load_left_arm
 from planner.transfer import (
     Method,
     PreparedDemonstration,
@@ -52,30 +64,73 @@ BASELINE = Path(__file__).resolve().with_name("baseline.json")
 ROOT = Path(__file__).resolve().parents[1]
 _PRIMARIES = ("tomato_soup_can", "master_chef_can", "chips_can", "sugar_box", "potted_meat_can")
 _PASSIVES = ("bowl", "plate", "skillet", "pitcher")
+SHIPPED = ("demo1_*", "demo2_*", "demo3_*", "demo4_*")  # the shipped pours
+KINLIB_PLAN_MS = 2.18  # kinlib's median plan, planning only (issue 24: 2.17–2.19 ms)
+
+# (key, label, unit, target as text, digits): the figures of issue 24, in its order.
+HEADLINE: tuple[tuple[str, str, str, str, int], ...] = (
+    ("plan_ms", "median plan, planning only", "ms", f"≤ {0.6 * KINLIB_PLAN_MS:.2f}", 2),
+    ("full_ms", "median plan with every check", "ms", f"≤ {KINLIB_PLAN_MS:.2f}", 2),
+    ("pooled_iteration_us", "planning time per iteration, pooled", "µs", "—", 1),
+    ("iteration_us", "one resolved-rate iteration alone", "µs", "—", 2),
+    ("kinematics_us", "kinematics it needs (FK + Jacobian), same run", "µs", "—", 2),
+    ("iteration_over_kinematics", "iteration / kinematics", "×", "—", 2),
+    ("iterations_per_plan", "iterations per plan (mean)", "", "—", 1),
+    ("reached_fraction", "reached the goal", "", "—", 3),
+    ("passed_fraction", "passed every check", "", "—", 3),
+    ("batch_plans_per_s", "batch: full plans/s on 2 processes", "/s", "≥ 1000", 0),
+    ("study_s", "paper's study (6 400 counted plans), wall", "s", "≤ 30", 1),
+    ("inspect_s", "demo inspect <recording>, second look, wall", "s", "≤ 0.5", 2),
+    ("inspect_first_s", "demo inspect <recording>, first look, wall", "s", "—", 2),
+    ("plan_cli_s", "plan <recording> --method both --out, wall", "s", "≤ 1.0", 2),
+)
+
+
+def recording_folders(dirs: list[Path] | None) -> list[Path]:
+    """The recordings to plan from: each of ``dirs`` that is a demonstration folder, and the
+    demonstration folders inside the others; the shipped #1–#4 when none are given."""
+    if not dirs:
+        return [p for pattern in SHIPPED for p in sorted(DEMOS.glob(pattern)) if p.is_dir()]
+    found: list[Path] = []
+    for d in dirs:
+        if (d / "joint_angles.csv").is_file():
+            found.append(d)
+        else:
+            found += sorted(p.parent for p in d.glob("*/joint_angles.csv"))
+    if not found:
+        raise SystemExit(f"no demonstration folder (with joint_angles.csv) in {dirs}")
+    return found
+
+
+def bowl_poses(count: int, seed: int) -> list[tuple[float, float, float]]:
+    """``count`` passive poses (x, y, yaw) [m, m, rad] over the lab's table area."""
+    rng = np.random.default_rng(seed)
+    return [
+        (
+            float(rng.uniform(*PASSIVE_WORKSPACE_X_M)),
+            float(rng.uniform(*PASSIVE_WORKSPACE_Y_M)),
+            float(np.radians(rng.uniform(-45.0, 45.0))),
+        )
+        for _ in range(count)
+    ]
 
 
 def instances(count: int, seed: int) -> list[TaskInstance]:
-    """The fixed instance set of one demonstration."""
+    """Preset containers (five primaries × four passives) at seeded poses: the batch's set."""
     presets = load_presets()
-    rng = np.random.default_rng(seed)
     return [
         TaskInstance.on_table(
             presets[_PRIMARIES[i % len(_PRIMARIES)]].container,
             presets[_PASSIVES[(i // len(_PRIMARIES)) % len(_PASSIVES)]].container,
-            float(rng.uniform(0.706, 1.08)),
-            float(rng.uniform(-0.237, 0.783)),
-            float(np.radians(rng.uniform(-45.0, 45.0))),
+            x,
+            y,
+            yaw,
         )
-        for i in range(count)
+        for i, (x, y, yaw) in enumerate(bowl_poses(count, seed))
     ]
 
 
-def _ms(seconds: list[float]) -> dict[str, float]:
-    a = np.asarray(seconds) * 1e3
-    return {"median_ms": float(np.median(a)), "p95_ms": float(np.percentile(a, 95))}
-
-
-def _kinematics_us(Q: np.ndarray, repeat: int = 5) -> dict[str, float]:
+def _kinematics_us(Q: np.ndarray, repeat: int = 5) -> float:
     """FK + frame Jacobian from Python, the least an iteration must call, per configuration."""
     arm = load_left_arm()
     m = arm.model
@@ -94,7 +149,7 @@ def _kinematics_us(Q: np.ndarray, repeat: int = 5) -> dict[str, float]:
         start = time.thread_time()
         run()
         best.append((time.thread_time() - start) / len(Q))
-    return {"kinematics_us": 1e6 * statistics.median(best)}
+    return 1e6 * statistics.median(best)
 
 
 def _goals(prepared: PreparedDemonstration, T_world_gripper: np.ndarray) -> np.ndarray:
@@ -104,83 +159,144 @@ def _goals(prepared: PreparedDemonstration, T_world_gripper: np.ndarray) -> np.n
     return T_world_gripper
 
 
-def bench_demo(name: str, count: int, seed: int) -> tuple[dict[str, object], np.ndarray]:
-    """Planning, checks and full transfers of one demonstration's instance set."""
+class Profile:
+    """Thread CPU time of a full plan's parts, summed over plans: the kinematic planning
+    (resolved-rate iterations and re-routing, :func:`planner.motion.plan_through_poses`),
+    the checks (:func:`planner.checks.check_path`) and, within them, the collision geometry
+    (:class:`planner.collision.PairChecker`: colliders, and BVHs not built before); the
+    transfer set-up (C-frames, lips, transferred poses, candidates) is the rest."""
+
+    PARTS = ("total", "planning", "checks", "geometry")
+
+    def __init__(self) -> None:
+        self.seconds = dict.fromkeys(self.PARTS, 0.0)
+
+    def _timed(self, part: str, fn: Callable[..., Any]) -> Callable[..., Any]:
+        def timed(*args: Any, **kwargs: Any) -> Any:
+            started = time.thread_time()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                self.seconds[part] += time.thread_time() - started
+
+        return timed
+
+    @contextlib.contextmanager
+    def active(self) -> Iterator[None]:
+        """Time the parts while inside (the planner's module names patched, then restored)."""
+        patches = (
+            (planner.transfer.search, "plan_through_poses", "planning"),
+            (planner.tasks.pour, "check_path", "checks"),
+            (planner.checks, "PairChecker", "geometry"),
+        )
+        saved = [(module, name, getattr(module, name)) for module, name, _ in patches]
+        for module, name, part in patches:
+            setattr(module, name, self._timed(part, getattr(module, name)))
+        try:
+            yield
+        finally:
+            for module, name, fn in saved:
+                setattr(module, name, fn)
+
+
+def bench_recording(
+    folder: Path, poses: list[tuple[float, float, float]], repeat: int, profile: Profile
+) -> tuple[dict[str, Any], np.ndarray]:
+    """Planning alone, with one candidate's checks, and full plans of one recording at
+    ``poses``; every time the fastest of ``repeat`` runs (thread CPU)."""
     arm = load_left_arm()
-    demo = read_demonstration(DEMOS / name)
-    T = arm.fk_batch(demo.recording.q_left)
-    T_passive = np.asarray(demo.T_world_passive)
+    demo = read_demonstration(folder)
     started = time.thread_time()
     prepared = prepare_demonstration(demo)
     prepare_s = time.thread_time() - started
-    seg = []
-    for _ in range(10):
-        started = time.thread_time()
-        guiding_poses(T, T_passive)
-        seg.append(time.thread_time() - started)
-    insts = instances(count, seed)
+    task = demo.task
+    insts = [TaskInstance.on_table(task.primary, task.passive, x, y, w) for x, y, w in poses]
     opt = TransferOptions()
     direct_motion = replace(opt.motion, reroute_attempts=0)
-    plan_s, check_s, full_s, iterations, rows = [], [], [], 0, []
-    motion_s = 0.0
-    motion_list: list[float] = []
-    reached = 0
+    plan_s, checks_s, full_s, screws_s, rows = [], [], [], [], []
+    iterations = full_iterations = reached = passed = 0
     for inst in insts:
-        started = time.thread_time()
-        moved = transfer_guiding_poses(prepared, inst, Method.CFRAME)
-        goals = _goals(prepared, moved.T_world_gripper)
-        clearance = approach_clearance(
-            inst.primary,
-            inst.passive,
-            np.asarray(inst.T_world_passive),
-            moved.T_gripper_primary,
-            opt.checks,
-        )
-        path = plan_through_poses(arm, prepared.q_start, goals, opt.motion, clearance)
-        plan_s.append(time.thread_time() - started)
-        # The resolved-rate loop alone (no re-routing: every iteration is counted).
-        t_motion = time.thread_time()
-        direct = plan_through_poses(arm, prepared.q_start, goals, direct_motion)
-        motion_list.append(time.thread_time() - t_motion)
-        motion_s += motion_list[-1]
+        best = [np.inf] * 4
+        for _ in range(repeat):
+            started = time.thread_time()
+            moved = transfer_guiding_poses(prepared, inst, Method.CFRAME)
+            goals = _goals(prepared, moved.T_world_gripper)
+            T_passive = np.asarray(inst.T_world_passive)
+            clearance = approach_clearance(
+                inst.primary, inst.passive, T_passive, moved.T_gripper_primary, opt.checks
+            )
+            path = plan_through_poses(arm, prepared.q_start, goals, opt.motion, clearance)
+            best[0] = min(best[0], time.thread_time() - started)
+            started = time.thread_time()
+            check_path(
+                path.T_world_gripper @ moved.T_gripper_primary,
+                moved.T_primary_cframe,
+                inst.primary,
+                inst.passive,
+                T_passive,
+                opt.checks,
+            )
+            best[1] = min(best[1], time.thread_time() - started)
+            # The resolved-rate loop alone (no re-routing: every iteration is counted).
+            started = time.thread_time()
+            direct = plan_through_poses(arm, prepared.q_start, goals, direct_motion)
+            best[2] = min(best[2], time.thread_time() - started)
+            with profile.active():
+                started = time.thread_time()
+                report = plan_transfer(prepared, inst, Method.CFRAME).report
+                elapsed = time.thread_time() - started
+                profile.seconds["total"] += elapsed
+                best[3] = min(best[3], elapsed)
+        plan_s.append(best[0])
+        checks_s.append(best[0] + best[1])
+        screws_s.append(best[2])
+        full_s.append(best[3])
         iterations += direct.iterations
-        started = time.thread_time()
-        check_path(
-            path.T_world_gripper @ moved.T_gripper_primary,
-            moved.T_primary_cframe,
-            inst.primary,
-            inst.passive,
-            np.asarray(inst.T_world_passive),
-            opt.checks,
-        )
-        check_s.append(time.thread_time() - started)
-        rows.append(path.q)
-        started = time.thread_time()
-        report = plan_transfer(prepared, inst, Method.CFRAME).report
-        full_s.append(time.thread_time() - started)
+        full_iterations += report.iterations
         reached += report.reached_goal
-    with_checks = [p + c for p, c in zip(plan_s, check_s, strict=True)]
-    ratio = [w / p for w, p in zip(with_checks, plan_s, strict=True)]
-    figures: dict[str, object] = {
-        "instances": count,
-        "segmentation_ms": 1e3 * statistics.median(seg),
+        passed += report.passed
+        rows.append(path.q)
+    figures = {
+        "plans": len(insts),
         "prepare_ms": 1e3 * prepare_s,
+        "plan_s": plan_s,
+        "plan_checked_s": checks_s,
+        "full_s": full_s,
+        "screws_s": float(sum(screws_s)),
         "iterations": iterations,
-        "per_iteration_us": 1e6 * motion_s / max(1, iterations),
-        "screws": _ms(motion_list),
-        "plan": _ms(plan_s),
-        "plan_with_checks": _ms(with_checks),
-        "checks_over_plan_median": float(np.median(ratio)),
-        "full_transfer": _ms(full_s),
-        "full_reached": reached,
+        "full_iterations": full_iterations,
+        "reached": reached,
+        "passed": passed,
     }
     return figures, np.concatenate(rows)
 
 
-def bench_batch(count: int, workers: int) -> dict[str, float]:
-    """Full plans (candidate search and checks) per second of one demonstration, ``workers``
+def bench_new_geometry(count: int, seed: int) -> float:
+    """Collision geometry of a container never seen before (cavity outline, cup mesh, BVH,
+    collider) [ms each, thread CPU], as the study meets one per instance."""
+    from planner.collision import PairChecker
+
+    rng = np.random.default_rng(seed)
+    spent = 0.0
+    for _ in range(count):
+        primary = Container(
+            float(rng.uniform(0.02, 0.05)), float(rng.uniform(0.02, 0.05)), 2.0, 0.1
+        )
+        passive = Container(
+            float(rng.uniform(0.05, 0.12)),
+            float(rng.uniform(0.05, 0.12)),
+            float(rng.choice([0.5, 1.0, 2.0, 4.0, 8.0])),
+            float(rng.uniform(0.03, 0.1)),
+        )
+        started = time.thread_time()
+        PairChecker(primary, passive, np.eye(4))
+        spent += time.thread_time() - started
+    return 1e3 * spent / (2 * count)
+
+
+def bench_batch(prepared: PreparedDemonstration, count: int, workers: int) -> dict[str, float]:
+    """Full plans (candidate search and checks) per second of one recording, ``workers``
     processes, pool start excluded; both methods as the study plans them."""
-    prepared = prepare_demonstration(read_demonstration(DEMOS / "demo1_soup_can_bowl"))
     insts = instances(count, 7)
     with BatchPlanner(prepared, workers=workers) as planner:
         planner.plan(insts[: 2 * workers])  # warm the workers
@@ -191,32 +307,47 @@ def bench_batch(count: int, workers: int) -> dict[str, float]:
     return {"plans": 2 * count, "workers": workers, "plans_per_s": 2 * count / wall}
 
 
-def _cli(argv: list[str], repeat: int) -> float:
+def _cli(argv: list[str], repeat: int, env: dict[str, str]) -> tuple[float, float]:
+    """Median wall time and median CPU time (user + system of the child) of a CLI command."""
     exe = (
         shutil.which("motion-transfer", path=str(Path(sys.executable).parent)) or "motion-transfer"
     )
-    times = []
+    walls, cpus = [], []
     for _ in range(repeat):
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         started = time.perf_counter()
-        subprocess.run([exe, *argv], check=True, capture_output=True, cwd=ROOT)
-        times.append(time.perf_counter() - started)
-    return statistics.median(times)
+        subprocess.run([exe, *argv], check=True, capture_output=True, cwd=ROOT, env=env)
+        walls.append(time.perf_counter() - started)
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpus.append(after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime)
+    return statistics.median(walls), statistics.median(cpus)
 
 
-def bench_cli(repeat: int) -> dict[str, float]:
-    plan = [
-        "plan",
-        "demo1_soup_can_bowl",
-        "--primary",
-        "tomato_soup_can",
-        "--passive",
-        "bowl",
-        "--x",
-        "0.85",
-        "--y",
-        "0.3",
-    ]
-    return {"help_s": _cli(["--help"], repeat), "plan_s": _cli(plan, repeat)}
+def bench_cli(recording: Path, repeat: int) -> dict[str, float]:
+    """The command line on one recording, each a new process: ``--help``; ``demo inspect``
+    with an empty prepared-recording cache (first look) and again (second look); ``plan …
+    --method both --out f.json`` with the cache filled. numba's kernel cache stays as it is
+    (compiled once after an install)."""
+    import tempfile
+
+    figures: dict[str, float] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        env = {**os.environ, "MOTION_TRANSFER_CACHE_DIR": str(Path(tmp) / "cache")}
+        figures["help_s"], figures["help_cpu_s"] = _cli(["--help"], repeat, env)
+        inspect = ["demo", "inspect", str(recording)]
+        cold_wall, cold_cpu = [], []
+        for k in range(repeat):
+            env_cold = {**env, "MOTION_TRANSFER_CACHE_DIR": str(Path(tmp) / f"cold{k}")}
+            wall, cpu = _cli(inspect, 1, env_cold)
+            cold_wall.append(wall)
+            cold_cpu.append(cpu)
+        figures["inspect_first_s"] = statistics.median(cold_wall)
+        figures["inspect_first_cpu_s"] = statistics.median(cold_cpu)
+        _cli(inspect, 1, env)  # fills the cache
+        figures["inspect_s"], figures["inspect_cpu_s"] = _cli(inspect, repeat, env)
+        plan = ["plan", str(recording), "--method", "both", "--out", str(Path(tmp) / "f.json")]
+        figures["plan_s"], figures["plan_cpu_s"] = _cli(plan, repeat, env)
+    return figures
 
 
 def bench_study(workers: int) -> dict[str, float]:
@@ -236,80 +367,96 @@ def bench_study(workers: int) -> dict[str, float]:
     }
 
 
-def _fmt(now: float, before: float | None, unit: str, digits: int = 2) -> str:
-    text = f"{now:10.{digits}f} {unit:<6}"
-    if before is None:
-        return text + "  (no baseline)"
-    return text + f"  before {before:10.{digits}f} {unit:<6} ({now / before:5.2f} ×)"
+def _median_ms(seconds: list[float]) -> float:
+    return 1e3 * float(np.median(seconds)) if seconds else float("nan")
 
 
-def _get(d: dict[str, object] | None, *path: str) -> float | None:
-    value: object = d
-    for p in path:
-        if not isinstance(value, dict) or p not in value:
-            return None
-        value = value[p]
-    return float(value) if isinstance(value, int | float) else None
+def headline(per: dict[str, dict[str, Any]], kinematics_us: float) -> dict[str, float]:
+    """The issue's figures pooled over every recording's plans."""
+    plan = [t for f in per.values() for t in f["plan_s"]]
+    full = [t for f in per.values() for t in f["full_s"]]
+    plans = len(plan)
+    iterations = sum(f["iterations"] for f in per.values())
+    iteration_us = 1e6 * sum(f["screws_s"] for f in per.values()) / max(1, iterations)
+    return {
+        "plans": plans,
+        "plan_ms": _median_ms(plan),
+        "plan_checked_ms": _median_ms([t for f in per.values() for t in f["plan_checked_s"]]),
+        "full_ms": _median_ms(full),
+        "pooled_iteration_us": 1e6 * sum(plan) / max(1, iterations),
+        "iteration_us": iteration_us,
+        "kinematics_us": kinematics_us,
+        "iteration_over_kinematics": iteration_us / kinematics_us,
+        "iterations": iterations,
+        "iterations_per_plan": iterations / max(1, plans),
+        "reached_fraction": sum(f["reached"] for f in per.values()) / max(1, plans),
+        "passed_fraction": sum(f["passed"] for f in per.values()) / max(1, plans),
+    }
 
 
-def report(figures: dict[str, object], base: dict[str, object] | None) -> None:
-    demos = figures["demos"]
-    assert isinstance(demos, dict)
-    for name, f in demos.items():
-        n = _get(f, "instances")
-        print(f"\n{name} ({n:.0f} instances, C-frame method)")
+def _text(value: float | None, unit: str, digits: int) -> str:
+    if value is None or not np.isfinite(value):
+        return "—"
+    return f"{value:.{digits}f} {unit}".rstrip()
 
-        def line(label: str, *path: str, unit: str = "ms", name: str = name) -> None:
-            now = _get(figures, "demos", name, *path)
-            assert now is not None
-            print(f"  {label:<44}{_fmt(now, _get(base, 'demos', name, *path), unit)}")
 
-        line("segmentation (median)", "segmentation_ms")
-        line("one resolved-rate iteration", "per_iteration_us", unit="µs")
-        line("screws alone (no re-routing): median", "screws", "median_ms")
-        line("plan, no checks: median", "plan", "median_ms")
-        line("plan, no checks: p95", "plan", "p95_ms")
-        line("plan + checks: median", "plan_with_checks", "median_ms")
-        line("plan + checks: p95", "plan_with_checks", "p95_ms")
-        line("(plan + checks) / plan, median", "checks_over_plan_median", unit="×")
-        line("full transfer (candidate search): median", "full_transfer", "median_ms")
-        line("full transfer (candidate search): p95", "full_transfer", "p95_ms")
-        print(f"  reached the goal: {_get(f, 'full_reached'):.0f}/{n:.0f}")
-    print("\nall demonstrations")
-    for label, key, unit in (
-        ("one resolved-rate iteration", "per_iteration_us", "µs"),
-        ("kinematics (FK + Jacobian) from Python", "kinematics_us", "µs"),
-        ("overhead factor iteration / kinematics", "overhead_factor", "×"),
+def report(figures: dict[str, Any], base: dict[str, Any] | None) -> None:
+    """Each figure beside its target and the previous figure, then per recording and the
+    per-plan profile."""
+    now, before = figures["headline"], (base or {}).get("headline", {})
+    print(f"\n{'figure (issue 24)':<48}{'now':>12}{'target':>12}{'previous':>12}")
+    for key, label, unit, target, digits in HEADLINE:
+        if key not in now:
+            continue
+        previous = before.get(key)
+        print(
+            f"{label:<48}{_text(now[key], unit, digits):>12}"
+            f"{target if target == '—' else f'{target} {unit}'.rstrip():>12}"
+            f"{_text(previous, unit, digits):>12}"
+        )
+    print(
+        f"  ({now['plans']} plans: {len(figures['recordings'])} recordings × "
+        f"{figures['poses']} bowl poses, C-frame method; plan + one candidate's checks "
+        f"{now['plan_checked_ms']:.2f} ms median; new container's collision geometry "
+        f"{figures['new_geometry_ms']:.1f} ms each)"
+    )
+    if "cli" in figures:
+        c = figures["cli"]
+        print(
+            f"  (CLI CPU time: inspect second look {c['inspect_cpu_s']:.2f} s, first look "
+            f"{c['inspect_first_cpu_s']:.2f} s, plan {c['plan_cpu_s']:.2f} s, --help "
+            f"{c['help_cpu_s']:.2f} s; recording {figures['cli_recording']})"
+        )
+    print(f"\n{'recording':<36}{'prepare':>9}{'plan':>8}{'+checks':>9}{'full':>8}  reached/passed")
+    for name, f in figures["recordings"].items():
+        print(
+            f"{name[:35]:<36}{f['prepare_ms']:7.1f}ms{_median_ms(f['plan_s']):6.2f}ms"
+            f"{_median_ms(f['plan_checked_s']):7.2f}ms{_median_ms(f['full_s']):6.2f}ms"
+            f"  {f['reached']}/{f['passed']} of {f['plans']}"
+        )
+    p = figures["profile_ms"]
+    print("\nwhere a full plan's time goes (mean per plan, thread CPU)")
+    for key, label in (
+        ("total", "full plan (plan_transfer)"),
+        ("setup", "  transfer set-up (C-frames, lips, poses, candidates)"),
+        ("planning", "  kinematic planning (resolved-rate iterations, re-routing)"),
+        ("checks", "  checks (swept collisions, tilt, pour)"),
+        ("geometry", "    of which collision geometry set-up"),
     ):
-        now = _get(figures, key)
-        assert now is not None
-        print(f"  {label:<44}{_fmt(now, _get(base, key), unit)}")
-    batch, cli = figures.get("batch"), figures.get("cli")
-    if isinstance(batch, dict):
-        now = _get(batch, "plans_per_s")
-        assert now is not None
-        label = f"batch: full plans/s on {batch['workers']} processes"
-        print(f"  {label:<44}{_fmt(now, _get(base, 'batch', 'plans_per_s'), 'plans/s', 1)}")
-    study = figures.get("study")
-    if isinstance(study, dict):
-        n = f"{study['plans']:.0f} plans, {study['workers']:.0f} processes"
-        print(f"  {'study (make study), ' + n:<44}", end="")
-        print(_fmt(float(study["wall_s"]), _get(base, "study", "wall_s"), "s", 1))
-        print(f"  {'  plans/s':<44}", end="")
-        print(_fmt(float(study["plans_per_s"]), _get(base, "study", "plans_per_s"), "plans/s", 1))
-    if isinstance(cli, dict):
-        for label, key in (
-            ("CLI cold: motion-transfer --help", "help_s"),
-            ("CLI cold: plan once", "plan_s"),
-        ):
-            now = _get(cli, key)
-            assert now is not None
-            print(f"  {label:<44}{_fmt(now, _get(base, 'cli', key), 's')}")
+        share = 100 * p[key] / p["total"] if p["total"] else 0.0
+        print(f"  {label:<62}{p[key]:7.3f} ms {share:5.1f} %")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--instances", type=int, default=200, help="instances per demonstration")
+    parser.add_argument(
+        "--recordings",
+        type=Path,
+        action="append",
+        help="a demonstration folder, or a folder of them (repeatable); default: shipped #1–#4",
+    )
+    parser.add_argument("--poses", type=int, default=20, help="bowl poses per recording")
+    parser.add_argument("--repeat", type=int, default=2, help="runs per plan, the fastest kept")
     parser.add_argument("--batch-instances", type=int, default=300)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--cli-repeat", type=int, default=3)
@@ -326,44 +473,55 @@ def main() -> None:
         f"numpy {np.__version__}, pinocchio {pin.__version__}; {os.cpu_count()} CPUs, "
         f"load average {load:.1f} before (a shared machine flattens every figure)"
     )
-    names = sorted(p.name for p in DEMOS.iterdir() if p.is_dir())
-    demos: dict[str, object] = {}
+    folders = recording_folders(args.recordings)
+    poses = bowl_poses(args.poses, 24)
+    profile = Profile()
+    per: dict[str, dict[str, Any]] = {}
     all_q = []
-    total_iterations, total_motion_us = 0, 0.0
-    for k, name in enumerate(names):
-        f, Q = bench_demo(name, args.instances, 100 + k)
-        demos[name] = f
+    for folder in folders:
+        f, Q = bench_recording(folder, poses, args.repeat, profile)
+        per[str(folder.name)] = f
         all_q.append(Q)
-        its = int(f["iterations"])  # type: ignore[call-overload]
-        total_iterations += its
-        total_motion_us += float(f["per_iteration_us"]) * its  # type: ignore[arg-type]
     rng = np.random.default_rng(0)
     Q = np.concatenate(all_q)
     Q = Q[rng.choice(len(Q), size=min(len(Q), 20000), replace=False)]
-    per_it = total_motion_us / max(1, total_iterations)
-    kin = _kinematics_us(np.ascontiguousarray(Q))["kinematics_us"]
-    figures: dict[str, object] = {
-        "demos": demos,
-        "per_iteration_us": per_it,
-        "kinematics_us": kin,
-        "overhead_factor": per_it / kin,
+    now = headline(per, _kinematics_us(np.ascontiguousarray(Q)))
+    runs = sum(f["plans"] for f in per.values()) * args.repeat
+    parts = {k: 1e3 * v / max(1, runs) for k, v in profile.seconds.items()}
+    figures: dict[str, Any] = {
+        "headline": now,
+        "recordings": per,
+        "poses": args.poses,
         "load_average": load,
+        "new_geometry_ms": bench_new_geometry(20, 3),
+        "profile_ms": {
+            **parts,
+            "setup": max(0.0, parts["total"] - parts["planning"] - parts["checks"]),
+        },
     }
     if not args.no_batch:
-        figures["batch"] = bench_batch(args.batch_instances, args.workers)
-    if not args.no_cli:
-        figures["cli"] = bench_cli(args.cli_repeat)
+        prepared = prepare_demonstration(read_demonstration(folders[0]))
+        figures["batch"] = bench_batch(prepared, args.batch_instances, args.workers)
+        now["batch_plans_per_s"] = figures["batch"]["plans_per_s"]
     if args.study:
         figures["study"] = bench_study(args.workers)
+        now["study_s"] = figures["study"]["wall_s"]
+    if not args.no_cli:
+        figures["cli_recording"] = str(folders[0])
+        figures["cli"] = bench_cli(folders[0], args.cli_repeat)
+        now["inspect_s"] = figures["cli"]["inspect_s"]
+        now["inspect_first_s"] = figures["cli"]["inspect_first_s"]
+        now["plan_cli_s"] = figures["cli"]["plan_s"]
     base = json.loads(BASELINE.read_text()) if BASELINE.exists() else None
     if base is not None:
-        print(f"baseline: {base.get('label', BASELINE.name)}")
+        print(f"previous: {base.get('label', BASELINE.name)}")
     report(figures, base)
     if args.json:
         args.json.write_text(json.dumps(figures, indent=1))
     if args.write_baseline:
         figures["label"] = (
-            f"main b0a4547 before issue 14, measured {time.strftime('%Y-%m-%d %H:%M')}"
+            f"bench_planner.py on {', '.join(per)}, {time.strftime('%Y-%m-%d %H:%M')}, "
+            f"load average {load:.1f}"
         )
         BASELINE.write_text(json.dumps(figures, indent=1) + "\n")
         print(f"wrote {BASELINE}")
