@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import functools
 import math
+from typing import NamedTuple
 
 import fcl
 import numpy as np
@@ -78,6 +79,33 @@ def _support_points(container: Container | Tool, sections: int) -> np.ndarray:
     return vertices[: 2 * sections]
 
 
+class _ColliderShape(NamedTuple):
+    """What every collider of one (container, sections) shares; see :class:`ContainerCollider`."""
+
+    geometry: fcl.BVHModel
+    hull_points_m: np.ndarray
+    sphere_centre_m: np.ndarray
+    sphere_radius_m: float
+
+
+@functools.lru_cache(maxsize=256)
+def _collider_shape(container: Container | Tool, sections: int) -> _ColliderShape:
+    """The BVH, hull points and bounding sphere of a body, built once: a plan's checker then
+    only makes its own fcl objects (the poses)."""
+    hull = _support_points(container, sections)
+    if isinstance(container, Tool):
+        # A tool's sphere is centred on its axis (the bowl's) like a container's, at the
+        # middle of its vertices' height, and holds every vertex.
+        centre = 0.5 * (hull.min(axis=0) + hull.max(axis=0))
+        sphere_centre = np.array([0.0, 0.0, centre[2]])
+        radius = float(np.max(np.linalg.norm(hull - sphere_centre, axis=1)))
+    else:
+        sphere_centre = np.array([0.0, 0.0, 0.5 * container.h])
+        radius = math.hypot(container.rim_radius_m, 0.5 * container.h)
+    sphere_centre.setflags(write=False)
+    return _ColliderShape(_bvh_model(container, sections), hull, sphere_centre, radius)
+
+
 class ContainerCollider:
     """An fcl collision object for one container's cup mesh, with a settable pose.
 
@@ -97,21 +125,12 @@ class ContainerCollider:
 
     def __init__(self, container: Container | Tool, sections: int = MESH_SECTIONS) -> None:
         self.container = container
-        self.geometry = _bvh_model(container, sections)
+        shape = _collider_shape(container, sections)
+        self.geometry = shape.geometry
         self.object = fcl.CollisionObject(self.geometry, fcl.Transform())
-        self.hull_points_m = _support_points(container, sections)
-        if isinstance(container, Tool):
-            # A tool's sphere is centred on its axis (the bowl's) like a container's, at
-            # the middle of its vertices' height, and holds every vertex.
-            points = self.hull_points_m
-            centre = 0.5 * (points.min(axis=0) + points.max(axis=0))
-            self.sphere_centre_m = np.array([0.0, 0.0, centre[2]])
-            self.sphere_radius_m = float(
-                np.max(np.linalg.norm(points - self.sphere_centre_m, axis=1))
-            )
-        else:
-            self.sphere_centre_m = np.array([0.0, 0.0, 0.5 * container.h])
-            self.sphere_radius_m = math.hypot(container.rim_radius_m, 0.5 * container.h)
+        self.hull_points_m = shape.hull_points_m
+        self.sphere_centre_m = shape.sphere_centre_m
+        self.sphere_radius_m = shape.sphere_radius_m
 
     def set_pose(self, T_world_container: np.ndarray) -> None:
         """Place the container; ``T_world_container`` (4, 4), not re-validated (hot path)."""

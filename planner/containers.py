@@ -392,7 +392,16 @@ def _cavity_polyline(container: Container, count: int) -> np.ndarray:
         # k-d tree fast near the centre, where a circle's samples are all equally near.
         return np.isinf(tree.query(points, distance_upper_bound=erosion_m)[0])
 
-    clear = is_clear(samples.reshape(-1, 2)).reshape(len(outer), -1)
+    # Samples nearer the centre than centre_gap − erosion_m are clear by the triangle
+    # inequality (every rim sample is ≥ centre_gap from the centre): only the others are
+    # queried, ~⅓ of them for a convex rim (the margin keeps rounding on the safe side).
+    flat = samples.reshape(-1, 2)
+    clear = np.ones(len(flat), dtype=bool)
+    unsure = np.flatnonzero(
+        np.linalg.norm(flat, axis=1) >= centre_gap - erosion_m - 1e-9 * centre_gap
+    )
+    clear[unsure] = is_clear(flat[unsure])
+    clear = clear.reshape(len(outer), -1)
     clear[:, 0] = True  # the centre is clear by the choice of erosion_m
     clear[:, -1] = False  # the rim itself never is
     # First sample along each ray that is too close to the rim; sample 0 (centre) is clear.
