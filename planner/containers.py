@@ -396,12 +396,12 @@ def _cavity_polyline(container: Container, count: int) -> np.ndarray:
     # inequality (every rim sample is ≥ centre_gap from the centre): only the others are
     # queried, ~⅓ of them for a convex rim (the margin keeps rounding on the safe side).
     flat = samples.reshape(-1, 2)
-    clear = np.ones(len(flat), dtype=bool)
+    clear_flat = np.ones(len(flat), dtype=bool)
     unsure = np.flatnonzero(
         np.linalg.norm(flat, axis=1) >= centre_gap - erosion_m - 1e-9 * centre_gap
     )
-    clear[unsure] = is_clear(flat[unsure])
-    clear = clear.reshape(len(outer), -1)
+    clear_flat[unsure] = is_clear(flat[unsure])
+    clear = clear_flat.reshape(len(outer), -1)
     clear[:, 0] = True  # the centre is clear by the choice of erosion_m
     clear[:, -1] = False  # the rim itself never is
     # First sample along each ray that is too close to the rim; sample 0 (centre) is clear.
