@@ -16,6 +16,7 @@ from types import TracebackType
 from typing import Any
 
 from planner.errors import InvalidInputError, PlannerError
+from planner.resolved_rate import warm_up
 from planner.robot import load_left_arm
 from planner.transfer import (
     Method,
@@ -39,6 +40,7 @@ def _init(prepared: PreparedDemonstration, options: TransferOptions) -> None:
     global _STATE
     _STATE = (prepared, options)
     load_left_arm()
+    warm_up()  # the kernels (numba loads on first call): at pool start, not in the first plans
 
 
 def _plan_chunk(jobs: list[tuple[TaskInstance, Method]]) -> list[PlanReport | PlannerError]:
