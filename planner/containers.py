@@ -19,8 +19,6 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
-from scipy.optimize import minimize_scalar
-from scipy.spatial import cKDTree
 
 from planner.defaults import WALL_M
 from planner.errors import ContainerError, InvalidInputError
@@ -357,6 +355,7 @@ def _rim_radius(container: Container) -> float:
     if container.n <= 2.0:
         # For n ≤ 2: x² + y² ≤ max(a, b)² (|x/a|² + |y/b|²) ≤ max(a, b)² (|x/a|^n + |y/b|^n).
         return max(container.a, container.b)
+    from scipy.optimize import minimize_scalar  # ~0.5 s of imports: only for a squarish rim
 
     def neg_r2(s: float) -> float:
         return -float(np.sum(container.rim_point(s) ** 2))
@@ -372,6 +371,8 @@ def _rim_radius(container: Container) -> float:
 
 @functools.lru_cache(maxsize=256)
 def _cavity_polyline(container: Container, count: int) -> np.ndarray:
+    from scipy.spatial import cKDTree  # ~0.3 s of imports: only when a cavity is needed
+
     outer = _rim_polyline(container, count)
     # Dense rim samples stand in for the curve in the distance queries; a vertex spacing of
     # wall/4 overestimates a distance by < spacing²/(8·wall) ≈ wall/128.
@@ -391,7 +392,16 @@ def _cavity_polyline(container: Container, count: int) -> np.ndarray:
         # k-d tree fast near the centre, where a circle's samples are all equally near.
         return np.isinf(tree.query(points, distance_upper_bound=erosion_m)[0])
 
-    clear = is_clear(samples.reshape(-1, 2)).reshape(len(outer), -1)
+    # Samples nearer the centre than centre_gap − erosion_m are clear by the triangle
+    # inequality (every rim sample is ≥ centre_gap from the centre): only the others are
+    # queried, ~⅓ of them for a convex rim (the margin keeps rounding on the safe side).
+    flat = samples.reshape(-1, 2)
+    clear_flat = np.ones(len(flat), dtype=bool)
+    unsure = np.flatnonzero(
+        np.linalg.norm(flat, axis=1) >= centre_gap - erosion_m - 1e-9 * centre_gap
+    )
+    clear_flat[unsure] = is_clear(flat[unsure])
+    clear = clear_flat.reshape(len(outer), -1)
     clear[:, 0] = True  # the centre is clear by the choice of erosion_m
     clear[:, -1] = False  # the rim itself never is
     # First sample along each ray that is too close to the rim; sample 0 (centre) is clear.

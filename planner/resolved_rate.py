@@ -19,23 +19,32 @@ The damped least-squares solve uses a Cholesky factorisation of ``JJᵀ + λ²I`
 symmetric positive definite for λ > 0).
 
 Functions are compiled on first use and cached on disk (numba ``cache=True``; the first call
-in a fresh install compiles for a few seconds, later processes load the cache).
+in a fresh install compiles for a few seconds, later processes load the cache). numba itself
+is imported then too, not with this module (~0.35 s CPU): a process that only reads prepared
+results (a cached ``demo inspect``, the API's catalogue) never loads it.
 """
 
 from __future__ import annotations
 
+import functools
 import math
+import threading
+from collections.abc import Callable
+from typing import Any, TypeVar
 
 import numpy as np
-from numba import njit
 
 __all__ = [
     "CONTEXT_LAYOUT",
     "CONTEXT_SIZE",
     "CONTINUE",
     "CONVERGED",
+    "DLS_LAYOUT",
     "GOAL_STALL",
     "LAG_STALL",
+    "SOLVE_LAYOUT",
+    "UPRIGHT_LAYOUT",
+    "WORK_LAYOUT",
     "context_offsets",
     "dls_step",
     "exp6",
@@ -68,30 +77,6 @@ STATE_SIZE = 10
 P_DAMP2, P_GAIN, P_GRAD_SCALE, P_POWER, P_NULL_MAX, P_LAG2, P_STALL, P_POS_TOL, P_ROT_TOL = range(9)
 PARAM_SIZE = 9
 
-# Scratch of the kernels (no allocation per iteration): e (6), gradient (7), then the step's:
-# Cholesky A, L (36 each), right-hand sides (12), task error (6), free / over flags, step,
-# pinned step (7 each).
-WORK_SIZE = 13 + 84 + 6 + 4 * 7
-# Upright move: q_from, q_goal (7 each), up0, up1 (3 each), pull gain, pull cap [rad], reach
-# [rad], cos of the largest tilt.
-UPRIGHT_SIZE = 7 + 7 + 3 + 3 + 4
-
-# One float64 context array per tracker carries everything but the joints, the pose and the
-# Jacobian: a compiled call costs ~0.15 µs per array argument, more than the work it does.
-# Its slots, in order, as (name, size); the offsets below are derived from this table and
-# checked at import, so a new slot is one line here.
-CONTEXT_LAYOUT: tuple[tuple[str, int], ...] = (
-    ("ref", 16),  # reference pose (4, 4), updated as the reference advances
-    ("start", 16),  # start of the screw T_a (4, 4)
-    ("goal", 16),  # goal pose (4, 4)
-    ("xi", 6),  # screw twist (6,)
-    ("state", STATE_SIZE),  # tracker state (TAU, BEST, …)
-    ("limits", 4 * 7),  # rows lo, hi, mid, half (4, 7)
-    ("params", PARAM_SIZE),  # parameters (P_DAMP2, P_GAIN, …)
-    ("upright", UPRIGHT_SIZE),  # the upright move's goal and gains
-    ("work", WORK_SIZE),  # scratch
-)
-
 
 def context_offsets(layout: tuple[tuple[str, int], ...]) -> dict[str, int]:
     """Start offset of every slot of ``layout``, plus ``"end"`` (the array's size).
@@ -112,6 +97,86 @@ def context_offsets(layout: tuple[tuple[str, int], ...]) -> dict[str, int]:
     return offsets
 
 
+# The context's nested slots, innermost first; each table as (name, size) in order, its
+# offsets derived by :func:`context_offsets` and checked at import (:func:`_check_layouts`).
+# The damped least-squares solve's scratch: JJᵀ + λ²I, its Cholesky factor (6, 6 each) and
+# the right-hand sides / solutions (6, 2).
+SOLVE_LAYOUT: tuple[tuple[str, int], ...] = (("A", 36), ("L", 36), ("rhs", 12))
+# One limited step's scratch (_dls_step): the solve's (also the reference's exp (4, 4) before
+# the step), the gained task error (6), free-joint flags, the step, the flags of joints over
+# a limit and the pinned joints' step (7 each).
+DLS_LAYOUT: tuple[tuple[str, int], ...] = (
+    ("solve", context_offsets(SOLVE_LAYOUT)["end"]),
+    ("task_error", 6),
+    ("free", 7),
+    ("dq", 7),
+    ("over", 7),
+    ("pinned", 7),
+)
+# The kernels' scratch (no allocation per iteration): the task error e (6; the upright move
+# uses 2), the null-space gradient or pull (7), then the step's.
+WORK_LAYOUT: tuple[tuple[str, int], ...] = (
+    ("error", 6),
+    ("gradient", 7),
+    ("step", context_offsets(DLS_LAYOUT)["end"]),
+)
+# Upright move: q_from, q_goal (7 each), up0, up1 (3 each), then its constants in the order
+# start_upright takes them: pull gain, pull cap [rad], reach [rad], cos of the largest tilt.
+UPRIGHT_LAYOUT: tuple[tuple[str, int], ...] = (
+    ("q_from", 7),
+    ("q_goal", 7),
+    ("up0", 3),
+    ("up1", 3),
+    ("gain", 1),
+    ("cap", 1),
+    ("reach", 1),
+    ("cos_max", 1),
+)
+_SOLVE = context_offsets(SOLVE_LAYOUT)
+_DLS = context_offsets(DLS_LAYOUT)
+_WORK = context_offsets(WORK_LAYOUT)
+_UPRIGHT = context_offsets(UPRIGHT_LAYOUT)
+# numba needs plain int globals: slices ``work[W_A:W_B]`` between neighbouring slots.
+S_A, S_L, S_RHS, SOLVE_SIZE = _SOLVE["A"], _SOLVE["L"], _SOLVE["rhs"], _SOLVE["end"]
+D_SOLVE, D_TASK_ERROR, D_FREE = _DLS["solve"], _DLS["task_error"], _DLS["free"]
+D_DQ, D_OVER, D_PINNED, DLS_SIZE = _DLS["dq"], _DLS["over"], _DLS["pinned"], _DLS["end"]
+W_ERROR, W_GRADIENT, W_STEP, WORK_SIZE = (
+    _WORK["error"],
+    _WORK["gradient"],
+    _WORK["step"],
+    _WORK["end"],
+)
+U_Q_FROM, U_Q_GOAL, U_UP0, U_UP1 = (
+    _UPRIGHT["q_from"],
+    _UPRIGHT["q_goal"],
+    _UPRIGHT["up0"],
+    _UPRIGHT["up1"],
+)
+U_GAIN, U_CAP, U_REACH, U_COS_MAX = (
+    _UPRIGHT["gain"],
+    _UPRIGHT["cap"],
+    _UPRIGHT["reach"],
+    _UPRIGHT["cos_max"],
+)
+UPRIGHT_SIZE = _UPRIGHT["end"]
+
+# One float64 context array per tracker carries everything but the joints, the pose and the
+# Jacobian: a compiled call costs ~0.15 µs per array argument, more than the work it does.
+# Its slots, in order, as (name, size); the offsets below are derived from this table and
+# checked at import, so a new slot is one line here.
+CONTEXT_LAYOUT: tuple[tuple[str, int], ...] = (
+    ("ref", 16),  # reference pose (4, 4), updated as the reference advances
+    ("start", 16),  # start of the screw T_a (4, 4)
+    ("goal", 16),  # goal pose (4, 4)
+    ("xi", 6),  # screw twist (6,)
+    ("state", STATE_SIZE),  # tracker state (TAU, BEST, …)
+    ("limits", 4 * 7),  # rows lo, hi, mid, half (4, 7)
+    ("params", PARAM_SIZE),  # parameters (P_DAMP2, P_GAIN, …)
+    ("upright", UPRIGHT_SIZE),  # the upright move's goal and gains
+    ("work", WORK_SIZE),  # scratch
+)
+
+
 _OFFSETS = context_offsets(CONTEXT_LAYOUT)
 # The kernels slice ``ctx[C_A:C_B]`` between neighbouring slots; numba needs plain int globals.
 C_REF = _OFFSETS["ref"]
@@ -124,6 +189,27 @@ C_PARAMS = _OFFSETS["params"]
 C_UPRIGHT = _OFFSETS["upright"]
 C_WORK = _OFFSETS["work"]
 CONTEXT_SIZE = _OFFSETS["end"]
+
+
+def _check_layouts() -> None:
+    """Each nested table fills its parent's slot exactly, and the slots the kernels index
+    past a slot's start fit (checked at import: a slip fails here, not in a plan)."""
+    nested = (
+        ("ctx", CONTEXT_LAYOUT, "work", WORK_LAYOUT),
+        ("ctx", CONTEXT_LAYOUT, "upright", UPRIGHT_LAYOUT),
+        ("work", WORK_LAYOUT, "step", DLS_LAYOUT),
+        ("step", DLS_LAYOUT, "solve", SOLVE_LAYOUT),
+    )
+    for parent, layout, slot, inner in nested:
+        if dict(layout)[slot] != context_offsets(inner)["end"]:
+            raise AssertionError(f"{parent}[{slot!r}] does not hold its table's slots")
+    if SOLVE_SIZE < 16:
+        raise AssertionError("the step's solve scratch must hold the reference's exp (4, 4)")
+    if (U_CAP, U_REACH, U_COS_MAX) != (U_GAIN + 1, U_GAIN + 2, U_GAIN + 3):
+        raise AssertionError("the upright constants must follow each other (start_upright)")
+
+
+_check_layouts()
 
 
 def parameters(
@@ -195,8 +281,9 @@ def start_upright(
     tool-frame up direction blending from ``up0`` to ``up1`` (3,); ``constants`` are the pull
     gain, the pull cap [rad], the reach [rad] and the cosine of the largest tilt."""
     u = ctx[C_UPRIGHT:C_WORK]
-    u[0:7], u[7:14], u[14:17], u[17:20] = q_from, q_goal, up0, up1
-    u[20:24] = constants
+    u[U_Q_FROM:U_Q_GOAL], u[U_Q_GOAL:U_UP0] = q_from, q_goal
+    u[U_UP0:U_UP1], u[U_UP1:U_GAIN] = up0, up1
+    u[U_GAIN : U_COS_MAX + 1] = constants
 
 
 def state_of(ctx: np.ndarray) -> np.ndarray:
@@ -209,7 +296,41 @@ def limits_table(lo: np.ndarray, hi: np.ndarray, mid: np.ndarray, half: np.ndarr
     return np.ascontiguousarray(np.stack([lo, hi, mid, half]), dtype=float)
 
 
-@njit(cache=True)
+_F = TypeVar("_F", bound=Callable[..., Any])
+_PYTHON_KERNELS: dict[str, Callable[..., Any]] = {}
+_compile_lock = threading.Lock()
+
+
+def _kernel(fn: _F) -> _F:
+    """Mark ``fn`` as a kernel: on the first call of any kernel, every one is replaced in this
+    module's namespace by its numba dispatcher (:func:`_compile_kernels`), so ``rr.<kernel>``
+    is the compiled function from then on."""
+    _PYTHON_KERNELS[fn.__name__] = fn
+
+    @functools.wraps(fn)
+    def first_call(*args: Any) -> Any:
+        _compile_kernels()
+        return globals()[fn.__name__](*args)
+
+    return first_call  # type: ignore[return-value]
+
+
+def _compile_kernels() -> None:
+    """Replace every kernel by ``numba.njit(cache=True)`` of it (compiled, or loaded from the
+    on-disk cache, when first called). Kernels calling kernels find the dispatchers as
+    globals when numba compiles them."""
+    with _compile_lock:
+        if not _PYTHON_KERNELS:
+            return
+        from numba import njit
+
+        namespace = globals()
+        for name, fn in _PYTHON_KERNELS.items():
+            namespace[name] = njit(cache=True)(fn)
+        _PYTHON_KERNELS.clear()
+
+
+@_kernel
 def _log3(
     r00: float,
     r01: float,
@@ -252,14 +373,14 @@ def _log3(
     return theta * n0, theta * n1, theta * n2
 
 
-@njit(cache=True)
+@_kernel
 def log3(R: np.ndarray) -> np.ndarray:
     """Rotation vector (3,) of a rotation matrix (3, 3) (see the module docstring)."""
     w = _log3(R[0, 0], R[0, 1], R[0, 2], R[1, 0], R[1, 1], R[1, 2], R[2, 0], R[2, 1], R[2, 2])
     return np.array([w[0], w[1], w[2]])
 
 
-@njit(cache=True)
+@_kernel
 def _exp6_into(E: np.ndarray, xi: np.ndarray, scale: float) -> None:
     """``E = exp(scale · ξ)`` (4, 4) for ξ = (v, ω) (see the module docstring)."""
     vx, vy, vz = scale * xi[0], scale * xi[1], scale * xi[2]
@@ -295,7 +416,7 @@ def _exp6_into(E: np.ndarray, xi: np.ndarray, scale: float) -> None:
     E[3, 3] = 1.0
 
 
-@njit(cache=True)
+@_kernel
 def exp6(xi: np.ndarray) -> np.ndarray:
     """Homogeneous matrix (4, 4) of the twist ξ = (v, ω) (6,) (see the module docstring)."""
     E = np.empty((4, 4))
@@ -303,7 +424,7 @@ def exp6(xi: np.ndarray) -> np.ndarray:
     return E
 
 
-@njit(cache=True)
+@_kernel
 def _compose_into(out: np.ndarray, A: np.ndarray, B: np.ndarray) -> None:
     """``out = A B`` for rigid transforms (4, 4), written out; ``out`` may not alias them."""
     for i in range(3):
@@ -314,7 +435,7 @@ def _compose_into(out: np.ndarray, A: np.ndarray, B: np.ndarray) -> None:
     out[3, 3] = 1.0
 
 
-@njit(cache=True)
+@_kernel
 def _limit_gradient_into(
     grad: np.ndarray, q: np.ndarray, limits: np.ndarray, params: np.ndarray
 ) -> None:
@@ -330,7 +451,7 @@ def _limit_gradient_into(
             grad[j] *= cap / peak
 
 
-@njit(cache=True)
+@_kernel
 def limit_gradient(q: np.ndarray, limits: np.ndarray, params: np.ndarray) -> np.ndarray:
     """Gradient of the joint-limit potential Σ |(q − mid)/half|^p (7,), capped in size."""
     grad = np.empty(7)
@@ -338,7 +459,7 @@ def limit_gradient(q: np.ndarray, limits: np.ndarray, params: np.ndarray) -> np.
     return grad
 
 
-@njit(cache=True)
+@_kernel
 def _solve_free(
     dq: np.ndarray,
     J: np.ndarray,
@@ -351,9 +472,9 @@ def _solve_free(
     """``dq = J⁺e − (I − J⁺J) grad`` over the free joints (0 for the others), with the
     damped pseudo-inverse ``J⁺ = Jᵀ(JJᵀ + λ²I)⁻¹`` of the free columns."""
     m = J.shape[0]
-    A = work[0:36].reshape(6, 6)
-    L = work[36:72].reshape(6, 6)
-    x = work[72:84].reshape(6, 2)
+    A = work[S_A:S_L].reshape(6, 6)
+    L = work[S_L:S_RHS].reshape(6, 6)
+    x = work[S_RHS:SOLVE_SIZE].reshape(6, 2)
     for r in range(m):
         for s in range(r + 1):
             acc = 0.0
@@ -414,7 +535,7 @@ def _solve_free(
             dq[j] = 0.0
 
 
-@njit(cache=True)
+@_kernel
 def _dls_step(
     q: np.ndarray,
     J: np.ndarray,
@@ -427,10 +548,10 @@ def _dls_step(
     m = J.shape[0]
     gain = params[P_GAIN]
     damp2 = params[P_DAMP2]
-    solve = work[0:84]
-    ge = work[84:90]
-    free = work[90:97]
-    dq = work[97:104]
+    solve = work[D_SOLVE:D_TASK_ERROR]
+    ge = work[D_TASK_ERROR:D_FREE]
+    free = work[D_FREE:D_DQ]
+    dq = work[D_DQ:D_OVER]
     for r in range(m):
         ge[r] = e[r] * gain
     free[:] = 1.0
@@ -445,8 +566,8 @@ def _dls_step(
         return out, False
     # Pin the offending joints at their limits and re-solve the rest, the pinned joints'
     # motion taken off the task; until no free joint leaves its limits.
-    over = work[104:111]
-    pinned = work[111:118]
+    over = work[D_OVER:D_PINNED]
+    pinned = work[D_PINNED:DLS_SIZE]
     for j in range(7):
         over[j] = 1.0 if out[j] < limits[0, j] or out[j] > limits[1, j] else 0.0
         pinned[j] = 0.0
@@ -479,7 +600,7 @@ def _dls_step(
     return out, True
 
 
-@njit(cache=True)
+@_kernel
 def dls_step(
     q: np.ndarray,
     J: np.ndarray,
@@ -495,11 +616,11 @@ def dls_step(
     the pinned joints' motion taken off the task. Returns the new joints and whether some
     joint was saturated.
     """
-    work = np.empty(WORK_SIZE)
+    work = np.empty(DLS_SIZE)
     return _dls_step(q, J, e, grad, limits, params, work)
 
 
-@njit(cache=True)
+@_kernel
 def _errors(T_ref: np.ndarray, T: np.ndarray, e: np.ndarray) -> None:
     """``e`` (6,) = (p_ref − p, log3(R_ref Rᵀ)): the world-aligned error from T to T_ref."""
     for i in range(3):
@@ -511,21 +632,21 @@ def _errors(T_ref: np.ndarray, T: np.ndarray, e: np.ndarray) -> None:
     e[3], e[4], e[5] = _log3(m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7], m[8])
 
 
-@njit(cache=True)
+@_kernel
 def _limited_step(q: np.ndarray, J: np.ndarray, e: np.ndarray, ctx: np.ndarray) -> np.ndarray:
     """The step of :func:`dls_step` with the joint-limit gradient in the null space, using
     the context's limits, parameters and scratch; records whether a joint saturated."""
     limits = ctx[C_LIMITS:C_PARAMS].reshape(4, 7)
     params = ctx[C_PARAMS:C_UPRIGHT]
     work = ctx[C_WORK:]
-    grad = work[6:13]
+    grad = work[W_GRADIENT:W_STEP]
     _limit_gradient_into(grad, q, limits, params)
-    q_new, saturated = _dls_step(q, J, e, grad, limits, params, work[13:])
+    q_new, saturated = _dls_step(q, J, e, grad, limits, params, work[W_STEP:])
     ctx[C_STATE + SATURATED] = 1.0 if saturated else 0.0
     return q_new
 
 
-@njit(cache=True)
+@_kernel
 def track_iteration(
     q: np.ndarray, T: np.ndarray, J: np.ndarray, ctx: np.ndarray
 ) -> tuple[int, np.ndarray]:
@@ -541,8 +662,8 @@ def track_iteration(
     state = ctx[C_STATE:C_LIMITS]
     params = ctx[C_PARAMS:C_UPRIGHT]
     work = ctx[C_WORK:]
-    e = work[0:6]
-    scratch = work[13:]
+    e = work[W_ERROR:W_GRADIENT]
+    scratch = work[W_STEP:]
     _errors(T_ref, T, e)
     tau = state[TAU]
     if tau < 1.0:
@@ -554,7 +675,7 @@ def track_iteration(
             if tau >= 1.0:
                 T_ref[:, :] = ctx[C_GOAL:C_XI].reshape(4, 4)
             else:
-                E = scratch[0:16].reshape(4, 4)
+                E = scratch[D_SOLVE : D_SOLVE + 16].reshape(4, 4)
                 _exp6_into(E, ctx[C_XI:C_STATE], tau)
                 _compose_into(T_ref, ctx[C_START:C_GOAL].reshape(4, 4), E)
             _errors(T_ref, T, e)
@@ -585,7 +706,7 @@ def track_iteration(
     return CONTINUE, _limited_step(q, J, e, ctx)
 
 
-@njit(cache=True)
+@_kernel
 def ik_iteration(
     q: np.ndarray, T: np.ndarray, J: np.ndarray, ctx: np.ndarray, stall_steps: int
 ) -> tuple[int, np.ndarray]:
@@ -597,7 +718,7 @@ def ik_iteration(
     T_goal = ctx[C_GOAL:C_XI].reshape(4, 4)
     state = ctx[C_STATE:C_LIMITS]
     work = ctx[C_WORK:]
-    e = work[0:6]
+    e = work[W_ERROR:W_GRADIENT]
     _errors(T_goal, T, e)
     pos2 = e[0] * e[0] + e[1] * e[1] + e[2] * e[2]
     rot2 = e[3] * e[3] + e[4] * e[4] + e[5] * e[5]
@@ -614,7 +735,7 @@ def ik_iteration(
     return CONTINUE, _limited_step(q, J, e, ctx)
 
 
-@njit(cache=True)
+@_kernel
 def upright_iteration(
     q: np.ndarray, T: np.ndarray, J: np.ndarray, ctx: np.ndarray, s: float
 ) -> tuple[int, np.ndarray]:
@@ -631,10 +752,10 @@ def upright_iteration(
     limits = ctx[C_LIMITS:C_PARAMS].reshape(4, 7)
     params = ctx[C_PARAMS:C_UPRIGHT]
     work = ctx[C_WORK:]
-    gain, cap, reach, cos_max = u[20], u[21], u[22], u[23]
+    gain, cap, reach, cos_max = u[U_GAIN], u[U_CAP], u[U_REACH], u[U_COS_MAX]
     up = np.empty(3)
     for i in range(3):
-        up[i] = (1.0 - s) * u[14 + i] + s * u[17 + i]
+        up[i] = (1.0 - s) * u[U_UP0 + i] + s * u[U_UP1 + i]
     norm = math.sqrt(up[0] * up[0] + up[1] * up[1] + up[2] * up[2])
     if norm < 1e-3:  # start and goal hold opposite directions up: nothing to keep
         return LAG_STALL, q
@@ -645,22 +766,22 @@ def upright_iteration(
     uw2 = T[2, 0] * up[0] + T[2, 1] * up[1] + T[2, 2] * up[2]
     if uw2 < cos_max:
         return LAG_STALL, q
-    e = work[0:2]
+    e = work[W_ERROR : W_ERROR + 2]
     e[0], e[1] = uw1, -uw0  # u × (0, 0, 1), first two components
-    pull = work[6:13]
+    pull = work[W_GRADIENT:W_STEP]
     peak = 0.0
     for j in range(7):
-        q_ref = u[j] + s * (u[7 + j] - u[j])
+        q_ref = u[U_Q_FROM + j] + s * (u[U_Q_GOAL + j] - u[U_Q_FROM + j])
         pull[j] = gain * (q[j] - q_ref)
         peak = max(peak, abs(pull[j]))
     if peak > cap:
         for j in range(7):
             pull[j] *= cap / peak
-    q_new, _ = _dls_step(q, J[3:5], e, pull, limits, params, work[13:])
+    q_new, _ = _dls_step(q, J[3:5], e, pull, limits, params, work[W_STEP:])
     if s >= 1.0:
         far = 0.0
         for j in range(7):
-            far = max(far, abs(q_new[j] - u[7 + j]))
+            far = max(far, abs(q_new[j] - u[U_Q_GOAL + j]))
         if far < reach:
             return CONVERGED, q_new
     return CONTINUE, q_new
