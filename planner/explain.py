@@ -13,15 +13,16 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from planner.motion import StopReason
+from planner.motion import MotionOptions, StopReason
 from planner.robot import JOINT_LOWER, JOINT_NAMES, JOINT_UPPER
 from planner.tasks.rules import rules_for
 from planner.transfer import PlanReport
 
 __all__ = ["AT_LIMIT_RAD", "failure_reasons", "joints_at_limits", "pose_ordinal"]
 
-# A joint this close to a limit counts as stopped by it [rad].
-AT_LIMIT_RAD = 1e-3
+# A joint this close to a limit counts as stopped by it [rad]: the tracker keeps every joint
+# its limit margin inside (MotionOptions.limit_margin_rad), so a stopped joint sits there.
+AT_LIMIT_RAD = MotionOptions().limit_margin_rad + 1e-3
 
 
 def joints_at_limits(q: np.ndarray, tol_rad: float = AT_LIMIT_RAD) -> tuple[str, ...]:
