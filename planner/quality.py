@@ -192,7 +192,9 @@ class RecordingQuality:
             reasons=tuple(str(r) for r in data["reasons"]),
             probe_time_s=float(data["probe_time_s"]),
             outcomes=tuple(
-                ProbeOutcome(ProbeGroup(o["group"]), str(o["label"]), bool(o["passed"]), o["reason"])
+                ProbeOutcome(
+                    ProbeGroup(o["group"]), str(o["label"]), bool(o["passed"]), str(o["reason"])
+                )
                 for o in data["outcomes"]
             ),
         )
