@@ -301,8 +301,8 @@ def recording_quality(
     arm = arm or load_left_arm()
     started = time.thread_time()
     if prepared.warnings and not options.allow_non_pour:
-        reasons = tuple(f"plans from it are refused: {w}" for w in prepared.warnings)
-        return RecordingQuality(Grade.POOR, 0, 0, reasons, time.thread_time() - started)
+        refused = tuple(f"plans from it are refused: {w}" for w in prepared.warnings)
+        return RecordingQuality(Grade.POOR, 0, 0, refused, time.thread_time() - started)
     outcomes = [_plan_probe(prepared, p, options, arm) for p in probe_instances(prepared)]
     passed = sum(o.passed for o in outcomes)
     reasons = _failure_reasons(outcomes)
