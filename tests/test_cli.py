@@ -19,6 +19,15 @@ def test_demo_inspect_prints_a_summary(capsys: pytest.CaptureFixture[str]) -> No
         assert word in out
 
 
+def test_demo_inspect_prints_the_quality_grade(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["demo", "inspect", "demo1_soup_can_bowl"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    (grade,) = [line for line in lines if line.startswith("quality ")]
+    assert grade.startswith("quality         good: ") and "probe transfers pass" in grade
+    assert main(["demo", "inspect", "demo1_soup_can_bowl", "--no-quality"]) == 0
+    assert "quality " not in capsys.readouterr().out
+
+
 PLAN = "plan demo1_soup_can_bowl"
 
 

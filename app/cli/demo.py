@@ -14,6 +14,7 @@ from planner.data import DEMONSTRATIONS_DIR
 if TYPE_CHECKING:  # the planner loads pinocchio: import it only when a command runs
     from planner.tasks import TaskKind
     from planner.tasks.recognise import TaskRecognition
+    from planner.transfer import PreparedDemonstration
 
 __all__ = ["add_parser", "parse_task", "resolve_demo_dir"]
 
@@ -104,8 +105,23 @@ def _cmd_inspect(args: argparse.Namespace) -> int:
         f"  at ({x:.3f}, {y:.3f}, {z:.3f}) m",
     ]
     lines += [f"WARNING         {w}" for w in prepared.warnings]
+    if not args.no_quality:
+        lines += _quality_lines(prepared)
     print("\n".join(lines))
     return 0
+
+
+def _quality_lines(prepared: PreparedDemonstration) -> list[str]:
+    """The recording's grade from its probe of transfers, with the reasons."""
+    from planner.quality import recording_quality
+
+    q = recording_quality(prepared)
+    head = f"quality         {q.grade.value}"
+    if q.probes:
+        head += (
+            f": {q.passed} of {q.probes} probe transfers pass (probe {q.probe_time_s:.2f} s CPU)"
+        )
+    return [head, *(f"  why           {r}" for r in q.reasons)]
 
 
 def _task_line(recognition: TaskRecognition) -> str:
@@ -155,6 +171,11 @@ def add_parser(subparsers: Any) -> None:
     inspect.add_argument("path", help="folder with joint_angles.csv, object_poses.csv [task.json]")
     inspect.add_argument(
         "--task", help="declare the task: pour | scoop (default: task.json, else recognised)"
+    )
+    inspect.add_argument(
+        "--no-quality",
+        action="store_true",
+        help="skip the quality grade (a probe of transfers, ~0.1 s)",
     )
     inspect.set_defaults(func=_cmd_inspect)
     synth = sub.add_parser("synthesize", help="regenerate the shipped synthetic demonstrations")
