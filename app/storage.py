@@ -66,6 +66,10 @@ MIGRATIONS: tuple[str, ...] = (
     ALTER TABLE plans ADD COLUMN source TEXT NOT NULL DEFAULT 'api'
         CHECK (source IN ('api', 'scene'));
     """,
+    # 3: a demonstration's quality grade (planner.quality; JSON), NULL until it is probed
+    """
+    ALTER TABLE demonstrations ADD COLUMN quality_json TEXT;
+    """,
 )
 
 
@@ -231,9 +235,25 @@ class Storage:
     ) -> None:
         with self._write() as conn:
             conn.execute(
-                "UPDATE demonstrations SET joint_angles = ?, object_poses = ?, task_json = ? "
-                "WHERE id = ?",
+                "UPDATE demonstrations SET joint_angles = ?, object_poses = ?, task_json = ?, "
+                "quality_json = NULL WHERE id = ?",  # the grade was of the old texts
                 (joint_angles, object_poses, task_json, demo_id),
+            )
+
+    def demonstration_quality(self, demo_id: int) -> str | None:
+        """The stored quality grade (JSON text) of a demonstration, ``None`` if not probed."""
+        row = (
+            self._connect()
+            .execute("SELECT quality_json FROM demonstrations WHERE id = ?", (demo_id,))
+            .fetchone()
+        )
+        return None if row is None else row["quality_json"]
+
+    def set_demonstration_quality(self, demo_id: int, quality_json: str) -> None:
+        """Store the quality grade (JSON text) of a demonstration (no-op if it is gone)."""
+        with self._write() as conn:
+            conn.execute(
+                "UPDATE demonstrations SET quality_json = ? WHERE id = ?", (quality_json, demo_id)
             )
 
     def list_demonstrations(self) -> list[DemonstrationRow]:

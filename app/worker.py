@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import logging
 import os
 import signal
 from collections.abc import Mapping, Sequence
@@ -31,6 +32,7 @@ from planner.errors import PlannerError
 from planner.export import plan_to_dict
 from planner.library import DemonstrationLibrary, LibraryBudget, LibraryPlan, plan_from_library
 from planner.library.document import library_plan_to_dict
+from planner.quality import RecordingQuality, recording_quality
 from planner.robot import BaxterLeftArm
 from planner.tasks import TaskKind
 from planner.transfer import (
@@ -48,14 +50,20 @@ __all__ = [
     "compute_library_plans",
     "compute_plans",
     "documents_in_process",
+    "grade_in_process",
+    "grade_recording",
     "init_process",
     "library_documents",
     "library_documents_in_process",
     "plan_documents",
     "prepare_upload",
+    "prepare_upload_graded",
+    "prepare_upload_graded_in_process",
     "prepare_upload_in_process",
     "warm_process",
 ]
+
+log = logging.getLogger(__name__)
 
 # Worker processes yield the CPU to the server process (event loop, storage) [nice steps].
 PLANNER_NICENESS = 10
@@ -248,6 +256,53 @@ def prepare_upload_in_process(
     """Worker-process entry point of :func:`prepare_upload` (with the process's arm)."""
     assert _arm is not None, "init_process was not run"
     return prepare_upload(joint_angles_text, object_poses_text, task_json_text, name, _arm)
+
+
+def grade_recording(prepared: PreparedDemonstration, arm: BaxterLeftArm) -> RecordingQuality | None:
+    """:func:`planner.quality.recording_quality` (~0.1 s CPU), or ``None`` if the probe
+    crashed: a bug in the grade must not refuse an upload (it is logged, and the grade is
+    tried again when the demonstration is next read)."""
+    try:
+        return recording_quality(prepared, arm=arm)
+    except Exception:
+        log.exception("grading demonstration %r failed", prepared.demo.name)
+        return None
+
+
+def prepare_upload_graded(
+    joint_angles_text: str,
+    object_poses_text: str,
+    task_json_text: str | None,
+    name: str,
+    arm: BaxterLeftArm,
+) -> tuple[Demonstration, PreparedDemonstration, RecordingQuality | None]:
+    """An upload's job: :func:`prepare_upload`, then the recording's grade
+    (:func:`grade_recording`).
+
+    Raises:
+        As :func:`prepare_upload`.
+    """
+    demo, prepared = prepare_upload(joint_angles_text, object_poses_text, task_json_text, name, arm)
+    return demo, prepared, grade_recording(prepared, arm)
+
+
+def prepare_upload_graded_in_process(
+    joint_angles_text: str, object_poses_text: str, task_json_text: str | None, name: str
+) -> tuple[Demonstration, PreparedDemonstration, RecordingQuality | None]:
+    """Worker-process entry point of :func:`prepare_upload_graded` (with the process's arm)."""
+    assert _arm is not None, "init_process was not run"
+    return prepare_upload_graded(joint_angles_text, object_poses_text, task_json_text, name, _arm)
+
+
+def grade_in_process(demo_id: int) -> RecordingQuality | None:
+    """Worker-process entry point of :func:`grade_recording` of a stored demonstration.
+
+    Raises:
+        NotFound: It is not in the database (deleted meanwhile).
+    """
+    prepared = _load_prepared(demo_id)
+    assert _arm is not None
+    return grade_recording(prepared, _arm)
 
 
 def warm_process(demo_ids: list[int]) -> int:

@@ -20,6 +20,7 @@ from app.api.schemas import (
     PlanSummary,
     PoseOut,
     PresetRef,
+    QualityOut,
     RecognitionOut,
     RecordedOut,
     ToolIn,
@@ -34,6 +35,7 @@ from planner.demonstration.task_file import ToolJson, tool_to_json
 from planner.export import pose_to_dict, report_to_dict
 from planner.library import LibraryBudget
 from planner.presets import get_preset
+from planner.quality import RecordingQuality
 from planner.se3 import yaw_of
 from planner.tasks import TaskKind
 from planner.tools import Tool
@@ -159,13 +161,30 @@ def recognition_out(prepared: PreparedDemonstration) -> RecognitionOut:
     )
 
 
+def quality_out(quality: RecordingQuality | None) -> QualityOut | None:
+    """A recording's quality grade (``None``: not probed yet)."""
+    if quality is None:
+        return None
+    return QualityOut(
+        grade=quality.grade.value,  # type: ignore[arg-type]  # a Grade value
+        passed=quality.passed,
+        probes=quality.probes,
+        reasons=list(quality.reasons),
+        summary=quality.summary,
+        probe_time_s=quality.probe_time_s,
+    )
+
+
 def demonstration_summary(
-    record: DemonstrationRecord, prepared: PreparedDemonstration
+    record: DemonstrationRecord,
+    prepared: PreparedDemonstration,
+    quality: RecordingQuality | None = None,
 ) -> DemonstrationSummary:
     """What every listing says of a demonstration, its task kind and tool included (from
-    its preparation, cached by the service)."""
+    its preparation, cached by the service), and its quality grade when known."""
     demo = record.demonstration
     return DemonstrationSummary(
+        quality=quality_out(quality),
         task=prepared.kind.value,  # type: ignore[arg-type]  # a TaskKind value
         recognition=recognition_out(prepared),
         tool=None if prepared.tool is None else tool_out(prepared.tool),
@@ -184,13 +203,15 @@ def demonstration_summary(
 
 
 def demonstration_detail(
-    record: DemonstrationRecord, prepared: PreparedDemonstration
+    record: DemonstrationRecord,
+    prepared: PreparedDemonstration,
+    quality: RecordingQuality | None = None,
 ) -> DemonstrationDetail:
     """Summary plus guiding poses and demonstration C-frames."""
     guiding = prepared.guiding
     cframes = prepared.cframes
     return DemonstrationDetail(
-        **demonstration_summary(record, prepared).model_dump(),
+        **demonstration_summary(record, prepared, quality).model_dump(),
         plan_count=record.plan_count,
         q_start=[float(v) for v in prepared.q_start],
         guiding=GuidingOut(

@@ -64,6 +64,7 @@ __all__ = [
     "PlanSummary",
     "PoseOut",
     "PresetRef",
+    "QualityOut",
     "RecognitionOut",
     "TaskName",
     "TimingOut",
@@ -440,6 +441,24 @@ class ToolOut(_Response):
     tip_gripper_m: Vector3 = Field(description="the tip in left_gripper coordinates [m]")
 
 
+class QualityOut(_Response):
+    """How well a recording is likely to transfer (planner.quality): a probe of transfers
+    onto its own objects at its recorded pose, at six cells of the lab's 4 × 4 workspace grid
+    and at two other container sizes, planned with the default planner."""
+
+    grade: Literal["good", "fair", "poor"] = Field(
+        description="good: ≥ 75 % of the probe transfers pass every check; fair: ≥ 40 %; "
+        "poor: fewer, or plans from it are refused"
+    )
+    passed: int = Field(description="probe transfers that pass every check of the task")
+    probes: int = Field(description="probe transfers planned (0: the planner refuses it)")
+    reasons: list[str] = Field(
+        description="why, for people, most frequent first (empty when every probe passed)"
+    )
+    summary: str = Field(description="the grade, the count and the first reason in one line")
+    probe_time_s: float = Field(description="CPU time of the probe [s]")
+
+
 class DemonstrationSummary(_Response):
     id: int
     name: str
@@ -455,6 +474,11 @@ class DemonstrationSummary(_Response):
     task: TaskName = Field(description="what the demonstration does: pour or scoop")
     recognition: RecognitionOut
     tool: ToolOut | None = Field(description="scoops: the held tool (declared or estimated)")
+    quality: QualityOut | None = Field(
+        default=None,
+        description="how well it is likely to transfer, and why; graded at upload (the "
+        "shipped ones on first read: null until the background probe has run)",
+    )
 
 
 class GuidingOut(_Response):

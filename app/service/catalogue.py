@@ -20,8 +20,9 @@ from pathlib import Path
 from app.errors import Conflict, NotFound
 from app.pool import WorkerPool
 from app.service.arm import thread_arm
+from app.service.grades import Grades
 from app.storage import DemonstrationRow, Storage
-from app.worker import prepare_upload, prepare_upload_in_process
+from app.worker import prepare_upload_graded, prepare_upload_graded_in_process
 from planner.data import DEMONSTRATIONS_DIR
 from planner.demonstration import (
     JOINT_ANGLES_FILE,
@@ -31,6 +32,7 @@ from planner.demonstration import (
     load_demonstration_texts,
 )
 from planner.errors import DemonstrationFormatError, InvalidInputError, PlannerError
+from planner.quality import RecordingQuality
 from planner.tasks import TaskKind
 from planner.transfer import PreparedDemonstration, prepare_demonstration
 
@@ -116,7 +118,7 @@ class Upload:
 
     @property
     def texts(self) -> tuple[str, str, str | None, str]:
-        """The arguments of :func:`app.worker.prepare_upload` before its arm."""
+        """The arguments of :func:`app.worker.prepare_upload_graded` before its arm."""
         return (self.joint_angles, self.object_poses, self.task_json, self.name)
 
 
@@ -193,6 +195,7 @@ class Catalogue:
         # By (id, the kind a request declared, None: the demonstration's own).
         self._prepared: dict[tuple[int, TaskKind | None], PreparedDemonstration] = {}
         self._prepare_locks: dict[tuple[int, TaskKind | None], threading.Lock] = {}
+        self.grades = Grades(storage, pool, executor, self.prepared)
 
     # ------------------------------------------------------------------ read
 
@@ -253,6 +256,11 @@ class Catalogue:
                 self._prepared[key] = prepared
             return prepared
 
+    def quality(self, demo_id: int) -> RecordingQuality | None:
+        """The recording's quality grade, ``None`` while it is probed
+        (:class:`~app.service.grades.Grades`)."""
+        return self.grades.get(demo_id)
+
     def builtin_ids(self) -> tuple[int, ...]:
         return tuple(r.id for r in self.storage.list_demonstrations() if r.builtin)
 
@@ -274,7 +282,9 @@ class Catalogue:
         return record
 
     def forget(self, demo_id: int) -> None:
-        """Drop the cached parse and preparation (the texts changed or it was deleted)."""
+        """Drop the cached parse, preparation and grade (the texts changed or it was
+        deleted)."""
+        self.grades.forget(demo_id)
         with self._lock:
             self._demos.pop(demo_id, None)
             for key in [k for k in self._prepared if k[0] == demo_id]:
@@ -291,23 +301,24 @@ class Catalogue:
             Conflict: The name is taken.
         """
         upload = replace(upload, name=self._check_new_name(upload.name))
-        return self._insert(upload, *prepare_upload(*upload.texts, thread_arm()))
+        return self._insert(upload, *prepare_upload_graded(*upload.texts, thread_arm()))
 
     async def add_async(self, upload: Upload) -> DemonstrationRecord:
         """:meth:`add` with the parsing and preparation in the bounded pool, for event-loop
         callers: the same admission (503 when full), deadline and memory ceiling as plans.
-        Nothing is stored unless the preparation succeeded.
+        Nothing is stored unless the preparation succeeded. The recording's quality grade
+        is probed in the same job (~0.1 s of CPU more) and stored with it.
 
         Raises:
             As :meth:`add`, and Overloaded, PlanTimeout, ResourceLimitExceeded.
         """
         upload = replace(upload, name=await asyncio.to_thread(self._check_new_name, upload.name))
         if self._executor == "process":
-            future = self._pool.submit(prepare_upload_in_process, *upload.texts)
+            future = self._pool.submit(prepare_upload_graded_in_process, *upload.texts)
         else:
-            future = self._pool.submit(lambda: prepare_upload(*upload.texts, thread_arm()))
-        demo, prepared = await asyncio.wrap_future(future)
-        return await asyncio.to_thread(self._insert, upload, demo, prepared)
+            future = self._pool.submit(lambda: prepare_upload_graded(*upload.texts, thread_arm()))
+        demo, prepared, quality = await asyncio.wrap_future(future)
+        return await asyncio.to_thread(self._insert, upload, demo, prepared, quality)
 
     def _check_new_name(self, name: str) -> str:
         name = check_name(name, "name")
@@ -316,11 +327,17 @@ class Catalogue:
         return name
 
     def _insert(
-        self, upload: Upload, demo: Demonstration, prepared: PreparedDemonstration
+        self,
+        upload: Upload,
+        demo: Demonstration,
+        prepared: PreparedDemonstration,
+        quality: RecordingQuality | None = None,
     ) -> DemonstrationRecord:
         row = self.storage.insert_demonstration(  # Conflict if the name was taken meanwhile
             demo.name, upload.joint_angles, upload.object_poses, upload.task_json
         )
+        if quality is not None:
+            self.grades.remember(row.id, quality)
         record = DemonstrationRecord(row.id, row.name, row.created_at, False, demo)
         with self._lock:
             self._demos[row.id] = record

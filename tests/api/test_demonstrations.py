@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 import pytest
@@ -168,3 +169,31 @@ def test_task_and_geometry_together_are_refused(client: TestClient) -> None:
     files["geometry"] = ("geometry.txt", GEOMETRY_TXT, "text/plain")
     r = client.post("/api/demonstrations", files=files, data={"name": "both"})
     assert r.status_code in (400, 422) and "not both" in r.json()["detail"]
+
+
+def test_an_upload_is_graded_and_the_grade_is_stored(client: TestClient) -> None:
+    r = client.post("/api/demonstrations", files=demo_files(), data={"name": "graded"})
+    assert r.status_code == 201, r.text
+    quality = r.json()["quality"]
+    assert quality["grade"] == "good"
+    assert quality["probes"] > 0 and quality["passed"] >= 0.75 * quality["probes"]
+    assert quality["summary"].startswith(f"good: {quality['passed']} of {quality['probes']}")
+    demo_id = r.json()["id"]
+    assert client.get(f"/api/demonstrations/{demo_id}").json()["quality"] == quality
+    listed = {d["id"]: d for d in client.get("/api/demonstrations").json()}
+    assert listed[demo_id]["quality"] == quality
+    # Stored with the demonstration: a restart reads it back instead of probing again.
+    service = client.app.state.service  # type: ignore[attr-defined]
+    stored = service.storage.demonstration_quality(demo_id)
+    assert stored is not None and '"grade": "good"' in stored
+
+
+def test_a_shipped_demonstration_is_graded_on_first_read(shared_client: TestClient) -> None:
+    first = shared_client.get("/api/demonstrations/1").json()["quality"]
+    quality = first
+    deadline = time.monotonic() + 60.0
+    while quality is None and time.monotonic() < deadline:  # probed in the background
+        time.sleep(0.1)
+        quality = shared_client.get("/api/demonstrations/1").json()["quality"]
+    assert quality is not None and quality["grade"] == "good"
+    assert quality["reasons"] == [] or all(isinstance(x, str) for x in quality["reasons"])

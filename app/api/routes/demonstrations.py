@@ -62,7 +62,10 @@ def _demo_links(pointer: str) -> dict[str, dict[str, object]]:
 def list_demonstrations(service: ServiceDep) -> list[DemonstrationSummary]:
     # The task kind and tool come from each preparation (cached; the shipped ones are
     # prepared at start, uploads when they are uploaded).
-    return [demonstration_summary(r, service.prepared(r.id)) for r in service.list_demonstrations()]
+    return [
+        demonstration_summary(r, service.prepared(r.id), service.catalogue.quality(r.id))
+        for r in service.list_demonstrations()
+    ]
 
 
 async def _read_text(upload: UploadFile, filename: str, limit: int) -> str:
@@ -141,7 +144,12 @@ async def upload_demonstration(
         task_text = declare_task(task_text, declared)
 
     record = await service.catalogue.add_async(Upload(joints_text, poses_text, task_text, name))
-    return await run_in_threadpool(demonstration_detail, record, service.prepared(record.id))
+    return await run_in_threadpool(
+        demonstration_detail,
+        record,
+        service.prepared(record.id),
+        service.catalogue.quality(record.id),
+    )
 
 
 @router.get(
@@ -152,7 +160,8 @@ async def upload_demonstration(
 )
 def get_demonstration(demo_id: IdPath, service: ServiceDep) -> DemonstrationDetail:
     record = service.get_demonstration(demo_id)
-    return demonstration_detail(record, service.prepared(demo_id))
+    quality = service.catalogue.quality(demo_id)
+    return demonstration_detail(record, service.prepared(demo_id), quality)
 
 
 @router.delete(
