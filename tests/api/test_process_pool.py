@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import time
 from collections.abc import Callable, Iterator
 
 import pytest
@@ -100,3 +101,19 @@ def test_plan_requests_of_both_pools_are_admitted_alike(
     client = app_factory(executor="process", workers=1, queue_limit=0)
     assert client.get("/api/health").json()["capacity"] == 1
     assert client.post("/api/plans", json=plan_body(method="baseline")).status_code == 201
+
+
+def test_worker_processes_grade_uploads_and_stored_demonstrations(
+    process_client: TestClient,
+) -> None:
+    from api.support import demo_files
+
+    r = process_client.post("/api/demonstrations", files=demo_files(), data={"name": "graded"})
+    assert r.status_code == 201, r.text
+    assert r.json()["quality"]["grade"] == "good"
+    quality = None
+    deadline = time.monotonic() + 60.0
+    while quality is None and time.monotonic() < deadline:  # a shipped one, in the background
+        quality = process_client.get("/api/demonstrations/2").json()["quality"]
+        time.sleep(0.1)
+    assert quality is not None and quality["probes"] > 0

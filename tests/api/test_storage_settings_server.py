@@ -121,3 +121,27 @@ def test_invalid_setting_is_a_one_line_error(
     assert serve(port=70000, data_dir=tmp_path) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "port" in err
+
+
+def test_the_quality_column_is_added_to_a_stored_database(tmp_path: Path) -> None:
+    path = tmp_path / "x.sqlite3"
+    conn = sqlite3.connect(path)  # a database of schema 2, with a demonstration in it
+    conn.executescript(f"{MIGRATIONS[0]}\n{MIGRATIONS[1]}\nPRAGMA user_version = 2;")
+    conn.execute(
+        "INSERT INTO demonstrations (name, created_at, joint_angles, object_poses) "
+        "VALUES ('old', '2026-01-01T00:00:00.000+00:00', 'j', 'p')"
+    )
+    conn.commit()
+    conn.close()
+    storage = Storage(path)
+    try:
+        assert storage.schema_version == len(MIGRATIONS)
+        (row,) = storage.list_demonstrations()
+        assert row.name == "old" and storage.get_demonstration(row.id).joint_angles == "j"
+        assert storage.demonstration_quality(row.id) is None  # not probed yet
+        storage.set_demonstration_quality(row.id, '{"grade": "good"}')
+        assert storage.demonstration_quality(row.id) == '{"grade": "good"}'
+        storage.update_demonstration_texts(row.id, "j2", "p", None)
+        assert storage.demonstration_quality(row.id) is None  # the grade was of the old texts
+    finally:
+        storage.close()
