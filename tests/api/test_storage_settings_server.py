@@ -137,7 +137,8 @@ def test_the_quality_column_is_added_to_a_stored_database(tmp_path: Path) -> Non
     try:
         assert storage.schema_version == len(MIGRATIONS)
         (row,) = storage.list_demonstrations()
-        assert row.name == "old" and storage.get_demonstration(row.id).joint_angles == "j"
+        full = storage.get_demonstration(row.id)
+        assert row.name == "old" and full is not None and full.joint_angles == "j"
         assert storage.demonstration_quality(row.id) is None  # not probed yet
         storage.set_demonstration_quality(row.id, '{"grade": "good"}')
         assert storage.demonstration_quality(row.id) == '{"grade": "good"}'
