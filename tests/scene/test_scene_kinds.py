@@ -14,7 +14,7 @@ from helpers import assert_arrays_close
 
 from app.options import PlanningOptions
 from app.scene.controllers.coverage import SHIPPED_COVERAGE
-from app.scene.controllers.task import kind_markdown
+from app.scene.controllers.task import kind_markdown, quality_markdown
 from app.scene.coverage import CoverageDrawing, CoverageView, coverage_rgb, region_markdown
 from app.scene.held import HeldObject, held_centre
 from app.scene.paths import PathDrawing
@@ -144,6 +144,20 @@ def test_the_picker_says_the_task_and_its_evidence() -> None:
     assert unclear == "Task: **pour** — unclear (a dip of 1.2 cm)"
     library = kind_markdown("pour", "pour (detected: tilted)", {"a": 1, "b": 2})
     assert "2 stored pour recording(s) (a, b)" in library
+
+
+def test_the_picker_says_the_recordings_grade_and_its_first_reason() -> None:
+    from planner.quality import Grade, RecordingQuality
+
+    poor = RecordingQuality(Grade.POOR, 2, 11, ("9 of 11 probe transfers fail: x", "y"), 0.1)
+    text = quality_markdown(poor)
+    assert (
+        text
+        == "  \nQuality: **poor** (2 of 11 probe transfers pass) — 9 of 11 probe transfers fail: x"
+    )
+    good = RecordingQuality(Grade.GOOD, 11, 11, (), 0.1)
+    assert quality_markdown(good).endswith("**good** (11 of 11 probe transfers pass)")
+    assert "being graded" in quality_markdown(None)
 
 
 def test_an_upload_may_declare_its_task() -> None:

@@ -33,8 +33,9 @@ from app.service import DemonstrationRecord, PlanJob, ServiceError
 from app.worker import PlanDocument
 from planner.cframes import LipRule
 from planner.errors import PlannerError
+from planner.quality import RecordingQuality
 
-__all__ = ["AUTO_REPLAN_DELAY_S", "TaskController", "bind", "kind_markdown"]
+__all__ = ["AUTO_REPLAN_DELAY_S", "TaskController", "bind", "kind_markdown", "quality_markdown"]
 
 AUTO_REPLAN_DELAY_S = 0.6
 
@@ -54,6 +55,17 @@ def kind_markdown(kind: str, recognition: str, library: Mapping[str, int] | None
             f"({names}), nearest recorded passive first, and takes the first that passes."
         )
     return text
+
+
+def quality_markdown(quality: RecordingQuality | None) -> str:
+    """The picker's line on the recording's quality grade and its first reason
+    (:mod:`planner.quality`); ``None``: still being probed."""
+    if quality is None:
+        return "  \nQuality: being graded (a probe of transfers; pick it again to see it)"
+    head = f"  \nQuality: **{quality.grade.value}**"
+    if quality.probes:
+        head += f" ({quality.passed} of {quality.probes} probe transfers pass)"
+    return head + (f" — {quality.reasons[0]}" if quality.reasons else "")
 
 
 class TaskController:
@@ -180,7 +192,12 @@ class TaskController:
         recognition = tab.service.prepared(record.id).recognition
         words = recognition.describe() if recognition is not None else ""
         library = library_ids(tab.service, state.task) if state.library else None
-        self._folder.kind.content = kind_markdown(state.task, words, library)
+        quality = (
+            ""
+            if library is not None
+            else quality_markdown(tab.service.catalogue.quality(record.id))
+        )
+        self._folder.kind.content = kind_markdown(state.task, words, library) + quality
 
     def use_library(self) -> None:
         """Plan from any recording of the shown task's kind (the task stays as shown)."""
