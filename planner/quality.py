@@ -17,10 +17,13 @@ counted, most frequent first, then the segmentation's (very few guiding poses). 
 that does not look like its task is refused by the planner: it grades poor with its warnings
 and no probe runs.
 
-Cost: a plan that passes at once takes ~5–10 ms of CPU; one that fails tries every candidate
-(~10–30 ms) and, when the approach is re-routed through other arm postures, up to ~2 s. The
-probe of the shipped demonstrations takes ~0.1 s of CPU; the figure is
-:attr:`RecordingQuality.probe_time_s` (this thread's CPU time).
+Cost: a plan costs about as many tracker iterations as the recording's replay (~100 for the
+shipped and the real recordings, ~50–90 µs each with the checks): one that passes at once
+takes ~5–10 ms of CPU, one that fails tries every candidate (~10–30 ms). The probe of the
+shipped and real recordings takes 0.05–0.2 s of CPU (:attr:`RecordingQuality.probe_time_s`,
+this thread's CPU time). A recording whose replay needs more than
+:data:`MAX_PROBE_REPLAY_ITERATIONS` (a jerky or very long one: its plans are that much
+slower) is not probed: :attr:`Grade.UNGRADED`, with the reason.
 """
 
 from __future__ import annotations
@@ -50,6 +53,7 @@ __all__ = [
     "FAIR_SHARE",
     "FEW_GUIDING_POSES",
     "GOOD_SHARE",
+    "MAX_PROBE_REPLAY_ITERATIONS",
     "MOVED_CELLS",
     "PROBE_COUNT",
     "RESIZE_FACTORS",
@@ -70,6 +74,9 @@ PROBE_COUNT = 1 + len(MOVED_CELLS) + 2 * len(RESIZE_FACTORS)
 # (≥ 79 %) for most recordings and 2–5 (≤ 18 %) for the few that barely transfer.
 GOOD_SHARE = 0.75
 FAIR_SHARE = 0.4
+# The probe's plans each cost about the replay's iterations: past this many, PROBE_COUNT plans
+# would take over ~1 s of CPU, so the recording is not probed (10× the shipped ones' ~100).
+MAX_PROBE_REPLAY_ITERATIONS = 1000
 # At most this many transferred guiding poses: the transfer has little of the person's
 # motion to follow (ScLERP between them is a straight screw).
 FEW_GUIDING_POSES = 2
@@ -81,6 +88,7 @@ class Grade(StrEnum):
     GOOD = "good"
     FAIR = "fair"
     POOR = "poor"
+    UNGRADED = "ungraded"  # too costly to probe (MAX_PROBE_REPLAY_ITERATIONS)
 
     @classmethod
     def parse(cls, value: Grade | str) -> Grade:
@@ -136,7 +144,7 @@ class RecordingQuality:
     """The grade of a recording (module docstring).
 
     Attributes:
-        grade: Good, fair or poor.
+        grade: Good, fair or poor (or ungraded: too costly to probe).
         passed: Probe transfers that passed every check.
         probes: Probe transfers planned (0 when the planner refuses the recording).
         reasons: Why, for people, most important first (empty when nothing failed).
@@ -303,6 +311,13 @@ def recording_quality(
     if prepared.warnings and not options.allow_non_pour:
         refused = tuple(f"plans from it are refused: {w}" for w in prepared.warnings)
         return RecordingQuality(Grade.POOR, 0, 0, refused, time.thread_time() - started)
+    if prepared.replay.iterations > MAX_PROBE_REPLAY_ITERATIONS:
+        costly = (
+            f"not probed: its replay takes {prepared.replay.iterations} tracker iterations "
+            f"(over {MAX_PROBE_REPLAY_ITERATIONS}; smooth recordings take ~100), through "
+            f"{len(prepared.guiding)} guiding poses, so every plan from it is that much slower",
+        )
+        return RecordingQuality(Grade.UNGRADED, 0, 0, costly, time.thread_time() - started)
     outcomes = [_plan_probe(prepared, p, options, arm) for p in probe_instances(prepared)]
     passed = sum(o.passed for o in outcomes)
     reasons = _failure_reasons(outcomes)

@@ -10,6 +10,7 @@ import pytest
 from planner.data import DEMONSTRATIONS_DIR
 from planner.demonstration import Demonstration, JointRecording, read_demonstration
 from planner.quality import (
+    MAX_PROBE_REPLAY_ITERATIONS,
     PROBE_COUNT,
     Grade,
     ProbeGroup,
@@ -99,6 +100,15 @@ def test_a_recording_refused_by_the_planner_grades_poor_without_probing(
     assert q.grade is Grade.POOR and q.probes == 0 and not q.outcomes
     assert q.reasons == ("plans from it are refused: the recording never tilts the primary",)
     assert q.summary == "poor: plans from it are refused: the recording never tilts the primary"
+
+
+def test_a_recording_too_costly_to_probe_is_ungraded(prepared1: PreparedDemonstration) -> None:
+    slow = replace(
+        prepared1, replay=replace(prepared1.replay, iterations=MAX_PROBE_REPLAY_ITERATIONS + 1)
+    )
+    q = recording_quality(slow)
+    assert q.grade is Grade.UNGRADED and q.probes == 0
+    assert q.summary.startswith("ungraded: not probed: its replay takes 1001 tracker iterations")
 
 
 def test_a_scoop_is_probed_with_its_own_rules(arm: BaxterLeftArm) -> None:

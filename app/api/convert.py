@@ -176,15 +176,12 @@ def quality_out(quality: RecordingQuality | None) -> QualityOut | None:
 
 
 def demonstration_summary(
-    record: DemonstrationRecord,
-    prepared: PreparedDemonstration,
-    quality: RecordingQuality | None = None,
+    record: DemonstrationRecord, prepared: PreparedDemonstration
 ) -> DemonstrationSummary:
     """What every listing says of a demonstration, its task kind and tool included (from
-    its preparation, cached by the service), and its quality grade when known."""
+    its preparation, cached by the service)."""
     demo = record.demonstration
     return DemonstrationSummary(
-        quality=quality_out(quality),
         task=prepared.kind.value,  # type: ignore[arg-type]  # a TaskKind value
         recognition=recognition_out(prepared),
         tool=None if prepared.tool is None else tool_out(prepared.tool),
@@ -207,11 +204,13 @@ def demonstration_detail(
     prepared: PreparedDemonstration,
     quality: RecordingQuality | None = None,
 ) -> DemonstrationDetail:
-    """Summary plus guiding poses and demonstration C-frames."""
+    """Summary plus guiding poses, demonstration C-frames and the quality grade (``None``:
+    not probed yet)."""
     guiding = prepared.guiding
     cframes = prepared.cframes
     return DemonstrationDetail(
-        **demonstration_summary(record, prepared, quality).model_dump(),
+        **demonstration_summary(record, prepared).model_dump(),
+        quality=quality_out(quality),
         plan_count=record.plan_count,
         q_start=[float(v) for v in prepared.q_start],
         guiding=GuidingOut(

@@ -446,9 +446,10 @@ class QualityOut(_Response):
     onto its own objects at its recorded pose, at six cells of the lab's 4 × 4 workspace grid
     and at two other container sizes, planned with the default planner."""
 
-    grade: Literal["good", "fair", "poor"] = Field(
+    grade: Literal["good", "fair", "poor", "ungraded"] = Field(
         description="good: ≥ 75 % of the probe transfers pass every check; fair: ≥ 40 %; "
-        "poor: fewer, or plans from it are refused"
+        "poor: fewer, or plans from it are refused; ungraded: too costly to probe (a replay "
+        "of over 1000 tracker iterations)"
     )
     passed: int = Field(description="probe transfers that pass every check of the task")
     probes: int = Field(description="probe transfers planned (0: the planner refuses it)")
@@ -474,11 +475,6 @@ class DemonstrationSummary(_Response):
     task: TaskName = Field(description="what the demonstration does: pour or scoop")
     recognition: RecognitionOut
     tool: ToolOut | None = Field(description="scoops: the held tool (declared or estimated)")
-    quality: QualityOut | None = Field(
-        default=None,
-        description="how well it is likely to transfer, and why; graded at upload (the "
-        "shipped ones on first read: null until the background probe has run)",
-    )
 
 
 class GuidingOut(_Response):
@@ -513,6 +509,11 @@ class RecordedOut(_Response):
 
 class DemonstrationDetail(DemonstrationSummary):
     plan_count: int
+    quality: QualityOut | None = Field(
+        default=None,
+        description="how well it is likely to transfer, and why; graded at upload (the "
+        "shipped ones on first read: null until the background probe has run)",
+    )
     q_start: list[float]
     guiding: GuidingOut
     cframes: CFramesOut

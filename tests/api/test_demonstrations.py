@@ -180,8 +180,7 @@ def test_an_upload_is_graded_and_the_grade_is_stored(client: TestClient) -> None
     assert quality["summary"].startswith(f"good: {quality['passed']} of {quality['probes']}")
     demo_id = r.json()["id"]
     assert client.get(f"/api/demonstrations/{demo_id}").json()["quality"] == quality
-    listed = {d["id"]: d for d in client.get("/api/demonstrations").json()}
-    assert listed[demo_id]["quality"] == quality
+    assert all("quality" not in d for d in client.get("/api/demonstrations").json())
     # Stored with the demonstration: a restart reads it back instead of probing again.
     service = client.app.state.service  # type: ignore[attr-defined]
     stored = service.storage.demonstration_quality(demo_id)

@@ -62,10 +62,7 @@ def _demo_links(pointer: str) -> dict[str, dict[str, object]]:
 def list_demonstrations(service: ServiceDep) -> list[DemonstrationSummary]:
     # The task kind and tool come from each preparation (cached; the shipped ones are
     # prepared at start, uploads when they are uploaded).
-    return [
-        demonstration_summary(r, service.prepared(r.id), service.catalogue.quality(r.id))
-        for r in service.list_demonstrations()
-    ]
+    return [demonstration_summary(r, service.prepared(r.id)) for r in service.list_demonstrations()]
 
 
 async def _read_text(upload: UploadFile, filename: str, limit: int) -> str:
