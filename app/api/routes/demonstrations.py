@@ -141,7 +141,12 @@ async def upload_demonstration(
         task_text = declare_task(task_text, declared)
 
     record = await service.catalogue.add_async(Upload(joints_text, poses_text, task_text, name))
-    return await run_in_threadpool(demonstration_detail, record, service.prepared(record.id))
+    return await run_in_threadpool(
+        demonstration_detail,
+        record,
+        service.prepared(record.id),
+        service.catalogue.quality(record.id),
+    )
 
 
 @router.get(
@@ -152,7 +157,8 @@ async def upload_demonstration(
 )
 def get_demonstration(demo_id: IdPath, service: ServiceDep) -> DemonstrationDetail:
     record = service.get_demonstration(demo_id)
-    return demonstration_detail(record, service.prepared(demo_id))
+    quality = service.catalogue.quality(demo_id)
+    return demonstration_detail(record, service.prepared(demo_id), quality)
 
 
 @router.delete(
