@@ -64,10 +64,14 @@ class PassiveHeading(StrEnum):
     ``towards_primary``: towards the new primary's C-frame at the start (the paper).
     ``demonstration``: the demonstrated passive C-frame's heading in the world, so the pour
     keeps the direction it had in the demonstration (the arm's reach depends on it).
+    ``from_shoulder``: the demonstrated heading turned about the vertical by the change of
+    the passive C-frame's bearing seen from the arm's shoulder (the ``left_s0`` axis), so the
+    arm meets the pour as it did in the demonstration, as if only that joint had turned.
     """
 
     TOWARDS_PRIMARY = "towards_primary"
     DEMONSTRATION = "demonstration"
+    FROM_SHOULDER = "from_shoulder"
 
 
 def frame_from_x(origin: np.ndarray, x_dir: np.ndarray) -> np.ndarray:

@@ -85,6 +85,8 @@ def failure_reasons(
         if "no other arm configuration" in report.message:
             sentence += "; no other arm posture helped"
         reasons.append(sentence)
+        if not report.table_collision_free:
+            reasons.append("the path it stopped on goes into the table")
         return tuple(reasons)  # the other checks of a path that stops early say little
     reasons += rules_for(report.task).failure_reasons(report)
     return tuple(reasons)

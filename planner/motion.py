@@ -94,6 +94,11 @@ class MotionOptions:
         reroute_detour_factor: A re-routed approach's tool path may be at most this many
             times the straight distance from the start to the first goal …
         reroute_detour_extra_m: … plus this [m].
+        waypoint_position_tol_m: A goal pose before the last (a waypoint: it shapes the
+            motion, the checks judge the result) that the tracker stops short of counts as
+            reached within this [m] …
+        waypoint_rotation_tol_rad: … and this [rad]. The last goal pose needs
+            ``position_tol_m`` and ``rotation_tol_rad``.
     """
 
     step_m: float = 0.015
@@ -112,6 +117,10 @@ class MotionOptions:
     reroute_attempts: int = 40
     reroute_detour_factor: float = 2.0
     reroute_detour_extra_m: float = 0.2
+    # The guiding poses stand for the recording only to the segmenter's 15 mm / 0.3 rad;
+    # 5 mm / 3° keeps a waypoint well inside that, and the final pose of the task exact.
+    waypoint_position_tol_m: float = 0.005
+    waypoint_rotation_tol_rad: float = math.radians(3.0)
 
     def detour_bound_m(self, direct_m: float) -> float:
         """Longest tool path allowed for a re-routed approach of straight length ``direct_m``
@@ -120,7 +129,8 @@ class MotionOptions:
 
     def __post_init__(self) -> None:
         names = ("step_m", "step_rad", "gain", "position_tol_m", "rotation_tol_rad", "lag_m")
-        for name in (*names, "reroute_detour_factor", "reroute_detour_extra_m"):
+        waypoint = ("waypoint_position_tol_m", "waypoint_rotation_tol_rad")
+        for name in (*names, "reroute_detour_factor", "reroute_detour_extra_m", *waypoint):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise InvalidInputError(f"motion option {name} must be > 0, got {value}")
@@ -146,6 +156,8 @@ class JointPath:
         rerouted: The approach to the first goal pose was re-routed through another arm
             configuration (rows up to the first goal row are then a joint-space move that
             keeps the tool's tilt, not a screw).
+        near_goals: Goal poses reached only within the waypoint tolerance
+            (:attr:`MotionOptions.waypoint_position_tol_m`), not the tight one.
     """
 
     q: np.ndarray
@@ -157,6 +169,7 @@ class JointPath:
     iterations: int
     goal_rows: tuple[int, ...] = field(default=())
     rerouted: bool = False
+    near_goals: tuple[int, ...] = field(default=())
 
     @property
     def converged(self) -> bool:
@@ -450,6 +463,7 @@ def _reroute(
             iterations=tracker.iterations,
             goal_rows=tuple(r + approach for r in rest.goal_rows),
             rerouted=True,
+            near_goals=rest.near_goals,
         ), rejected
     return None, rejected
 
@@ -462,10 +476,20 @@ def _plan_screws(tracker: _Tracker, q: np.ndarray, goals: np.ndarray) -> JointPa
     seg_of: list[int] = [0]
     goal_rows: list[int] = []
     status, message, reached = StopReason.CONVERGED, "reached every goal pose", 0
+    near: list[str] = []
+    near_goals: list[int] = []
+    opt = tracker.opt
     for k, T_goal in enumerate(goals):
         before = len(out_q)
         q, status, message = tracker.segment(q, T_goal, out_q, out_T)
         seg_of.extend([k] * (len(out_q) - before))
+        if status is not StopReason.CONVERGED and k < len(goals) - 1:
+            e = _pose_error(T_goal, out_T[-1])
+            off_m, off_rad = float(np.linalg.norm(e[:3])), float(np.linalg.norm(e[3:]))
+            if off_m <= opt.waypoint_position_tol_m and off_rad <= opt.waypoint_rotation_tol_rad:
+                status = StopReason.CONVERGED
+                near.append(f"{k} at {off_m * 1000:.1f} mm / {math.degrees(off_rad):.1f}°")
+                near_goals.append(k)
         if status is not StopReason.CONVERGED:
             message = f"goal pose {k}: {message}"
             break
@@ -473,6 +497,8 @@ def _plan_screws(tracker: _Tracker, q: np.ndarray, goals: np.ndarray) -> JointPa
         reached = k + 1
     if status is StopReason.CONVERGED:
         message = "reached every goal pose"
+        if near:
+            message += f" (waypoint tolerance: goal pose {', '.join(near)})"
     return JointPath(
         q=np.array(out_q),
         T_world_gripper=np.array(out_T),
@@ -482,6 +508,7 @@ def _plan_screws(tracker: _Tracker, q: np.ndarray, goals: np.ndarray) -> JointPa
         message=message,
         iterations=tracker.iterations,
         goal_rows=tuple(goal_rows),
+        near_goals=tuple(near_goals),
     )
 
 

@@ -185,6 +185,19 @@ class TaskRules(Protocol):
         """A check of a re-routed approach (:func:`planner.motion.plan_through_poses`)."""
         ...
 
+    def approach_poses(
+        self,
+        instance: TaskInstance,
+        held: Held,
+        T_held_cframe: np.ndarray,
+        T_world_first: np.ndarray,
+        options: CheckOptions,
+    ) -> np.ndarray:
+        """Tool poses (A, 4, 4), A ≥ 0, the plan passes through from the start before the
+        first transferred guiding pose ``T_world_first`` (4, 4): how the held object is
+        carried to where the task begins (a pour's upright pre-pour pose)."""
+        ...
+
     def fill_report(
         self, report: PlanReport, checks: PathChecks, held: Held, options: CheckOptions
     ) -> PlanReport:

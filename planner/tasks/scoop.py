@@ -571,6 +571,18 @@ class ScoopRules:
 
         return check
 
+    def approach_poses(
+        self,
+        instance: TaskInstance,
+        held: Held,
+        T_held_cframe: np.ndarray,
+        T_world_first: np.ndarray,
+        options: CheckOptions,
+    ) -> np.ndarray:
+        # The scoop's first guiding pose is where the tool starts down into the passive;
+        # its approach is vetted by approach_check (re-routed) and the checks (clearances).
+        return np.empty((0, 4, 4))
+
     def fill_report(
         self, report: PlanReport, checks: PathChecks, held: Held, options: CheckOptions
     ) -> PlanReport:

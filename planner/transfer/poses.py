@@ -4,13 +4,15 @@ from the task kind's rules (:mod:`planner.tasks`); the formula is the same for e
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from planner.cframes import LipCandidate, LipRule, PassiveHeading
 from planner.checks import CheckOptions
 from planner.defaults import TILT_THRESHOLD_DEG
 from planner.robot import BaxterLeftArm, load_left_arm
-from planner.se3 import invert
+from planner.se3 import invert, rot_z
 from planner.tasks.rules import rules_for
 from planner.transfer.types import (
     Method,
@@ -21,6 +23,14 @@ from planner.transfer.types import (
 )
 
 __all__ = ["transfer_guiding_poses"]
+
+
+def _shoulder_bearing(arm: BaxterLeftArm, T_world_frame: np.ndarray) -> float:
+    """Bearing of a frame's origin (4, 4) about the shoulder's vertical axis (the first
+    joint's, ``left_s0``) [rad]."""
+    shoulder = arm.model.jointPlacements[1].translation
+    d = T_world_frame[:2, 3] - shoulder[:2]
+    return math.atan2(float(d[1]), float(d[0]))
 
 
 def transfer_guiding_poses(
@@ -66,12 +76,17 @@ def transfer_guiding_poses(
     same_passive = reuse_demo_cframes and instance.passive == demo.task.passive
     cr_world0 = (T_world_primary0 @ T_Br_Cr)[:3, 3]
     T_W_Cs = T_W_Bs @ rules.passive_cframe(prepared, instance, cr_world0, same_passive)
-    if PassiveHeading(passive_heading) is PassiveHeading.DEMONSTRATION:
-        # Keep the demonstrated task's heading in the world instead of turning it towards
-        # where the new held object starts (the paper's x towards Crⁿ).
+    heading = PassiveHeading(passive_heading)
+    if heading is not PassiveHeading.TOWARDS_PRIMARY:
+        # Keep the demonstrated task's heading in the world (turned by the shoulder's
+        # bearing) instead of turning it towards where the new held object starts (the
+        # paper's x towards Crⁿ).
         T_W_Cs_demo = np.asarray(demo.T_world_passive) @ prepared.cframes.T_passive_cframe
         T_W_Cs = T_W_Cs.copy()
         T_W_Cs[:3, :3] = T_W_Cs_demo[:3, :3]
+        if heading is PassiveHeading.FROM_SHOULDER:
+            turn = _shoulder_bearing(arm, T_W_Cs) - _shoulder_bearing(arm, T_W_Cs_demo)
+            T_W_Cs[:3, :3] = rot_z(turn) @ T_W_Cs[:3, :3]
 
     if method is Method.BASELINE:
         T_new = T_W_Bs[None] @ T_Bs_E

@@ -34,6 +34,17 @@ from planner.transfer.types import (
     TransferOptions,
 )
 
+# The passive C-frame's headings the candidate search tries for each held C-frame, in
+# order: the demonstrated heading seen from the shoulder first (the arm meets the pour as it
+# did in the demonstration: of the study's C-frame misses on real recordings, most were the
+# approach to a first guiding pose the arm cannot reach with the paper's heading), then the
+# paper's, then the demonstrated heading in the world.
+SEARCH_HEADINGS = (
+    PassiveHeading.FROM_SHOULDER,
+    PassiveHeading.TOWARDS_PRIMARY,
+    PassiveHeading.DEMONSTRATION,
+)
+
 
 def plan_transfer(
     prepared: PreparedDemonstration,
@@ -74,25 +85,35 @@ def plan_transfer(
     best: Plan | None = None  # the best candidate that reached the goal, checked
     first_miss: Candidate | None = None  # checked only if no candidate reaches
     tried = 0
-    headings = list(PassiveHeading) if search else [PassiveHeading.TOWARDS_PRIMARY]
+    headings = list(SEARCH_HEADINGS) if search else [PassiveHeading.TOWARDS_PRIMARY]
     frames = [CandidateFrames(lip, h) for lip in (lips if search else lips[:1]) for h in headings]
     for frame in frames:
         queue = [Repair()]
         while queue:
-            # Re-routing costs ~10× a direct plan: only the first candidate may re-route.
-            motion = opt.motion if tried == 0 else replace(opt.motion, reroute_attempts=0)
+            repair = queue.pop(0)
+            # Re-routing costs ~10× a direct plan: only the first candidate may re-route (and
+            # the same one planned again without its approach poses).
+            first = tried == 0 or (tried == 1 and not repair.approach and best is None)
+            motion = opt.motion if first else replace(opt.motion, reroute_attempts=0)
             candidate = _plan_candidate(
-                prepared, instance, method, opt, arm, q_start, frame, queue.pop(0), motion, rules
+                prepared, instance, method, opt, arm, q_start, frame, repair, motion, rules
             )
             tried += 1
             if not candidate.reached:
                 first_miss = first_miss or candidate
+                if tried >= opt.max_candidates:
+                    break
+                # The kind's approach poses (a pour's upright pre-pour pose) are one more
+                # pose to reach: without them the plan may still pass every check.
+                if len(candidate.T_world_approach) and candidate.repair.approach:
+                    queue = [replace(candidate.repair, approach=False)]
+                    continue
                 # A primary much taller than the demonstration's can miss only because its
                 # body is carried too low: try it at the demonstrated clearance once.
-                if search and not candidate.repair.lifted and tried < opt.max_candidates:
+                if search and not candidate.repair.lifted:
                     lift = rules.clearance_lift(prepared, instance, candidate.moved)
                     if lift.max() > CLEARANCE_RETRY_M:
-                        queue = [Repair(lift_m=lift)]
+                        queue = [replace(candidate.repair, lift_m=lift)]
                         continue
                 break  # other frames, if any
             plan = _checked(candidate, prepared, instance, method, opt, rules)
@@ -163,9 +184,15 @@ def _plan_candidate(
     goals = moved.T_world_gripper
     if opt.skip_start_pose and prepared.guiding.rows[0] == 0 and len(goals) > 1:
         goals = goals[1:]
-    clearance = rules.approach_check(instance, rules.instance_held(prepared, instance), opt.checks)
-    path = plan_through_poses(arm, q_start, goals, motion, clearance)
-    return Candidate(frame, repair, moved, path)
+    held = rules.instance_held(prepared, instance)
+    approach = (
+        rules.approach_poses(instance, held, moved.T_primary_cframe, goals[0], opt.checks)
+        if repair.approach
+        else np.empty((0, 4, 4))
+    )
+    clearance = rules.approach_check(instance, held, opt.checks)
+    path = plan_through_poses(arm, q_start, np.concatenate([approach, goals]), motion, clearance)
+    return Candidate(frame, repair, moved, path, approach)
 
 
 def _checked(
@@ -188,10 +215,15 @@ def _checked(
         np.asarray(instance.T_world_passive),
         opt.checks,
     )
+    message = path.message
+    if not candidate.reached and not checks.table_collision_free:
+        # The best a failed search returns is a fallback path: say first that it goes into
+        # the table (it must never be mistaken for a plan to play).
+        message = f"the held object goes into the table on this unfinished path; {message}"
     report = PlanReport(
         status=path.status.value,
         reached_goal=candidate.reached,
-        message=path.message,
+        message=message,
         collision_free=checks.collision_free,
         colliding_steps=checks.colliding_steps,
         table_collision_free=checks.table_collision_free,
@@ -221,7 +253,7 @@ def _checked(
         T_world_passive_cframe=moved.T_world_passive_cframe,
         T_primary_cframe=moved.T_primary_cframe,
         T_gripper_primary=moved.T_gripper_primary,
-        guiding_T_world_gripper=moved.T_world_gripper,
+        guiding_T_world_gripper=np.concatenate([candidate.T_world_approach, moved.T_world_gripper]),
         segment=path.segment,
         checks=checks,
         report=report,

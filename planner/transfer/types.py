@@ -339,10 +339,14 @@ class Repair:
         pour_scale: Scale of the held C-frame's horizontal offset from the passive's C-frame
             at the guiding poses of the task (the pour, or the scoop in the passive) (1 = as
             demonstrated); see :func:`planner.tasks.pour.pour_scale`.
+        approach: Plan through the kind's approach poses first
+            (:meth:`~planner.tasks.base.TaskRules.approach_poses`); a candidate that misses
+            with them is tried once without.
     """
 
     lift_m: float | np.ndarray = 0.0
     pour_scale: float = 1.0
+    approach: bool = True
 
     @property
     def lifted(self) -> bool:
@@ -365,6 +369,9 @@ class Candidate:
     repair: Repair
     moved: TransferredPoses
     path: JointPath
+    # Poses planned through before the transferred ones (A, 4, 4), the kind's approach
+    # (:meth:`~planner.tasks.base.TaskRules.approach_poses`).
+    T_world_approach: np.ndarray = field(default_factory=lambda: np.empty((0, 4, 4)))
 
     @property
     def reached(self) -> bool:
