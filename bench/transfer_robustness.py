@@ -40,6 +40,7 @@ from planner.presets import parse_container
 from planner.robot import PASSIVE_WORKSPACE_X_M, PASSIVE_WORKSPACE_Y_M, load_left_arm
 from planner.transfer import (
     Method,
+    Plan,
     PlanReport,
     PreparedDemonstration,
     TaskInstance,
@@ -78,6 +79,9 @@ class Outcome:
     variant: str
     report: PlanReport
     feasible: bool  # every transferred guiding pose has an IK solution (checked on misses)
+    upright_approach: bool  # planned through the pour's upright pre-pour pose
+    approach_spill: bool  # reached, and tilted past the threshold outside the rim on the way
+    # to the first transferred guiding pose (the approach)
 
 
 @cache
@@ -104,7 +108,9 @@ def _run(job: tuple[str, int, str, str, tuple[float, float, float]]) -> list[Out
     instance = TaskInstance.on_table(parse_container(primary), parse_container(passive), x, y, yaw)
     out = []
     for name, (method, options) in VARIANTS.items():
-        report = plan_transfer(prepared, instance, method, options, arm).report
+        plan = plan_transfer(prepared, instance, method, options, arm)
+        report = plan.report
+        upright, spill = _approach(plan, prepared)
         feasible = True
         if not report.reached_goal:
             goals = transfer_guiding_poses(
@@ -112,8 +118,19 @@ def _run(job: tuple[str, int, str, str, tuple[float, float, float]]) -> list[Out
             ).T_world_gripper[1:]
             rng = np.random.default_rng(case)
             feasible = all(solve_ik_multistart(arm, T, rng) is not None for T in goals)
-        out.append(Outcome(Path(folder).name, case, name, report, feasible))
+        out.append(Outcome(Path(folder).name, case, name, report, feasible, upright, spill))
     return out
+
+
+def _approach(plan: Plan, prepared: PreparedDemonstration) -> tuple[bool, bool]:
+    """Whether the plan went through approach poses, and whether it reached and tilted past
+    the threshold outside the rim before its first transferred guiding pose."""
+    extra = len(plan.guiding_T_world_gripper) - len(prepared.guiding)
+    approach_rows = plan.segment <= extra  # heading to the approach poses or the first pose
+    c = plan.checks
+    tilted_outside = (c.tilt_deg >= plan.report.tilt_threshold_deg) & ~c.inside_rim
+    spill = plan.report.reached_goal and bool(np.any(tilted_outside & approach_rows))
+    return extra > 0, spill
 
 
 def _identity(folder: str) -> list[str]:
@@ -185,6 +202,21 @@ def main() -> None:
                 f"{_pct(sum(r.passed for r in rs), n):>16} "
                 f"{_pct(sum(not o.feasible for o in rows), n):>16}"
             )
+
+    print(
+        "\nApproach (issue 22): plans through the upright pre-pour pose; reached but tilted past "
+        "the threshold outside the rim on the way to the first guiding pose; reached only "
+        "with a waypoint within its tolerance (5 mm / 3°), not 0.5 mm:"
+    )
+    for variant in VARIANTS:
+        rows = [o for o in outcomes if o.variant == variant]
+        upright = sum(o.upright_approach for o in rows)
+        spills = sum(o.approach_spill for o in rows)
+        near = sum("waypoint tolerance" in o.report.message for o in rows)
+        print(
+            f"  {variant:<13} upright approach {_pct(upright, len(rows))}, approach spills "
+            f"{_pct(spills, len(rows))}, waypoint tolerance used {_pct(near, len(rows))}"
+        )
 
     print("\nTargets (per demonstration, same instances):")
     for demo in [Path(f).name for f in folders]:
