@@ -543,8 +543,9 @@ class PlanReportOut(_Response):
     )
     passive_heading: str = Field(
         default=PassiveHeading.TOWARDS_PRIMARY.value,
-        description="where the passive C-frame's x axis points: towards_primary (the paper) or "
-        "demonstration (the demonstrated heading in the world)",
+        description="where the passive C-frame's x axis points: towards_primary (the paper), "
+        "demonstration (the demonstrated heading in the world) or from_shoulder (that heading "
+        "turned by the passive's bearing from the arm's shoulder)",
     )
     task: Literal["pour", "scoop"] = Field(
         default="pour", description="the task kind planned: pour or scoop"

@@ -15,7 +15,7 @@ def test_lip_rule_and_search_reach_the_planner(shared_client: TestClient) -> Non
     report = default.json()["report"]
     assert report["lip_rule"] == "demonstration"
     assert report["candidates_tried"] >= 1 and report["lip_label"]
-    assert report["passive_heading"] in ("towards_primary", "demonstration")
+    assert report["passive_heading"] in ("from_shoulder", "towards_primary", "demonstration")
     paper = shared_client.post(
         "/api/plans",
         json=plan_body(options={"lip_rule": "paper", "candidate_search": False}),
