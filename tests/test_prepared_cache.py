@@ -12,7 +12,7 @@ import pytest
 import planner.prepared_cache as pc
 from planner.demonstration import Demonstration
 from planner.transfer import PreparedDemonstration, TransferOptions
-from tests.helpers import assert_arrays_close
+from helpers import assert_arrays_close
 
 
 @pytest.fixture(autouse=True)
