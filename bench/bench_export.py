@@ -19,16 +19,17 @@ import numpy as np
 from transfer_examples import CASES
 
 from planner.data import DEMONSTRATIONS_DIR as DEMOS
+from planner.defaults import PLAYBACK_SPEED_FRACTION
 from planner.demonstration import parse_joint_angles, read_demonstration
 from planner.export import export_refusal, plan_to_csv
 from planner.presets import parse_container
 from planner.robot import ACCELERATION_LIMIT, JOINT_LOWER, JOINT_UPPER, VELOCITY_LIMIT
-from planner.timing import DEFAULT_SPEED_FRACTION, SAMPLE_PERIOD_S
+from planner.timing import SAMPLE_PERIOD_S
 from planner.transfer import Method, TaskInstance, plan_transfer, prepare_demonstration
 
 
 def main() -> int:
-    f = DEFAULT_SPEED_FRACTION
+    f = PLAYBACK_SPEED_FRACTION
     print(
         f"speed fraction {f}: |q̇| ≤ {f} × {VELOCITY_LIMIT.tolist()} rad/s, "
         f"|q̈| ≤ {f} × {ACCELERATION_LIMIT.tolist()} rad/s²"

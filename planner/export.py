@@ -31,8 +31,6 @@ from planner.transfer import Plan, PlanReport
 if TYPE_CHECKING:  # planner.timing loads toppra (and matplotlib, ~0.6 s): only when timing
     from planner.timing import Timing
 
-DEFAULT_SPEED_FRACTION = PLAYBACK_SPEED_FRACTION  # planner.timing's default, without its import
-
 __all__ = [
     "check_exportable",
     "export_refusal",
@@ -115,7 +113,7 @@ def recording_from_timing(timing: Timing, template: JointRecording) -> JointReco
 
 
 def path_recording(
-    q: np.ndarray, template: JointRecording, speed_fraction: float = DEFAULT_SPEED_FRACTION
+    q: np.ndarray, template: JointRecording, speed_fraction: float = PLAYBACK_SPEED_FRACTION
 ) -> JointRecording:
     """A joint path (M, 7) [rad] as a recording whose right arm and grippers come from
     ``template``'s first row (not checked: see :func:`path_to_csv`)."""
@@ -125,7 +123,7 @@ def path_recording(
 
 
 def plan_recording(
-    plan: Plan, template: JointRecording, speed_fraction: float = DEFAULT_SPEED_FRACTION
+    plan: Plan, template: JointRecording, speed_fraction: float = PLAYBACK_SPEED_FRACTION
 ) -> JointRecording:
     """:func:`path_recording` of the plan's joint path."""
     return path_recording(plan.q, template, speed_fraction)
@@ -135,7 +133,7 @@ def path_to_csv(
     q: np.ndarray,
     report: PlanReport,
     template: JointRecording,
-    speed_fraction: float = DEFAULT_SPEED_FRACTION,
+    speed_fraction: float = PLAYBACK_SPEED_FRACTION,
     force: bool = False,
 ) -> str:
     """A planned joint path (M, 7) [rad] with its report as a playback CSV in the recorder
@@ -152,7 +150,7 @@ def path_to_csv(
 def plan_to_csv(
     plan: Plan,
     template: JointRecording,
-    speed_fraction: float = DEFAULT_SPEED_FRACTION,
+    speed_fraction: float = PLAYBACK_SPEED_FRACTION,
     force: bool = False,
 ) -> str:
     """:func:`path_to_csv` of a plan.
@@ -184,7 +182,7 @@ def pose_to_dict(T: np.ndarray) -> dict[str, list[float]]:
 
 
 def plan_to_dict(
-    plan: Plan, include_path: bool = True, speed_fraction: float = DEFAULT_SPEED_FRACTION
+    plan: Plan, include_path: bool = True, speed_fraction: float = PLAYBACK_SPEED_FRACTION
 ) -> dict[str, Any]:
     """JSON-ready document of a plan with a top-level ``report`` (its fields, and
     ``export_refusal``: why the plan may not leave for the robot, or ``None``), its

@@ -4,7 +4,7 @@ The planner's joint rows are a geometric path. The playback that leaves for a Ba
 path in time, computed with TOPP-RA (``toppra``, time-optimal path parametrisation by
 reachability analysis) under the joint velocity limits of the URDF and the acceleration
 limits of Rethink's MoveIt configuration (:data:`planner.robot.ACCELERATION_LIMIT`), both
-scaled by a speed fraction (default :data:`DEFAULT_SPEED_FRACTION`):
+scaled by a speed fraction (default :data:`~planner.defaults.PLAYBACK_SPEED_FRACTION`):
 
 - the path is the cubic spline through the joint rows (repeated rows dropped) over their
   cumulative joint-space distance ``s`` [rad], so it passes through every planned row; where
@@ -40,7 +40,6 @@ from planner.errors import InvalidInputError, PlannerError
 from planner.robot import ACCELERATION_LIMIT, JOINT_LOWER, JOINT_UPPER, VELOCITY_LIMIT
 
 __all__ = [
-    "DEFAULT_SPEED_FRACTION",
     "MIN_SPEED_FRACTION",
     "SAMPLE_PERIOD_S",
     "SAMPLE_RATE_HZ",
@@ -51,7 +50,6 @@ __all__ = [
     "time_parametrize",
 ]
 
-DEFAULT_SPEED_FRACTION = PLAYBACK_SPEED_FRACTION  # of the velocity and acceleration limits
 # Slowest playback: the samples grow as 1 / speed fraction (0.01 plays a 10 s plan in ~17 min,
 # 10⁵ rows); a tiny fraction would ask for an endless recording.
 MIN_SPEED_FRACTION = 0.01
@@ -174,7 +172,7 @@ def _thin(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return kept, s_kept[owner]
 
 
-def time_parametrize(q: np.ndarray, speed_fraction: float = DEFAULT_SPEED_FRACTION) -> Timing:
+def time_parametrize(q: np.ndarray, speed_fraction: float = PLAYBACK_SPEED_FRACTION) -> Timing:
     """Time-parametrise a joint path (M, 7) [rad] from rest to rest, sampled at 100 Hz.
 
     Raises:

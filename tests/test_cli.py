@@ -4,11 +4,14 @@ from __future__ import annotations
 
 import json
 import math
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 
 from app.cli import main
+from app.cli.plan import EXIT_FAILED_CHECKS
 from planner.demonstration import parse_joint_angles
 
 
@@ -20,6 +23,9 @@ def test_demo_inspect_prints_a_summary(capsys: pytest.CaptureFixture[str]) -> No
 
 
 PLAN = "plan demo1_soup_can_bowl"
+LIBRARY = "plan --library demo1_soup_can_bowl --primary chips_can --passive bowl"
+# A plan was made, whether or not it passed its checks (bad input would be 2).
+PLANNED = (0, EXIT_FAILED_CHECKS)
 
 
 @pytest.mark.parametrize(
@@ -38,6 +44,19 @@ PLAN = "plan demo1_soup_can_bowl"
             "--speed-fraction 1.5".split(),
             "speed fraction must be in [0.01, 1]",
         ),
+        # The options the API checks (planner.options), named by their flags.
+        (
+            f"{PLAN} --tilt-threshold nan".split(),
+            "--tilt-threshold must be a finite number of degrees in (0, 180), got nan",
+        ),
+        (f"{PLAN} --tilt-threshold -5".split(), "--tilt-threshold must be"),
+        (f"{PLAN} --tilt-threshold 180".split(), "--tilt-threshold must be"),
+        (f"{PLAN} --x 0.9 --y 0.9".split(), "is off the table workspace"),
+        (f"{PLAN} --y 0.9".split(), "is off the table workspace"),  # with the recorded x
+        (f"{PLAN} --yaw 7".split(), "--yaw must be in [-6.2832, 6.2832] rad"),
+        (f"{PLAN} --yaw inf".split(), "--yaw must be a finite number"),
+        (f"{LIBRARY} --x 0.9 --y 0.9".split(), "is off the table workspace"),
+        (f"{LIBRARY} --x 0.9 --y 0.2 --tilt-threshold 0".split(), "--tilt-threshold must be"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(
@@ -97,7 +116,7 @@ def test_demo_inspect_warns_about_a_recording_that_is_not_a_pour(
     assert main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "allow_non_pour" in err[0]
-    assert main([*argv, "--allow-non-pour"]) == 0
+    assert main([*argv, "--allow-non-pour"]) in PLANNED
 
 
 def test_plan_lip_rule_and_search_flags(capsys: pytest.CaptureFixture[str]) -> None:
@@ -105,7 +124,7 @@ def test_plan_lip_rule_and_search_flags(capsys: pytest.CaptureFixture[str]) -> N
     assert main(base) == 0
     out = capsys.readouterr().out
     assert "demonstration rule" in out and "candidate(s) planned" in out
-    assert main([*base, "--lip-rule", "paper", "--no-search"]) == 0
+    assert main([*base, "--lip-rule", "paper", "--no-search"]) in PLANNED
     out = capsys.readouterr().out
     assert "paper rule); 1 candidate(s) planned" in out
 
@@ -120,7 +139,7 @@ def test_csv_of_a_failed_plan_is_refused_and_nothing_is_written(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     out, csv = tmp_path / "plan.json", tmp_path / "plan.csv"
-    assert main([*COLLIDING, "--out", str(out), "--csv", str(csv)]) == 2
+    assert main([*COLLIDING, "--out", str(out), "--csv", str(csv)]) == EXIT_FAILED_CHECKS
     captured = capsys.readouterr()
     assert "failed checks" in captured.out and "converged" not in captured.out
     err = captured.err.strip()
@@ -129,11 +148,31 @@ def test_csv_of_a_failed_plan_is_refused_and_nothing_is_written(
     assert list(tmp_path.iterdir()) == []
 
 
+def test_a_plan_that_fails_a_check_exits_1_and_says_why(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    assert EXIT_FAILED_CHECKS == 1
+    assert main(COLLIDING) == 1
+    captured = capsys.readouterr()
+    assert "failed checks" in captured.out and "hits the passive" in captured.out
+    assert captured.err == ""  # not an input error
+
+
+def test_bad_options_exit_2_in_a_fresh_process_without_a_traceback() -> None:
+    code = "import sys; from app.cli import main; sys.exit(main(sys.argv[1:]))"
+    for option in (["--tilt-threshold", "nan"], ["--yaw", "7"]):
+        argv = [sys.executable, "-c", code, *PLAN.split(), *option]
+        done = subprocess.run(argv, capture_output=True, text=True, timeout=120)
+        assert done.returncode == 2, done.stderr
+        assert len(done.stderr.strip().splitlines()) == 1 and "Traceback" not in done.stderr
+        assert done.stderr.startswith(f"motion-transfer: error: {option[0]} ")
+
+
 def test_forced_csv_of_a_failed_plan_is_marked_beside_it(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     csv = tmp_path / "plan.csv"
-    assert main([*COLLIDING, "--csv", str(csv), "--force"]) == 0
+    assert main([*COLLIDING, "--csv", str(csv), "--force"]) == EXIT_FAILED_CHECKS  # written
     marker = tmp_path / "plan.UNCHECKED.txt"
     assert "hits the passive" in marker.read_text()
     # The CSV itself stays in the recorder layout (no comment line for the robot's reader).

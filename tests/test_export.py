@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from helpers import PLAYBACK_LIMIT_RTOL, PLAYBACK_STEP_ATOL_S
 
+from planner.defaults import PLAYBACK_SPEED_FRACTION
 from planner.demonstration import RECORDER_HEADER, parse_joint_angles
 from planner.errors import NotExportableError
 from planner.export import (
@@ -19,7 +20,6 @@ from planner.export import (
     report_from_dict,
 )
 from planner.robot import ACCELERATION_LIMIT, VELOCITY_LIMIT
-from planner.timing import DEFAULT_SPEED_FRACTION
 from planner.transfer import Method, TaskInstance, plan_transfer
 
 
@@ -62,7 +62,7 @@ def test_exported_csv_of_a_shipped_demonstration_is_safe_to_play(
     np.testing.assert_allclose(dt, 0.01, rtol=0, atol=PLAYBACK_STEP_ATOL_S)
     v = np.diff(rec.q_left, axis=0) / 0.01
     a = np.diff(v, axis=0) / 0.01
-    f = DEFAULT_SPEED_FRACTION
+    f = PLAYBACK_SPEED_FRACTION
     assert np.max(np.abs(v) / (f * VELOCITY_LIMIT)) <= 1.0 + PLAYBACK_LIMIT_RTOL
     assert np.max(np.abs(a) / (f * ACCELERATION_LIMIT)) <= 1.0 + PLAYBACK_LIMIT_RTOL
     assert np.all(v[0] == 0.0) and np.all(v[-1] == 0.0)  # first and last rows at rest
@@ -128,7 +128,7 @@ def test_json_document_has_a_report_and_round_trips(prepared1) -> None:  # type:
         doc["timing"]["peak_acceleration_fraction"],
     )
     assert 0.0 < peak_v <= 1.0 and 0.0 < peak_a <= 1.0
-    assert doc["timing"]["speed_fraction"] == DEFAULT_SPEED_FRACTION
+    assert doc["timing"]["speed_fraction"] == PLAYBACK_SPEED_FRACTION
     assert len(doc["path"]["time_s"]) == len(plan.q)
     assert np.allclose(doc["path"]["q"], plan.q)
     assert len(doc["guiding_poses"]) == len(plan.guiding_T_world_gripper)

@@ -1,4 +1,4 @@
-"""planner.workspace: where a task may be asked for (the passive on the table, the tilt)."""
+"""planner.workspace: where a task may be asked for (the passive on the table in reach)."""
 
 from __future__ import annotations
 
@@ -13,8 +13,7 @@ from planner.workspace import (
     TABLE_Z_TOLERANCE_M,
     OffTableError,
     check_passive_on_table,
-    check_task,
-    check_tilt_threshold,
+    check_passive_xy,
 )
 
 
@@ -42,16 +41,7 @@ def test_a_passive_above_or_below_the_table_is_refused() -> None:
     assert issubclass(OffTableError, InvalidInputError)  # a 4xx for the API
 
 
-@pytest.mark.parametrize("tilt", [0.0, 180.0, -5.0, math.nan, math.inf, "40", None])
-def test_a_tilt_outside_the_open_range_is_refused(tilt: object) -> None:
-    with pytest.raises(InvalidInputError, match=r"tilt threshold must be .* in \(0, 180\)"):
-        check_tilt_threshold(tilt)
-
-
-def test_check_task_checks_the_tilt_first_then_the_table() -> None:
-    x, y = np.mean(PASSIVE_WORKSPACE_X_M), np.mean(PASSIVE_WORKSPACE_Y_M)
-    check_task(_at(x, y), 40)
+@pytest.mark.parametrize("xy", [(math.nan, 0.3), (0.9, math.nan), (math.inf, 0.3)])
+def test_a_nan_or_infinite_base_is_off_the_table(xy: tuple[float, float]) -> None:
     with pytest.raises(OffTableError):
-        check_task(_at(0.0, 0.0), 40.0)
-    with pytest.raises(InvalidInputError, match="tilt"):
-        check_task(_at(0.0, 0.0), 180.0)
+        check_passive_xy(*xy)

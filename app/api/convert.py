@@ -25,14 +25,13 @@ from app.api.schemas import (
     ToolIn,
     ToolOut,
 )
-from app.options import PlanningOptions
 from app.service import DemonstrationRecord, PlanJob, PlanRecord
-from planner.cframes import LipRule
 from planner.containers import Container
 from planner.demonstration import container_to_json
 from planner.demonstration.task_file import ToolJson, tool_to_json
 from planner.export import pose_to_dict, report_to_dict
 from planner.library import LibraryBudget
+from planner.options import PassivePlacement, PlanningOptions
 from planner.presets import get_preset
 from planner.se3 import yaw_of
 from planner.tasks import TaskKind
@@ -81,18 +80,16 @@ def tool_from_spec(spec: ToolIn | None) -> Tool | None:
 def instance_from_request(req: CompareRequest) -> TaskInstance:
     """The task instance of a plan request; the passive stands on the table.
 
-    The service checks that it stands inside the workspace (once, for every caller).
-
     Raises:
-        InvalidInputError: Unknown preset, geometry out of range.
+        InvalidInputError: Unknown preset, geometry out of range; ``OffTableError``: the
+            passive off the table's workspace (the schema's bounds say so first).
     """
     primary = container_from_spec(req.primary)
     passive = container_from_spec(req.passive)
     pose = req.passive_pose
     q_start = None if req.q_start is None else np.asarray(req.q_start, dtype=float)
-    return TaskInstance.on_table(
-        primary, passive, pose.x, pose.y, pose.yaw, q_start=q_start, tool=tool_from_spec(req.tool)
-    )
+    placement = PassivePlacement(pose.x, pose.y, pose.yaw)
+    return placement.instance(primary, passive, q_start=q_start, tool=tool_from_spec(req.tool))
 
 
 def budget_of(budget: BudgetIn | None) -> LibraryBudget | None:
@@ -113,13 +110,8 @@ def plan_job(req: CompareRequest, methods: tuple[Method, ...]) -> PlanJob:
 
 
 def planning_options(options: PlanOptions) -> PlanningOptions:
-    return PlanningOptions(
-        tilt_threshold_deg=options.tilt_threshold_deg,
-        reroute=options.reroute,
-        lip_rule=LipRule(options.lip_rule),
-        candidate_search=options.candidate_search,
-        allow_non_pour=options.allow_non_pour,
-    )
+    """The planner's options of a request (the same fields, checked again)."""
+    return PlanningOptions(**options.model_dump())
 
 
 def _pose(T: np.ndarray) -> PoseOut:

@@ -29,9 +29,10 @@ from pydantic import (
 
 from planner.cframes import LipRule, PassiveHeading
 from planner.containers import MAX_EXPONENT, MAX_SIZE_M, MIN_EXPONENT, MIN_SIZE_M
-from planner.defaults import TILT_THRESHOLD_DEG, WALL_M
+from planner.defaults import WALL_M
 from planner.errors import UnknownPresetError
 from planner.library.plan import DEFAULT_MAX_RECORDINGS
+from planner.options import TILT_THRESHOLD_RANGE_DEG, YAW_RANGE_RAD, PlanningOptions
 from planner.presets import get_preset, get_tool_preset, load_presets, load_tool_presets
 from planner.robot import PASSIVE_WORKSPACE_X_M, PASSIVE_WORKSPACE_Y_M
 from planner.tools import MAX_HANDLE_M, MAX_HANDLE_WIDTH_M, MIN_HANDLE_WIDTH_M
@@ -220,6 +221,9 @@ class BudgetIn(_Request):
 class PassivePose(_Request):
     """Where the passive's base stands on the table (z is the table surface, −0.0645 m),
     inside the workspace x ∈ [0.706, 1.080] m, y ∈ [−0.237, 0.783] m (Baxter's base frame).
+
+    The fields and bounds of :class:`planner.options.PassivePlacement` (held equal by
+    ``tests/api/test_schemas.py``).
     """
 
     x: float = Field(
@@ -233,34 +237,44 @@ class PassivePose(_Request):
         description="base y [m]; off the table outside the workspace",
     )
     yaw: float = Field(
-        default=0.0, ge=-2 * math.pi, le=2 * math.pi, description="rotation about +Z [rad]"
+        default=0.0,
+        ge=YAW_RANGE_RAD[0],
+        le=YAW_RANGE_RAD[1],
+        description="rotation about +Z [rad], one turn either way (not wrapped)",
     )
+
+
+# Defaults of the plan options: the planner's (planner.options.PlanningOptions).
+_OPTIONS = PlanningOptions()
 
 
 class PlanOptions(_Request):
+    """The fields, defaults and bounds of :class:`planner.options.PlanningOptions` (held
+    equal by ``tests/api/test_schemas.py``), which checks them again when it is built."""
+
     tilt_threshold_deg: float = Field(
-        default=TILT_THRESHOLD_DEG,
-        gt=0.0,
-        lt=180.0,
+        default=_OPTIONS.tilt_threshold_deg,
+        gt=TILT_THRESHOLD_RANGE_DEG[0],
+        lt=TILT_THRESHOLD_RANGE_DEG[1],
         description="tilt of the primary from vertical at which it pours [deg]",
     )
     reroute: bool = Field(
-        default=True,
+        default=_OPTIONS.reroute,
         description="when joint limits stop the screws, re-route the approach to the first "
         "guiding pose through another arm configuration (report.rerouted says it happened)",
     )
     lip_rule: Literal["demonstration", "paper"] = Field(
-        default=LipRule.DEMONSTRATION.value,
+        default=_OPTIONS.lip_rule.value,
         description="how the new primary's lip is chosen: demonstration (the valid lip placed "
         "relative to the grasp like the demonstrated one) or paper (the paper's rule)",
     )
     candidate_search: bool = Field(
-        default=True,
+        default=_OPTIONS.candidate_search,
         description="C-frames: when the first plan fails a check, try the other lips, the "
         "demonstrated heading, lifts and a narrowed pour (report.candidates_tried)",
     )
     allow_non_pour: bool = Field(
-        default=False,
+        default=_OPTIONS.allow_non_pour,
         description="plan even if the demonstration is not a pour into its passive (its "
         "warnings); otherwise such a request is refused with 422",
     )

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
+import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -18,11 +18,21 @@ from planner.files import write_text_atomic
 if TYPE_CHECKING:  # the planner loads pinocchio: import it only when a command plans
     from planner.demonstration import Demonstration
     from planner.library import LibraryAttempt
+    from planner.options import InvalidOptionError, PassivePlacement, PlanningOptions
     from planner.transfer import Method, Plan, TaskInstance
 
-__all__ = ["add_parser", "parse_methods", "report_table", "unchecked_marker_path"]
+__all__ = [
+    "EXIT_FAILED_CHECKS",
+    "add_parser",
+    "parse_methods",
+    "planning_options",
+    "report_table",
+    "unchecked_marker_path",
+]
 
 BOTH = "both"
+# Exit status of a plan that was made but failed a check (bad input: 2, from app.cli.main).
+EXIT_FAILED_CHECKS = 1
 
 
 def parse_methods(value: str) -> list[Method]:
@@ -37,12 +47,6 @@ def parse_methods(value: str) -> list[Method]:
     except InvalidInputError:
         names = ", ".join(m.value for m in Method)
         raise CliError(f"--method must be {names} or {BOTH}, got {value!r}") from None
-
-
-def _finite(name: str, value: float) -> float:
-    if not math.isfinite(value):
-        raise CliError(f"--{name} must be a finite number, got {value}")
-    return value
 
 
 def _write_output(path: Path, text: str) -> None:
@@ -86,12 +90,61 @@ def report_table(plans: Sequence[Plan]) -> str:
     )
 
 
+# The command line's spelling of the options (planner.options) whose errors name them.
+FLAGS = {
+    "tilt_threshold_deg": "--tilt-threshold",
+    "x_m": "--x",
+    "y_m": "--y",
+    "yaw_rad": "--yaw",
+    "reroute": "--no-reroute",
+    "candidate_search": "--no-search",
+    "allow_non_pour": "--allow-non-pour",
+    "lip_rule": "--lip-rule",
+}
+
+
+def _option_error(exc: InvalidOptionError) -> CliError:
+    return CliError(f"{FLAGS.get(exc.option, exc.option)} {exc.problem}, got {exc.value!r}")
+
+
+def planning_options(args: argparse.Namespace) -> PlanningOptions:
+    """The planner's options of the command line (the API's ``options``).
+
+    Raises:
+        CliError: A value out of its range, naming the flag.
+    """
+    from planner.options import InvalidOptionError, PlanningOptions
+
+    try:
+        return PlanningOptions(
+            tilt_threshold_deg=args.tilt_threshold,
+            reroute=not args.no_reroute,
+            lip_rule=args.lip_rule,
+            candidate_search=not args.no_search,
+            allow_non_pour=args.allow_non_pour,
+        )
+    except InvalidOptionError as exc:
+        raise _option_error(exc) from None
+
+
+def _placement(x: float, y: float, yaw: float) -> PassivePlacement:
+    """The passive's place on the table (the API's ``passive_pose``), checked: finite, in the
+    table's workspace, yaw within a turn either way."""
+    from planner.options import InvalidOptionError, PassivePlacement
+
+    try:
+        return PassivePlacement(x, y, yaw)
+    except InvalidOptionError as exc:
+        raise _option_error(exc) from None
+
+
 def _instance(args: argparse.Namespace, demo: Demonstration) -> TaskInstance:
     """The task to plan: what the command line says, the rest as the demonstration recorded it.
 
     With no placement given the passive stays exactly where it was recorded (the identity
-    transfer when the containers are the recorded ones too); a placement given in part puts
-    the passive on the table with the recorded x, y or yaw for what is missing.
+    transfer when the containers are the recorded ones too; the recorded pose is not held to
+    the workspace); a placement given in part puts the passive on the table with the recorded
+    x, y or yaw for what is missing, and the whole placement must pass the API's checks.
     """
     from planner.presets import parse_container, parse_tool
     from planner.se3 import yaw_of
@@ -106,28 +159,22 @@ def _instance(args: argparse.Namespace, demo: Demonstration) -> TaskInstance:
         return TaskInstance(primary, passive, demo.T_world_passive, tool=tool)
     x0, y0 = demo.T_world_passive[:2, 3]
     recorded = (float(x0), float(y0), yaw_of(demo.T_world_passive))
-    x, y, yaw = (
-        _finite(name, r if v is None else v)
-        for name, v, r in zip(("x", "y", "yaw"), placement, recorded, strict=True)
-    )
-    return TaskInstance.on_table(primary, passive, x, y, yaw, tool=tool)
+    x, y, yaw = (r if v is None else v for v, r in zip(placement, recorded, strict=True))
+    return _placement(x, y, yaw).instance(primary, passive, tool=tool)
 
 
 def _library_instance(args: argparse.Namespace) -> TaskInstance:
     """The task of a library plan: containers and placement must be given (no recording's
     own stands for the library)."""
     from planner.presets import parse_container, parse_tool
-    from planner.transfer import TaskInstance
 
     missing = [f"--{n}" for n in ("primary", "passive", "x", "y") if getattr(args, n) is None]
     if missing:
         raise CliError(f"--library needs {', '.join(missing)} (the new task instance)")
-    yaw = 0.0 if args.yaw is None else args.yaw
-    x, y, yaw = (_finite(n, v) for n, v in (("x", args.x), ("y", args.y), ("yaw", yaw)))
+    placement = _placement(args.x, args.y, 0.0 if args.yaw is None else args.yaw)
     tool = None if args.tool is None else parse_tool(args.tool)
-    return TaskInstance.on_table(
-        parse_container(args.primary), parse_container(args.passive), x, y, yaw, tool=tool
-    )
+    primary, passive = parse_container(args.primary), parse_container(args.passive)
+    return placement.instance(primary, passive, tool=tool)
 
 
 def _print_attempts(attempts: Sequence[LibraryAttempt]) -> None:
@@ -137,11 +184,10 @@ def _print_attempts(attempts: Sequence[LibraryAttempt]) -> None:
 
 
 def _cmd_plan(args: argparse.Namespace) -> int:
-    from planner.checks import CheckOptions
     from planner.demonstration import read_demonstration
+    from planner.errors import InvalidInputError
     from planner.export import export_refusal, plan_to_csv, plan_to_dict
-    from planner.motion import MotionOptions
-    from planner.transfer import TransferOptions, plan_transfer, prepare_demonstration
+    from planner.transfer import plan_transfer, prepare_demonstration
 
     if (args.demo_dir is None) == (args.library is None):
         raise CliError("give a demonstration folder or --library PATTERN (one of the two)")
@@ -152,19 +198,16 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     if args.speed_fraction is not None:  # planner.timing loads toppra: only when it is needed
         from planner.timing import scaled_limits
 
-        scaled_limits(_finite("speed-fraction", speed))  # a bad one fails before any planning
+        try:
+            scaled_limits(speed)  # a bad one fails before any planning
+        except InvalidInputError as exc:
+            raise CliError(f"--speed-fraction: {exc}") from None
     if args.csv and len(methods) > 1:
         raise CliError("--csv needs a single --method (cframe or baseline)")
     if args.library is not None and len(methods) > 1:
         raise CliError("--library plans with one --method (cframe or baseline)")
     task = parse_task(args.task)
-    options = TransferOptions(
-        motion=MotionOptions(reroute_attempts=0) if args.no_reroute else MotionOptions(),
-        checks=CheckOptions(tilt_threshold_deg=args.tilt_threshold),
-        lip_rule=args.lip_rule,
-        candidate_search=not args.no_search,
-        allow_non_pour=args.allow_non_pour,
-    )
+    options = planning_options(args).transfer_options()
     library_doc: dict[str, object] | None = None
     if args.library is not None:
         from app.cli.library import library_folders
@@ -211,10 +254,12 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             print(f"cframe: {', '.join(changes)}; {r.candidates_tried} candidate(s) planned")
     if args.csv and refusals[0] is not None and not args.force:
         # Nothing is written: a failed plan must not end up on the robot by accident.
-        raise CliError(
-            f"plan not exportable to the robot: {refusals[0]}; nothing written "
-            "(--force writes the CSV anyway, with a .UNCHECKED.txt file beside it)"
+        print(
+            f"motion-transfer: plan not exportable to the robot: {refusals[0]}; nothing "
+            "written (--force writes the CSV anyway, with a .UNCHECKED.txt file beside it)",
+            file=sys.stderr,
         )
+        return EXIT_FAILED_CHECKS
     if args.out:
         if len(plans) == 1:
             doc: dict[str, object] = plan_to_dict(plans[0], speed_fraction=speed)
@@ -242,7 +287,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             print(f"wrote {marker} (the plan failed its checks)")
         else:
             marker.unlink(missing_ok=True)  # an old mark must not stay beside a checked file
-    return 0
+    return EXIT_FAILED_CHECKS if any(r is not None for r in refusals) else 0
 
 
 def unchecked_marker_path(csv_path: Path) -> Path:
@@ -275,9 +320,12 @@ def add_parser(subparsers: Any) -> None:
     recorded = "(default: the demonstration's own)"
     plan.add_argument("--primary", help=f"preset name or a,b,n,h in metres {recorded}")
     plan.add_argument("--passive", help=f"preset name or a,b,n,h in metres {recorded}")
-    plan.add_argument("--x", type=float, help=f"passive x on the table [m] {recorded}")
-    plan.add_argument("--y", type=float, help=f"passive y on the table [m] {recorded}")
-    plan.add_argument("--yaw", type=float, help=f"passive yaw [rad] {recorded}")
+    workspace = "; inside the table's workspace, as the API's passive_pose"
+    plan.add_argument("--x", type=float, help=f"passive x on the table [m] {recorded}{workspace}")
+    plan.add_argument("--y", type=float, help=f"passive y on the table [m] {recorded}{workspace}")
+    plan.add_argument(
+        "--yaw", type=float, help=f"passive yaw [rad] {recorded}; one turn either way, in ±2π"
+    )
     plan.add_argument("--method", default="cframe", help=f"cframe | baseline | {BOTH}")
     plan.add_argument(
         "--task",
@@ -290,7 +338,11 @@ def add_parser(subparsers: Any) -> None:
         "estimated)",
     )
     plan.add_argument(
-        "--tilt-threshold", type=float, default=TILT_THRESHOLD_DEG, help="pouring tilt [deg]"
+        "--tilt-threshold",
+        type=float,
+        default=TILT_THRESHOLD_DEG,
+        help=f"tilt of the primary from vertical at which it pours [deg] (default "
+        f"{TILT_THRESHOLD_DEG:g}; strictly between 0 and 180)",
     )
     plan.add_argument(
         "--no-reroute",

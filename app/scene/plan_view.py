@@ -15,9 +15,10 @@ from typing import Any
 import numpy as np
 import viser.transforms as vtf
 
-from app.service import CSV_SPEED_FRACTION, PlanRecord
+from app.service import PlanRecord
 from planner.checks import lowest_point_z
 from planner.containers import Container
+from planner.defaults import PLAYBACK_SPEED_FRACTION
 from planner.errors import InvalidInputError
 from planner.explain import failure_reasons
 from planner.export import export_refusal, report_from_dict
@@ -29,7 +30,7 @@ __all__ = ["METHOD_TITLES", "PlanView", "step_times_s"]
 METHOD_TITLES: Mapping[str, str] = {"cframe": "C-frame", "baseline": "Baseline"}
 
 
-def step_times_s(q: np.ndarray, speed_fraction: float = CSV_SPEED_FRACTION) -> np.ndarray:
+def step_times_s(q: np.ndarray, speed_fraction: float = PLAYBACK_SPEED_FRACTION) -> np.ndarray:
     """Time of each path row (M,) [s] on the clock of the exported playback CSV, so that a
     replay at 1× runs as long as the robot would (for documents stored without
     ``path.time_s``)."""

@@ -60,7 +60,7 @@ from app.service.catalogue import (
     ensure_builtin_demonstrations,
 )
 from app.service.evaluations import EvaluationJob, EvaluationRequest, Evaluations
-from app.service.export import CSV_SPEED_FRACTION, Exporter
+from app.service.export import Exporter
 from app.service.plans import PlanRunner, check_request
 from app.service.records import (
     DEFAULT_OPTIONS,
@@ -72,6 +72,7 @@ from app.service.records import (
 from app.settings import Settings
 from app.storage import Storage
 from app.worker import PlanDocument, init_process
+from planner.defaults import PLAYBACK_SPEED_FRACTION
 from planner.presets import Preset, load_presets
 from planner.robot import PASSIVE_WORKSPACE_X_M, PASSIVE_WORKSPACE_Y_M
 from planner.transfer import Method, PreparedDemonstration, TaskInstance
@@ -79,7 +80,6 @@ from planner.workspace import OffTableError, check_passive_on_table
 
 __all__ = [
     "BUILTIN_DEMONSTRATIONS_DIR",
-    "CSV_SPEED_FRACTION",
     "DEFAULT_OPTIONS",
     "MAX_NAME_LENGTH",
     "PASSIVE_WORKSPACE_X_M",
@@ -338,6 +338,6 @@ class PlanningService:
         return self.export.refusal(plan_id)
 
     def plan_csv(
-        self, plan_id: int, force: bool = False, speed_fraction: float = CSV_SPEED_FRACTION
+        self, plan_id: int, force: bool = False, speed_fraction: float = PLAYBACK_SPEED_FRACTION
     ) -> str:
         return self.export.csv(plan_id, force, speed_fraction)

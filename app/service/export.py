@@ -8,13 +8,11 @@ from __future__ import annotations
 from app.errors import Conflict, NotFound
 from app.service.catalogue import Catalogue
 from app.service.records import Records
+from planner.defaults import PLAYBACK_SPEED_FRACTION
 from planner.errors import NotExportableError
-from planner.export import DEFAULT_SPEED_FRACTION, path_to_csv
+from planner.export import path_to_csv
 
-__all__ = ["CSV_SPEED_FRACTION", "Exporter"]
-
-# Speed of the exported playback, as a fraction of the joint velocity and acceleration limits.
-CSV_SPEED_FRACTION = DEFAULT_SPEED_FRACTION
+__all__ = ["Exporter"]
 
 
 class Exporter:
@@ -34,12 +32,12 @@ class Exporter:
         return self._records.get(plan_id, include_path=False).export_refusal
 
     def csv(
-        self, plan_id: int, force: bool = False, speed_fraction: float = CSV_SPEED_FRACTION
+        self, plan_id: int, force: bool = False, speed_fraction: float = PLAYBACK_SPEED_FRACTION
     ) -> str:
         """The plan as a Baxter playback CSV (recorder layout, 100 Hz).
 
         The left arm follows the planned path within ``speed_fraction`` (default
-        :data:`CSV_SPEED_FRACTION`, the clock of the stored document's ``path.time_s``) of the
+        :data:`PLAYBACK_SPEED_FRACTION`, the clock of the stored document's ``path.time_s``) of the
         velocity and acceleration limits (:mod:`planner.timing`); the right arm and both
         grippers hold the demonstration's first recorded row.
 

@@ -38,19 +38,20 @@ from app.worker import (
     plan_documents,
 )
 from planner.transfer import TaskInstance
-from planner.workspace import check_task
+from planner.workspace import check_passive_on_table
 
 __all__ = ["PlanRunner", "check_request"]
 
 
 def check_request(instance: TaskInstance, options: PlanningOptions) -> None:
-    """The planner's rules for a requested task (:func:`planner.workspace.check_task`).
+    """The planner's rules for a requested task: the options were checked when they were
+    built (:class:`planner.options.PlanningOptions`), the passive must stand on the table
+    (:func:`planner.workspace.check_passive_on_table`, for every caller: API, scene, map).
 
     Raises:
-        InvalidInputError: A bad tilt threshold; ``OffTableError``: the passive is off the
-            table or out of the workspace.
+        OffTableError: The passive is off the table or out of the workspace.
     """
-    check_task(instance.T_world_passive, options.tilt_threshold_deg)
+    check_passive_on_table(instance.T_world_passive)
 
 
 class PlanRunner:

@@ -51,7 +51,10 @@ from pydantic import (
 
 from planner.cframes import LipRule
 from planner.containers import MAX_EXPONENT, MAX_SIZE_M, MIN_EXPONENT, MIN_SIZE_M, Container
+from planner.data import DATA_ROOT
+from planner.defaults import WALL_M
 from planner.errors import ContainerError
+from planner.options import TILT_THRESHOLD_RANGE_DEG, YAW_RANGE_RAD
 from planner.study.errors import ExperimentConfigError
 from planner.study.protocol import CATEGORIES
 from planner.tasks import TaskKind
@@ -59,8 +62,6 @@ from planner.tools import MAX_HANDLE_M, MAX_HANDLE_WIDTH_M, MIN_HANDLE_WIDTH_M, 
 from planner.transfer import MAX_PASSIVE_DISTANCE_M, Method
 
 __all__ = [
-    "REPO_ROOT",
-    "WALL_THICKNESS_M",
     "ContainerSampling",
     "DemonstrationSource",
     "ExperimentConfig",
@@ -82,8 +83,6 @@ __all__ = [
     "study_from_dict",
 ]
 
-REPO_ROOT = Path(__file__).resolve().parents[2]
-WALL_THICKNESS_M = 0.003  # of every sampled container (Container's default)
 DEFAULT_LIP_RULES: tuple[str, ...] = (LipRule.PAPER.value,)
 
 # --------------------------------------------------------------------------- scalar types
@@ -137,7 +136,7 @@ def _within(low: float, high: float) -> AfterValidator:
 
 # The wall must fit twice across a half-width.
 SizeRange = Annotated[
-    Interval, AfterValidator(_ordered), _within(max(2 * WALL_THICKNESS_M, MIN_SIZE_M), MAX_SIZE_M)
+    Interval, AfterValidator(_ordered), _within(max(2 * WALL_M, MIN_SIZE_M), MAX_SIZE_M)
 ]
 HeightRange = Annotated[Interval, AfterValidator(_ordered), _within(MIN_SIZE_M, MAX_SIZE_M)]
 Range = Annotated[Interval, AfterValidator(_ordered)]
@@ -253,7 +252,7 @@ class ContainerSampling(_Model):
             a, b = (min(v, math.nextafter(self.thin_below_m, 0.0)) for v in (a, b))
         if height == "short":
             h = min(h, math.nextafter(self.short_below_m, 0.0))
-        return Container(a, b, n, h, wall_m=WALL_THICKNESS_M)
+        return Container(a, b, n, h, wall_m=WALL_M)
 
 
 class ToolSampling(_Model):
@@ -273,7 +272,7 @@ class ToolSampling(_Model):
         2.0, description="the bowl's super-ellipse exponent"
     )
     bowl_wall_m: Annotated[Number, Field(gt=0.0, le=0.01)] = Field(
-        WALL_THICKNESS_M, description="the bowl's wall thickness [m]"
+        WALL_M, description="the bowl's wall thickness [m]"
     )
     handle_length_m: Annotated[Range, _within(0.0, MAX_HANDLE_M)] | None = Field(
         None, description="[low, high) of the handle from the bowl's back rim (spoons only) [m]"
@@ -311,7 +310,7 @@ class TableArea(_Model):
 
     x_m: Range = Field(description="[low, high) of the passive's x in the base frame [m]")
     y_m: Range = Field(description="[low, high) of the passive's y in the base frame [m]")
-    yaw_deg: Annotated[Range, _within(-360.0, 360.0)] = Field(
+    yaw_deg: Annotated[Range, _within(*(math.degrees(v) for v in YAW_RANGE_RAD))] = Field(
         description="[low, high) of the passive's yaw about +z [deg]"
     )
 
@@ -356,7 +355,7 @@ class ExperimentConfig(_Model):
     )
     description: str = Field("", description="free text, not part of the hash")
     demonstration: Text | None = Field(
-        None, description="one demonstration folder (relative to the config, then the repo)"
+        None, description="one demonstration folder (relative to the config, then the data root)"
     )
     demonstrations: tuple[Text, ...] | None = Field(
         None,
@@ -379,7 +378,9 @@ class ExperimentConfig(_Model):
         description="factor: try other lips and lifts when the first plan fails a check",
     )
     tilt_threshold_deg: Number = Field(
-        gt=0.0, le=180.0, description="pouring starts at this tilt from vertical [deg]"
+        gt=TILT_THRESHOLD_RANGE_DEG[0],
+        lt=TILT_THRESHOLD_RANGE_DEG[1],
+        description="pouring starts at this tilt from vertical [deg] (planner.options)",
     )
     n_values: Annotated[
         tuple[Annotated[Number, Field(ge=MIN_EXPONENT, le=MAX_EXPONENT)], ...],
@@ -439,7 +440,7 @@ class ExperimentConfig(_Model):
                 for a in (s.ab_m.thin.low, s.ab_m.fat.high):
                     for h in (s.h_m.short.low, s.h_m.tall.high):
                         try:
-                            Container(a, a, n, h, wall_m=WALL_THICKNESS_M)
+                            Container(a, a, n, h, wall_m=WALL_M)
                         except ContainerError as exc:
                             raise _AtKeyError(
                                 role, f"range gives an invalid container: {exc}"
@@ -666,7 +667,7 @@ def _resolve(pattern: str, base_dir: Path | None, key: str, source: str) -> list
     roots = (
         [Path()]
         if path.is_absolute()
-        else [*([base_dir] if base_dir is not None else []), REPO_ROOT]
+        else [*([base_dir] if base_dir is not None else []), DATA_ROOT]
     )
     if glob.has_magic(pattern):
         for root in roots:
@@ -719,7 +720,7 @@ def study_from_dict(obj: Any, source: str = "<dict>", base_dir: str | Path | Non
         obj: The decoded JSON object.
         source: Name used in error messages.
         base_dir: Folder relative demonstration paths and globs are tried against first
-            (then the repository root).
+            (then :data:`planner.data.DATA_ROOT`, the repository in a checkout).
 
     Raises:
         ExperimentConfigError: Naming the first bad key.

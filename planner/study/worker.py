@@ -14,10 +14,9 @@ from collections.abc import Mapping
 from typing import Any
 
 from planner.cframes import LipRule
-from planner.checks import CheckOptions
 from planner.demonstration import Demonstration
 from planner.errors import PlannerError
-from planner.motion import MotionOptions
+from planner.options import PlanningOptions
 from planner.robot import load_left_arm
 from planner.segmentation import SegmentationOptions
 from planner.study.config import ExperimentConfig, InstanceKey, Variant
@@ -33,19 +32,23 @@ from planner.transfer import (
     prepare_demonstration,
 )
 
-__all__ = ["StudyWorker", "transfer_options"]
+__all__ = ["StudyWorker", "planning_options", "transfer_options"]
 
 
-def transfer_options(config: ExperimentConfig, variant: Variant) -> TransferOptions:
-    """The planner options of one variant of the study."""
-    motion = MotionOptions() if variant.reroute else MotionOptions(reroute_attempts=0)
-    return TransferOptions(
-        segmentation=SegmentationOptions(roi_factor=config.roi_factor),
-        motion=motion,
-        checks=CheckOptions(tilt_threshold_deg=config.tilt_threshold_deg),
+def planning_options(config: ExperimentConfig, variant: Variant) -> PlanningOptions:
+    """The options a request would give for one variant of the study."""
+    return PlanningOptions(
+        tilt_threshold_deg=config.tilt_threshold_deg,
+        reroute=variant.reroute,
         lip_rule=LipRule(variant.lip_rule),
         candidate_search=variant.candidate_search,
     )
+
+
+def transfer_options(config: ExperimentConfig, variant: Variant) -> TransferOptions:
+    """The planner options of one variant of the study (the config's region of interest)."""
+    segmentation = SegmentationOptions(roi_factor=config.roi_factor)
+    return planning_options(config, variant).transfer_options(segmentation)
 
 
 def report_outcome(report: PlanReport, kind: TaskKind = TaskKind.POUR) -> dict[str, Any]:

@@ -2,17 +2,31 @@
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
+import math
 import subprocess
 import sys
 from typing import get_args
 
-from app.api.schemas import ContainerDims, MethodName, PlanOptions, PlanReportOut
+import pytest
+from pydantic import BaseModel, ValidationError
+
+from app.api import convert
+from app.api.schemas import ContainerDims, MethodName, PassivePose, PlanOptions, PlanReportOut
 from app.cli import build_parser
-from app.options import PlanningOptions
+from planner.cframes import LipRule
 from planner.checks import CheckOptions
 from planner.containers import Container
 from planner.defaults import TILT_THRESHOLD_DEG, WALL_M
+from planner.options import (
+    TILT_THRESHOLD_RANGE_DEG,
+    YAW_RANGE_RAD,
+    PassivePlacement,
+    PlanningOptions,
+)
+from planner.robot import PASSIVE_WORKSPACE_X_M, PASSIVE_WORKSPACE_Y_M
+from planner.study.config import ExperimentConfig, TableArea
 from planner.transfer import Method, PlanReport
 
 # Report fields of the API that the planner's PlanReport does not hold, and why.
@@ -56,3 +70,60 @@ def test_importing_the_schemas_reads_no_preset_file() -> None:
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "0"
+
+
+def _bounds(model: type[BaseModel], name: str) -> dict[str, float]:
+    """The numeric bounds (``gt``, ``ge``, ``lt``, ``le``) of a model's field."""
+    out = {}
+    for item in model.model_fields[name].metadata:
+        for key in ("gt", "ge", "lt", "le"):
+            if getattr(item, key, None) is not None:
+                out[key] = getattr(item, key)
+    return out
+
+
+def test_plan_options_schema_is_the_planner_options_type() -> None:
+    planner_fields = {f.name: f.default for f in dataclasses.fields(PlanningOptions)}
+    assert list(PlanOptions.model_fields) == list(planner_fields)
+    for name, default in planner_fields.items():
+        assert PlanOptions.model_fields[name].default == default, name
+    lo, hi = TILT_THRESHOLD_RANGE_DEG
+    assert _bounds(PlanOptions, "tilt_threshold_deg") == {"gt": lo, "lt": hi}
+    lip_rules = get_args(PlanOptions.model_fields["lip_rule"].annotation)
+    assert lip_rules == tuple(r.value for r in LipRule)
+    # Every request's options build the planner's type (the API has no option of its own).
+    assert convert.planning_options(PlanOptions()) == PlanningOptions()
+
+
+def test_passive_pose_schema_has_the_placement_bounds() -> None:
+    (x0, x1), (y0, y1) = PASSIVE_WORKSPACE_X_M, PASSIVE_WORKSPACE_Y_M
+    assert _bounds(PassivePose, "x") == {"ge": x0, "le": x1}
+    assert _bounds(PassivePose, "y") == {"ge": y0, "le": y1}
+    lo, hi = YAW_RANGE_RAD
+    assert _bounds(PassivePose, "yaw") == {"ge": lo, "le": hi}
+    placement = {f.name: f.default for f in dataclasses.fields(PassivePlacement)}
+    assert list(placement) == ["x_m", "y_m", "yaw_rad"]  # PassivePose's x, y, yaw
+    assert PassivePose.model_fields["yaw"].default == placement["yaw_rad"]
+    # The corners the schema accepts are places the planner accepts.
+    for x, y, yaw in [(x0, y0, lo), (x1, y1, hi)]:
+        PassivePlacement(x, y, yaw)
+
+
+def test_the_cli_lip_rules_are_the_planner_lip_rules() -> None:
+    commands = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    plan = commands.choices["plan"]
+    action = next(a for a in plan._actions if "--lip-rule" in a.option_strings)
+    assert tuple(action.choices) == tuple(r.value for r in LipRule)
+    tilt = next(a for a in plan._actions if "--tilt-threshold" in a.option_strings)
+    lo, hi = TILT_THRESHOLD_RANGE_DEG
+    assert f"between {lo:g} and {hi:g}" in (tilt.help or "")
+
+
+def test_study_config_tilt_and_yaw_bounds_are_the_planner_ranges() -> None:
+    lo, hi = TILT_THRESHOLD_RANGE_DEG
+    assert _bounds(ExperimentConfig, "tilt_threshold_deg") == {"gt": lo, "lt": hi}
+    yaw_lo, yaw_hi = (math.degrees(v) for v in YAW_RANGE_RAD)
+    good = {"x_m": [0.8, 0.9], "y_m": [0.0, 0.1], "yaw_deg": [yaw_lo, yaw_hi]}
+    TableArea.model_validate(good)
+    with pytest.raises(ValidationError, match="yaw_deg"):
+        TableArea.model_validate({**good, "yaw_deg": [yaw_lo - 1.0, 0.0]})
