@@ -57,6 +57,7 @@ __all__ = [
     "MethodName",
     "ObjectOut",
     "PassivePose",
+    "PassiveYaw",
     "PlanOptions",
     "PlanOut",
     "PlanPath",
@@ -80,6 +81,15 @@ DemoId = Annotated[int, Field(ge=1, le=2**62)]
 Matrix4 = Annotated[list[list[float]], Field(min_length=4, max_length=4)]
 Vector3 = Annotated[list[float], Field(min_length=3, max_length=3)]
 Vector4 = Annotated[list[float], Field(min_length=4, max_length=4)]
+# The passive's yaw of a plan or map request (planner.options.YAW_RANGE_RAD).
+PassiveYaw = Annotated[
+    float,
+    Field(
+        ge=YAW_RANGE_RAD[0],
+        le=YAW_RANGE_RAD[1],
+        description="rotation about +Z [rad], one turn either way (not wrapped)",
+    ),
+]
 
 
 class _Request(BaseModel):
@@ -236,12 +246,7 @@ class PassivePose(_Request):
         le=PASSIVE_WORKSPACE_Y_M[1],
         description="base y [m]; off the table outside the workspace",
     )
-    yaw: float = Field(
-        default=0.0,
-        ge=YAW_RANGE_RAD[0],
-        le=YAW_RANGE_RAD[1],
-        description="rotation about +Z [rad], one turn either way (not wrapped)",
-    )
+    yaw: PassiveYaw = 0.0
 
 
 # Defaults of the plan options: the planner's (planner.options.PlanningOptions).

@@ -23,9 +23,9 @@ Errors: :class:`NotFound` (unknown id), :class:`Conflict` (name taken, built-in 
 demonstration still has plans, plan already saved), :class:`Overloaded` / :class:`PlanTimeout`
 (try again later), :class:`ResourceLimitExceeded`, and
 :class:`~planner.errors.InvalidInputError` from the planner or from the request's checks
-(:mod:`planner.workspace`: a passive off the table, a bad tilt; a bad name). A plan that fails
-kinematically is *not* an error: it is returned with ``report["reached_goal"] == False`` and
-the reason.
+(:mod:`planner.workspace`: a passive off the table; :mod:`planner.options`: a bad tilt; a bad
+name). A plan that fails kinematically is *not* an error: it is returned with
+``report["reached_goal"] == False`` and the reason.
 """
 
 from __future__ import annotations

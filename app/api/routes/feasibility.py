@@ -17,6 +17,7 @@ from app.api.deps import ERRORS, ServiceDep, require_json
 from app.api.schemas import (
     ContainerSpec,
     MethodName,
+    PassiveYaw,
     PlanOptions,
     PlanReportOut,
     TaskName,
@@ -73,9 +74,7 @@ class FeasibilityIn(_Request):
     demonstration_id: int = Field(ge=1, le=2**62)
     primary: ContainerSpec = Field(description="held container: a preset or a, b, n, h")
     passive: ContainerSpec = Field(description="receiving container: a preset or a, b, n, h")
-    yaw: float = Field(
-        default=0.0, ge=-2 * math.pi, le=2 * math.pi, description="passive yaw [rad]"
-    )
+    yaw: PassiveYaw = 0.0
     method: MethodName = "cframe"
     grid: GridIn = Field(default_factory=GridIn)
     options: PlanOptions = Field(default_factory=PlanOptions)
