@@ -68,6 +68,23 @@ def test_bad_input_is_one_line_and_exit_2(
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
 
 
+@pytest.mark.parametrize(
+    ("option", "message"),
+    [
+        (["--tilt-threshold", "abc"], "argument --tilt-threshold: invalid float value: 'abc'"),
+        (["--lip-rule", "best"], "argument --lip-rule: invalid choice: 'best'"),
+    ],
+)
+def test_an_option_argparse_refuses_is_one_line_and_exit_2_too(
+    option: list[str], message: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    with pytest.raises(SystemExit) as done:
+        main([*PLAN.split(), *option])
+    assert done.value.code == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and message in err and "usage" not in err
+
+
 def test_plan_writes_json_and_playback_csv(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -8,8 +8,9 @@
 ``serve``      :mod:`app.cli.serve`: the REST API and the 3D scene
 =============  =====================================================================
 
-Every failure a user can cause ends in one line on stderr and exit status 2; nothing here
-prints a traceback for bad input.
+Exit statuses: 0 done; 1 ``plan`` made a plan that failed a check
+(:data:`app.cli.plan.EXIT_FAILED_CHECKS`); 2 bad input, which ends in one line on stderr
+(argparse's own errors too), never a traceback; 130 interrupted.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from typing import NoReturn
 
 from app.cli import demo, experiment, library, plan, serve
 from planner.errors import PlannerError
@@ -24,8 +26,16 @@ from planner.errors import PlannerError
 __all__ = ["build_parser", "main"]
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with its errors in one line (its own would print the usage first); the
+    subcommands' parsers are of this class too."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="motion-transfer",
         description="Transfer a kinesthetic pouring demonstration on a Baxter to new containers.",
     )
