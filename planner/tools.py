@@ -15,7 +15,10 @@ Frames (all lengths [m]):
   its handle between the fingers with the handle along the approach axis (gripper +z) and the
   bowl's axis along gripper −x (world up in the lab's start configuration, as the held
   container's axis in the reference grasp); a cup is held as a container is
-  (:data:`planner.grasp.REFERENCE_GRASP`).
+  (:data:`planner.grasp.REFERENCE_GRASP`). That start is the pours'; the lab's scoops start
+  with the last wrist joint a quarter turn away, where the default grip holds the bowl on
+  its side, so a scoop holds a tool with the default grip as the demonstration holds its own
+  (:func:`held_like`).
 """
 
 from __future__ import annotations
@@ -37,6 +40,7 @@ __all__ = [
     "Tool",
     "ToolShape",
     "cup_tool",
+    "held_like",
     "spoon_tool",
     "with_grip",
 ]
@@ -153,6 +157,16 @@ class Tool:
         return float(np.max(np.linalg.norm(self.mesh_arrays()[0], axis=1)))
 
     @property
+    def has_default_grip(self) -> bool:
+        """Held as :func:`spoon_tool` or :func:`cup_tool` hold it: a preset, or a tool given
+        by its sizes alone (no grip declared)."""
+        if self.shape is ToolShape.CUP:
+            default = cup_tool(self.bowl)
+        else:
+            default = spoon_tool(self.bowl, self.handle_length_m, self.handle_width_m)
+        return bool(np.allclose(self.T_gripper_tool, default.T_gripper_tool, atol=1e-9))
+
+    @property
     def length_m(self) -> float:
         """Overall length from the handle's end to the tip [m]."""
         return 2.0 * self.bowl.a + self.handle_length_m
@@ -217,6 +231,22 @@ def with_grip(tool: Tool, T_gripper_tool: np.ndarray, estimated: bool, note: str
         estimated=estimated,
         note=note,
     )
+
+
+def held_like(tool: Tool, demonstrated: Tool) -> Tool:
+    """``tool`` held as the demonstration holds ``demonstrated``: the same rotation of the
+    tool frame in the gripper, and the end of the handle (a cup: the back of its rim,
+    ``(−a, 0, h)``) where the demonstrated handle's end is — a longer handle puts the bowl
+    farther from the fingers, along the same direction."""
+
+    def end(t: Tool) -> np.ndarray:
+        return np.array([-t.bowl.a - t.handle_length_m, 0.0, t.bowl.h])
+
+    T = np.array(demonstrated.T_gripper_tool)
+    R = T[:3, :3]
+    T[:3, 3] = T[:3, 3] + R @ (end(demonstrated) - end(tool))
+    note = "held as the demonstration holds its tool"
+    return with_grip(tool, T, estimated=False, note=note)
 
 
 @functools.lru_cache(maxsize=64)

@@ -25,7 +25,7 @@ import numpy as np
 from planner.containers import Container
 from planner.errors import InvalidInputError
 from planner.study.config import ExperimentConfig
-from planner.tools import Tool, with_grip
+from planner.tools import Tool, held_like
 
 __all__ = ["SampledInstance", "held_like", "sample_instance"]
 
@@ -96,19 +96,3 @@ def sample_instance(
     return SampledInstance(
         group, passive_cat, primary_cat, instance, attempt, primary, passive, x, y, yaw
     )
-
-
-def held_like(tool: Tool, demonstrated: Tool) -> Tool:
-    """``tool`` held as the demonstration holds ``demonstrated``: the same rotation of the
-    tool frame in the gripper, and the end of the handle (a cup: the back of its rim,
-    ``(−a, 0, h)``) where the demonstrated handle's end is — a longer handle puts the bowl
-    farther from the fingers, along the same direction."""
-
-    def end(t: Tool) -> np.ndarray:
-        return np.array([-t.bowl.a - t.handle_length_m, 0.0, t.bowl.h])
-
-    T = np.array(demonstrated.T_gripper_tool)
-    R = T[:3, :3]
-    T[:3, 3] = T[:3, 3] + R @ (end(demonstrated) - end(tool))
-    note = "held as the demonstration holds its tool"
-    return with_grip(tool, T, estimated=False, note=note)

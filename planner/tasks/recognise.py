@@ -22,10 +22,12 @@ A dip between the two limits, or a held container that starts tilted and never c
 the opening, is ambiguous: the recording says so and asks for the task to be declared. A
 recording with neither signature (no dip, no tilt) is taken as a pour, whose own
 checks then say why it does not pour (:func:`planner.pour_check.pour_warnings`). A declared
-task overrides the detection; a pour declared for a recording with the scoop's dip is kept
-with a warning (and planning it is refused unless forced, as for a recording that does not
-pour). A scoop declared for a recording with a pour's signature is not contradicted: a tool
-longer than the held container reaches the contents while the hand stays high.
+task overrides the detection; a declaration the recording contradicts is kept with a
+warning, and planning it is refused unless forced (as for a recording that does not pour):
+a pour declared for a recording with the scoop's dip, or a scoop declared, with no tool, for
+a recording with the pour's signature (the tool would then be estimated to fit whatever the
+hand did). A scoop declared with its tool is checked with that tool instead: its tip must
+reach the contents (:mod:`planner.tasks.scoop`).
 """
 
 from __future__ import annotations
@@ -253,14 +255,24 @@ def recognise_task(
 
     kind_declared = TaskKind.parse(declared) if declared is not None else task.kind
     if kind_declared is not None:
+        # A dip into the contents rules a pour out (a pour never goes there); a pour's
+        # signature rules out a scoop unless a tool is declared, whose own check (its tip in
+        # the contents) then decides: without one the estimated tool fits any path.
+        contradicted = detected is not None and detected is not kind_declared
+        if detected is TaskKind.POUR and task.tool is not None:
+            contradicted = False
         warning = ""
-        # Only a dip into the contents rules a task out (a pour never goes there); a pour's
-        # signature does not rule out a scoop with a tool longer than the held container.
-        if detected is TaskKind.SCOOP and kind_declared is not TaskKind.SCOOP:
+        if contradicted:
+            assert detected is not None
             warning = (
                 f"declared a {kind_declared.value}, but the recording looks like a "
                 f"{detected.value}: {evidence}"
             )
+            if detected is TaskKind.POUR:
+                warning += (
+                    '; declare the tool held ("tool" in task.json) to have its tip checked '
+                    "against the contents instead"
+                )
         return TaskRecognition(kind_declared, True, evidence, False, detected, warning)
     if detected is None:
         warning = (

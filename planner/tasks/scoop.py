@@ -22,6 +22,7 @@ from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
+import pinocchio as pin
 
 from planner.cframes import DemoCFrames, LipCandidate, frame_from_x
 from planner.checks import CheckOptions, PathChecks
@@ -36,7 +37,7 @@ from planner.tasks import TaskKind
 from planner.tasks.base import Held
 from planner.tasks.scoop_checks import CARRY_MARGIN_M, ScoopChecks, check_scoop, inside_cavity
 from planner.tasks.scoop_tool import ESTIMATE_BOWL_PRESET, TIP_FLOOR_CLEARANCE_M, estimate_tool
-from planner.tools import Tool
+from planner.tools import Tool, held_like
 
 if TYPE_CHECKING:  # planner.transfer asks these rules; only its types are named here
     from planner.transfer.types import (
@@ -157,8 +158,14 @@ class ScoopRules:
     # ------------------------------------------------------------------ the new instance
 
     def instance_held(self, prepared: PreparedDemonstration, instance: TaskInstance) -> Held:
+        """The instance's tool, or the demonstration's. One given with the default grip
+        (a preset; no grip declared) is held as the demonstration holds its tool
+        (:func:`~planner.tools.held_like`): the default grip is the pours' start's, which
+        holds the bowl on its side at the lab's scoops' start."""
+        assert prepared.tool is not None, "a prepared scoop has its tool"
         tool = instance.tool or prepared.tool
-        assert tool is not None, "a prepared scoop has its tool"
+        if instance.tool is not None and tool.has_default_grip:
+            tool = held_like(tool, prepared.tool)
         return Held(tool, tool.T_gripper_tool)
 
     def held_cframes(
@@ -170,21 +177,74 @@ class ScoopRules:
     ) -> list[LipCandidate]:
         """The tip; for a tool held otherwise than the demonstration's, then the tip turned
         about the bowl's axis so that the gripper keeps the demonstrated orientation relative
-        to the tip as nearly as it can (the lips' "demonstration" rule, for tools)."""
+        to the tip as nearly as it can (the lips' "demonstration" rule, for tools). First,
+        when the new tool's handle would run into the new rim at the demonstrated tilt, the
+        tip turned to raise it (:meth:`_raised_tip`)."""
         tool = _tool(self.instance_held(prepared, instance))
         own = LipCandidate(tool.T_tool_tip, f"tip of the {tool.shape.value}", 0.0)
+        raised = self._raised_tip(prepared, instance, tool, options.checks)
         # θ maximising trace(R_E_Cr^dᵀ · R_E_tip^n · Rz(θ)): M = R_E_Cr^dᵀ R_E_tip^n,
         # trace(M Rz(θ)) = (M00 + M11) cos θ + (M01 − M10) sin θ + M22.
         R_demo = (prepared.T_gripper_primary @ prepared.cframes.T_primary_cframe)[:3, :3]
         M = R_demo.T @ tool.T_gripper_tip[:3, :3]
         turn = float(np.arctan2(M[0, 1] - M[1, 0], M[0, 0] + M[1, 1]))
         if abs(turn) < np.radians(1.0):
-            return [own]
+            return [*raised, own]
         c, s = np.cos(turn), np.sin(turn)
         T = tool.T_tool_tip.copy()
         T[:3, :3] = T[:3, :3] @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
         label = f"tip of the {tool.shape.value}, turned {np.degrees(turn):.0f}° to keep the grip"
-        return [own, LipCandidate(T, label, float(np.degrees(turn)))]
+        return [*raised, own, LipCandidate(T, label, float(np.degrees(turn)))]
+
+    def _raised_tip(
+        self,
+        prepared: PreparedDemonstration,
+        instance: TaskInstance,
+        tool: Tool,
+        options: CheckOptions,
+    ) -> list[LipCandidate]:
+        """A handle longer than the way out of the new cavity, at the demonstrated tilt, runs
+        into its rim (a long spoon in a tall narrow passive): the tip frame turned about the
+        tip so that the tool rises by the angle the handle lacks at the deepest point to pass
+        :data:`~planner.tasks.scoop_tool.TIP_FLOOR_CLEARANCE_M` over the rim — at most what
+        the carry's level tolerance leaves over the demonstrated carry's tilt (the turn holds
+        for the whole path). None when the handle already clears it."""
+        deepest = _deepest_dip(prepared)
+        recorded = prepared.recorded
+        if deepest is None or tool.handle_length_m == 0.0 or not isinstance(recorded, ScoopChecks):
+            return []
+        demo, new = prepared.demo.task.passive, instance.passive
+        R = deepest[:3, :3]
+        handle = -R[:, 0]  # from the tip along the handle, world
+        flat = np.array([handle[0], handle[1], 0.0])
+        if float(np.linalg.norm(flat)) < 1e-6:
+            return []  # the handle stands vertical: it cannot go higher
+        flat /= np.linalg.norm(flat)
+        # the tip in the new cavity's frame at that point, heading as the demonstration's
+        T_W_Bs = np.asarray(prepared.demo.T_world_passive)
+        tip = (invert(T_W_Bs) @ deepest[:, 3])[:3]
+        height = tip[2] - demo.wall_m + new.wall_m + self.dip_height(prepared, instance)
+        ray = invert(T_W_Bs)[:3, :3] @ flat
+        ring = new.rim_polyline(256)
+        along = ring @ ray[:2] - float(tip[:2] @ ray[:2])
+        across = np.abs(ring @ np.array([-ray[1], ray[0]]) - float(tip[:2] @ [-ray[1], ray[0]]))
+        out = along[across <= 0.5 * tool.handle_width_m + 0.005]
+        reach = float(out.max()) if len(out) else float(new.rim_radius_m)
+        if reach <= 0.0 or reach >= tool.length_m:
+            return []
+        rise = new.h + 0.5 * tool.handle_width_m + TIP_FLOOR_CLEARANCE_M - height
+        needed = np.arctan2(rise, reach) - np.arcsin(np.clip(handle[2], -1.0, 1.0))
+        room = np.radians(options.level_tolerance_deg - recorded.max_carry_tilt_deg)
+        angle = float(min(needed, room))
+        if angle < np.radians(1.0):
+            return []
+        axis = invert(deepest)[:3, :3] @ np.cross(flat, [0.0, 0.0, 1.0])  # in the tip frame
+        T = tool.T_tool_tip.copy()
+        T[:3, :3] = T[:3, :3] @ pin.exp3(-angle * axis / np.linalg.norm(axis))
+        label = (
+            f"tip of the {tool.shape.value}, handle raised {np.degrees(angle):.0f}° over the rim"
+        )
+        return [LipCandidate(T, label, 0.0)]
 
     def passive_cframe(
         self,
@@ -195,12 +255,36 @@ class ScoopRules:
     ) -> np.ndarray:
         """The cavity's bottom centre (:func:`cavity_cframe`), raised or lowered by
         :meth:`dip_height` so the dip keeps its depth in proportion and the new tool clears
-        the floor (none of it for the demonstration's own passive and tool)."""
+        the floor, and moved by :meth:`bowl_shift` so the new tool's bowl dips where the
+        demonstrated one did (none of it for the demonstration's own passive and tool)."""
         T_W_Bs = np.asarray(instance.T_world_passive)
         towards = (invert(T_W_Bs) @ np.r_[held_cframe_world0, 1.0])[:3]
         T = cavity_cframe(instance.passive, towards)
+        T[:3, 3] += T[:3, :3] @ self.bowl_shift(prepared, instance)
         T[2, 3] += self.dip_height(prepared, instance)
         return T
+
+    def bowl_shift(self, prepared: PreparedDemonstration, instance: TaskInstance) -> np.ndarray:
+        """Horizontal move of the dip in the passive C-frame (3,) [m] (z 0) that puts the new
+        tool's bowl centre where the demonstrated bowl's centre was at the deepest point.
+
+        The tip is the bowl's front rim point, so a bigger bowl than the demonstration's
+        reaches farther behind its tip: kept on the tip's path, a ladle's or a mug's back
+        goes into the wall while the demonstrated spoon's stayed clear of it. With ``R`` the
+        tip's orientation there and ``c = (−a, 0, −h/2)`` a bowl's centre in its tip frame,
+        the tip moves by the horizontal part of ``R (cᵈ − cⁿ)`` (the tip's own frame: a tip
+        turned about the bowl's axis is not accounted for)."""
+        deepest = _deepest_dip(prepared)
+        if deepest is None:
+            return np.zeros(3)
+        demo_tool = prepared.tool
+        assert demo_tool is not None, "a prepared scoop has its tool"
+        tool = _tool(self.instance_held(prepared, instance))
+        R_world_tip = deepest[:3, :3]
+        move = R_world_tip @ (_bowl_centre_from_tip(demo_tool) - _bowl_centre_from_tip(tool))
+        T_W_Cs = np.asarray(prepared.demo.T_world_passive) @ prepared.cframes.T_passive_cframe
+        local = T_W_Cs[:3, :3].T @ move
+        return np.array([local[0], local[1], 0.0])
 
     def dip_height(self, prepared: PreparedDemonstration, instance: TaskInstance) -> float:
         """How far above the demonstrated height over the floor the tip's deepest point
@@ -435,6 +519,26 @@ class ScoopRules:
         """The tip in the passive's frame along a tool path (M, 4, 4) → (M, 3) [m]."""
         tip_world = np.asarray(T_world_gripper) @ np.r_[tool.tip_gripper_m, 1.0]
         return np.asarray((tip_world @ invert(np.asarray(T_world_passive)).T)[:, :3])
+
+
+def _deepest_dip(prepared: PreparedDemonstration) -> np.ndarray | None:
+    """The demonstrated tip's pose (4, 4) at the guiding pose where it is deepest in the
+    cavity, or ``None`` when it never goes below the rim inside it."""
+    tool = prepared.tool
+    assert tool is not None, "a prepared scoop has its tool"
+    passive = prepared.demo.task.passive
+    T_W_tip = np.asarray(prepared.guiding.T_world_gripper) @ tool.T_gripper_tip
+    tip = (T_W_tip[:, :, 3] @ invert(np.asarray(prepared.demo.T_world_passive)).T)[:, :3]
+    rows = np.flatnonzero(inside_cavity(passive, tip[:, :2]) & (tip[:, 2] < passive.h))
+    if len(rows) == 0:
+        return None
+    return np.asarray(T_W_tip[rows[np.argmin(tip[rows, 2])]])
+
+
+def _bowl_centre_from_tip(tool: Tool) -> np.ndarray:
+    """The centre of the tool's bowl (half its depth on its axis) in the tip frame (3,) [m]:
+    ``(−a, 0, −h/2)`` (the tip frame's axes are the tool's)."""
+    return np.array([-tool.bowl.a, 0.0, -0.5 * tool.bowl.h])
 
 
 def _lowest_below_tip(tool: Tool, R_world_tip: np.ndarray) -> np.ndarray:

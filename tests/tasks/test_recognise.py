@@ -12,7 +12,7 @@ from planner.checks import lowest_point_z
 from planner.containers import Container
 from planner.data import DEMONSTRATIONS_DIR
 from planner.demonstration import Demonstration, read_demonstration
-from planner.errors import NotAPourError, UnclearTaskError
+from planner.errors import NotAPourError, NotAScoopError, UnclearTaskError
 from planner.grasp import Grasp
 from planner.robot import BaxterLeftArm
 from planner.tasks import TaskKind
@@ -139,3 +139,33 @@ def test_a_held_container_that_starts_tilted_is_no_pour(
     far_pose[0, 3] += 0.4
     far = recognise_task(dataclasses.replace(near, T_world_passive=far_pose), T)
     assert far.ambiguous and "starts tilted" in far.evidence and "declare" in far.warning
+
+
+def test_a_scoop_declared_for_a_pour_warns_and_is_refused_unless_forced(
+    demo1: Demonstration, arm: BaxterLeftArm
+) -> None:
+    """No tool declared: the estimated tool would fit whatever the hand did, so the pour's
+    signature contradicts the declaration, as a scoop's dip contradicts a declared pour."""
+    found = recognise_task(demo1, arm.fk_batch(demo1.recording.q_left), declared="scoop")
+    assert found.kind is TaskKind.SCOOP and found.declared and found.detected is TaskKind.POUR
+    assert found.warning.startswith("declared a scoop, but the recording looks like a pour: ")
+    prepared = prepare_demonstration(demo1, task="scoop")
+    assert "looks like a pour" in prepared.warnings[0]
+    instance = TaskInstance(demo1.task.primary, demo1.task.passive, demo1.T_world_passive)
+    with pytest.raises(NotAScoopError, match="looks like a pour"):
+        plan_transfer(prepared, instance)
+    forced = TransferOptions(allow_non_pour=True, candidate_search=False)
+    assert plan_transfer(prepared, instance, options=forced).report.task == "scoop"
+
+
+def test_a_scoop_declared_with_its_tool_is_not_contradicted_by_a_pours_signature(
+    scoop_demo: Demonstration, demo1: Demonstration, arm: BaxterLeftArm
+) -> None:
+    """With a declared tool the scoop's own check decides (its tip in the contents)."""
+    assert scoop_demo.task.tool is not None
+    with_tool = dataclasses.replace(
+        demo1, task=dataclasses.replace(demo1.task, tool=scoop_demo.task.tool)
+    )
+    found = recognise_task(with_tool, arm.fk_batch(demo1.recording.q_left), declared="scoop")
+    assert found.kind is TaskKind.SCOOP and found.detected is not TaskKind.SCOOP
+    assert not found.warning

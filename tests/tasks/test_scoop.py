@@ -22,6 +22,7 @@ from planner.transfer import (
     PlanReport,
     PreparedDemonstration,
     TaskInstance,
+    TransferOptions,
     plan_transfer,
     prepare_demonstration,
 )
@@ -151,7 +152,10 @@ def test_an_undeclared_tool_is_estimated_with_its_tip_above_the_floor(
     prepared = prepare_demonstration(demo, task="scoop")
     assert prepared.kind is TaskKind.SCOOP and prepared.tool is not None
     assert prepared.tool.estimated
-    report = plan_transfer(prepared, _identity(demo)).report
+    # the hand stays high: with no tool declared it looks like a pour, planned when forced
+    assert "looks like a pour" in prepared.warnings[0]
+    forced = TransferOptions(allow_non_pour=True)
+    report = plan_transfer(prepared, _identity(demo), options=forced).report
     assert report.tool_estimated and "estimated" in report.tool and report.tip_enters
 
 
@@ -267,3 +271,93 @@ def test_the_dip_keeps_its_height_in_proportion_and_a_deeper_bowl_clears_the_flo
     )
     deeper_bowl = dataclasses.replace(identity, tool=ladle)
     assert SCOOP.dip_height(scoop, deeper_bowl) > 0.005  # raised: the ladle hangs below its tip
+
+
+def test_a_tool_with_the_default_grip_is_held_as_the_demonstration_holds_its_own(
+    scoop: PreparedDemonstration,
+) -> None:
+    """The default grip is the pours' start's; the demonstrated one says how this scoop
+    holds a tool. A declared grip is kept."""
+    from planner.tasks.scoop import SCOOP
+    from planner.tools import spoon_tool, with_grip
+
+    demo_tool = scoop.tool
+    assert demo_tool is not None
+    rolled = np.eye(4)
+    rolled[:3, :3] = _rot_y(0.0)[:3, :3] @ np.array([[0, -1, 0], [1, 0, 0], [0, 0, 1]])
+    # the demonstration's spoon held a quarter turn about the approach axis from the default
+    turned = with_grip(demo_tool, rolled @ demo_tool.T_gripper_tool, estimated=False, note="")
+    demo = dataclasses.replace(scoop.demo, task=dataclasses.replace(scoop.demo.task, tool=turned))
+    prepared = prepare_demonstration(demo)
+    ladle = spoon_tool(Container(0.04, 0.04, 2, 0.035), handle_length_m=0.2)
+    assert ladle.has_default_grip and not turned.has_default_grip
+    held = SCOOP.instance_held(prepared, dataclasses.replace(_identity(demo), tool=ladle))
+    assert_arrays_close(held.T_gripper_held[:3, :3], turned.T_gripper_tool[:3, :3], atol=1e-9)
+    declared = with_grip(ladle, ladle.T_gripper_tool, estimated=False, note="declared")
+    declared = dataclasses.replace(declared, grip_offset_m=(0.0, 0.0, 0.25))
+    kept = SCOOP.instance_held(prepared, dataclasses.replace(_identity(demo), tool=declared))
+    assert_arrays_close(kept.T_gripper_held, declared.T_gripper_tool, atol=1e-12)
+
+
+def test_a_bigger_bowl_dips_with_its_centre_where_the_demonstrated_bowls_was(
+    scoop: PreparedDemonstration, arm: BaxterLeftArm
+) -> None:
+    """The tip is the bowl's front rim: a ladle kept on the spoon's tip path reaches twice as
+    far behind it, towards the wall; the dip moves so the bowls' centres coincide."""
+    from planner.tasks.rules import rules_for
+    from planner.tasks.scoop import SCOOP
+    from planner.tools import held_like, spoon_tool
+    from planner.transfer import TransferOptions, transfer_guiding_poses
+
+    identity = _identity(scoop.demo)
+    assert_arrays_close(SCOOP.bowl_shift(scoop, identity), np.zeros(3), atol=1e-12)
+    assert scoop.tool is not None
+    ladle = held_like(spoon_tool(Container(0.04, 0.04, 2, 0.035), 0.2), scoop.tool)
+    instance = dataclasses.replace(identity, tool=ladle)
+    shift = SCOOP.bowl_shift(scoop, instance)
+    assert shift[2] == 0.0 and float(np.hypot(*shift[:2])) > 0.005
+
+    def centre(T_world_gripper: np.ndarray, tool) -> np.ndarray:  # type: ignore[no-untyped-def]
+        T = T_world_gripper @ tool.T_gripper_tool
+        return np.asarray(T[:, :3, :3] @ [0.0, 0.0, 0.5 * tool.bowl.h] + T[:, :3, 3])
+
+    lips = rules_for("scoop").held_cframes(scoop, instance, arm, TransferOptions())
+    lip = next(c for c in lips if c.label == "tip of the spoon")
+    moved = transfer_guiding_poses(scoop, instance, Method.CFRAME, arm, lip=lip)
+    G = np.asarray(scoop.guiding.T_world_gripper)
+    tip = (G @ scoop.tool.T_gripper_tip)[:, :3, 3]
+    local = (np.c_[tip, np.ones(len(tip))] @ invert(scoop.demo.T_world_passive).T)[:, :3]
+    deepest = int(np.argmin(np.where(local[:, 2] < scoop.demo.task.passive.h, local[:, 2], 9)))
+    demo_centre = centre(G, scoop.tool)[deepest]
+    new_centre = centre(moved.T_world_gripper, ladle)[deepest]
+    # within a few mm, not exactly: the passive C-frame heads towards the new tip's start
+    off = float(np.hypot(*(new_centre[:2] - demo_centre[:2])))
+    assert off < 0.3 * float(np.hypot(*shift[:2])), (off, shift)
+
+
+def test_a_long_handle_that_would_hit_a_tall_rim_is_raised_over_it(
+    scoop: PreparedDemonstration, arm: BaxterLeftArm, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """At the demonstrated tilt a 15 cm handle in a narrow passive 10 cm tall crosses the
+    rim; the first C-frame offered turns the tool about its tip to lift the handle over it
+    (here by what the carry's level tolerance leaves: fewer steps hit the wall)."""
+    from planner.tasks.rules import rules_for
+    from planner.tasks.scoop import ScoopRules
+    from planner.tools import spoon_tool
+
+    rules = rules_for("scoop")
+    identity = _identity(scoop.demo)
+    same = rules.held_cframes(scoop, identity, arm, TransferOptions())
+    assert not any("raised" in c.label for c in same)
+    spoon = spoon_tool(Container(0.022, 0.016, 2, 0.01), handle_length_m=0.15)
+    instance = dataclasses.replace(identity, passive=Container(0.045, 0.045, 2, 0.10), tool=spoon)
+    lips = rules.held_cframes(scoop, instance, arm, TransferOptions())
+    assert "handle raised" in lips[0].label and lips[1].label == "tip of the spoon"
+    assert_arrays_close(lips[0].T_primary_cframe[:3, 3], lips[1].T_primary_cframe[:3, 3])
+    first = TransferOptions(candidate_search=False)
+    raised = plan_transfer(scoop, instance, options=first).report
+    monkeypatch.setattr(ScoopRules, "_raised_tip", lambda *args: [])
+    kept = plan_transfer(scoop, instance, options=first).report
+    assert "handle raised" in raised.lip_label and kept.lip_label == "tip of the spoon"
+    assert len(raised.colliding_steps) < len(kept.colliding_steps)
+    assert raised.carried_level and raised.tip_enters
