@@ -184,9 +184,9 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         demo = read_demonstration(resolve_demo_dir(args.demo_dir))
         instance = _instance(args, demo)
         prepared = prepare_demonstration(demo, options, task=task)
-        if prepared.tool is not None:
-            print(f"tool: {(instance.tool or prepared.tool).describe()}")
         plans = [plan_transfer(prepared, instance, m, options) for m in methods]
+        if prepared.tool is not None:  # as held: a preset is held as the recording's tool
+            print(f"tool: {plans[0].report.tool}")
     print(report_table(plans))
     if library_doc is not None:
         print(f"library: planned with {demo.name}")
