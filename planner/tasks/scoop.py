@@ -177,24 +177,27 @@ class ScoopRules:
     ) -> list[LipCandidate]:
         """The tip; for a tool held otherwise than the demonstration's, then the tip turned
         about the bowl's axis so that the gripper keeps the demonstrated orientation relative
-        to the tip as nearly as it can (the lips' "demonstration" rule, for tools). First,
-        when the new tool's handle would run into the new rim at the demonstrated tilt, the
-        tip turned to raise it (:meth:`_raised_tip`)."""
+        to the tip as nearly as it can (the lips' "demonstration" rule, for tools). When the
+        new tool's handle would run into the new rim at the demonstrated tilt, the tip turned
+        to raise it (:meth:`_raised_tip`): first with the candidate search, last without."""
         tool = _tool(self.instance_held(prepared, instance))
         own = LipCandidate(tool.T_tool_tip, f"tip of the {tool.shape.value}", 0.0)
+        # Tried first by the candidate search (the tip is predicted to hit), after the tip
+        # without it: the paper's planner plans the tip.
         raised = self._raised_tip(prepared, instance, tool, options.checks)
+        first, last = (raised, []) if options.candidate_search else ([], raised)
         # θ maximising trace(R_E_Cr^dᵀ · R_E_tip^n · Rz(θ)): M = R_E_Cr^dᵀ R_E_tip^n,
         # trace(M Rz(θ)) = (M00 + M11) cos θ + (M01 − M10) sin θ + M22.
         R_demo = (prepared.T_gripper_primary @ prepared.cframes.T_primary_cframe)[:3, :3]
         M = R_demo.T @ tool.T_gripper_tip[:3, :3]
         turn = float(np.arctan2(M[0, 1] - M[1, 0], M[0, 0] + M[1, 1]))
         if abs(turn) < np.radians(1.0):
-            return [*raised, own]
+            return [*first, own, *last]
         c, s = np.cos(turn), np.sin(turn)
         T = tool.T_tool_tip.copy()
         T[:3, :3] = T[:3, :3] @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
         label = f"tip of the {tool.shape.value}, turned {np.degrees(turn):.0f}° to keep the grip"
-        return [*raised, own, LipCandidate(T, label, float(np.degrees(turn)))]
+        return [*first, own, LipCandidate(T, label, float(np.degrees(turn))), *last]
 
     def _raised_tip(
         self,

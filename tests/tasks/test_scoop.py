@@ -354,7 +354,9 @@ def test_a_long_handle_that_would_hit_a_tall_rim_is_raised_over_it(
     lips = rules.held_cframes(scoop, instance, arm, TransferOptions())
     assert "handle raised" in lips[0].label and lips[1].label == "tip of the spoon"
     assert_arrays_close(lips[0].T_primary_cframe[:3, 3], lips[1].T_primary_cframe[:3, 3])
-    first = TransferOptions(candidate_search=False)
+    paper = rules.held_cframes(scoop, instance, arm, TransferOptions(candidate_search=False))
+    assert paper[0].label == "tip of the spoon"  # the paper's planner plans the tip
+    first = TransferOptions(max_candidates=1)
     raised = plan_transfer(scoop, instance, options=first).report
     monkeypatch.setattr(ScoopRules, "_raised_tip", lambda *args: [])
     kept = plan_transfer(scoop, instance, options=first).report
