@@ -15,22 +15,22 @@ its attributes (see :mod:`planner.errors` and :mod:`app.errors`).
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import json
 import os
 import signal
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 from app.errors import NotFound
 from app.options import PlanningOptions
 from app.storage import read_demonstration_texts
 from planner.demonstration import Demonstration, load_demonstration_texts
+from planner.document import PlanDocument, plan_document
 from planner.errors import PlannerError
-from planner.export import plan_to_dict
 from planner.library import DemonstrationLibrary, LibraryBudget, LibraryPlan, plan_from_library
-from planner.library.document import library_plan_to_dict
+from planner.library.document import library_plan_document
 from planner.robot import BaxterLeftArm
 from planner.tasks import TaskKind
 from planner.transfer import (
@@ -44,7 +44,7 @@ from planner.transfer import (
 
 __all__ = [
     "PLANNER_NICENESS",
-    "PlanDocument",
+    "EncodedPlan",
     "compute_library_plans",
     "compute_plans",
     "documents_in_process",
@@ -95,8 +95,9 @@ def compute_library_plans(
 
 
 @dataclass(frozen=True)
-class PlanDocument:
-    """A plan as stored: its method, and JSON texts of the report and the whole document.
+class EncodedPlan:
+    """A plan as stored: its method, and JSON texts of the report and of the whole
+    :class:`~planner.document.PlanDocument` (:meth:`~planner.document.PlanDocument.to_json_dict`).
 
     ``plan`` is the in-memory plan when it was made in the process that reads it (never sent
     between processes); ``demonstration_id`` the recording a library plan used (``None``:
@@ -108,36 +109,46 @@ class PlanDocument:
     plan: Plan | None = field(default=None, compare=False, repr=False)
     demonstration_id: int | None = None
 
+    @property
+    def document(self) -> PlanDocument:
+        """The decoded document."""
+        return PlanDocument.from_json_dict(json.loads(self.result_json))
 
-def plan_documents(plans: list[Plan], keep_plans: bool = False) -> list[PlanDocument]:
-    """:func:`planner.export.plan_to_dict` (with the path) of each plan, as JSON text; with
-    ``keep_plans`` each document keeps its plan."""
-    return [_document(plan_to_dict(p, include_path=True), p, keep_plans) for p in plans]
+
+def plan_documents(plans: list[Plan], keep_plans: bool = False) -> list[EncodedPlan]:
+    """:func:`planner.document.plan_document` (with the path) of each plan, as JSON text;
+    with ``keep_plans`` each keeps its plan."""
+    return [_encoded(plan_document(p, include_path=True), p, keep_plans) for p in plans]
 
 
 def library_documents(
     ids: Mapping[str, int], plans: list[LibraryPlan], keep_plans: bool = False
-) -> list[PlanDocument]:
-    """:func:`planner.library.document.library_plan_to_dict` (with the path) of each library
+) -> list[EncodedPlan]:
+    """:func:`planner.library.document.library_plan_document` (with the path) of each library
     plan, naming the id of the recording it used (``demonstration_id``, also in each
     attempt); ``ids``: recording name → id."""
     out = []
     for lp in plans:
-        doc = library_plan_to_dict(lp, include_path=True)
-        for attempt in doc["library"]["attempts"]:
-            attempt["demonstration_id"] = ids[attempt["demonstration"]]
-        out.append(_document(doc, lp.plan, keep_plans, ids[lp.demonstration]))
+        doc = library_plan_document(lp, include_path=True)
+        assert doc.library is not None
+        attempts = tuple(
+            dataclasses.replace(a, demonstration_id=ids[a.demonstration])
+            for a in doc.library.attempts
+        )
+        doc = dataclasses.replace(doc, library=dataclasses.replace(doc.library, attempts=attempts))
+        out.append(_encoded(doc, lp.plan, keep_plans, ids[lp.demonstration]))
     return out
 
 
-def _document(
-    doc: dict[str, Any], plan: Plan, keep_plan: bool, demo_id: int | None = None
-) -> PlanDocument:
+def _encoded(
+    doc: PlanDocument, plan: Plan, keep_plan: bool, demo_id: int | None = None
+) -> EncodedPlan:
     # allow_nan=False: NaN is not JSON; a NaN here is a planner bug and must fail loudly.
-    return PlanDocument(
+    obj = doc.to_json_dict()
+    return EncodedPlan(
         plan.method.value,
-        json.dumps(doc["report"], allow_nan=False),
-        json.dumps(doc, allow_nan=False),
+        json.dumps(obj["report"], allow_nan=False),
+        json.dumps(obj, allow_nan=False),
         plan if keep_plan else None,
         demo_id,
     )
@@ -192,7 +203,7 @@ def documents_in_process(
     methods: tuple[Method, ...],
     options: PlanningOptions,
     task: TaskKind | None = None,
-) -> list[PlanDocument]:
+) -> list[EncodedPlan]:
     """Worker-process entry point: :func:`compute_plans`, then :func:`plan_documents`.
 
     Raises:
@@ -211,7 +222,7 @@ def library_documents_in_process(
     options: PlanningOptions,
     budget: LibraryBudget | None,
     task: TaskKind | None = None,
-) -> list[PlanDocument]:
+) -> list[EncodedPlan]:
     """Worker-process entry point: :func:`compute_library_plans`, then
     :func:`library_documents`.
 

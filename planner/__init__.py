@@ -4,10 +4,10 @@ The pipeline, one module a step: :mod:`~planner.demonstration` (read a recording
 :mod:`~planner.tasks.recognise` (pour or scoop?) → :mod:`~planner.segmentation` (guiding
 poses) → :mod:`~planner.cframes` (motion-transfer frames) → :mod:`~planner.transfer` (move the
 guiding poses to a new instance and plan with :mod:`~planner.motion`) →
-:mod:`~planner.checks` (collisions, pouring in, tilt) → :mod:`~planner.export` (JSON and
-Baxter playback CSV). What differs between task kinds — the held object, its C-frames, its
-checks and words — is in :mod:`~planner.tasks` (``pour``, ``scoop``); the scooping tools in
-:mod:`~planner.tools`.
+:mod:`~planner.checks` (collisions, pouring in, tilt) → :mod:`~planner.document` (the typed,
+versioned plan document) and :mod:`~planner.export` (Baxter playback CSV). What differs
+between task kinds — the held object, its C-frames, its checks and words — is in
+:mod:`~planner.tasks` (``pour``, ``scoop``); the scooping tools in :mod:`~planner.tools`.
 
 The names below are imported on first use (PEP 562), so that ``import planner.errors`` (the
 command line's ``--help``, the server's error mapping) does not load pinocchio, FCL and the

@@ -10,14 +10,9 @@ import pytest
 from helpers import PLAYBACK_LIMIT_RTOL, PLAYBACK_STEP_ATOL_S
 
 from planner.demonstration import RECORDER_HEADER, parse_joint_angles
+from planner.document import plan_to_dict, report_from_dict
 from planner.errors import NotExportableError
-from planner.export import (
-    export_refusal,
-    plan_recording,
-    plan_to_csv,
-    plan_to_dict,
-    report_from_dict,
-)
+from planner.export import export_refusal, plan_recording, plan_to_csv
 from planner.robot import ACCELERATION_LIMIT, VELOCITY_LIMIT
 from planner.timing import DEFAULT_SPEED_FRACTION
 from planner.transfer import Method, TaskInstance, plan_transfer

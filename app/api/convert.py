@@ -31,7 +31,7 @@ from planner.cframes import LipRule
 from planner.containers import Container
 from planner.demonstration import container_to_json
 from planner.demonstration.task_file import ToolJson, tool_to_json
-from planner.export import pose_to_dict, report_to_dict
+from planner.document import pose_to_dict, report_to_dict
 from planner.library import LibraryBudget
 from planner.presets import get_preset
 from planner.se3 import yaw_of
@@ -282,8 +282,8 @@ def plan_summary(record: PlanRecord, scene_url: str) -> PlanSummary:
 
 def plan_out(record: PlanRecord, scene_url: str) -> PlanOut:
     """The full plan document (path included when the record's document has it)."""
-    doc = dict(record.document or {})
+    doc = {} if record.document is None else record.document.to_json_dict()
     doc.pop("method", None)
-    doc.pop("report", None)
+    doc.pop("report", None)  # the record's own (the links'), which listing plans reads
     links = _links(record, scene_url)
     return PlanOut.model_validate({**doc, **links, "request": request_body(record)})

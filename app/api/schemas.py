@@ -5,8 +5,9 @@ Units: metres and radians unless a field name says otherwise (``_deg``, ``_s``).
 ``base`` frame. Every number in a request must be finite: ``NaN`` and ``Infinity`` (which
 Python's JSON reader accepts) are rejected with 422.
 
-:class:`PlanReportOut` has the fields of :class:`planner.transfer.PlanReport`, in its order
-(``tests/api/test_schemas.py`` holds them to it); :data:`MethodName` the values of
+:class:`PlanReportOut` has the fields of :class:`planner.transfer.PlanReport`, in its order;
+:class:`PlanOut` and its parts those of :class:`planner.document.PlanDocument` and its sections
+(``tests/api/test_schemas.py`` holds both); :data:`MethodName` the values of
 :class:`planner.transfer.Method`.
 """
 
@@ -30,6 +31,7 @@ from pydantic import (
 from planner.cframes import LipRule, PassiveHeading
 from planner.containers import MAX_EXPONENT, MAX_SIZE_M, MIN_EXPONENT, MIN_SIZE_M
 from planner.defaults import TILT_THRESHOLD_DEG, WALL_M
+from planner.document import DOCUMENT_VERSION
 from planner.errors import UnknownPresetError
 from planner.library.plan import DEFAULT_MAX_RECORDINGS
 from planner.presets import get_preset, get_tool_preset, load_presets, load_tool_presets
@@ -598,6 +600,13 @@ class PlanPath(_Response):
     tilt_deg: list[float]
     inside_rim: list[bool]
     segment: list[int]
+    in_contents: list[bool] | None = Field(
+        default=None, description="scoops: the tool's tip in the contents (M,); null for pours"
+    )
+    carry_start_index: int | None = Field(
+        default=None,
+        description="scoops: first row of the carry out of the passive (null: none, or a pour)",
+    )
 
 
 class TimingOut(_Response):
@@ -630,11 +639,17 @@ class AttemptOut(_Response):
     distance: float | None = Field(description="rank key: recorded passive pose's distance")
     region_success: float | None
     cost: float
+    is_pour: bool = Field(
+        description="the recording does its task (a pour into its passive, or a scoop from it)"
+    )
     outcome: Literal["passed", "failed", "error", "not_tried"]
     failure: str = Field(description="its first failed check (none when it passed)")
     reason: str = Field(description="what failed, the planner's refusal, or why not tried")
     taken: bool = Field(description="this recording's plan is the plan")
     max_candidates: int
+    report: PlanReportOut | None = Field(
+        default=None, description="its plan's report (planned recordings only)"
+    )
 
 
 class LibraryOut(_Response):
@@ -648,6 +663,11 @@ class LibraryOut(_Response):
 
 
 class PlanOut(PlanSummary):
+    version: int = Field(
+        default=DOCUMENT_VERSION,
+        description="layout version of the plan document (plans stored in an older one are "
+        "read into it; what they did not record is null)",
+    )
     request: dict[str, Any] = Field(description="the request that produced the plan")
     demonstration: str | None = Field(
         default=None, description="library plans: the name of the recording used"
@@ -661,6 +681,11 @@ class PlanOut(PlanSummary):
     T_world_passive_cframe: Matrix4
     T_gripper_primary: Matrix4
     guiding_poses: list[PoseOut]
+    table_steps: list[int] | None = Field(
+        default=None,
+        description="path steps at which the held object goes into the table (the planner's "
+        "swept check); null in plans stored before version 2",
+    )
     timing: TimingOut | None = None
     path: PlanPath | None = None
 

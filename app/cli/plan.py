@@ -139,7 +139,8 @@ def _print_attempts(attempts: Sequence[LibraryAttempt]) -> None:
 def _cmd_plan(args: argparse.Namespace) -> int:
     from planner.checks import CheckOptions
     from planner.demonstration import read_demonstration
-    from planner.export import export_refusal, plan_to_csv, plan_to_dict
+    from planner.document import plan_to_dict
+    from planner.export import export_refusal, plan_to_csv
     from planner.motion import MotionOptions
     from planner.transfer import TransferOptions, plan_transfer, prepare_demonstration
 

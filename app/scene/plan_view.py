@@ -2,27 +2,27 @@
 
 The scene never reads a :class:`~planner.transfer.Plan` directly: a plan made in the scene
 and one opened by id (made through the API) both arrive as a
-:class:`~app.service.PlanRecord` whose ``document`` is :func:`planner.export.plan_to_dict`'s
-JSON, so both are shown the same way, exactly as the API returns them.
+:class:`~planner.document.PlanDocument` (a :class:`~app.service.PlanRecord`'s ``document``),
+so both are shown the same way, exactly as the API returns them.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
-import viser.transforms as vtf
 
 from app.service import CSV_SPEED_FRACTION, PlanRecord
 from planner.checks import lowest_point_z
 from planner.containers import Container
+from planner.document import LibrarySection, PlanDocument
 from planner.errors import InvalidInputError
 from planner.explain import failure_reasons
-from planner.export import export_refusal, report_from_dict
+from planner.export import export_refusal
 from planner.robot import TABLE_Z_M, BaxterLeftArm
 from planner.timing import time_parametrize
+from planner.transfer import PlanReport
 
 __all__ = ["METHOD_TITLES", "PlanView", "step_times_s"]
 
@@ -36,15 +36,15 @@ def step_times_s(q: np.ndarray, speed_fraction: float = CSV_SPEED_FRACTION) -> n
     return time_parametrize(q, speed_fraction).row_time_s
 
 
-def _pose(doc: Mapping[str, Any]) -> np.ndarray:
-    T = np.eye(4)
-    T[:3, :3] = vtf.SO3(np.asarray(doc["wxyz"], dtype=float)).as_matrix()
-    T[:3, 3] = doc["position"]
-    return T
-
-
-def _container(doc: Mapping[str, Any]) -> Container:
-    return Container(a=doc["a"], b=doc["b"], n=doc["n"], h=doc["h"], wall_m=doc["wall_m"])
+def _table_steps(doc: PlanDocument, T_world_held: np.ndarray) -> tuple[int, ...]:
+    """The planner's table steps; a version-1 document did not record them: none when its
+    report says the table is clear, else the rows whose held container dips below it."""
+    if doc.table_steps is not None:
+        return doc.table_steps
+    if doc.report.table_collision_free:
+        return ()
+    low = lowest_point_z(doc.instance.primary, T_world_held)
+    return tuple(int(i) for i in np.flatnonzero(low < TABLE_Z_M))
 
 
 @dataclass(frozen=True)
@@ -61,7 +61,8 @@ class PlanView:
         tilt_deg: Primary's axis from vertical (M,) [deg].
         inside_rim: Primary C-frame above the passive's opening (M,).
         colliding_steps: Rows where the primary hits the passive.
-        table_steps: Rows where the primary's lowest point is below the table top.
+        table_steps: Rows where the held object goes into the table (the planner's swept
+            check, :attr:`planner.document.PlanDocument.table_steps`).
         guiding_T_world_gripper: Transferred guiding poses (K, 4, 4).
         T_gripper_primary: Grasp (4, 4).
         T_primary_cframe: ``Cr`` in the primary's base (4, 4).
@@ -75,8 +76,7 @@ class PlanView:
         cframe_path: The held C-frame's origin along the path (M, 3) [m]: the pour's lip,
             or a scoop's tool tip.
         used_demonstration: The recording a library plan used (``None``: not a library plan).
-        library: The library section of a library plan's document (its attempts), or
-            ``None`` (:func:`planner.library.document.library_plan_to_dict`).
+        library: How a library plan was made (its attempts), or ``None``.
     """
 
     plan_id: int | None
@@ -96,12 +96,12 @@ class PlanView:
     primary: Container
     passive: Container
     T_world_passive: np.ndarray
-    report: Mapping[str, Any]
+    report: PlanReport
     goal_index: int | None = None
-    document: Mapping[str, Any] | None = field(default=None, repr=False, compare=False)
+    document: PlanDocument | None = field(default=None, repr=False, compare=False)
     cframe_path: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)), compare=False)
     used_demonstration: str | None = None
-    library: Mapping[str, Any] | None = field(default=None, repr=False, compare=False)
+    library: LibrarySection | None = field(default=None, repr=False, compare=False)
 
     @classmethod
     def from_record(cls, record: PlanRecord, arm: BaxterLeftArm) -> PlanView:
@@ -117,67 +117,54 @@ class PlanView:
     @classmethod
     def from_document(
         cls,
-        doc: Mapping[str, Any],
+        doc: PlanDocument,
         demonstration_id: int,
         arm: BaxterLeftArm,
         plan_id: int | None = None,
     ) -> PlanView:
-        """The view of a plan document (:func:`planner.export.plan_to_dict`), stored under
-        ``plan_id`` or not stored yet (``None``).
+        """The view of a plan document, stored under ``plan_id`` or not stored yet
+        (``None``).
 
         Raises:
             InvalidInputError: The document has no path.
         """
-        if "path" not in doc:
+        path = doc.path
+        if path is None:
             raise InvalidInputError(f"plan {plan_id} was read without its joint path")
-        path = doc["path"]
-        q = np.asarray(path["q"], dtype=float).reshape(-1, 7)
-        inst = doc["instance"]
-        primary = _container(inst["primary"])
+        q = path.q
         T_world_gripper = arm.fk_batch(q)
-        T_gripper_primary = np.asarray(doc["T_gripper_primary"], dtype=float)
-        low = lowest_point_z(primary, T_world_gripper @ T_gripper_primary)
-        report = dict(doc["report"])
-        segment = path.get("segment")
-        T_primary_cframe = np.asarray(doc["T_primary_cframe"], dtype=float)
-        cframe_path = (T_world_gripper @ T_gripper_primary @ T_primary_cframe)[:, :3, 3]
-        library = doc.get("library")
+        T_world_held = T_world_gripper @ doc.T_gripper_primary
+        segment = path.segment
         return cls(
             plan_id=plan_id,
             demonstration_id=demonstration_id,
-            method=str(doc["method"]),
+            method=doc.method,
             q=q,
             T_world_gripper=T_world_gripper,
-            time_s=(
-                np.asarray(path["time_s"], dtype=float)
-                if path.get("time_s") is not None
-                else step_times_s(q)
-            ),
-            tilt_deg=np.asarray(path["tilt_deg"], dtype=float),
-            inside_rim=np.asarray(path["inside_rim"], dtype=bool),
-            colliding_steps=tuple(int(i) for i in report["colliding_steps"]),
-            table_steps=tuple(int(i) for i in np.flatnonzero(low < TABLE_Z_M)),
-            guiding_T_world_gripper=np.array([_pose(p) for p in doc["guiding_poses"]]).reshape(
-                -1, 4, 4
-            ),
-            T_gripper_primary=T_gripper_primary,
-            T_primary_cframe=T_primary_cframe,
-            T_world_passive_cframe=np.asarray(doc["T_world_passive_cframe"], dtype=float),
-            primary=primary,
-            passive=_container(inst["passive"]),
-            T_world_passive=np.asarray(inst["T_world_passive"], dtype=float),
-            report=report,
-            goal_index=int(segment[-1]) if segment else None,
+            time_s=path.time_s if path.time_s is not None else step_times_s(q),
+            tilt_deg=path.tilt_deg,
+            inside_rim=path.inside_rim,
+            colliding_steps=doc.report.colliding_steps,
+            table_steps=_table_steps(doc, T_world_held),
+            guiding_T_world_gripper=doc.guiding_T_world_gripper,
+            T_gripper_primary=doc.T_gripper_primary,
+            T_primary_cframe=doc.T_primary_cframe,
+            T_world_passive_cframe=doc.T_world_passive_cframe,
+            primary=doc.instance.primary,
+            passive=doc.instance.passive,
+            T_world_passive=doc.instance.T_world_passive,
+            report=doc.report,
+            goal_index=int(segment[-1]) if len(segment) else None,
             document=doc,
-            cframe_path=cframe_path,
-            used_demonstration=str(doc["demonstration"]) if library is not None else None,
-            library=library,
+            cframe_path=(T_world_held @ doc.T_primary_cframe)[:, :3, 3],
+            used_demonstration=doc.demonstration,
+            library=doc.library,
         )
 
     @property
     def task(self) -> str:
         """The task kind planned (``"pour"`` or ``"scoop"``)."""
-        return str(self.report.get("task", "pour"))
+        return self.report.task
 
     @property
     def steps(self) -> int:
@@ -186,7 +173,7 @@ class PlanView:
     @property
     def export_refusal(self) -> str | None:
         """Why this plan may not leave as a robot CSV (``None``: it may)."""
-        return export_refusal(report_from_dict(self.report))
+        return export_refusal(self.report)
 
     @property
     def title(self) -> str:
@@ -216,7 +203,7 @@ class PlanView:
     def reasons(self) -> tuple[str, ...]:
         """Why the plan does not pass, for people (:func:`planner.explain.failure_reasons`)."""
         return failure_reasons(
-            report_from_dict(self.report),
+            self.report,
             self.q[-1],
             self.goal_index,
             len(self.guiding_T_world_gripper),

@@ -13,12 +13,12 @@ recording it used), marked ``source: scene``.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Sequence
 
 from app.options import PlanningOptions
 from app.service import PlanJob, PlanningService, PlanRecord
-from app.worker import PlanDocument
+from app.worker import EncodedPlan
+from planner.document import PlanDocument
 from planner.transfer import Method, TaskInstance
 
 __all__ = [
@@ -61,7 +61,7 @@ def library_job(
     return PlanJob.of_library(ids, instance, tuple(Method.parse(m) for m in methods), options)
 
 
-def plan_unsaved(service: PlanningService, job: PlanJob) -> list[PlanDocument]:
+def plan_unsaved(service: PlanningService, job: PlanJob) -> list[EncodedPlan]:
     """The plan documents of ``job`` from the pool (blocking; call from a worker thread).
 
     Raises:
@@ -75,13 +75,12 @@ def plan_unsaved(service: PlanningService, job: PlanJob) -> list[PlanDocument]:
 
 
 def save(
-    service: PlanningService, job: PlanJob, documents: Sequence[PlanDocument]
+    service: PlanningService, job: PlanJob, documents: Sequence[EncodedPlan]
 ) -> list[PlanRecord]:
     """Store plans made by :func:`plan_unsaved` (one transaction), as the API stores its own."""
     return service.store_job(job, documents, source=SCENE_SOURCE)
 
 
-def document_of(plan: PlanDocument) -> dict[str, object]:
+def document_of(plan: EncodedPlan) -> PlanDocument:
     """The decoded plan document."""
-    doc: dict[str, object] = json.loads(plan.result_json)
-    return doc
+    return plan.document

@@ -82,8 +82,8 @@ def plot_caption(views: Mapping[str, PlanView]) -> str:
     for view in views.values():
         r = view.report
         parts.append(
-            f"{view.title}: largest tilt while carried {r['max_carry_tilt_deg']:.1f}° "
-            f"(level within {r['level_tolerance_deg']:.0f}°)"
+            f"{view.title}: largest tilt while carried {r.max_carry_tilt_deg:.1f}° "
+            f"(level within {r.level_tolerance_deg:.0f}°)"
         )
     return (
         "Plotted: the tool bowl's tilt from vertical; from leaving the contents to the end it "
@@ -110,7 +110,8 @@ def tilt_plot(views: Mapping[str, PlanView]) -> TiltPlot:
         bad = np.zeros(view.steps, dtype=bool)
         bad[list(view.colliding_steps) + list(view.table_steps)] = True
         hits[method] = bad[rows]
-        threshold = float(view.report["level_tolerance_deg" if scoop else "tilt_threshold_deg"])
+        r = view.report
+        threshold = r.level_tolerance_deg if scoop else r.tilt_threshold_deg
     top = max([threshold, *(float(t.max()) for t in tilts.values())])
     y_max = float(math.ceil(top * 1.1 / 10.0) * 10.0)
     series: list[uplot.Series] = [uplot.Series(label="path [%]")]

@@ -35,16 +35,16 @@ def _yes_no(ok: bool, yes: str, no: str) -> str:
 def _chosen(view: PlanView) -> str:
     """What the C-frame candidate search picked (lip, heading, repairs), for the verdict."""
     r = view.report
-    if view.method != "cframe" or not r.get("lip_label"):
+    if view.method != "cframe" or not r.lip_label:
         return "—"
-    parts = [f"lip {r['lip_label']} ({r['lip_angle_deg']:.0f}°, {r['lip_rule']} rule)"]
-    if r.get("passive_heading") == "demonstration":
+    parts = [f"lip {r.lip_label} ({r.lip_angle_deg:.0f}°, {r.lip_rule} rule)"]
+    if r.passive_heading == "demonstration":
         parts.append("demonstrated heading")
-    if r.get("lift_m", 0.0) > 0.0:
-        parts.append(f"lifted ≤ {r['lift_m'] * 100:.1f} cm")
-    if r.get("pour_scale", 1.0) < 1.0:
-        parts.append(f"pour narrowed {r['pour_scale']:.2f}×")
-    parts.append(f"{r.get('candidates_tried', 1)} tried")
+    if r.lift_m > 0.0:
+        parts.append(f"lifted ≤ {r.lift_m * 100:.1f} cm")
+    if r.pour_scale < 1.0:
+        parts.append(f"pour narrowed {r.pour_scale:.2f}×")
+    parts.append(f"{r.candidates_tried} tried")
     return "; ".join(parts)
 
 
@@ -67,14 +67,12 @@ class VerdictRow:
 
 def _goal(view: PlanView) -> str:
     r = view.report
-    return _yes_no(
-        r["reached_goal"], "yes, approach re-routed" if r.get("rerouted") else "yes", "no"
-    )
+    return _yes_no(r.reached_goal, "yes, approach re-routed" if r.rerouted else "yes", "no")
 
 
 def _collision_free(view: PlanView) -> str:
     r = view.report
-    return _yes_no(r["collision_free"], "yes", f"no ({len(r['colliding_steps'])} steps)")
+    return _yes_no(r.collision_free, "yes", f"no ({len(r.colliding_steps)} steps)")
 
 
 def library_words(view: PlanView, short: bool = True) -> str:
@@ -82,12 +80,10 @@ def library_words(view: PlanView, short: bool = True) -> str:
     lib = view.library
     if lib is None:
         return "—"
-    attempts = lib.get("attempts", [])
-    tried = [a for a in attempts if a.get("outcome") != "not_tried"]
-    head = f"{view.used_demonstration} ({len(tried)} of {len(attempts)} tried"
+    head = f"{view.used_demonstration} ({len(lib.tried)} of {len(lib.attempts)} tried"
     if short:
         return head + ")"
-    others = [f"{a['demonstration']}: {a['reason']}" for a in attempts if not a.get("taken")]
+    others = [f"{a.demonstration}: {a.reason}" for a in lib.attempts if not a.taken]
     return head + ")" + ("; " + "; ".join(others) if others else "")
 
 
@@ -97,29 +93,36 @@ def _shown_for_library(views: Sequence[PlanView]) -> bool:
 
 def _carried_level(view: PlanView) -> str:
     r = view.report
-    words = f"{r['max_carry_tilt_deg']:.1f}° ≤ {r['level_tolerance_deg']:.0f}°"
-    if r["carried_level"]:
+    words = f"{r.max_carry_tilt_deg:.1f}° ≤ {r.level_tolerance_deg:.0f}°"
+    if r.carried_level:
         return f"✓ {words}"
-    if not r["tip_enters"]:
+    if not r.tip_enters:
         return "✗ nothing carried out"
-    if r["max_carry_tilt_deg"] <= r["level_tolerance_deg"]:
+    if r.max_carry_tilt_deg <= r.level_tolerance_deg:
         return "✗ never lifted out"
-    return f"✗ {r['max_carry_tilt_deg']:.1f}° > {r['level_tolerance_deg']:.0f}°"
+    return f"✗ {r.max_carry_tilt_deg:.1f}° > {r.level_tolerance_deg:.0f}°"
 
 
 def _tip_enters(view: PlanView) -> str:
-    depth_cm = 100.0 * float(view.report["tip_depth_m"])
+    depth_cm = 100.0 * view.report.tip_depth_m
     return _yes_no(
-        view.report["tip_enters"], f"{depth_cm:.1f} cm below the rim", f"{depth_cm:.1f} cm deep"
+        view.report.tip_enters, f"{depth_cm:.1f} cm below the rim", f"{depth_cm:.1f} cm deep"
     )
 
 
+def _table_clear(view: PlanView) -> str:
+    """The planner's swept table check (its steps are the ones the plot shades)."""
+    steps = len(view.table_steps)
+    no = f"no ({steps} steps)" if steps else "no"
+    return _yes_no(view.report.table_collision_free, "yes", no)
+
+
 def _tool(view: PlanView) -> str:
-    tool = str(view.report.get("tool", ""))
+    tool = view.report.tool
     if not tool:
         return "—"
     head = tool.split(";")[0]  # shape and sizes; the tip's place is in the status line
-    return head + (" (estimated)" if view.report.get("tool_estimated") else "")
+    return head + (" (estimated)" if view.report.tool_estimated else "")
 
 
 _RECORDING_ROW = VerdictRow("Recording used", library_words, shown=_shown_for_library)
@@ -130,7 +133,7 @@ _TAIL_ROWS: tuple[VerdictRow, ...] = (
     ),
     VerdictRow("Robot CSV", lambda v: _yes_no(v.export_refusal is None, "passed", "withheld")),
     VerdictRow("Steps · duration", lambda v: f"{v.steps} · {v.time_s[-1]:.1f} s"),
-    VerdictRow("Planning time", lambda v: f"{v.report['planning_time_s']:.2f} s"),
+    VerdictRow("Planning time", lambda v: f"{v.report.planning_time_s:.2f} s"),
     VerdictRow("Plan id", lambda v: str(v.plan_id) if v.plan_id is not None else "not saved"),
 )
 
@@ -144,7 +147,7 @@ SCOOP_VERDICT_ROWS: tuple[VerdictRow, ...] = (
     VerdictRow("Carried level", _carried_level, checked=True),
     VerdictRow(
         "Table clear",
-        lambda v: _yes_no(v.report["table_collision_free"], "yes", "no"),
+        _table_clear,
         checked=True,
     ),
     VerdictRow("Tool", _tool),
@@ -158,12 +161,12 @@ VERDICT_ROWS: tuple[VerdictRow, ...] = (
     VerdictRow("Collision-free", _collision_free, checked=True),
     VerdictRow(
         "Table clear",
-        lambda v: _yes_no(v.report["table_collision_free"], "yes", "no"),
+        _table_clear,
         checked=True,
     ),
-    VerdictRow("Pours in", lambda v: _yes_no(v.report["pours_in"], "yes", "no"), checked=True),
+    VerdictRow("Pours in", lambda v: _yes_no(v.report.pours_in, "yes", "no"), checked=True),
     VerdictRow(
-        "Max tilt outside rim", lambda v: f"{v.report['max_tilt_outside_deg']:.1f}°", checked=True
+        "Max tilt outside rim", lambda v: f"{v.report.max_tilt_outside_deg:.1f}°", checked=True
     ),
     *_TAIL_ROWS,
 )
@@ -196,8 +199,7 @@ def verdict_markdown(views: Sequence[PlanView], rows: Sequence[VerdictRow] | Non
             continue
         # The checks of a path that stops short say nothing about the task: not "✓".
         cells = [
-            row.cell(v) if not row.checked or v.report["reached_goal"] else NOT_CHECKED
-            for v in views
+            row.cell(v) if not row.checked or v.report.reached_goal else NOT_CHECKED for v in views
         ]
         lines.append("| " + " | ".join([row.label, *cells]) + " |")
     return "\n".join(lines)

@@ -71,7 +71,7 @@ from app.service.records import (
 )
 from app.settings import Settings
 from app.storage import Storage
-from app.worker import PlanDocument, init_process
+from app.worker import EncodedPlan, init_process
 from planner.presets import Preset, load_presets
 from planner.robot import PASSIVE_WORKSPACE_X_M, PASSIVE_WORKSPACE_Y_M
 from planner.transfer import Method, PreparedDemonstration, TaskInstance
@@ -285,19 +285,19 @@ class PlanningService:
         instance: TaskInstance,
         methods: tuple[Method, ...],
         options: PlanningOptions = DEFAULT_OPTIONS,
-    ) -> concurrent.futures.Future[list[PlanDocument]]:
+    ) -> concurrent.futures.Future[list[EncodedPlan]]:
         """The pool's plan documents of one instance, nothing stored (see
         :meth:`~app.service.plans.PlanRunner.submit`); :meth:`store_documents` stores them."""
         return self.plans.submit(PlanJob(demo_id, instance, methods, options))
 
-    def submit(self, job: PlanJob) -> concurrent.futures.Future[list[PlanDocument]]:
+    def submit(self, job: PlanJob) -> concurrent.futures.Future[list[EncodedPlan]]:
         """Any job in the pool, nothing stored (:meth:`~app.service.plans.PlanRunner.submit`):
         e.g. a library plan, ``PlanJob.of_library(ids, instance)``, whose documents name the
         recording used (``document.demonstration_id``); :meth:`store_job` stores them."""
         return self.plans.submit(job)
 
     def store_job(
-        self, job: PlanJob, documents: Sequence[PlanDocument], source: str = "scene"
+        self, job: PlanJob, documents: Sequence[EncodedPlan], source: str = "scene"
     ) -> list[PlanRecord]:
         """Store the documents of :meth:`submit` (one transaction; a library plan under the
         recording it used)."""
@@ -308,7 +308,7 @@ class PlanningService:
         demo_id: int,
         instance: TaskInstance,
         options: PlanningOptions,
-        documents: Sequence[PlanDocument],
+        documents: Sequence[EncodedPlan],
         source: str = "scene",
     ) -> list[PlanRecord]:
         """Store plan documents from :meth:`submit_plans` (one transaction)."""

@@ -29,7 +29,7 @@ from app.service.arm import thread_arm
 from app.service.catalogue import Catalogue
 from app.service.records import PlanJob, PlanRecord, Records, check_source
 from app.worker import (
-    PlanDocument,
+    EncodedPlan,
     compute_library_plans,
     compute_plans,
     documents_in_process,
@@ -74,8 +74,8 @@ class PlanRunner:
 
     def submit(
         self, job: PlanJob, *, here: bool = False
-    ) -> concurrent.futures.Future[list[PlanDocument]]:
-        """Start a job; its future gives one :class:`~app.worker.PlanDocument` per method
+    ) -> concurrent.futures.Future[list[EncodedPlan]]:
+        """Start a job; its future gives one :class:`~app.worker.EncodedPlan` per method
         (made here: with its :class:`~planner.transfer.Plan`), nothing stored.
 
         The future fails with :class:`~app.errors.PlanTimeout` after the pool's deadline,
@@ -96,7 +96,7 @@ class PlanRunner:
             self.catalogue.require(demo_id)
         check_request(job.instance, job.options)
         if here:
-            done: concurrent.futures.Future[list[PlanDocument]] = concurrent.futures.Future()
+            done: concurrent.futures.Future[list[EncodedPlan]] = concurrent.futures.Future()
             try:
                 done.set_result(self._compute(job, keep_plans=True))
             except Exception as exc:  # the caller meets it at result(), as from the pool
@@ -150,7 +150,7 @@ class PlanRunner:
             self.records.create, job, documents, request, store=store, source=source
         )
 
-    def _compute(self, job: PlanJob, keep_plans: bool = False) -> list[PlanDocument]:
+    def _compute(self, job: PlanJob, keep_plans: bool = False) -> list[EncodedPlan]:
         """Plan in the calling thread (with its own arm model); the request is checked."""
         arm = thread_arm()
         if job.library_ids:

@@ -19,12 +19,13 @@ import numpy as np
 from app.errors import Conflict, NotFound
 from app.options import PlanningOptions
 from app.storage import PlanRow, Storage
-from app.worker import PlanDocument
+from app.worker import EncodedPlan
 from planner.containers import Container
 from planner.demonstration import container_to_json
 from planner.demonstration.task_file import ToolJson, tool_to_json
+from planner.document import PlanDocument, report_from_dict, report_to_dict
 from planner.errors import InvalidInputError
-from planner.export import export_refusal, report_from_dict, report_to_dict
+from planner.export import export_refusal
 from planner.library import LibraryBudget
 from planner.tasks import TaskKind
 from planner.transfer import Method, Plan, PlanReport, TaskInstance
@@ -175,10 +176,10 @@ class PlanRecord:
         created_at: ISO 8601 UTC time it was stored (``None`` until then).
         request: The request that produced it, as stored (see the module's doc;
             :attr:`job` reads the service's own layout back).
-        report: The plan's verdict (the document's ``"report"`` read back by
-            :func:`planner.export.report_from_dict`).
-        document: The whole :func:`planner.export.plan_to_dict` document, still a JSON dict
-            (with ``"path"`` unless asked without); ``None`` in :meth:`Records.recent`.
+        report: The plan's verdict (stored beside the document, so that listing plans
+            reads no document).
+        document: The whole plan document (:class:`~planner.document.PlanDocument`, with
+            its path unless read without); ``None`` in :meth:`Records.recent`.
         plan: The in-memory :class:`~planner.transfer.Plan` of a plan made in the calling
             thread (``None`` from the pool and when read back from the database).
         source: Where it came from: ``"api"`` or ``"scene"``.
@@ -190,7 +191,7 @@ class PlanRecord:
     created_at: str | None
     request: dict[str, Any]
     report: PlanReport
-    document: dict[str, Any] | None = None
+    document: PlanDocument | None = None
     plan: Plan | None = field(default=None, compare=False, repr=False)
     source: str = "api"
 
@@ -218,17 +219,15 @@ class PlanRecord:
         """Joint path (M, 7) [rad] from the plan or the document, if present."""
         if self.plan is not None:
             return np.asarray(self.plan.q)
-        if self.document is not None and "path" in self.document:
-            return np.asarray(self.document["path"]["q"], dtype=float).reshape(-1, 7)
+        if self.document is not None and self.document.path is not None:
+            return self.document.path.q
         return None
 
 
 def _record_of_row(row: PlanRow, include_path: bool = True) -> PlanRecord:
-    doc: dict[str, Any] | None = None
+    doc = None
     if row.result_json is not None:
-        doc = json.loads(row.result_json)
-        if not include_path:
-            doc.pop("path", None)
+        doc = PlanDocument.from_json_dict(json.loads(row.result_json), include_path)
     return PlanRecord(
         row.id,
         row.demonstration_id,
@@ -248,8 +247,8 @@ class Records:
         self.storage = storage
 
     def get(self, plan_id: int, include_path: bool = True) -> PlanRecord:
-        """A stored plan with its document (joint path ``document["path"]["q"]`` included
-        unless ``include_path`` is false), enough for the scene to replay it.
+        """A stored plan with its document (joint path ``document.path`` included unless
+        ``include_path`` is false), enough for the scene to replay it.
 
         Raises:
             NotFound: No such id.
@@ -277,7 +276,7 @@ class Records:
     def create(
         self,
         job: PlanJob,
-        documents: Sequence[PlanDocument],
+        documents: Sequence[EncodedPlan],
         request: Mapping[str, Any] | None,
         *,
         store: bool,
@@ -323,7 +322,7 @@ class Records:
                 created_at,
                 req,
                 report_from_dict(json.loads(doc.report_json)),
-                json.loads(doc.result_json),
+                doc.document,
                 doc.plan,
                 source=source,
             )
@@ -353,7 +352,7 @@ class Records:
             record.method,
             json.dumps(record.request),
             json.dumps(report_to_dict(record.report), allow_nan=False),
-            json.dumps(record.document, allow_nan=False),
+            json.dumps(record.document.to_json_dict(), allow_nan=False),
         )
         (stored,) = self.storage.insert_plans(record.demonstration_id, [row], source)
         return dataclasses.replace(

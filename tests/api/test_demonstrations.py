@@ -11,7 +11,7 @@ from helpers import assert_arrays_close
 
 from api.support import DEMO1, DEMO_DIR, demo_files, plan_body
 from planner.demonstration import read_demonstration
-from planner.export import pose_to_dict
+from planner.document import pose_to_dict
 from planner.transfer import prepare_demonstration
 
 POSE_ATOL = 1e-9

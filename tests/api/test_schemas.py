@@ -3,17 +3,46 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import subprocess
 import sys
 from typing import get_args
 
-from app.api.schemas import ContainerDims, MethodName, PlanOptions, PlanReportOut
+import pytest
+from pydantic import BaseModel
+
+from app.api.convert import plan_out
+from app.api.schemas import (
+    AttemptOut,
+    ContainerDims,
+    InstanceOut,
+    LibraryOut,
+    MethodName,
+    PlanOptions,
+    PlanOut,
+    PlanPath,
+    PlanReportOut,
+    PoseOut,
+    TimingOut,
+)
 from app.cli import build_parser
 from app.options import PlanningOptions
+from app.service import PlanRecord
 from planner.checks import CheckOptions
 from planner.containers import Container
 from planner.defaults import TILT_THRESHOLD_DEG, WALL_M
-from planner.transfer import Method, PlanReport
+from planner.document import (
+    DOCUMENT_VERSION,
+    AttemptSection,
+    InstanceSection,
+    LibrarySection,
+    PathSection,
+    PlanDocument,
+    PoseWxyz,
+    TimingSection,
+    plan_document,
+)
+from planner.transfer import Method, PlanReport, PreparedDemonstration, TaskInstance, plan_transfer
 
 # Report fields of the API that the planner's PlanReport does not hold, and why.
 API_ONLY = {"export_refusal": "derived from the report by planner.export.export_refusal"}
@@ -29,6 +58,82 @@ def test_report_schema_defaults_match_the_plan_report() -> None:
     for f in dataclasses.fields(PlanReport):
         if f.default is not dataclasses.MISSING:
             assert PlanReportOut.model_fields[f.name].default == f.default, f.name
+
+
+# Fields of the plan response that the plan document does not hold, and why.
+PLAN_API_ONLY = {
+    "id": "the stored plan's",
+    "demonstration_id": "the stored plan's",
+    "created_at": "the stored plan's",
+    "source": "the stored plan's",
+    "scene_url": "a link",
+    "csv_url": "a link",
+    "request": "the request that produced it (the record's)",
+}
+# Each part of the plan response and the section of the plan document it holds.
+PLAN_PARTS: dict[type[BaseModel], type] = {
+    PlanPath: PathSection,
+    TimingOut: TimingSection,
+    InstanceOut: InstanceSection,
+    LibraryOut: LibrarySection,
+    AttemptOut: AttemptSection,
+    PoseOut: PoseWxyz,
+}
+
+# Optional in the document, always given by the API, and why.
+API_REQUIRES = {(AttemptOut, "demonstration_id"): "the service names each attempt's recording"}
+
+
+def test_plan_schema_has_the_plan_document_fields() -> None:
+    names = [f.name for f in dataclasses.fields(PlanDocument)]
+    assert {f for f in PlanOut.model_fields if f not in PLAN_API_ONLY} == set(names)
+    assert set(PLAN_API_ONLY) <= set(PlanOut.model_fields)
+    assert PlanOut.model_fields["version"].default == DOCUMENT_VERSION
+    for model, section in PLAN_PARTS.items():
+        fields = dataclasses.fields(section)
+        assert set(model.model_fields) == {f.name for f in fields}, model.__name__
+        for f in fields:  # an optional field of the document is optional in the schema
+            if f.default is not dataclasses.MISSING and (model, f.name) not in API_REQUIRES:
+                assert model.model_fields[f.name].default == f.default, (model.__name__, f.name)
+
+
+@pytest.fixture(scope="module")
+def document(prepared1: PreparedDemonstration) -> PlanDocument:
+    demo = prepared1.demo
+    instance = TaskInstance(demo.task.primary, demo.task.passive, demo.T_world_passive)
+    plan = plan_transfer(prepared1, instance, Method.BASELINE)
+    # A table hit the path does not show by its rows alone: only the planner's checks know.
+    checks = dataclasses.replace(plan.checks, table_steps=(2, 3))
+    report = dataclasses.replace(plan.report, table_collision_free=False)
+    return plan_document(dataclasses.replace(plan, checks=checks, report=report))
+
+
+def _response_json(doc: PlanDocument) -> dict[str, object]:
+    record = PlanRecord(
+        7, 1, doc.method, "2026-12-19T23:00:00+00:00", {"demonstration_id": 1}, doc.report, doc
+    )
+    out: dict[str, object] = json.loads(plan_out(record, "/?plan=7").model_dump_json())
+    return out
+
+
+def test_a_plan_document_round_trips_through_the_plan_response(document: PlanDocument) -> None:
+    stored = PlanDocument.from_json_dict(json.loads(json.dumps(document.to_json_dict())))
+    answered = _response_json(stored)
+    assert answered["table_steps"] == [2, 3] and answered["version"] == DOCUMENT_VERSION
+    assert PlanDocument.from_json_dict(answered) == document
+
+
+def test_a_library_document_round_trips_through_the_plan_response(
+    document: PlanDocument,
+) -> None:
+    attempt = AttemptSection(
+        "demo1", 0, 0.1, None, 0.1, True, "failed", "hits the table", "it hits the table",
+        True, 8, document.report, demonstration_id=1,
+    )  # fmt: skip
+    library = LibrarySection(False, "none passed", 3, 0.5, (attempt,))
+    doc = dataclasses.replace(document, demonstration="demo1", library=library)
+    back = PlanDocument.from_json_dict(_response_json(doc))
+    assert back == doc and back.library == library
 
 
 def test_method_names_are_the_planner_methods() -> None:

@@ -38,7 +38,7 @@ def test_an_unsaved_plan_is_stored_only_when_saved(service: PlanningService) -> 
     job = PlanJob(1, _instance(), (Method.BASELINE,))
     record = service.plans.run(job, store=False, source="scene")[0]  # what the scene does
     assert record.id is None and record.created_at is None and record.source == "scene"
-    assert record.document is not None and "path" in record.document
+    assert record.document is not None and record.document.path is not None
     assert service.count_plans() == before
     saved = service.save_plan(record)
     assert saved.id is not None and saved.source == "scene"

@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 
 import pytest
 
+from planner.document import PlanDocument
 from planner.library import (
     AttemptOutcome,
     DemonstrationLibrary,
@@ -80,6 +82,10 @@ def test_library_plan_takes_a_passing_recording_when_the_first_fails(
     doc = library_plan_to_dict(lp, include_path=False)
     assert doc["demonstration"] == lp.demonstration
     assert [a["demonstration"] for a in doc["library"]["attempts"]] == [r.name for r in ranked]
+    read = PlanDocument.from_json_dict(json.loads(json.dumps(doc)))
+    assert read.to_json_dict() == doc and read.library is not None
+    assert read.demonstration == lp.demonstration
+    assert [a.report for a in read.library.attempts] == [a.report for a in lp.attempts]
 
 
 @pytest.mark.parametrize("where", [(0.75, 0.6), (0.9, 0.0), HARD[:2], (1.05, 0.7)])

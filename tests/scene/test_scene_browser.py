@@ -58,8 +58,8 @@ def test_edit_plan_scrub_in_the_page(open_tab: OpenTab, service: PlanningService
     # Planned through the service's pool, stored on Save: the stored plan is the edited instance.
     stored = service.get_plan(view.plan_id)
     assert stored.document is not None
-    assert stored.document["instance"]["passive"]["a"] == pytest.approx(0.10)
-    assert stored.report.collision_free == view.report["collision_free"]
+    assert stored.document.instance.passive.a == pytest.approx(0.10)
+    assert stored.report.collision_free == view.report.collision_free
 
     mid = view.steps // 2
     tab.set_number("Replay step", mid)

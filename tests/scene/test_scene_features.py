@@ -263,7 +263,8 @@ def test_opening_a_plan_link_draws_its_tilt_every_time(
     record = service.plan(
         1, TaskInstance.on_table(CAN.container, get_preset("bowl").container, 0.86, 0.28, 0.2)
     )
-    tilt = np.asarray(record.document["path"]["tilt_deg"])  # type: ignore[index]
+    assert record.document is not None and record.document.path is not None
+    tilt = record.document.path.tilt_deg
     assert tilt.max() > 80.0
     for attempt in range(10):
         tab = open_tab(f"?plan={record.id}")

@@ -123,8 +123,8 @@ def test_the_tip_path_is_drawn_beside_the_tool_path(
     T_tip = scoop_view.T_world_gripper @ scoop_view.T_gripper_primary @ scoop_view.T_primary_cframe
     assert_arrays_close(scoop_view.cframe_path, T_tip[:, :3, 3])
     document = scoop_view.document
-    assert document is not None
-    assert_arrays_close(scoop_view.cframe_path, np.asarray(document["path"]["cframe_position"]))
+    assert document is not None and document.path is not None
+    assert_arrays_close(scoop_view.cframe_path, document.path.cframe_position)
 
 
 def test_the_tilt_plot_of_a_scoop_is_against_its_level_tolerance(scoop_view: PlanView) -> None:
@@ -132,7 +132,7 @@ def test_the_tilt_plot_of_a_scoop_is_against_its_level_tolerance(scoop_view: Pla
     labels = [s["label"] for s in plot.series]
     assert "level tolerance" in labels and "pour threshold" not in labels
     threshold = plot.data[labels.index("level tolerance")]
-    assert np.all(threshold == scoop_view.report["level_tolerance_deg"])
+    assert np.all(threshold == scoop_view.report.level_tolerance_deg)
     assert "carried" in plot_caption({"cframe": scoop_view})
     assert "pours" in plot_caption({})
 
@@ -164,13 +164,14 @@ def test_a_library_plan_names_the_recording_it_used(
     job = library_job(list(pours.values()), instance, ["cframe"], PlanningOptions())
     (doc,) = plan_unsaved(service, job)  # through the service's pool
     document = document_of(doc)
-    assert doc.demonstration_id == pours[str(document["demonstration"])]
+    assert doc.demonstration_id == pours[str(document.demonstration)]
     view = PlanView.from_document(document, doc.demonstration_id, arm)
     assert view.used_demonstration in pours
     assert view.library is not None
     words = library_words(view)
-    attempts = view.library["attempts"]
-    tried = sum(a["outcome"] != "not_tried" for a in attempts)
+    attempts = view.library.attempts
+    tried = sum(a.outcome != "not_tried" for a in attempts)
+    assert [a.demonstration_id for a in attempts] == [pours[a.demonstration] for a in attempts]
     assert words == f"{view.used_demonstration} ({tried} of {len(attempts)} tried)"
     labels = _labels(verdict_markdown([view]))
     assert labels[0] == "Recording used" and rows_for([view]) == VERDICT_ROWS

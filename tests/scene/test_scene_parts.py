@@ -85,7 +85,7 @@ def test_verdict_has_one_column_per_plan(
         (row,) = [line for line in table.splitlines() if line.startswith(f"| {label} |")]
         assert row.count("|") == len(views) + 2
     for view in views:
-        assert f"{view.report['max_tilt_outside_deg']:.1f}°" in table
+        assert f"{view.report.max_tilt_outside_deg:.1f}°" in table
     assert "press **Plan**" in verdict_markdown([])
 
 

@@ -10,9 +10,10 @@ from helpers import assert_arrays_close
 
 from planner.containers import Container
 from planner.demonstration import Demonstration
+from planner.document import report_from_dict
 from planner.errors import NotAScoopError
 from planner.explain import failure_reasons
-from planner.export import export_refusal, report_from_dict
+from planner.export import export_refusal
 from planner.robot import BaxterLeftArm
 from planner.se3 import invert
 from planner.tasks import TaskKind

@@ -30,7 +30,7 @@ from app.scene.state import LIP_CHOICES, METHOD_CHOICES
 from app.scene.tab import Tab
 from app.scene.verdict import library_words
 from app.service import DemonstrationRecord, PlanJob, ServiceError
-from app.worker import PlanDocument
+from app.worker import EncodedPlan
 from planner.cframes import LipRule
 from planner.errors import PlannerError
 
@@ -70,7 +70,7 @@ class TaskController:
         self._verdict = verdict
         self._map = feasibility_map
         self._demo_ids = {r.name: r.id for r in demos}
-        self._documents: list[PlanDocument] = []  # of the shown plans, until saved
+        self._documents: list[EncodedPlan] = []  # of the shown plans, until saved
         self._job: PlanJob | None = None  # that made them
         self._planning = False
         self._replan_pending = False
