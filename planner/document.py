@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -87,6 +87,21 @@ def report_from_dict(doc: Mapping[str, Any]) -> PlanReport:
         return PlanReport(**values)
     except TypeError as exc:
         raise InvalidInputError(f"not a plan report: {exc}") from None
+
+
+class _SameJson:
+    """Equality of values that hold arrays: equal when their JSON is."""
+
+    def to_json_dict(self) -> dict[str, Any]:
+        raise NotImplementedError
+
+    def __eq__(self, other: object) -> bool:
+        if type(other) is not type(self):
+            return NotImplemented
+        assert isinstance(other, _SameJson)
+        return self.to_json_dict() == other.to_json_dict()
+
+    __hash__ = None  # type: ignore[assignment]  # mutable contents (arrays)
 
 
 def _frozen(values: Any, dtype: type, shape_tail: tuple[int, ...] = ()) -> np.ndarray:
@@ -182,8 +197,8 @@ class TimingSection:
         return cls(**{f.name: float(obj[f.name]) for f in dataclasses.fields(cls)})
 
 
-@dataclass(frozen=True)
-class InstanceSection:
+@dataclass(frozen=True, eq=False)
+class InstanceSection(_SameJson):
     """The task instance planned for (its containers and the passive's pose).
 
     Attributes:
@@ -212,8 +227,8 @@ class InstanceSection:
         )
 
 
-@dataclass(frozen=True)
-class PathSection:
+@dataclass(frozen=True, eq=False)
+class PathSection(_SameJson):
     """The path, one row per step (M rows).
 
     Attributes:
@@ -239,9 +254,6 @@ class PathSection:
     segment: np.ndarray
     in_contents: np.ndarray | None = None
     carry_start_index: int | None = None
-
-    def __len__(self) -> int:
-        return len(self.q)
 
     def to_json_dict(self) -> dict[str, Any]:
         return {
@@ -364,7 +376,7 @@ class LibrarySection:
 
 
 @dataclass(frozen=True, eq=False)
-class PlanDocument:
+class PlanDocument(_SameJson):
     """A plan as it leaves the planner: what the API answers, the service stores and the
     scene draws.
 
@@ -384,7 +396,8 @@ class PlanDocument:
         path: The rows; ``None`` when the document was made or read without them.
         demonstration: The recording a library plan used (``None``: not a library plan).
         library: How a library plan was made (``None``: not a library plan).
-        version: Layout version (:data:`DOCUMENT_VERSION` when written by this planner).
+        version: The layout it writes: always :data:`DOCUMENT_VERSION` (older documents
+            are read into it, with what they did not record ``None``).
     """
 
     method: str
@@ -399,14 +412,7 @@ class PlanDocument:
     path: PathSection | None = None
     demonstration: str | None = None
     library: LibrarySection | None = None
-    version: int = DOCUMENT_VERSION
-
-    def __eq__(self, other: object) -> bool:
-        if not isinstance(other, PlanDocument):
-            return NotImplemented
-        return self.to_json_dict() == other.to_json_dict()
-
-    __hash__ = None  # type: ignore[assignment]  # holds arrays
+    version: int = field(default=DOCUMENT_VERSION, init=False)
 
     @property
     def export_refusal(self) -> str | None:
@@ -471,7 +477,6 @@ class PlanDocument:
                 path=PathSection.from_json_dict(path) if path and include_path else None,
                 demonstration=obj.get("demonstration") if library is not None else None,
                 library=None if library is None else LibrarySection.from_json_dict(library),
-                version=DOCUMENT_VERSION,
             )
         except (KeyError, TypeError, ValueError) as exc:
             raise InvalidInputError(f"not a plan document: {exc!r}") from None
