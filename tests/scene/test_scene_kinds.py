@@ -109,8 +109,8 @@ def test_a_scoop_plan_shows_its_own_verdict_rows(scoop_view: PlanView) -> None:
     assert "Recording used" not in labels  # not a library plan
     text = verdict_markdown([scoop_view])
     r = scoop_view.report
-    assert f"{r['max_carry_tilt_deg']:.1f}° ≤ {r['level_tolerance_deg']:.0f}°" in text
-    assert f"{100 * r['tip_depth_m']:.1f} cm below the rim" in text
+    assert f"{r.max_carry_tilt_deg:.1f}° ≤ {r.level_tolerance_deg:.0f}°" in text
+    assert f"{100 * r.tip_depth_m:.1f} cm below the rim" in text
 
 
 def test_the_tip_path_is_drawn_beside_the_tool_path(

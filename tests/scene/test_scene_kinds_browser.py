@@ -45,8 +45,8 @@ def test_pick_the_shipped_scoop_plan_and_see_its_verdict(
     assert view.task == "scoop"
     assert "/path/cframe_tip" in tab.session.drawing.paths.names
     r = view.report
-    if r["carried_level"]:
-        cell = f"✓ {r['max_carry_tilt_deg']:.1f}° ≤ {r['level_tolerance_deg']:.0f}°"
+    if r.carried_level:
+        cell = f"✓ {r.max_carry_tilt_deg:.1f}° ≤ {r.level_tolerance_deg:.0f}°"
         tab.verdict_cell(cell).wait_for()
     tab.page.get_by_text("Plotted: the tool bowl's tilt", exact=False).wait_for()
     assert tab.page.get_by_role("cell", name="Pours in", exact=True).count() == 0
