@@ -8,11 +8,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import assert_arrays_close
 
 import planner.prepared_cache as pc
 from planner.demonstration import Demonstration
 from planner.transfer import PreparedDemonstration, TransferOptions
-from helpers import assert_arrays_close
 
 
 @pytest.fixture(autouse=True)

@@ -185,8 +185,9 @@ def _print_attempts(attempts: Sequence[LibraryAttempt]) -> None:
 
 def _cmd_plan(args: argparse.Namespace) -> int:
     from planner.demonstration import read_demonstration
+    from planner.document import plan_to_dict
     from planner.errors import InvalidInputError
-    from planner.export import export_refusal, plan_to_csv, plan_to_dict
+    from planner.export import export_refusal, plan_to_csv
     from planner.prepared_cache import prepare_cached
     from planner.transfer import plan_transfer
 
