@@ -8,7 +8,9 @@ so one byte every few seconds would hold a connection, and its file descriptor, 
   of the previous response on a keep-alive connection);
 * its body must arrive within ``body_timeout_s`` of its headers (time the server spends not
   reading, while the application is busy, does not count);
-* at most ``max_connections`` connections are open at once: one more is closed at once.
+* at most ``max_connections`` connections are open at once, and at most
+  ``max_connections_per_client`` from one peer address: one more is closed at once, so one
+  client holding silent sockets cannot lock the others out.
 
 A connection that breaks a deadline is closed. :class:`RepeatFilter` keeps one warning that
 repeats (a flood of malformed requests) to a few lines per interval.
@@ -17,6 +19,7 @@ repeats (a flood of malformed requests) to a few lines per interval.
 from __future__ import annotations
 
 import asyncio
+import collections
 import logging
 import threading
 import time
@@ -34,14 +37,18 @@ log = logging.getLogger(__name__)
 
 
 def guarded_h11_protocol(settings: Settings) -> type[H11Protocol]:
-    """uvicorn's h11 protocol class with the deadlines and the cap of ``settings``."""
+    """uvicorn's h11 protocol class with the deadlines and the caps of ``settings``."""
     header_timeout_s = settings.header_timeout_s
     body_timeout_s = settings.body_timeout_s
     max_connections = settings.max_connections
+    max_per_client = settings.max_connections_per_client
+    # Open connections per peer address (the event loop's thread alone touches it).
+    per_client: collections.Counter[str] = collections.Counter()
 
     class GuardedH11Protocol(H11Protocol):
         _timer: asyncio.TimerHandle | None = None
         _waiting_for: object = None  # the cycle whose headers or body are awaited
+        _peer: str | None = None  # counted in per_client while open
 
         def connection_made(self, transport: asyncio.Transport) -> None:  # type: ignore[override]
             super().connection_made(transport)
@@ -52,10 +59,28 @@ def guarded_h11_protocol(settings: Settings) -> type[H11Protocol]:
                 )
                 transport.abort()
                 return
+            peer = self.client[0] if self.client else None
+            if peer is not None:
+                if per_client[peer] >= max_per_client:
+                    log.warning(
+                        "refused a connection from %s: it has %d open "
+                        "(MOTION_TRANSFER_MAX_CONNECTIONS_PER_CLIENT)",
+                        peer,
+                        per_client[peer],
+                    )
+                    transport.abort()
+                    return
+                per_client[peer] += 1
+                self._peer = peer
             self._expect_headers()
 
         def connection_lost(self, exc: Exception | None) -> None:
             self._cancel()
+            if self._peer is not None:
+                per_client[self._peer] -= 1
+                if per_client[self._peer] <= 0:
+                    del per_client[self._peer]
+                self._peer = None
             super().connection_lost(exc)
 
         def data_received(self, data: bytes) -> None:

@@ -2,9 +2,13 @@
 progress, for the scene's map toggle and ``POST /api/feasibility``.
 
 A job is refused at once when the pool is full (:class:`~app.errors.Overloaded`, a 503, like
-a plan); it then submits its cells in chunks through the pool's admission (each chunk has the
-plan deadline) and keeps at most ``settings.workers`` chunks in flight, so plans submitted
-meanwhile wait for one chunk at most, and a chunk refused by a full pool waits its turn. Cells are
+a plan); it then submits its cells in chunks as the pool's background work of its ``owner``
+(the client; each chunk has the plan deadline): chunks never take a plan's place in the queue
+and start only when no plan waits, so plans submitted meanwhile wait for the chunks already
+running at most (≤ :data:`MAX_CHUNK_CELLS` cells each); one owner's maps together have at most
+``settings.workers`` chunks admitted, and a chunk refused for that waits its turn. A cancelled
+job (its client went away) stops within :data:`RETRY_WHEN_BUSY_S`; its queued chunks are
+dropped and the running ones finish. Cells are
 planned by :func:`planner.feasibility.plan_cell`, in worker processes
 (:func:`cells_in_process`) or threads, exactly as :func:`planner.feasibility.feasibility_map`
 would plan them in one loop. Nothing is stored.
@@ -93,6 +97,7 @@ class FeasibilityJob:
 
     Attributes:
         request: What it computes.
+        owner: Who asked (one owner's maps share one part of the pool).
         total: Cells of the grid.
     """
 
@@ -101,8 +106,10 @@ class FeasibilityJob:
         service: PlanningService,
         request: FeasibilityRequest,
         on_cell: Callable[[Cell], None] | None = None,
+        owner: str = "local",
     ) -> None:
         self.request = request
+        self.owner = owner
         self._service = service
         self._positions = grid_positions(*request.grid)
         self.total = len(self._positions)
@@ -111,6 +118,8 @@ class FeasibilityJob:
         self._cells: list[Cell] = []
         self._cancelled = threading.Event()
         self._done = threading.Event()
+        # Resolved (with None) when the job ends, for event-loop waiters.
+        self.finished: concurrent.futures.Future[None] = concurrent.futures.Future()
         self._error: BaseException | None = None
         self._thread = threading.Thread(target=self._run, name="feasibility", daemon=True)
 
@@ -149,11 +158,12 @@ class FeasibilityJob:
         """A chunk in the pool (raises :class:`Overloaded` when the pool is full)."""
         svc = self._service
         if svc.settings.executor == "process":
-            return svc.pool.submit(cells_in_process, self.request, positions)
+            return svc.pool.submit(cells_in_process, self.request, positions, background=self.owner)
         return svc.pool.submit(
             lambda: _plan_cells(
                 svc.prepared(self.request.demonstration_id), self.request, positions, svc._arm()
-            )
+            ),
+            background=self.owner,
         )
 
     def _run(self) -> None:
@@ -169,7 +179,7 @@ class FeasibilityJob:
                     except Overloaded:
                         if svc.pool.closed or self._cancelled.is_set():
                             raise
-                        break  # the pool is busy with other requests: this chunk waits
+                        break  # the owner's share is taken: this chunk waits
                     chunks.pop(0)
                 if not pending:
                     self._cancelled.wait(RETRY_WHEN_BUSY_S)
@@ -195,6 +205,7 @@ class FeasibilityJob:
             for future in pending:
                 future.cancel()
             self._done.set()
+            self.finished.set_result(None)
 
 
 def _check(service: PlanningService, request: FeasibilityRequest) -> None:
@@ -218,10 +229,12 @@ def start_feasibility(
     service: PlanningService,
     request: FeasibilityRequest,
     on_cell: Callable[[Cell], None] | None = None,
+    owner: str = "local",
 ) -> FeasibilityJob:
     """Check the request, take a pool slot and start computing the map in the background.
 
-    ``on_cell`` is called (from a background thread) with each cell as it is done.
+    ``on_cell`` is called (from a background thread) with each cell as it is done; ``owner``
+    names the client (e.g. its address), whose maps share one part of the pool.
 
     Raises:
         NotFound: Unknown demonstration.
@@ -231,6 +244,6 @@ def start_feasibility(
     """
     _check(service, request)
     service.pool.check_room()
-    job = FeasibilityJob(service, request, on_cell)
+    job = FeasibilityJob(service, request, on_cell, owner)
     job._thread.start()
     return job

@@ -8,6 +8,13 @@
 * **Deadline.** A task not done ``timeout_s`` after it was admitted fails with
   :class:`~app.errors.PlanTimeout`: a waiting task is dropped, a running one's worker process
   is killed (SIGKILL) and replaced, so a runaway computation stops using CPU and memory.
+  The deadline counts the work, not a worker's start-up: a worker is sent tasks only once its
+  initializer is done (a fresh install compiles the planner's kernels there, 10–25 s), and
+  the clock of every task stands still while no worker is ready and one is starting.
+* **Background tasks** (``submit(..., background="<owner>")``, the chunks of a feasibility
+  map) never take a plan's place: they have an admission of their own (at most
+  ``background_per_owner`` at once per owner, ``capacity`` in all) and a worker takes one
+  only when no other task waits, so while plans wait no background task starts.
 * **Memory ceiling.** A worker process whose resident memory passes ``memory_limit_bytes``
   while it runs a task is killed and replaced; the task fails with
   :class:`~app.errors.ResourceLimitExceeded`.
@@ -30,12 +37,12 @@ service error does).
 from __future__ import annotations
 
 import asyncio
+import collections
 import concurrent.futures
 import contextlib
 import logging
 import multiprocessing
 import os
-import queue
 import signal
 import threading
 import time
@@ -52,6 +59,13 @@ log = logging.getLogger(__name__)
 
 # How often the deadline and memory of running tasks are checked [s].
 WATCH_INTERVAL_S = 0.05
+# A worker whose initializer takes longer is killed and replaced [s] (a cold compile of the
+# planner's kernels takes 10–25 s on an idle 2-core machine, a few times that on a busy one).
+STARTUP_TIMEOUT_S = 600.0
+# A worker whose start-up failed is started again after this, doubling up to the maximum [s].
+RESTART_DELAY_S = 0.5
+MAX_RESTART_DELAY_S = 10.0
+_READY = "ready"
 _PAGE_BYTES = os.sysconf("SC_PAGE_SIZE")
 
 
@@ -69,7 +83,8 @@ class PoolStatus:
 class _Task:
     fn: Callable[..., Any]
     args: tuple[Any, ...]
-    deadline: float
+    deadline: float  # on the pool's work clock (see WorkerPool._work_clock)
+    owner: str | None = None  # background tasks: whose
     future: concurrent.futures.Future[Any] = field(default_factory=concurrent.futures.Future)
     released: bool = False
 
@@ -106,7 +121,13 @@ def _worker_main(
     threading.Thread(target=_exit_with_parent, args=(lifeline,), daemon=True).start()
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is for the server
     if initializer is not None:
-        initializer(*initargs)
+        try:
+            initializer(*initargs)
+        except BaseException as exc:
+            with contextlib.suppress(Exception):
+                tasks.send((False, f"{type(exc).__name__}: {exc}"))
+            raise
+    tasks.send((True, _READY))  # the pool sends tasks, and starts their clocks, from now on
     while True:
         try:
             message = tasks.recv()
@@ -143,6 +164,8 @@ class _Process:
             daemon=True,
         )
         self.process.start()
+        self.started = time.monotonic()
+        self.ready = False  # its initializer is done (it said so)
         # The child has its copies; closing ours makes EOF depend on the child alone (tasks)
         # and on this process alone (lifeline).
         child_tasks.close()
@@ -188,14 +211,17 @@ class WorkerPool:
     Args:
         workers: Worker count.
         queue_limit: Tasks allowed to wait for a free worker.
-        timeout_s: Longest a task may take from admission to its result [s].
+        timeout_s: Longest a task may take from admission to its result [s], not counting
+            time when no worker was ready because they were starting.
         retry_after_s: Sent with :class:`Overloaded` errors [s].
         executor: ``"process"`` or ``"thread"``.
         memory_limit_bytes: Resident-memory ceiling of a worker process while it runs a task
             [bytes]; ``None``: none. Not enforced for threads.
         initializer: Called with ``initargs`` in every new worker process before its first
-            task (replacements included).
+            task (replacements included); its time is not on any task's clock.
         initargs: Its arguments (picklable).
+        background_per_owner: Background tasks one owner may have admitted at once
+            (default: ``workers``).
     """
 
     def __init__(
@@ -209,6 +235,7 @@ class WorkerPool:
         memory_limit_bytes: int | None = None,
         initializer: Callable[..., Any] | None = None,
         initargs: tuple[Any, ...] = (),
+        background_per_owner: int | None = None,
     ) -> None:
         self.workers = workers
         self.capacity = workers + queue_limit
@@ -216,22 +243,37 @@ class WorkerPool:
         self.retry_after_s = retry_after_s
         self.executor = executor
         self.memory_limit_bytes = memory_limit_bytes
+        self.background_per_owner = background_per_owner or workers
         self._initializer = initializer
         self._initargs = initargs
         self._ctx = multiprocessing.get_context("spawn")  # the server has threads: no fork
         self._lock = threading.Lock()
-        self._admitted = 0
+        self._wakeup = threading.Condition(self._lock)
+        self._admitted = 0  # foreground tasks admitted (running or waiting)
+        self._owners: dict[str, int] = {}  # background tasks admitted, per owner
         self._closed = False
-        self._queue: queue.SimpleQueue[_Task | None] = queue.SimpleQueue()
+        self._foreground: collections.deque[_Task] = collections.deque()
+        self._background: collections.deque[_Task] = collections.deque()
         # slot index → (task, process or None for threads) while a task runs there
         self._running: dict[int, tuple[_Task, _Process | None]] = {}
         self._waiting: set[_Task] = set()
         self._processes: dict[int, _Process] = {}
+        self._restart_delay_s = dict.fromkeys(range(workers), RESTART_DELAY_S)
+        # The work clock: monotonic time less the time when no slot was ready and one was
+        # starting (tasks' deadlines are on it).
+        self._ready: set[int] = set()
+        self._starting: set[int] = set()
+        self._frozen_since: float | None = None
+        self._frozen_s = 0.0
         self.replaced = 0  # worker processes killed or lost and started again
-        if executor == "process":
-            # Start every worker now (they load the planner in parallel, ~2 s).
+        with self._lock:
             for slot in range(workers):
-                self._processes[slot] = self._new_process()
+                if executor == "process":
+                    # Start every worker now (they load the planner in parallel, ~2 s).
+                    self._processes[slot] = self._new_process()
+                    self._set_state(slot, "starting")
+                else:
+                    self._set_state(slot, "ready")
         self._slots = [
             threading.Thread(
                 target=self._serve, args=(slot,), name=f"pool-slot-{slot}", daemon=True
@@ -244,18 +286,30 @@ class WorkerPool:
 
     # ------------------------------------------------------------------ use
 
-    def submit(self, fn: Callable[..., Any], *args: Any) -> concurrent.futures.Future[Any]:
+    def submit(
+        self, fn: Callable[..., Any], *args: Any, background: str | None = None
+    ) -> concurrent.futures.Future[Any]:
         """Admit ``fn(*args)``; its future fails with :class:`PlanTimeout` at the deadline.
 
+        ``background``: the owner of a background task (see the module docstring).
+
         Raises:
-            Overloaded: The pool and its queue are full, or the pool is closed.
+            Overloaded: The pool and its queue are full (for a background task: its owner's
+                share, or every background place, is taken), or the pool is closed.
         """
         with self._lock:
-            self._refuse_if_full()
-            self._admitted += 1
-            task = _Task(fn, args, time.monotonic() + self.timeout_s)
+            if background is None:
+                self._refuse_if_full()
+                self._admitted += 1
+                line = self._foreground
+            else:
+                self._refuse_background(background)
+                self._owners[background] = self._owners.get(background, 0) + 1
+                line = self._background
+            task = _Task(fn, args, self._work_clock() + self.timeout_s, background)
             self._waiting.add(task)
-        self._queue.put(task)
+            line.append(task)
+            self._wakeup.notify()
         return task.future
 
     def check_room(self) -> None:
@@ -277,6 +331,15 @@ class WorkerPool:
                 self.retry_after_s,
             )
 
+    def _refuse_background(self, owner: str) -> None:  # with self._lock held
+        if self._closed:
+            raise Overloaded("the server is shutting down", self.retry_after_s)
+        if (
+            self._owners.get(owner, 0) >= self.background_per_owner
+            or sum(self._owners.values()) >= self.capacity
+        ):
+            raise Overloaded("background work is at its share of the pool", self.retry_after_s)
+
     async def run(self, fn: Callable[..., Any], *args: Any) -> Any:
         """:meth:`submit`, then await the result (for event-loop callers)."""
         return await asyncio.wrap_future(self.submit(fn, *args))
@@ -292,9 +355,17 @@ class WorkerPool:
             return self._closed
 
     def status(self) -> PoolStatus:
+        """``running``: tasks in workers; ``queued``: tasks waiting (background ones too)."""
         with self._lock:
-            admitted, running = self._admitted, len(self._running)
-        return PoolStatus(self.workers, running, admitted - running, self.capacity)
+            running = len(self._running)
+            queued = sum(not t.released for t in (*self._foreground, *self._background))
+        return PoolStatus(self.workers, running, queued, self.capacity)
+
+    @property
+    def ready(self) -> int:
+        """Workers that finished their start-up and take tasks."""
+        with self._lock:
+            return len(self._ready)
 
     def pids(self) -> list[int]:
         """Process ids of the current worker processes (empty for threads)."""
@@ -307,8 +378,14 @@ class WorkerPool:
             if self._closed:
                 return
             self._closed = True
-        for _ in self._slots:
-            self._queue.put(None)
+            waiting = [*self._foreground, *self._background]
+            self._foreground.clear()
+            self._background.clear()
+            self._waiting.clear()
+            self._wakeup.notify_all()
+        for task in waiting:
+            _settle(task.future, error=Overloaded("the server is shutting down", 1))
+            self._release(task)
         for thread in self._slots:
             thread.join()
         self._watcher.join()
@@ -323,11 +400,40 @@ class WorkerPool:
     def _new_process(self) -> _Process:
         return _Process(self._ctx, self._initializer, self._initargs)
 
+    def _work_clock(self) -> float:  # with self._lock held
+        """Monotonic time [s] less the time when no worker was ready and one was starting."""
+        now = time.monotonic()
+        frozen = self._frozen_s + (0.0 if self._frozen_since is None else now - self._frozen_since)
+        return now - frozen
+
+    def _set_state(self, slot: int, state: Literal["starting", "ready", "failed"]) -> None:
+        # with self._lock held
+        self._ready.discard(slot)
+        self._starting.discard(slot)
+        {"ready": self._ready, "starting": self._starting}.get(state, set()).add(slot)
+        # A failed start-up does not stop the clock: a worker that cannot start must not
+        # leave requests waiting for ever.
+        frozen = not self._ready and bool(self._starting)
+        now = time.monotonic()
+        if frozen and self._frozen_since is None:
+            self._frozen_since = now
+        elif not frozen and self._frozen_since is not None:
+            self._frozen_s += now - self._frozen_since
+            self._frozen_since = None
+
     def _release(self, task: _Task) -> None:
         with self._lock:
-            if not task.released:
-                task.released = True
+            if task.released:
+                return
+            task.released = True
+            if task.owner is None:
                 self._admitted -= 1
+            else:
+                left = self._owners[task.owner] - 1
+                if left:
+                    self._owners[task.owner] = left
+                else:
+                    del self._owners[task.owner]
 
     def _timeout_error(self) -> PlanTimeout:
         return PlanTimeout(
@@ -335,16 +441,30 @@ class WorkerPool:
             self.retry_after_s,
         )
 
+    def _next_task(self) -> _Task | None:
+        """The next task for a ready worker, plans before background work; ``None``: closed."""
+        with self._wakeup:
+            while not self._closed:
+                line = self._foreground or self._background
+                if line:
+                    task = line.popleft()
+                    self._waiting.discard(task)
+                    return task
+                self._wakeup.wait()
+        return None
+
     def _serve(self, slot: int) -> None:
         while True:
-            task = self._queue.get()
+            if self.executor == "process" and not self._worker_ready(slot):
+                if self.closed:
+                    return
+                continue  # a replacement is starting
+            task = self._next_task()
             if task is None:
                 return
             with self._lock:
-                self._waiting.discard(task)
-            if self._closed:
-                _settle(task.future, error=Overloaded("the server is shutting down", 1))
-            elif time.monotonic() >= task.deadline:
+                late = self._work_clock() >= task.deadline
+            if late:
                 _settle(task.future, error=self._timeout_error())
             elif not task.future.done():
                 if self.executor == "process":
@@ -352,6 +472,48 @@ class WorkerPool:
                 else:
                     self._run_in_thread(slot, task)
             self._release(task)
+
+    def _worker_ready(self, slot: int) -> bool:
+        """Wait until the slot's worker process finished its start-up (True); False when the
+        pool closed meanwhile or the start-up failed (a replacement is then started)."""
+        with self._lock:
+            process = self._processes.get(slot)
+        if process is None:
+            return False
+        if process.ready:
+            return True
+        failure = ""
+        while not self.closed:
+            try:
+                if process.conn.poll(0.1):
+                    ok, value = process.conn.recv()
+                    if ok and value == _READY:
+                        process.ready = True
+                        with self._lock:
+                            self._set_state(slot, "ready")
+                        self._restart_delay_s[slot] = RESTART_DELAY_S
+                        return True
+                    failure = str(value)
+                    break
+            except (EOFError, OSError):
+                failure = f"it exited with status {process.process.exitcode}"
+                break
+            if time.monotonic() - process.started > STARTUP_TIMEOUT_S:
+                failure = f"it did not start within {STARTUP_TIMEOUT_S:g} s"
+                break
+        else:
+            return False
+        log.error("planning worker %s failed to start: %s", process.pid, failure)
+        with self._lock:
+            self._set_state(slot, "failed")
+        process.kill()
+        delay = self._restart_delay_s[slot]
+        self._restart_delay_s[slot] = min(2 * delay, MAX_RESTART_DELAY_S)
+        deadline = time.monotonic() + delay
+        while not self.closed and time.monotonic() < deadline:
+            time.sleep(0.05)
+        self._replace(slot, process)
+        return False
 
     def _finish(self, slot: int, task: _Task, *, result: Any = None, error: Any = None) -> None:
         """Free the slot and the task's place, then settle its future: a caller who sees the
@@ -407,6 +569,7 @@ class WorkerPool:
             else:
                 closed = False
                 self._processes[slot] = new
+                self._set_state(slot, "starting")
         if closed:
             new.stop()
 
@@ -417,11 +580,13 @@ class WorkerPool:
                 if self._closed and not self._running:
                     return
                 running = list(self._running.values())
-                late = [t for t in self._waiting if time.monotonic() >= t.deadline]
+                now = self._work_clock()
+                # Waiting tasks past their deadline, or cancelled by their caller.
+                late = [t for t in self._waiting if t.future.done() or now >= t.deadline]
+                self._waiting.difference_update(late)
             for task in late:  # still waiting for a worker: fail now, free the place now
                 _settle(task.future, error=self._timeout_error())
                 self._release(task)
-            now = time.monotonic()
             for task, process in running:
                 if task.future.done():
                     continue

@@ -52,6 +52,8 @@ class Settings(BaseSettings):
     body_timeout_s: … and each part of its body within this of the previous one [s].
     keep_alive_s: An idle keep-alive connection is closed after this [s].
     max_connections: Connections served at once; more are refused with 503.
+    max_connections_per_client: Connections one peer address may hold open at once; one
+        more from it is closed at once (so one client cannot take every connection).
     """
 
     model_config = SettingsConfigDict(env_prefix="MOTION_TRANSFER_", extra="ignore")
@@ -75,6 +77,7 @@ class Settings(BaseSettings):
     body_timeout_s: float = Field(default=10.0, gt=0.0, le=3600.0)
     keep_alive_s: int = Field(default=5, ge=1, le=3600)
     max_connections: int = Field(default=256, ge=1, le=100_000)
+    max_connections_per_client: int = Field(default=64, ge=1, le=100_000)
 
     @property
     def db_path(self) -> Path:

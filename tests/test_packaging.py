@@ -8,6 +8,7 @@ import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 import tomllib
 from collections.abc import Iterator
@@ -15,7 +16,7 @@ from pathlib import Path
 
 import httpx
 import pytest
-from api.support import plan_body
+from api.support import demo_files, plan_body
 
 from planner.data import ASSETS_DIR, DATA_ROOT, DEMONSTRATIONS_DIR, STATIC_DIR
 
@@ -70,10 +71,9 @@ def installed(tmp_path_factory: pytest.TempPathFactory) -> Path:
         capture_output=True,
     )
     shutil.rmtree(source)  # the install must not need its source any more
-    # Compile the planner's kernels once, as the README says to after an install (~10 s cold;
-    # a plan would otherwise pay for it within the server's plan timeout).
-    warm = "from planner.resolved_rate import warm_up; warm_up()"
-    subprocess.run([str(venv / "bin" / "python"), "-c", warm], cwd=work, check=True)
+    # The planner's kernels are not compiled here: the server's first requests must work on
+    # an empty kernel cache (its workers compile them at start, off every request's clock).
+    assert not list(venv.glob("lib/python*/site-packages/planner/__pycache__/*.nbi"))
     return venv
 
 
@@ -82,7 +82,11 @@ def served(installed: Path, tmp_path_factory: pytest.TempPathFactory) -> Iterato
     """``motion-transfer serve`` of the installed copy, run outside the checkout."""
     home = tmp_path_factory.mktemp("served")
     port, viser_port = _free_port(), _free_port()
-    env = {k: v for k, v in os.environ.items() if not k.startswith(("MOTION_TRANSFER_", "PYTHON"))}
+    env = {
+        k: v
+        for k, v in os.environ.items()
+        if not k.startswith(("MOTION_TRANSFER_", "PYTHON", "NUMBA_"))  # the default kernel cache
+    }
     command = [str(installed / "bin" / "motion-transfer"), "serve", "--port", str(port)]
     command += ["--viser-port", str(viser_port), "--data-dir", str(home / "data")]
     log = (home / "serve.log").open("w")
@@ -122,6 +126,36 @@ def test_the_install_runs_its_own_copy_with_its_own_data(installed: Path) -> Non
     ).stdout.split()
     assert Path(out[0]).is_relative_to(installed)
     assert Path(out[1]) == installed / SHARE
+
+
+@pytest.mark.slow
+def test_the_first_upload_and_plan_of_a_fresh_install_are_201(served: str) -> None:
+    # Sent at once, while the workers still compile the kernels (the first requests after
+    # `pip install .`): the plan deadline counts the work, not the workers' start-up.
+    demos = httpx.get(f"{served}/api/demonstrations", timeout=30).json()
+    demo1 = next(d["id"] for d in demos if d["name"] == "demo1_soup_can_bowl")
+    answers: dict[str, httpx.Response] = {}
+
+    def upload() -> None:
+        answers["upload"] = httpx.post(
+            f"{served}/api/demonstrations",
+            files=demo_files(DEMONSTRATIONS_DIR / "demo2_cracker_box_plate"),
+            data={"name": "first upload"},
+            timeout=600,
+        )
+
+    def plan() -> None:
+        body = plan_body(demonstration_id=demo1)
+        answers["plan"] = httpx.post(f"{served}/api/plans", json=body, timeout=600)
+
+    threads = [threading.Thread(target=upload), threading.Thread(target=plan)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    assert answers["upload"].status_code == 201, answers["upload"].text
+    assert answers["plan"].status_code == 201, answers["plan"].text
+    assert answers["plan"].json()["report"]["reached_goal"] is True
 
 
 @pytest.mark.slow

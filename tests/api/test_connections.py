@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import logging
+import select
 import socket
+import threading
 import time
 from pathlib import Path
 
 import httpx
+import pytest
 
 from api.support import start_server
 from app.connections import RepeatFilter
@@ -36,6 +39,63 @@ def test_connections_past_the_cap_are_closed_at_once(tmp_path: Path) -> None:
     finally:
         for s in idle:
             s.close()
+        server.stop()
+
+
+# The attack of issue 23: one client (its own address) reopening every silent socket it can.
+ATTACK_SOCKETS = 300
+PROBES = 60
+PROBE_INTERVAL_S = 0.2
+ANSWERED_TARGET = 0.95
+
+
+def _attack(port: int, stop: threading.Event, opened: list[int]) -> None:
+    """Hold up to ATTACK_SOCKETS silent connections from 127.0.0.2, reopening closed ones."""
+    held: list[socket.socket] = []
+    try:
+        while not stop.is_set():
+            while len(held) < ATTACK_SOCKETS and not stop.is_set():
+                try:
+                    held.append(
+                        socket.create_connection(
+                            ("127.0.0.1", port), timeout=1, source_address=("127.0.0.2", 0)
+                        )
+                    )
+                    opened[0] += 1
+                except OSError:
+                    break
+            readable, _, _ = select.select(held, [], [], 0.05)  # closed by the server
+            for sock in readable:
+                sock.close()
+                held.remove(sock)
+    finally:
+        for sock in held:
+            sock.close()
+
+
+@pytest.mark.slow
+def test_one_client_holding_silent_sockets_leaves_the_others_answered(tmp_path: Path) -> None:
+    # Defaults (256 connections, 64 per client); a short header timeout so that the attack
+    # goes through several rounds of closed and reopened sockets.
+    server = start_server(tmp_path, header_timeout_s="2")
+    stop, opened = threading.Event(), [0]
+    attacker = threading.Thread(target=_attack, args=(server.port, stop, opened))
+    try:
+        attacker.start()
+        time.sleep(1.0)
+        answered = 0
+        for _ in range(PROBES):
+            try:
+                r = httpx.get(f"{server.base}/api/health", timeout=2)
+                answered += r.status_code == 200
+            except httpx.HTTPError:
+                pass
+            time.sleep(PROBE_INTERVAL_S)
+        assert opened[0] > 64  # the attacker did try for more than its share
+        assert answered >= ANSWERED_TARGET * PROBES, f"{answered} of {PROBES} answered"
+    finally:
+        stop.set()
+        attacker.join()
         server.stop()
 
 

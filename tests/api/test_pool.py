@@ -122,3 +122,66 @@ def test_workers_exit_when_their_server_is_killed(tmp_path) -> None:  # type: ig
     finally:
         owner.kill()
         owner.wait()
+
+
+def test_a_slow_worker_start_up_is_not_on_the_first_task_clock() -> None:
+    # A worker whose initializer takes longer than the deadline (a fresh install compiling
+    # the planner's kernels): a task submitted at once waits for it and then succeeds.
+    pool = WorkerPool(1, 1, timeout_s=1.0, retry_after_s=1, initializer=time.sleep, initargs=(3.0,))
+    try:
+        first = pool.submit(divmod, 17, 5)
+        assert pool.ready == 0
+        assert first.result(timeout=60) == (3, 2)
+        assert pool.ready == 1 and pool.replaced == 0  # not killed while it started
+        with pytest.raises(PlanTimeout):  # the work itself still has its deadline
+            pool.run_blocking(time.sleep, 30)
+    finally:
+        pool.close()
+
+
+def test_a_worker_that_cannot_start_fails_its_tasks_at_the_deadline() -> None:
+    pool = WorkerPool(1, 1, timeout_s=1.0, retry_after_s=1, initializer=os._exit, initargs=(3,))
+    try:
+        with pytest.raises(PlanTimeout):
+            pool.submit(abs, -1).result(timeout=60)
+        assert pool.ready == 0
+    finally:
+        pool.close()
+
+
+def test_background_tasks_wait_for_plans_and_have_their_own_admission() -> None:
+    pool = WorkerPool(1, 1, timeout_s=30.0, retry_after_s=1, executor="thread")
+    try:
+        order: list[str] = []
+        blocker = pool.submit(time.sleep, 0.5)
+        chunks = [pool.submit(order.append, "map", background="client a")]
+        with pytest.raises(Overloaded, match="share"):  # one owner: at most `workers` at once
+            pool.submit(order.append, "map", background="client a")
+        chunks.append(pool.submit(order.append, "other map", background="client b"))
+        plan = pool.submit(order.append, "plan")  # admitted although two map chunks wait
+        for future in [blocker, plan, *chunks]:
+            future.result(timeout=30)
+        assert order == ["plan", "map", "other map"]  # the plan did not wait for the maps
+        assert pool.submit(abs, -1, background="client a").result(timeout=30) == 1
+    finally:
+        pool.close()
+
+
+def test_a_cancelled_waiting_task_gives_its_place_back() -> None:
+    pool = WorkerPool(1, 0, timeout_s=30.0, retry_after_s=1, executor="thread")
+    try:
+        blocker = pool.submit(time.sleep, 1.0)
+        chunk = pool.submit(abs, -1, background="a")
+        assert chunk.cancel()
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline:
+            try:
+                later = pool.submit(abs, -2, background="a")
+                break
+            except Overloaded:
+                time.sleep(0.05)
+        else:
+            raise AssertionError("the cancelled task kept its owner's place")
+        assert later.result(timeout=30) == 2 and blocker.result(timeout=30) is None
+    finally:
+        pool.close()

@@ -9,7 +9,7 @@ import time
 from typing import Annotated, Literal
 
 import numpy as np
-from fastapi import APIRouter, Depends
+from fastapi import APIRouter, Depends, Request, Response
 from pydantic import ConfigDict, Field
 
 from app.api.convert import container_from_spec, planning_options
@@ -36,6 +36,8 @@ router = APIRouter(prefix="/feasibility", tags=["feasibility"])
 MAX_API_GRID_SIDE = min(20, MAX_GRID_SIDE)
 # How much longer than one plan a whole map may take before the answer is a 503.
 MAP_TIMEOUT_FACTOR = 4.0
+# The status logged for a map whose client went away before it was done (nginx's 499).
+CLIENT_CLOSED_REQUEST = 499
 Side = Annotated[int, Field(ge=1, le=MAX_API_GRID_SIDE)]
 
 
@@ -109,6 +111,12 @@ class FeasibilityOut(_Response):
     cells: list[CellOut] = Field(description="x fastest, then y")
 
 
+async def _client_gone(request: Request) -> None:
+    """Return once the client has disconnected (the body was read in full already)."""
+    while (await request.receive())["type"] != "http.disconnect":
+        pass
+
+
 def cell_out(cell: Cell) -> CellOut:
     r = cell.report
     report = {
@@ -140,7 +148,9 @@ def cell_out(cell: Cell) -> CellOut:
     dependencies=[Depends(require_json)],
     responses=ERRORS(400, 404, 413, 415, 422, 503),
 )
-async def feasibility(body: FeasibilityIn, service: ServiceDep) -> FeasibilityOut:
+async def feasibility(
+    body: FeasibilityIn, service: ServiceDep, http_request: Request
+) -> FeasibilityOut | Response:
     request = FeasibilityRequest(
         demonstration_id=body.demonstration_id,
         primary=container_from_spec(body.primary),
@@ -152,10 +162,21 @@ async def feasibility(body: FeasibilityIn, service: ServiceDep) -> FeasibilityOu
         q_start=None if body.q_start is None else np.asarray(body.q_start, dtype=float),
     )
     started = time.perf_counter()
-    job = await asyncio.to_thread(start_feasibility, service, request)
+    owner = "api " + (http_request.client.host if http_request.client else "unknown")
+    job = await asyncio.to_thread(start_feasibility, service, request, None, owner)
     timeout_s = MAP_TIMEOUT_FACTOR * service.settings.plan_timeout_s
+    gone = asyncio.ensure_future(_client_gone(http_request))
     try:
-        cells = await asyncio.to_thread(job.wait, timeout_s)
+        # No thread waits for the map: a map may take minutes, the thread pool is small.
+        await asyncio.wait(
+            [asyncio.wrap_future(job.finished), gone],
+            timeout=timeout_s,
+            return_when=asyncio.FIRST_COMPLETED,
+        )
+        if gone.done():  # nobody waits for this map any more: stop planning it
+            job.cancel()
+            return Response(status_code=CLIENT_CLOSED_REQUEST)
+        cells = job.wait(0)
     except (TimeoutError, PlanTimeout):  # the whole map, or one chunk of cells in the pool
         raise PlanTimeout(
             f"the map did not finish in time (at most {timeout_s:g} s for the map and "
@@ -165,6 +186,7 @@ async def feasibility(body: FeasibilityIn, service: ServiceDep) -> FeasibilityOu
         ) from None
     finally:
         job.cancel()  # done, timed out, or the client went away: plan no more cells
+        gone.cancel()
     counts = {o.value: sum(c.outcome is o for c in cells) for o in Outcome}
     return FeasibilityOut(
         demonstration_id=body.demonstration_id,
