@@ -14,6 +14,7 @@
 * **The 3D scene's websocket**: viser has no hook for the handshake, so
   :func:`guard_viser_handshake` puts the same Host and Origin checks in front of the handler
   viser passes to its websockets server (403 for a foreign origin).
+* A ``Host`` or ``Origin`` header given twice is refused with 400 (HTTP and websocket).
 """
 
 from __future__ import annotations
@@ -150,11 +151,23 @@ class HostPolicy:
         return refusal
 
 
+class DoubledHeaderError(ValueError):
+    """A request names its ``Host`` or ``Origin`` more than once (which one would count?)."""
+
+    def __init__(self, name: str) -> None:
+        super().__init__(f"the request has more than one {name} header")
+
+
 def _header(scope: dict[str, Any], name: bytes) -> str | None:
-    for key, value in scope.get("headers", ()):
-        if key == name:
-            return str(value.decode("latin-1"))
-    return None
+    """The one value of header ``name`` (lower case), or ``None``.
+
+    Raises:
+        DoubledHeaderError: It is there more than once.
+    """
+    values = [v for k, v in scope.get("headers", ()) if k == name]
+    if len(values) > 1:
+        raise DoubledHeaderError(name.decode().title())
+    return str(values[0].decode("latin-1")) if values else None
 
 
 async def _reply(send: Callable[..., Any], status: int, detail: str, **headers: str) -> None:
@@ -186,13 +199,17 @@ class SecurityMiddleware:
         if scope["type"] not in {"http", "websocket"}:
             await self.app(scope, receive, send)
             return
-        host_header = _header(scope, b"host")
+        try:
+            host_header = _header(scope, b"host")
+            origin = _header(scope, b"origin")
+        except DoubledHeaderError as exc:
+            await _reply(send, 400, str(exc))
+            return
         refusal = self.policy.check_host(host_header)
         if refusal is not None:
             await _reply(send, 400, refusal)
             return
         if scope["type"] == "http" and scope.get("method") in UNSAFE_METHODS:
-            origin = _header(scope, b"origin")
             if origin is not None:
                 port = self._scene_port()
                 refusal = self.policy.check_origin(
@@ -243,11 +260,19 @@ def guard_viser_handshake(settings: Settings) -> Iterator[None]:
     policy = HostPolicy.from_settings(settings)
     original_serve = ws_server.serve
 
+    def one(request: Any, name: str) -> str | None:
+        values = request.headers.get_all(name)
+        if len(values) > 1:
+            raise DoubledHeaderError(name)
+        return str(values[0]) if values else None
+
     def check(connection: Any, request: Any) -> Response | None:
-        host_header = request.headers.get("Host")
-        refusal = policy.check_host(host_header)
         status = 400
-        origin = request.headers.get("Origin")
+        try:
+            host_header, origin = one(request, "Host"), one(request, "Origin")
+            refusal = policy.check_host(host_header)
+        except DoubledHeaderError as exc:  # websockets' headers.get would raise: a 500
+            host_header, origin, refusal = None, None, str(exc)
         if refusal is None and origin is not None:
             # The page and its websocket come from this same server: same origin only.
             refusal = policy.check_origin(origin, host_header, ())

@@ -64,6 +64,8 @@ def start_server(
         MOTION_TRANSFER_SCENE_ENABLED="false",
         MOTION_TRANSFER_WORKERS=str(workers),
         MOTION_TRANSFER_QUEUE_LIMIT=str(queue_limit),
+        # Every client and the health poller come from 127.0.0.1: one peer address.
+        MOTION_TRANSFER_MAX_CONNECTIONS_PER_CLIENT=str(queue_limit + 8),
         PYTHONPATH=str(REPO),
     )
     code = (

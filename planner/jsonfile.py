@@ -16,12 +16,24 @@ import numpy as np
 from pydantic import AllowInfNan, BaseModel, Strict, ValidationError
 from pydantic.fields import FieldInfo
 
-__all__ = ["MAX_JSON_DEPTH", "Number", "Text", "json_depth", "problem"]
+__all__ = [
+    "MAX_JSON_DEPTH",
+    "MAX_JSON_DIGITS",
+    "Number",
+    "Text",
+    "json_depth",
+    "json_outline_problem",
+    "problem",
+]
 
 # Deepest nesting of arrays and objects accepted in a JSON text: the files and requests of this
 # program need 4; json.loads recurses per level and fails (RecursionError) near 1000.
 MAX_JSON_DEPTH = 32
+# Most digits in a row in a JSON number: json.loads cannot read a longer integer (Python's
+# default int-from-text limit, a ValueError that is not a JSON error); no value here needs 20.
+MAX_JSON_DIGITS = 4300
 _JSON_STRING = re.compile(rb'"(?:[^"\\]|\\.)*"', re.DOTALL)
+_DIGITS = re.compile(rb"[0-9]+")
 
 # A JSON number that is finite (no bool, no string, no NaN/Infinity, no 1e400 integer).
 Number = Annotated[float, Strict(), AllowInfNan(False)]
@@ -126,11 +138,31 @@ def problem(exc: ValidationError, model: type[BaseModel], data: Any, top: str) -
     return f"'{_dotted(key)}' must be {expected}, got {shown}"
 
 
-def json_depth(text: str | bytes) -> int:
-    """Deepest nesting of ``[`` / ``{`` in a JSON text (0 for a scalar), without parsing it:
-    O(len) time and memory, whatever the depth. Brackets inside strings do not count."""
+def _outside_strings(text: str | bytes) -> bytes:
     data = text.encode("utf-8", "surrogatepass") if isinstance(text, str) else text
-    outside = _JSON_STRING.sub(b"", data)
+    return _JSON_STRING.sub(b"", data)
+
+
+def _depth(outside: bytes) -> int:
     codes = np.frombuffer(outside, dtype=np.uint8)
     step = np.isin(codes, (0x5B, 0x7B)).astype(np.int64) - np.isin(codes, (0x5D, 0x7D))
     return int(np.cumsum(step).max(initial=0))
+
+
+def json_depth(text: str | bytes) -> int:
+    """Deepest nesting of ``[`` / ``{`` in a JSON text (0 for a scalar), without parsing it:
+    O(len) time and memory, whatever the depth. Brackets inside strings do not count."""
+    return _depth(_outside_strings(text))
+
+
+def json_outline_problem(text: str | bytes) -> str | None:
+    """Why a JSON text is refused before it is parsed (nested deeper than
+    :data:`MAX_JSON_DEPTH`, or a number with more than :data:`MAX_JSON_DIGITS` digits in a
+    row), or ``None``; O(len), without parsing it."""
+    outside = _outside_strings(text)
+    if (depth := _depth(outside)) > MAX_JSON_DEPTH:
+        return f"JSON nested {depth} levels deep; at most {MAX_JSON_DEPTH} are accepted"
+    digits = max((len(m) for m in _DIGITS.findall(outside)), default=0)
+    if digits > MAX_JSON_DIGITS:
+        return f"a number with {digits} digits; at most {MAX_JSON_DIGITS} are accepted"
+    return None

@@ -10,8 +10,8 @@ Exception                              Status  Notes
 ``InvalidInputError`` and subclasses   422     e.g. bad geometry, file:line of a bad CSV
 ``UnreachableError``/``JointLimit…``   422     the request asks for the impossible
 ``RequestValidationError``             422     ``detail`` one readable line, ``errors``
-:class:`UnsupportedMediaType`          415
-:class:`PayloadTooLarge`               413
+:class:`UnsupportedMediaType`          415     also a body with a ``Content-Encoding``
+:class:`PayloadTooLarge`               413     also a multipart text field over the limit
 anything else                          500     logged with its traceback: always a bug
 =====================================  ======  ==========================================
 """
@@ -33,10 +33,11 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 from app.api.schemas import UNION_TAGS
 from app.errors import Conflict, NotFound, Overloaded, ResourceLimitExceeded
 from planner.errors import InvalidInputError, JointLimitError, PlannerError, UnreachableError
-from planner.jsonfile import MAX_JSON_DEPTH, json_depth
+from planner.jsonfile import json_outline_problem
 
 __all__ = [
     "BodySizeLimitMiddleware",
+    "ContentEncodingMiddleware",
     "JsonDepthMiddleware",
     "PayloadTooLarge",
     "UnsupportedMediaType",
@@ -146,6 +147,11 @@ def install_error_handlers(app: FastAPI) -> None:
     async def _http(request: Request, exc: StarletteHTTPException) -> JSONResponse:
         detail = exc.detail if isinstance(exc.detail, str) else json.dumps(exc.detail)
         headers = dict(exc.headers or {})
+        if exc.status_code == 400 and _PART_TOO_LARGE.match(detail):
+            # Starlette's multipart parser past the form's part limit (the file size limit,
+            # create_app): too large, not malformed.
+            limit = request.app.state.settings.max_upload_bytes
+            return _error(413, PayloadTooLarge("a form field", limit).detail)
         if exc.status_code == 405:
             # Starlette lists only the first matching route's methods; list them all.
             headers["Allow"] = ", ".join(_allowed_methods(app, request))
@@ -155,6 +161,10 @@ def install_error_handlers(app: FastAPI) -> None:
     async def _bug(request: Request, exc: Exception) -> JSONResponse:
         log.exception("unhandled error in %s %s", request.method, request.url.path)
         return _error(500, "internal server error (a bug: see the server log)")
+
+
+# Starlette's words for a multipart field or part over ``max_part_size`` (formparsers.py).
+_PART_TOO_LARGE = re.compile(r"(Part|Field) exceeded maximum size of \d+KB\.$")
 
 
 def _allowed_methods(app: FastAPI, request: Request) -> list[str]:
@@ -231,10 +241,31 @@ class BodySizeLimitMiddleware:
             await _error(413, str(exc.detail))(scope, receive, send)
 
 
+class ContentEncodingMiddleware:
+    """Refuse request bodies sent with a ``Content-Encoding`` (gzip, deflate, …) with 415:
+    the server reads bodies as they are sent, and a compressed body would get past the size
+    limit only to fail as malformed."""
+
+    def __init__(self, app: ASGIApp) -> None:
+        self.app = app
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] == "http":
+            for key, value in scope.get("headers", ()):
+                if key == b"content-encoding" and value.strip().lower() not in {b"", b"identity"}:
+                    coding = value.decode("latin-1")[:100]
+                    detail = f"unsupported content encoding {coding!r}; send the body uncompressed"
+                    await _error(415, detail)(scope, receive, send)
+                    return
+        await self.app(scope, receive, send)
+
+
 class JsonDepthMiddleware:
     """Refuse JSON request bodies nested deeper than :data:`~planner.jsonfile.MAX_JSON_DEPTH`
-    with 422, before they are parsed (the parser recurses per level: 10⁵ levels would be a
-    ``RecursionError``). Bodies are bounded by :class:`BodySizeLimitMiddleware` outside."""
+    or with a number longer than :data:`~planner.jsonfile.MAX_JSON_DIGITS` with 422, before
+    they are parsed (the parser recurses per level: 10⁵ levels would be a ``RecursionError``;
+    it cannot read a 5000-digit integer). Bodies are bounded by
+    :class:`BodySizeLimitMiddleware` outside."""
 
     def __init__(self, app: ASGIApp) -> None:
         self.app = app
@@ -253,10 +284,8 @@ class JsonDepthMiddleware:
             if not message.get("more_body", False):
                 break
         body = b"".join(chunks)
-        depth = json_depth(body)
-        if depth > MAX_JSON_DEPTH:
-            detail = f"body: JSON nested {depth} levels deep; at most {MAX_JSON_DEPTH} are accepted"
-            await _error(422, detail)(scope, receive, send)
+        if (refusal := json_outline_problem(body)) is not None:
+            await _error(422, f"body: {refusal}")(scope, receive, send)
             return
         replayed: Message = {"type": "http.request", "body": body, "more_body": False}
         await self.app(scope, _replay([replayed], receive), send)

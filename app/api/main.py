@@ -18,14 +18,19 @@ from fastapi_offline import FastAPIOffline
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.types import ASGIApp, Receive, Scope, Send
 
-from app.api.errors import BodySizeLimitMiddleware, JsonDepthMiddleware, install_error_handlers
+from app.api.errors import (
+    BodySizeLimitMiddleware,
+    ContentEncodingMiddleware,
+    JsonDepthMiddleware,
+    install_error_handlers,
+)
 from app.api.routes import api_router, page_router
 from app.security import SecurityMiddleware
 from app.service import PlanningService, app_version
 from app.settings import Settings
 from app.storage import Storage
 from planner.data import STATIC_DIR
-from planner.jsonfile import MAX_JSON_DEPTH
+from planner.jsonfile import MAX_JSON_DEPTH, MAX_JSON_DIGITS
 from planner.transfer import REPLAY_STEPS_PER_ROW
 
 __all__ = ["STATIC_DIR", "create_app"]
@@ -60,10 +65,14 @@ def limits_description(settings: Settings) -> str:
     return (
         "Limits of this server: each uploaded file at most "
         f"{settings.max_upload_bytes / 2**20:g} MiB; a recording's replay at most "
-        f"{REPLAY_STEPS_PER_ROW:g} tracker steps per recorded row (422 beyond); JSON nested at "
-        f"most {MAX_JSON_DEPTH} levels. Plans and uploads run in {settings.workers} worker "
+        f"{REPLAY_STEPS_PER_ROW:g} tracker steps per recorded row (422 beyond); a multipart "
+        "text field as large as a file (413); JSON nested at "
+        f"most {MAX_JSON_DEPTH} levels, numbers of at most {MAX_JSON_DIGITS} digits (422); "
+        "bodies uncompressed (415 for a Content-Encoding). Plans and uploads run in "
+        f"{settings.workers} worker "
         f"process(es) with {settings.queue_limit} waiting at most (503 with Retry-After "
-        f"beyond), each request within {settings.plan_timeout_s:g} s (503) and "
+        f"beyond), each request within {settings.plan_timeout_s:g} s of work (503; a worker's "
+        "start-up is not counted) and "
         f"{settings.worker_memory_limit_mb} MiB of worker memory (422); a worker past either "
         "is killed and replaced, nothing is stored.\n\n"
         "Requests must name an allowed host (400 otherwise: loopback names, the bound "
@@ -71,7 +80,8 @@ def limits_description(settings: Settings) -> str:
         "a browser page of another origin get 403; with MOTION_TRANSFER_TOKEN set, writes need "
         "`Authorization: Bearer <token>` (401). A connection must send its headers within "
         f"{settings.header_timeout_s:g} s and its body within {settings.body_timeout_s:g} s; "
-        f"at most {settings.max_connections} connections are served at once."
+        f"at most {settings.max_connections} connections are served at once, "
+        f"{settings.max_connections_per_client} from one client address."
     )
 
 
@@ -112,11 +122,15 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         summary="Transfer a kinesthetic pouring demonstration on a Baxter to new containers.",
         description=limits_description(settings),
         lifespan=lifespan,
+        # A text field of a multipart form (a task.json sent as text) has a file's limit.
+        form_limits={"max_part_size": settings.max_upload_bytes},
     )
     app.state.settings = settings
     install_error_handlers(app)
-    # Outermost last: Host/Origin/token first, then the size limit, then the nesting depth.
+    # Outermost last: Host/Origin/token first, then the size limit, then the content
+    # encoding, then the nesting depth and number lengths.
     app.add_middleware(JsonDepthMiddleware)
+    app.add_middleware(ContentEncodingMiddleware)
     app.add_middleware(
         BodySizeLimitMiddleware,
         max_bytes=3 * settings.max_upload_bytes + _MULTIPART_OVERHEAD_BYTES,

@@ -3,7 +3,9 @@
 Units: metres and radians unless a field name says otherwise (``_deg``, ``_s``). Poses are
 ``{"position": [x, y, z], "wxyz": [w, x, y, z]}`` or 4×4 row-major matrices, in Baxter's
 ``base`` frame. Every number in a request must be finite: ``NaN`` and ``Infinity`` (which
-Python's JSON reader accepts) are rejected with 422.
+Python's JSON reader accepts) are rejected with 422. An integer field takes a number with a
+zero fractional part as the integer it is (``96941.0``), as JSON Schema's ``integer`` does;
+``true`` and ``"1"`` stay refused (strict models).
 
 :class:`PlanReportOut` has the fields of :class:`planner.transfer.PlanReport`, in its order
 (``tests/api/test_schemas.py`` holds them to it); :data:`MethodName` the values of
@@ -18,6 +20,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import (
     BaseModel,
+    BeforeValidator,
     ConfigDict,
     Discriminator,
     Field,
@@ -46,6 +49,7 @@ __all__ = [
     "ErrorOut",
     "FieldErrorOut",
     "HealthOut",
+    "JsonInt",
     "MethodName",
     "ObjectOut",
     "PassivePose",
@@ -59,6 +63,17 @@ __all__ = [
     "PresetRef",
     "TimingOut",
 ]
+
+
+def _integral_float_to_int(value: Any) -> Any:
+    # JSON Schema (2020-12, OpenAPI 3.1) calls 96941.0 an integer; strict pydantic would not.
+    if isinstance(value, float) and value.is_integer():
+        return int(value)
+    return value
+
+
+JsonInt = Annotated[int, BeforeValidator(_integral_float_to_int)]
+"""An integer request field: also ``96941.0``, as JSON Schema's ``integer``."""
 
 MethodName = Literal["cframe", "baseline"]
 Matrix4 = Annotated[list[list[float]], Field(min_length=4, max_length=4)]
@@ -215,7 +230,7 @@ class CompareRequest(_Request):
 
     model_config = ConfigDict(json_schema_extra={"examples": [_INSTANCE_EXAMPLE, _DIMS_EXAMPLE]})
 
-    demonstration_id: int = Field(ge=1, le=2**62)
+    demonstration_id: JsonInt = Field(ge=1, le=2**62)
     primary: ContainerSpec = Field(description="held container: a preset or a, b, n, h")
     passive: ContainerSpec = Field(description="receiving container: a preset or a, b, n, h")
     passive_pose: PassivePose

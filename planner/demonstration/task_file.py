@@ -17,7 +17,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from planner.containers import Container
 from planner.errors import ContainerError, DemonstrationFormatError, InvalidInputError
 from planner.grasp import REFERENCE_GRASP, Grasp
-from planner.jsonfile import MAX_JSON_DEPTH, Number, Text, json_depth, problem
+from planner.jsonfile import Number, Text, json_outline_problem, problem
 
 __all__ = [
     "DEFAULT_TASK",
@@ -138,10 +138,8 @@ class TaskFile(BaseModel):
 
 def decode_task_json(text: str, source: str) -> tuple[DemonstrationTask, str | None]:
     """The task and the ``"name"`` (if any) of the text of a ``task.json``."""
-    if (depth := json_depth(text)) > MAX_JSON_DEPTH:
-        raise DemonstrationFormatError(
-            source, f"JSON nested {depth} levels deep; at most {MAX_JSON_DEPTH} are accepted"
-        )
+    if (refusal := json_outline_problem(text)) is not None:
+        raise DemonstrationFormatError(source, refusal)
     try:
         obj = json.loads(text.removeprefix("\ufeff"))
     except json.JSONDecodeError as exc:

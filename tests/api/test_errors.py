@@ -388,3 +388,83 @@ def test_a_playback_too_slow_to_be_finite_is_422(shared_client: TestClient) -> N
         r = shared_client.get(f"/api/plans/{plan['id']}/csv?force=true&speed_fraction={value}")
         assert r.status_code == 422, r.text
         assert "speed_fraction" in r.json()["detail"]
+
+
+# ------------------------------------------------------------------ statuses of issue 23
+
+
+def test_a_text_field_over_the_file_limit_is_413_like_a_file(
+    app_factory: Callable[..., TestClient],
+) -> None:
+    client = app_factory(max_upload_bytes=2 * 2**20)
+    files = demo_files(with_task=False)
+    task = (DEMO1 / "task.json").read_text()
+    padded = task[:-1].rstrip().rstrip("}") + "}" + " " * (2 * 2**20) + "}"  # 2 MiB + a bit
+    r = client.post("/api/demonstrations", files=files, data={"name": "big", "task": padded})
+    assert r.status_code == 413, r.text
+    assert r.json()["detail"] == "a form field is larger than the limit of 2 MiB"
+    # Over Starlette's own 1 MiB default but within the file limit: read like a file.
+    roomy = task + " " * (3 * 2**20 // 2)
+    r = client.post("/api/demonstrations", files=files, data={"name": "roomy", "task": roomy})
+    assert r.status_code == 201, r.text
+
+
+def test_a_5000_digit_integer_is_422(shared_client: TestClient) -> None:
+    for body in (_raw_body(demonstration_id="1" * 5000), _raw_body(**{"options.x": "9" * 5000})):
+        r = _post_raw(shared_client, body)
+        assert r.status_code == 422, r.text
+        assert r.json()["detail"] == "body: a number with 5000 digits; at most 4300 are accepted"
+    # Digits inside a string are text.
+    r = _post_raw(shared_client, _raw_body(method='"' + "1" * 5000 + '"'))
+    assert r.status_code == 422 and "method" in r.json()["detail"]
+
+
+def test_a_5000_digit_integer_in_task_json_is_422_naming_the_file(client: TestClient) -> None:
+    task = '{"primary": {"a": ' + "1" * 5000 + "}}"
+    r = client.post(
+        "/api/demonstrations",
+        files=demo_files(with_task=False),
+        data={"name": "digits", "task": task},
+    )
+    assert r.status_code == 422, r.text
+    assert r.json()["detail"].startswith("task.json: a number with 5000 digits")
+
+
+@pytest.mark.parametrize("coding", ["gzip", "deflate", "br, gzip"])
+def test_a_compressed_body_is_415(shared_client: TestClient, coding: str) -> None:
+    import gzip
+
+    body = gzip.compress(json.dumps(plan_body()).encode())
+    r = shared_client.post("/api/plans", content=body, headers={**JSON, "content-encoding": coding})
+    assert r.status_code == 415, r.text
+    assert "content encoding" in r.json()["detail"]
+    r = shared_client.post(
+        "/api/plans",
+        content=json.dumps(plan_body()),
+        headers={**JSON, "content-encoding": "identity"},
+    )
+    assert r.status_code == 201, r.text
+
+
+def test_an_integral_float_is_the_integer_json_schema_says_it_is(
+    shared_client: TestClient,
+) -> None:
+    r = _post_raw(shared_client, _raw_body(demonstration_id="1.0"))
+    assert r.status_code == 201, r.text
+    assert r.json()["demonstration_id"] == 1
+    r = _post_raw(shared_client, _raw_body(demonstration_id="96941.0"))
+    assert r.status_code == 404  # an integer, not a validation error: no such demonstration
+    for token in ("1.5", "true", '"1"', "1e300"):
+        r = _post_raw(shared_client, _raw_body(demonstration_id=token))
+        assert r.status_code == 422, (token, r.text)
+        assert "demonstration_id" in r.json()["detail"]
+
+
+def test_a_doubled_host_or_origin_is_400(shared_client: TestClient) -> None:
+    for headers in (
+        [("host", "testserver"), ("host", "testserver")],
+        [("origin", "http://testserver"), ("origin", "http://attacker.example")],
+    ):
+        r = shared_client.post("/api/plans", json=plan_body(), headers=headers)
+        assert r.status_code == 400, r.text
+        assert "more than one" in r.json()["detail"]

@@ -236,3 +236,36 @@ def test_a_non_loopback_host_needs_a_token_or_an_explicit_yes(
             == 2
         )
         assert "already in use" in capsys.readouterr().err
+
+
+def _raw_status(port: int, request: bytes) -> int:
+    with socket.create_connection(("127.0.0.1", port), timeout=10) as sock:
+        sock.sendall(request)
+        head = sock.recv(4096)
+    return int(head.split(b" ", 2)[1])
+
+
+def test_a_doubled_host_or_origin_on_the_scene_handshake_is_400(tmp_path: Path) -> None:
+    import viser
+
+    from api.support import free_port, make_settings
+    from app.security import guard_viser_handshake
+
+    port = free_port()
+    with guard_viser_handshake(make_settings(tmp_path)):
+        scene = viser.ViserServer(host="127.0.0.1", port=port, verbose=False)
+    try:
+        upgrade = (
+            b"Upgrade: websocket\r\nConnection: Upgrade\r\nSec-WebSocket-Version: 13\r\n"
+            b"Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n\r\n"
+        )
+        host = f"Host: 127.0.0.1:{port}\r\n".encode()
+        own = f"Origin: http://127.0.0.1:{port}\r\n".encode()
+        doubled_host = b"GET / HTTP/1.1\r\n" + host + b"Host: attacker.example\r\n"
+        doubled_origin = b"GET / HTTP/1.1\r\n" + host + own + own
+        assert _raw_status(port, doubled_host + upgrade) == 400
+        assert _raw_status(port, doubled_origin + upgrade) == 400
+        assert _raw_status(port, doubled_host + b"\r\n") == 400  # the page too
+        assert _raw_status(port, b"GET / HTTP/1.1\r\n" + host + own + upgrade) == 101
+    finally:
+        scene.stop()

@@ -16,6 +16,7 @@ from app.api.convert import container_from_spec, planning_options
 from app.api.deps import ERRORS, ServiceDep, require_json
 from app.api.schemas import (
     ContainerSpec,
+    JsonInt,
     MethodName,
     PlanOptions,
     PlanReportOut,
@@ -38,7 +39,7 @@ MAX_API_GRID_SIDE = min(20, MAX_GRID_SIDE)
 MAP_TIMEOUT_FACTOR = 4.0
 # The status logged for a map whose client went away before it was done (nginx's 499).
 CLIENT_CLOSED_REQUEST = 499
-Side = Annotated[int, Field(ge=1, le=MAX_API_GRID_SIDE)]
+Side = Annotated[JsonInt, Field(ge=1, le=MAX_API_GRID_SIDE)]
 
 
 class GridIn(_Request):
@@ -69,7 +70,7 @@ class FeasibilityIn(_Request):
         }
     )
 
-    demonstration_id: int = Field(ge=1, le=2**62)
+    demonstration_id: JsonInt = Field(ge=1, le=2**62)
     primary: ContainerSpec = Field(description="held container: a preset or a, b, n, h")
     passive: ContainerSpec = Field(description="receiving container: a preset or a, b, n, h")
     yaw: float = Field(
