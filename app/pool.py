@@ -5,12 +5,15 @@
 * **Admission.** At most ``workers + queue_limit`` tasks are admitted at once (running or
   waiting); :meth:`WorkerPool.submit` raises :class:`~app.errors.Overloaded` at once for one
   more (the API answers 503 with ``Retry-After``).
-* **Deadline.** A task not done ``timeout_s`` after it was admitted fails with
-  :class:`~app.errors.PlanTimeout`: a waiting task is dropped, a running one's worker process
-  is killed (SIGKILL) and replaced, so a runaway computation stops using CPU and memory.
-  The deadline counts the work, not a worker's start-up: a worker is sent tasks only once its
-  initializer is done (a fresh install compiles the planner's kernels there, 10–25 s), and
-  the clock of every task stands still while no worker is ready and one is starting.
+* **Deadlines.** A task that waited ``timeout_s`` for a worker fails with
+  :class:`~app.errors.PlanTimeout` and is dropped; one that has run ``timeout_s`` in a worker
+  fails the same way, and its worker process is killed (SIGKILL) and replaced, so a runaway
+  computation stops using CPU and memory. A task's wait never shortens its work: a worker
+  is killed for its own task's time only (killing one for a queue's time would cost every
+  waiting task a worker's start-up). The clocks count the work, not a worker's start-up: a
+  worker is sent tasks only once its initializer is done (a fresh install compiles the
+  planner's kernels there, 10–25 s), and every waiting task's clock stands still while no
+  worker is ready and one is starting.
 * **Background tasks** (``submit(..., background="<owner>")``, the chunks of a feasibility
   map) never take a plan's place: they have an admission of their own (at most
   ``background_per_owner`` at once per owner, ``capacity`` in all) and a worker takes one
@@ -83,7 +86,7 @@ class PoolStatus:
 class _Task:
     fn: Callable[..., Any]
     args: tuple[Any, ...]
-    deadline: float  # on the pool's work clock (see WorkerPool._work_clock)
+    deadline: float  # to start, then to finish: on the pool's work clock (WorkerPool._work_clock)
     owner: str | None = None  # background tasks: whose
     future: concurrent.futures.Future[Any] = field(default_factory=concurrent.futures.Future)
     released: bool = False
@@ -211,8 +214,8 @@ class WorkerPool:
     Args:
         workers: Worker count.
         queue_limit: Tasks allowed to wait for a free worker.
-        timeout_s: Longest a task may take from admission to its result [s], not counting
-            time when no worker was ready because they were starting.
+        timeout_s: Longest a task may wait for a worker, not counting time when no worker was
+            ready because they were starting, and then longest it may run there [s].
         retry_after_s: Sent with :class:`Overloaded` errors [s].
         executor: ``"process"`` or ``"thread"``.
         memory_limit_bytes: Resident-memory ceiling of a worker process while it runs a task
@@ -289,7 +292,7 @@ class WorkerPool:
     def submit(
         self, fn: Callable[..., Any], *args: Any, background: str | None = None
     ) -> concurrent.futures.Future[Any]:
-        """Admit ``fn(*args)``; its future fails with :class:`PlanTimeout` at the deadline.
+        """Admit ``fn(*args)``; its future fails with :class:`PlanTimeout` at a deadline.
 
         ``background``: the owner of a background task (see the module docstring).
 
@@ -435,11 +438,17 @@ class WorkerPool:
                 else:
                     del self._owners[task.owner]
 
-    def _timeout_error(self) -> PlanTimeout:
-        return PlanTimeout(
-            f"the request took longer than {self.timeout_s:g} s; nothing was stored",
-            self.retry_after_s,
-        )
+    def _timeout_error(self, *, waited: bool = False) -> PlanTimeout:
+        if waited:
+            what = f"waited longer than {self.timeout_s:g} s for a free planning worker"
+        else:
+            what = f"took longer than {self.timeout_s:g} s"
+        return PlanTimeout(f"the request {what}; nothing was stored", self.retry_after_s)
+
+    def _start(self, slot: int, task: _Task, process: _Process | None) -> None:
+        # with self._lock held: the task runs from now, with its own time to work
+        task.deadline = self._work_clock() + self.timeout_s
+        self._running[slot] = (task, process)
 
     def _next_task(self) -> _Task | None:
         """The next task for a ready worker, plans before background work; ``None``: closed."""
@@ -465,7 +474,7 @@ class WorkerPool:
             with self._lock:
                 late = self._work_clock() >= task.deadline
             if late:
-                _settle(task.future, error=self._timeout_error())
+                _settle(task.future, error=self._timeout_error(waited=True))
             elif not task.future.done():
                 if self.executor == "process":
                     self._run_in_process(slot, task)
@@ -496,6 +505,7 @@ class WorkerPool:
                     failure = str(value)
                     break
             except (EOFError, OSError):
+                process.process.join(1.0)
                 failure = f"it exited with status {process.process.exitcode}"
                 break
             if time.monotonic() - process.started > STARTUP_TIMEOUT_S:
@@ -525,7 +535,7 @@ class WorkerPool:
 
     def _run_in_thread(self, slot: int, task: _Task) -> None:
         with self._lock:
-            self._running[slot] = (task, None)
+            self._start(slot, task, None)
         try:
             outcome = task.fn(*task.args)
         except BaseException as exc:
@@ -536,7 +546,7 @@ class WorkerPool:
     def _run_in_process(self, slot: int, task: _Task) -> None:
         with self._lock:
             process = self._processes[slot]
-            self._running[slot] = (task, process)
+            self._start(slot, task, process)
         try:
             process.conn.send((task.fn, task.args))
             ok, value = process.conn.recv()
@@ -585,7 +595,7 @@ class WorkerPool:
                 late = [t for t in self._waiting if t.future.done() or now >= t.deadline]
                 self._waiting.difference_update(late)
             for task in late:  # still waiting for a worker: fail now, free the place now
-                _settle(task.future, error=self._timeout_error())
+                _settle(task.future, error=self._timeout_error(waited=True))
                 self._release(task)
             for task, process in running:
                 if task.future.done():

@@ -1,4 +1,9 @@
-"""Request dependencies: the shared service and settings created in the app lifespan."""
+"""Request dependencies: the shared service and settings created in the app lifespan.
+
+Every dependency here is ``async`` although none awaits: FastAPI runs a plain ``def``
+dependency in its thread pool, so health probes and cheap reads would wait for a free thread
+behind the encoding of plan responses while the server is busy (issue 23: health p99 1.2 s).
+"""
 
 from __future__ import annotations
 
@@ -26,12 +31,12 @@ MAX_ID = 2**62  # SQLite INTEGER is 64-bit; larger ids cannot exist (and would o
 IdPath = Annotated[int, Path(ge=1, le=MAX_ID, description="database id")]
 
 
-def get_service(request: Request) -> PlanningService:
+async def get_service(request: Request) -> PlanningService:
     service: PlanningService = request.app.state.service
     return service
 
 
-def get_settings(request: Request) -> Settings:
+async def get_settings(request: Request) -> Settings:
     settings: Settings = request.app.state.settings
     return settings
 
@@ -44,7 +49,7 @@ def _media_type(request: Request) -> str:
     return request.headers.get("content-type", "").split(";", 1)[0].strip().lower()
 
 
-def require_json(request: Request) -> None:
+async def require_json(request: Request) -> None:
     """415 unless the body is JSON (``application/json`` or ``application/*+json``)."""
     media = _media_type(request)
     if not (
@@ -54,7 +59,7 @@ def require_json(request: Request) -> None:
         raise UnsupportedMediaType(request.headers.get("content-type"), "application/json")
 
 
-def require_multipart(request: Request) -> None:
+async def require_multipart(request: Request) -> None:
     """415 unless the body is ``multipart/form-data``."""
     if _media_type(request) != "multipart/form-data":
         raise UnsupportedMediaType(request.headers.get("content-type"), "multipart/form-data")

@@ -283,6 +283,10 @@ class HealthOut(_Response):
     version: str
     uptime_s: float
     workers: int
+    ready: int = Field(
+        description="workers done starting (a fresh install's compile the planner's kernels "
+        "first); requests admitted meanwhile wait, their deadline not counting it"
+    )
     running: int
     queued: int
     capacity: int

@@ -16,6 +16,7 @@ whether an (uploaded) demonstration is a pour at all.
 from __future__ import annotations
 
 import tempfile
+import time
 from pathlib import Path
 
 import pytest
@@ -28,6 +29,7 @@ from app.api.main import create_app
 from app.storage import Storage
 
 MAX_EXAMPLES = 25
+STARTUP_BOUND_S = 600.0  # a failure bound for the workers' start-up, not a retry
 STATEFUL_EXAMPLES = 10
 STATEFUL_STEPS = 6
 
@@ -60,6 +62,25 @@ _DATA_DIR = tempfile.TemporaryDirectory(prefix="motion-transfer-fuzz-")
 # Worker processes, as the server runs by default.
 _APP = create_app(make_settings(Path(_DATA_DIR.name), executor="process", plan_timeout_s=120.0))
 schema = schemathesis.openapi.from_asgi("/openapi.json", _APP, config=CONFIG)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _workers_ready() -> None:
+    """Wait until the worker processes have started before any request is generated.
+
+    A worker starts by loading (on a fresh clone: compiling, 10–25 s) the planner's kernels
+    and preparing the built-in demonstrations; on a busy machine that took longer than
+    schemathesis' 10 s read timeout, and the first plan (``q_start`` all zeros: hypothesis'
+    simplest example, itself a 0.2–0.5 s plan) waited for it and failed. That is the start-up's
+    time, not the API's: wait for the event (no request is retried).
+    """
+    pool = _APP.state.service.pool  # schemathesis started the lifespan to read the schema
+    deadline = time.monotonic() + STARTUP_BOUND_S
+    while pool.ready < pool.workers:
+        assert time.monotonic() < deadline, f"workers not started in {STARTUP_BOUND_S:g} s"
+        time.sleep(0.1)
+
+
 # A feasibility map is up to 400 plans (seconds each): fuzzed on its own with fewer examples.
 MAP_PATH = "/api/feasibility"
 MAP_EXAMPLES = 8

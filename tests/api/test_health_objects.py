@@ -24,6 +24,7 @@ def test_health_reports_version_uptime_and_idle_pool(shared_client: TestClient) 
     assert body["version"] == app_main.app_version()
     assert body["uptime_s"] >= 0.0
     assert body["workers"] == 2
+    assert body["ready"] == 2  # threads: ready at once
     assert body["capacity"] == 2 + 16
     assert body["running"] == 0 and body["queued"] == 0
 

@@ -185,3 +185,16 @@ def test_a_cancelled_waiting_task_gives_its_place_back() -> None:
         assert later.result(timeout=30) == 2 and blocker.result(timeout=30) is None
     finally:
         pool.close()
+
+
+def test_time_spent_waiting_does_not_shorten_the_work() -> None:
+    # The second task waits 1.2 s of its 2 s, then works 1.2 s: it has its own 2 s to work
+    # (a worker process is never killed for the time its task spent in the queue).
+    pool = WorkerPool(1, 1, timeout_s=2.0, retry_after_s=1, executor="thread")
+    try:
+        first = pool.submit(time.sleep, 1.2)
+        second = pool.submit(time.sleep, 1.2)
+        assert first.result(timeout=30) is None
+        assert second.result(timeout=30) is None
+    finally:
+        pool.close()

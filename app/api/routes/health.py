@@ -17,4 +17,4 @@ _VERSION = app_version()
 async def health(service: ServiceDep) -> HealthOut:
     # async and free of I/O: answers from the event loop even while every worker plans.
     status = service.status()
-    return HealthOut(version=_VERSION, **status)
+    return HealthOut(version=_VERSION, ready=service.pool.ready, **status)
