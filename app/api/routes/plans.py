@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import asyncio
+import concurrent.futures
 from collections.abc import Callable
 from typing import Annotated
 
 from fastapi import APIRouter, Depends, Query, Response
 from pydantic import BaseModel
-from starlette.concurrency import run_in_threadpool
 
 from app.api.convert import instance_from_request, plan_out, plan_summary, planning_options
 from app.api.deps import ERRORS, MAX_ID, IdPath, ServiceDep, require_json
@@ -94,10 +95,18 @@ async def compare_plans(body: CompareRequest, service: ServiceDep) -> Response:
     )
 
 
+# Threads that validate and encode plan responses: few, so that 64 clients' responses do not
+# take every thread of the request thread pool (which sync routes, cheap reads among them,
+# wait for) nor contend for the GIL with the event loop forty at a time.
+ENCODING_THREADS = 2
+_encoders = concurrent.futures.ThreadPoolExecutor(ENCODING_THREADS, thread_name_prefix="encode")
+
+
 async def _json_off_loop(build: Callable[[], BaseModel], status_code: int = 201) -> Response:
-    """Validate and encode a large response in a worker thread, not on the event loop
+    """Validate and encode a large response in an encoding thread, not on the event loop
     (a plan document with its path is tens of kB; the loop must stay free for health)."""
-    body = await run_in_threadpool(lambda: build().model_dump_json().encode())
+    loop = asyncio.get_running_loop()
+    body = await loop.run_in_executor(_encoders, lambda: build().model_dump_json().encode())
     return Response(content=body, status_code=status_code, media_type="application/json")
 
 
