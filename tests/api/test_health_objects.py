@@ -140,3 +140,42 @@ def _one_plan(c: TestClient) -> int:
     r = c.post("/api/plans", json=plan_body(method="baseline"))
     assert r.status_code == 201, r.text
     return int(r.json()["id"])
+
+
+def test_health_does_not_wait_for_the_request_thread_pool(
+    client: TestClient, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # Every thread of the request pool busy (here: its one thread, held by a slow sync read):
+    # health answers from the event loop all the same (its dependencies are async).
+    import threading
+
+    import anyio
+
+    service = client.app.state.service  # type: ignore[attr-defined]
+    entered, release = threading.Event(), threading.Event()
+    original = service.list_plans
+
+    def slow_list(*args: Any, **kwargs: Any) -> Any:
+        entered.set()
+        release.wait(30)
+        return original(*args, **kwargs)
+
+    async def one_thread() -> None:
+        anyio.to_thread.current_default_thread_limiter().total_tokens = 1
+
+    client.portal.call(one_thread)  # type: ignore[union-attr]
+    monkeypatch.setattr(service, "list_plans", slow_list)
+    reader = threading.Thread(target=lambda: client.get("/api/plans"))
+    reader.start()
+    try:
+        assert entered.wait(30)
+        answered: list[int] = []
+        probe = threading.Thread(
+            target=lambda: answered.append(client.get("/api/health").status_code)
+        )
+        probe.start()
+        probe.join(10)
+        assert answered == [200], "health waited for the thread pool"
+    finally:
+        release.set()
+        reader.join(30)
