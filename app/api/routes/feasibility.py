@@ -39,15 +39,16 @@ MAX_API_GRID_SIDE = min(20, MAX_GRID_SIDE)
 MAP_TIMEOUT_FACTOR = 4.0
 # The status logged for a map whose client went away before it was done (nginx's 499).
 CLIENT_CLOSED_REQUEST = 499
-Side = Annotated[JsonInt, Field(ge=1, le=MAX_API_GRID_SIDE)]
 
 
 class GridIn(_Request):
     """Cells along x and y over the passive's workspace (x ∈ [0.706, 1.080] m, y ∈
     [−0.237, 0.783] m); each cell is planned with the passive at its centre."""
 
-    nx: Side = DEFAULT_GRID[0]
-    ny: Side = DEFAULT_GRID[1]
+    # Bounds on the field, not in a nested Annotated: pydantic then drops them from the JSON
+    # schema of a JsonInt (they would read "ge"/"le" instead of minimum/maximum).
+    nx: JsonInt = Field(default=DEFAULT_GRID[0], ge=1, le=MAX_API_GRID_SIDE)
+    ny: JsonInt = Field(default=DEFAULT_GRID[1], ge=1, le=MAX_API_GRID_SIDE)
 
 
 class FeasibilityIn(_Request):
