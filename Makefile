@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: serve test lint bench bench-export bench-feasibility bench-study bench-transfer load demos study study-all clean
+.PHONY: serve test lint bench bench-detect bench-export bench-feasibility bench-study bench-transfer bench-library library-shipped load demos study study-scoop study-all clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -30,6 +30,11 @@ test: lint
 bench: $(STAMP)
 	$(BIN)/python bench/bench_planner.py $(BENCH_ARGS)
 
+## bench-detect: the task (pour / scoop) recognised in every shipped recording and every DEMOS folder, with its evidence and figures (DEMOS="/work/real/pour/d3 ...")
+DEMOS ?=
+bench-detect: $(STAMP)
+	$(BIN)/python bench/task_detection.py $(foreach d,$(DEMOS),--demo $(d))
+
 ## bench-export: playback CSVs of the shipped demonstrations' plans, peak |q̇|, |q̈| vs the limits
 bench-export: $(STAMP)
 	$(BIN)/python bench/bench_export.py
@@ -45,6 +50,19 @@ bench-transfer: $(STAMP)
 bench-study: $(STAMP)
 	$(BIN)/python bench/study_backends.py
 
+## bench-library: library planning vs each recording alone, region table, coverage curve, time (BENCH_ARGS=--demo adds the real pours, --ray the Ray backend)
+bench-library: $(STAMP)
+	$(BIN)/python bench/library_bench.py $(BENCH_ARGS)
+
+## library-shipped: the committed coverage report of the shipped library (a few minutes on 2 cores)
+library-shipped: $(STAMP)
+	$(BIN)/motion-transfer library evaluate 'assets/demonstrations/demo[1-4]_*' --primary tomato_soup_can \
+	    --passive bowl --regions 4x4 --instances-per-region 16 --seed 0 --workers 2 \
+	    --name "shipped library" --out build/library_shipped
+	mkdir -p assets/libraries/shipped
+	cp build/library_shipped/coverage.json build/library_shipped/REPORT.md \
+	    build/library_shipped/*.png assets/libraries/shipped/
+
 ## load: 64 clients against a server on loopback, a 5-minute soak with RSS before/after (SOAK=seconds)
 SOAK ?= 300
 load: $(STAMP)
@@ -58,6 +76,11 @@ demos: $(STAMP)
 study: $(STAMP)
 	$(BIN)/motion-transfer experiment run assets/experiments/paper.json --out build/study/results.csv
 	$(BIN)/motion-transfer experiment report build/study/results.csv --out assets/studies/paper
+
+## study-scoop: the paper's protocol for scooping (the shipped scoop, spoon/ladle/cup × passive categories, C-frames vs baseline; resumable, ~5 min on 2 cores at load 6-17), then its report in assets/studies/scoop
+study-scoop: $(STAMP)
+	$(BIN)/motion-transfer experiment run assets/experiments/scoop.json --out build/scoop/results.csv
+	$(BIN)/motion-transfer experiment report build/scoop/results.csv --out assets/studies/scoop
 
 ## study-all: every shipped demonstration × both lip rules × both methods (resumable; hours)
 study-all: $(STAMP)

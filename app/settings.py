@@ -54,6 +54,9 @@ class Settings(BaseSettings):
     max_connections: Connections served at once; more are refused with 503.
     max_connections_per_client: Connections one peer address may hold open at once; one
         more from it is closed at once (so one client cannot take every connection).
+    max_evaluations: Library evaluations running at once; more are refused with 503.
+    evaluation_max_instances: Instances one library evaluation may plan (regions ×
+        instances per region); more are refused with 422.
     """
 
     model_config = SettingsConfigDict(env_prefix="MOTION_TRANSFER_", extra="ignore")
@@ -78,6 +81,8 @@ class Settings(BaseSettings):
     keep_alive_s: int = Field(default=5, ge=1, le=3600)
     max_connections: int = Field(default=256, ge=1, le=100_000)
     max_connections_per_client: int = Field(default=64, ge=1, le=100_000)
+    max_evaluations: int = Field(default=2, ge=1, le=64)
+    evaluation_max_instances: int = Field(default=1024, ge=1, le=1_000_000)
 
     @property
     def db_path(self) -> Path:

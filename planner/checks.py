@@ -5,14 +5,17 @@ REFERENCE §1 "Task completion", "Quality metric" and "Collision".
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 from planner.collision import PairChecker, swept_samples
 from planner.containers import Container
-from planner.defaults import TILT_THRESHOLD_DEG
+from planner.defaults import CONTENTS_FRACTION, LEVEL_TOLERANCE_DEG, TILT_THRESHOLD_DEG
+from planner.errors import InvalidInputError
 from planner.robot import TABLE_Z_M
 from planner.se3 import axis_tilt_rad, invert
 
@@ -21,12 +24,15 @@ __all__ = [
     "ApproachFigures",
     "CheckOptions",
     "PathChecks",
+    "SweptHits",
     "approach_clearance",
     "approach_figures",
     "approach_summary",
     "check_path",
+    "hit_steps",
     "lowest_point_z",
     "pour_rows",
+    "swept_hits",
 ]
 
 
@@ -42,11 +48,27 @@ class CheckOptions:
     max_point_step_m: Collision checks are sub-sampled so that no point of the primary
         moves more than this between two checks [m].
     table_z_m: Height of the table surface [m].
+    level_tolerance_deg: Scoops: largest tilt of the tool's bowl from vertical that counts
+        as carried level [deg].
+    contents_fraction: Scoops: the passive's contents fill its cavity to this fraction of
+        its depth; the tip must reach below their surface.
     """
 
     tilt_threshold_deg: float = TILT_THRESHOLD_DEG
     max_point_step_m: float = 0.005
     table_z_m: float = TABLE_Z_M
+    level_tolerance_deg: float = LEVEL_TOLERANCE_DEG
+    contents_fraction: float = CONTENTS_FRACTION
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.level_tolerance_deg) and 0.0 < self.level_tolerance_deg < 90.0):
+            raise InvalidInputError(
+                f"level_tolerance_deg must be in (0, 90), got {self.level_tolerance_deg!r}"
+            )
+        if not (math.isfinite(self.contents_fraction) and 0.0 < self.contents_fraction <= 1.0):
+            raise InvalidInputError(
+                f"contents_fraction must be in (0, 1], got {self.contents_fraction!r}"
+            )
 
 
 @dataclass(frozen=True)
@@ -110,25 +132,50 @@ def check_path(
     max_tilt_outside = float(tilt[outside].max()) if outside.any() else 0.0
 
     pair = checker or PairChecker(primary, passive, T_world_passive)
-    dense, step_of = swept_samples(
-        T_world_primary, max_point_step_m=opt.max_point_step_m, radius_m=primary.bounding_radius_m
-    )
-    hits = np.asarray(pair.first_hits(dense), dtype=bool)
-    table = pair.table_hits(dense, table_z=opt.table_z_m)
+    swept = swept_hits(T_world_primary, pair, primary.bounding_radius_m, opt)
     return PathChecks(
         tilt_deg=tilt,
         cframe_xy_passive=xy,
         inside_rim=inside,
-        colliding_steps=_steps(hits, step_of, len(T_world_primary)),
-        table_steps=_steps(table, step_of, len(T_world_primary)),
+        colliding_steps=swept.colliding_steps,
+        table_steps=swept.table_steps,
         pour_start_index=i0,
         pours_in=pours_in,
         max_tilt_outside_deg=max_tilt_outside,
-        collision_checks=len(dense),
+        collision_checks=swept.checks,
     )
 
 
-def _steps(hit: np.ndarray, step_of: np.ndarray, count: int) -> tuple[int, ...]:
+class SweptHits(NamedTuple):
+    """Where a held body sweeping along a path hits the passive and the table.
+
+    Attributes:
+        colliding_steps: Path steps at which it hits the passive (sorted).
+        table_steps: Path steps at which it hits the table (sorted).
+        checks: Poses given to FCL.
+    """
+
+    colliding_steps: tuple[int, ...]
+    table_steps: tuple[int, ...]
+    checks: int
+
+
+def swept_hits(
+    T_world_held: np.ndarray, pair: PairChecker, radius_m: float, options: CheckOptions
+) -> SweptHits:
+    """Collisions of the held body along a path (M, 4, 4) of its frame, sub-sampled so that
+    no point within ``radius_m`` of that frame moves more than ``options.max_point_step_m``
+    between two checks, mapped back to path steps (:func:`hit_steps`)."""
+    dense, step_of = swept_samples(
+        T_world_held, max_point_step_m=options.max_point_step_m, radius_m=radius_m
+    )
+    hits = np.asarray(pair.first_hits(dense), dtype=bool)
+    table = pair.table_hits(dense, table_z=options.table_z_m)
+    count = len(T_world_held)
+    return SweptHits(hit_steps(hits, step_of, count), hit_steps(table, step_of, count), len(dense))
+
+
+def hit_steps(hit: np.ndarray, step_of: np.ndarray, count: int) -> tuple[int, ...]:
     """Map hits on the sub-sampled poses back to path steps.
 
     A hit at a path point flags that step; a hit on the motion from step i towards step

@@ -7,7 +7,9 @@ escapes is a bug.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
+from enum import StrEnum
+from typing import TypeVar
 
 __all__ = [
     "ContainerError",
@@ -15,12 +17,18 @@ __all__ = [
     "InvalidInputError",
     "JointLimitError",
     "NotAPourError",
+    "NotAScoopError",
     "NotExportableError",
     "PlannerError",
     "ReplayBudgetError",
+    "UnclearTaskError",
     "UnknownPresetError",
     "UnreachableError",
+    "WrongTaskError",
+    "parse_choice",
 ]
+
+_Choice = TypeVar("_Choice", bound=StrEnum)
 
 
 class PlannerError(Exception):
@@ -29,6 +37,25 @@ class PlannerError(Exception):
 
 class InvalidInputError(PlannerError, ValueError):
     """The caller passed something the planner cannot use (bad shape, NaN, out of range)."""
+
+
+def parse_choice(
+    choices: type[_Choice],
+    value: str,
+    what: str,
+    error: Callable[[str], Exception] = InvalidInputError,
+) -> _Choice:
+    """The member of the string enum ``choices`` called ``value``.
+
+    Raises:
+        InvalidInputError: (or ``error``) No such member; the message names ``what`` and
+            lists the valid values.
+    """
+    try:
+        return choices(value)
+    except ValueError:
+        valid = ", ".join(c.value for c in choices)
+        raise error(f"unknown {what} {value!r}; choose one of: {valid}") from None
 
 
 class DemonstrationFormatError(InvalidInputError):
@@ -180,8 +207,9 @@ class JointLimitError(UnreachableError):
         )
 
 
-class NotAPourError(InvalidInputError):
-    """The demonstration does not look like a pour into its recorded passive container.
+class WrongTaskError(InvalidInputError):
+    """The demonstration does not look like the task it is planned as (or does not say
+    which task it is).
 
     Attributes:
         demonstration: Its name.
@@ -192,13 +220,38 @@ class NotAPourError(InvalidInputError):
         self.demonstration = demonstration
         self.warnings = tuple(warnings)
         super().__init__(
-            f"demonstration {demonstration!r} is not a pour into its passive: "
+            f"demonstration {demonstration!r} {self._what}: "
             + " ".join(self.warnings)
             + " (to plan anyway: options.allow_non_pour, or --allow-non-pour)"
         )
 
+    _what = "does not look like its task"
+
     def __reduce__(self) -> tuple[object, ...]:
         return (type(self), (self.demonstration, self.warnings))
+
+
+class NotAScoopError(WrongTaskError):
+    """The demonstration, planned as a scoop, does not look like one."""
+
+    _what = "is not a scoop from its passive"
+
+
+class UnclearTaskError(WrongTaskError):
+    """The recording does not show which task it is, and none was declared."""
+
+    _what = "is neither clearly a pour nor a scoop; declare its task"
+
+
+class NotAPourError(WrongTaskError):
+    """The demonstration does not look like a pour into its recorded passive container.
+
+    Attributes:
+        demonstration: Its name.
+        warnings: What the recording does instead, one sentence each.
+    """
+
+    _what = "is not a pour into its passive"
 
 
 class NotExportableError(PlannerError):

@@ -1,13 +1,29 @@
-"""The verdict table of the shown plans: one column per method, one row per check."""
+"""The verdict table of the shown plans: one column per method, one row per check.
+
+The rows are data (one :class:`VerdictRow` each), one tuple per task kind
+(:data:`ROWS_BY_TASK`: :data:`VERDICT_ROWS` for pours, :data:`SCOOP_VERDICT_ROWS` for
+scoops); :func:`verdict_markdown` takes the rows of the plans' kind. A plan made from the
+library adds the recording it used and what it tried (:func:`library_words`).
+"""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 
 from app.scene.plan_view import PlanView
 from app.scene.style import METHOD_RGB, swatch
 
-__all__ = ["NOT_CHECKED", "verdict_markdown"]
+__all__ = [
+    "NOT_CHECKED",
+    "ROWS_BY_TASK",
+    "SCOOP_VERDICT_ROWS",
+    "VERDICT_ROWS",
+    "VerdictRow",
+    "library_words",
+    "rows_for",
+    "verdict_markdown",
+]
 
 NOT_CHECKED = "—"
 
@@ -32,58 +48,156 @@ def _chosen(view: PlanView) -> str:
     return "; ".join(parts)
 
 
-def verdict_markdown(views: Sequence[PlanView]) -> str:
-    """A table of the verdicts, one column per plan (headed in the method's colour)."""
+@dataclass(frozen=True)
+class VerdictRow:
+    """One row of the verdict table.
+
+    Attributes:
+        label: The row's heading.
+        cell: The cell of one plan.
+        checked: A check of the task: reads :data:`NOT_CHECKED` for a path that stops short.
+        shown: Whether the row is shown for these plans (default: always).
+    """
+
+    label: str
+    cell: Callable[[PlanView], str]
+    checked: bool = False
+    shown: Callable[[Sequence[PlanView]], bool] = lambda views: True
+
+
+def _goal(view: PlanView) -> str:
+    r = view.report
+    return _yes_no(
+        r["reached_goal"], "yes, approach re-routed" if r.get("rerouted") else "yes", "no"
+    )
+
+
+def _collision_free(view: PlanView) -> str:
+    r = view.report
+    return _yes_no(r["collision_free"], "yes", f"no ({len(r['colliding_steps'])} steps)")
+
+
+def library_words(view: PlanView, short: bool = True) -> str:
+    """Which recording a library plan used and, briefly, what became of the others."""
+    lib = view.library
+    if lib is None:
+        return "—"
+    attempts = lib.get("attempts", [])
+    tried = [a for a in attempts if a.get("outcome") != "not_tried"]
+    head = f"{view.used_demonstration} ({len(tried)} of {len(attempts)} tried"
+    if short:
+        return head + ")"
+    others = [f"{a['demonstration']}: {a['reason']}" for a in attempts if not a.get("taken")]
+    return head + ")" + ("; " + "; ".join(others) if others else "")
+
+
+def _shown_for_library(views: Sequence[PlanView]) -> bool:
+    return any(v.library is not None for v in views)
+
+
+def _carried_level(view: PlanView) -> str:
+    r = view.report
+    words = f"{r['max_carry_tilt_deg']:.1f}° ≤ {r['level_tolerance_deg']:.0f}°"
+    if r["carried_level"]:
+        return f"✓ {words}"
+    if not r["tip_enters"]:
+        return "✗ nothing carried out"
+    if r["max_carry_tilt_deg"] <= r["level_tolerance_deg"]:
+        return "✗ never lifted out"
+    return f"✗ {r['max_carry_tilt_deg']:.1f}° > {r['level_tolerance_deg']:.0f}°"
+
+
+def _tip_enters(view: PlanView) -> str:
+    depth_cm = 100.0 * float(view.report["tip_depth_m"])
+    return _yes_no(
+        view.report["tip_enters"], f"{depth_cm:.1f} cm below the rim", f"{depth_cm:.1f} cm deep"
+    )
+
+
+def _tool(view: PlanView) -> str:
+    tool = str(view.report.get("tool", ""))
+    if not tool:
+        return "—"
+    head = tool.split(";")[0]  # shape and sizes; the tip's place is in the status line
+    return head + (" (estimated)" if view.report.get("tool_estimated") else "")
+
+
+_RECORDING_ROW = VerdictRow("Recording used", library_words, shown=_shown_for_library)
+_TAIL_ROWS: tuple[VerdictRow, ...] = (
+    VerdictRow("Why not", lambda v: "; ".join(v.reasons()) or "—"),
+    VerdictRow(
+        "C-frames chosen", _chosen, shown=lambda views: any(v.method == "cframe" for v in views)
+    ),
+    VerdictRow("Robot CSV", lambda v: _yes_no(v.export_refusal is None, "passed", "withheld")),
+    VerdictRow("Steps · duration", lambda v: f"{v.steps} · {v.time_s[-1]:.1f} s"),
+    VerdictRow("Planning time", lambda v: f"{v.report['planning_time_s']:.2f} s"),
+    VerdictRow("Plan id", lambda v: str(v.plan_id) if v.plan_id is not None else "not saved"),
+)
+
+# The rows of a scoop, top to bottom (planner.tasks.scoop's checks (a)–(d)).
+SCOOP_VERDICT_ROWS: tuple[VerdictRow, ...] = (
+    _RECORDING_ROW,
+    VerdictRow("Goal reached", _goal),
+    VerdictRow("Tip enters the contents", _tip_enters, checked=True),
+    # The tool against the passive's wall and bottom (its cavity is free space).
+    VerdictRow("Walls and bottom clear", _collision_free, checked=True),
+    VerdictRow("Carried level", _carried_level, checked=True),
+    VerdictRow(
+        "Table clear",
+        lambda v: _yes_no(v.report["table_collision_free"], "yes", "no"),
+        checked=True,
+    ),
+    VerdictRow("Tool", _tool),
+    *_TAIL_ROWS,
+)
+
+# The rows of a pour, top to bottom.
+VERDICT_ROWS: tuple[VerdictRow, ...] = (
+    _RECORDING_ROW,
+    VerdictRow("Goal reached", _goal),
+    VerdictRow("Collision-free", _collision_free, checked=True),
+    VerdictRow(
+        "Table clear",
+        lambda v: _yes_no(v.report["table_collision_free"], "yes", "no"),
+        checked=True,
+    ),
+    VerdictRow("Pours in", lambda v: _yes_no(v.report["pours_in"], "yes", "no"), checked=True),
+    VerdictRow(
+        "Max tilt outside rim", lambda v: f"{v.report['max_tilt_outside_deg']:.1f}°", checked=True
+    ),
+    *_TAIL_ROWS,
+)
+
+ROWS_BY_TASK: dict[str, tuple[VerdictRow, ...]] = {
+    "pour": VERDICT_ROWS,
+    "scoop": SCOOP_VERDICT_ROWS,
+}
+
+
+def rows_for(views: Sequence[PlanView]) -> tuple[VerdictRow, ...]:
+    """The rows of the plans' task kind (the shown plans are all of one kind)."""
+    kind = views[0].task if views else "pour"
+    return ROWS_BY_TASK.get(kind, VERDICT_ROWS)
+
+
+def verdict_markdown(views: Sequence[PlanView], rows: Sequence[VerdictRow] | None = None) -> str:
+    """A table of the verdicts, one column per plan (headed in the method's colour), with
+    ``rows`` (default: those of the plans' kind, :func:`rows_for`)."""
     if not views:
         return "No plan yet: press **Plan**."
-    rows: list[tuple[str, list[str]]] = [
-        ("", [swatch(METHOD_RGB[v.method], f"**{v.title}**") for v in views])
-    ]
-
-    def row(label: str, cells: list[str]) -> None:
-        rows.append((label, cells))
-
-    reports = [v.report for v in views]
-    reached = [bool(r["reached_goal"]) for r in reports]
-
-    def checked(cells: list[str]) -> list[str]:
-        # The checks of a path that stops short say nothing about the task: not "✓".
-        return [cell if ok else NOT_CHECKED for cell, ok in zip(cells, reached, strict=True)]
-
-    row(
-        "Goal reached",
-        [
-            _yes_no(
-                r["reached_goal"],
-                "yes, approach re-routed" if r.get("rerouted") else "yes",
-                "no",
-            )
-            for r in reports
-        ],
-    )
-    row(
-        "Collision-free",
-        checked(
-            [
-                _yes_no(r["collision_free"], "yes", f"no ({len(r['colliding_steps'])} steps)")
-                for r in reports
-            ]
-        ),
-    )
-    row("Table clear", checked([_yes_no(r["table_collision_free"], "yes", "no") for r in reports]))
-    row("Pours in", checked([_yes_no(r["pours_in"], "yes", "no") for r in reports]))
-    row("Max tilt outside rim", checked([f"{r['max_tilt_outside_deg']:.1f}°" for r in reports]))
-    row("Why not", ["; ".join(v.reasons()) or "—" for v in views])
-    if any(v.method == "cframe" for v in views):
-        row("C-frames chosen", [_chosen(v) for v in views])
-    row("Robot CSV", [_yes_no(v.export_refusal is None, "passed", "withheld") for v in views])
-    row("Steps · duration", [f"{v.steps} · {v.time_s[-1]:.1f} s" for v in views])
-    row("Planning time", [f"{r['planning_time_s']:.2f} s" for r in reports])
-    row("Plan id", [str(v.plan_id) if v.plan_id is not None else "not saved" for v in views])
-    header, *body = rows
+    rows = rows_for(views) if rows is None else rows
+    header = [swatch(METHOD_RGB[v.method], f"**{v.title}**") for v in views]
     lines = [
-        "| " + " | ".join(["", *header[1]]) + " |",
+        "| " + " | ".join(["", *header]) + " |",
         "|" + "---|" * (len(views) + 1),
     ]
-    lines += ["| " + " | ".join([label, *cells]) + " |" for label, cells in body]
+    for row in rows:
+        if not row.shown(views):
+            continue
+        # The checks of a path that stops short say nothing about the task: not "✓".
+        cells = [
+            row.cell(v) if not row.checked or v.report["reached_goal"] else NOT_CHECKED
+            for v in views
+        ]
+        lines.append("| " + " | ".join([row.label, *cells]) + " |")
     return "\n".join(lines)

@@ -9,9 +9,9 @@ from __future__ import annotations
 
 from enum import StrEnum
 
-from planner.errors import InvalidInputError
+from planner.errors import parse_choice
 
-__all__ = ["TaskKind"]
+__all__ = ["COMPLETION_FIELDS", "TaskKind"]
 
 
 class TaskKind(StrEnum):
@@ -25,8 +25,13 @@ class TaskKind(StrEnum):
         Raises:
             InvalidInputError: No such kind; the message lists the valid ones.
         """
-        try:
-            return cls(value)
-        except ValueError:
-            choices = ", ".join(k.value for k in cls)
-            raise InvalidInputError(f"unknown task {value!r}; choose one of: {choices}") from None
+        return parse_choice(cls, value, "task")
+
+
+# The :class:`~planner.transfer.PlanReport` fields that say a plan did its task, per kind
+# (every one must be true; the rules of each kind in :mod:`planner.tasks.pour` and
+# :mod:`planner.tasks.scoop` fill them).
+COMPLETION_FIELDS: dict[TaskKind, tuple[str, ...]] = {
+    TaskKind.POUR: ("pours_in",),
+    TaskKind.SCOOP: ("tip_enters", "carried_level"),
+}

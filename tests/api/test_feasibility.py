@@ -43,16 +43,15 @@ def test_cells_are_the_plans_of_the_service(
         record = service.plan(
             1, TaskInstance.on_table(can, tall, cell["x"], cell["y"], 0.0), "baseline"
         )
-        report = record.report
         expected = (
             "passes"
-            if report["export_refusal"] is None
+            if record.export_refusal is None
             else "fails_checks"
-            if report["reached_goal"]
+            if record.report.reached_goal
             else "unreachable"
         )
         assert cell["outcome"] == expected
-        assert cell["report"]["collision_free"] == report["collision_free"]
+        assert cell["report"]["collision_free"] == record.report.collision_free
         assert (cell["reasons"] == []) == (expected == "passes")
     # The map stored nothing: only the six plans made above.
     assert service.count_plans() == 6
@@ -88,7 +87,10 @@ def test_bad_requests_are_4xx_with_the_reason(
 def test_a_full_pool_is_503(app_factory: Callable[..., TestClient]) -> None:
     client = app_factory(workers=1, queue_limit=0, retry_after_s=3)
     service: PlanningService = client.app.state.service  # type: ignore[attr-defined]
-    blocker = service.pool.submit(time.sleep, 1.0)  # the one slot is taken
+    # A first map prepares the demonstration (≈ 1 s on a loaded machine), so that the refused
+    # request below reaches the pool's admission at once, long before the blocker ends.
+    assert client.post("/api/feasibility", json=BODY).status_code == 200
+    blocker = service.pool.submit(time.sleep, 3.0)  # the one slot is taken
     r = client.post("/api/feasibility", json=BODY)
     blocker.result()
     assert r.status_code == 503 and r.headers["retry-after"] == "3"

@@ -16,12 +16,15 @@ ORDER = (
     "config",
     "sampling",
     "results",
+    "tasks",
     "worker",
     "pool",
     "ray_backend",
+    "drive",
     "runner",
     "summary",
     "figures",
+    "report_checks",
     "report",
 )
 

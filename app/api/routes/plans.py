@@ -10,7 +10,7 @@ from typing import Annotated
 from fastapi import APIRouter, Depends, Query, Response
 from pydantic import BaseModel
 
-from app.api.convert import instance_from_request, plan_out, plan_summary, planning_options
+from app.api.convert import plan_job, plan_out, plan_summary
 from app.api.deps import ERRORS, MAX_ID, IdPath, ServiceDep, require_json
 from app.api.schemas import (
     CompareRequest,
@@ -21,6 +21,7 @@ from app.api.schemas import (
     PlanSummary,
 )
 from planner.timing import MIN_SPEED_FRACTION
+from planner.transfer import Method
 
 router = APIRouter(prefix="/plans", tags=["plans"])
 
@@ -49,23 +50,24 @@ def _plan_links(pointer: str) -> dict[str, dict[str, object]]:
     "",
     status_code=201,
     response_model=PlanOut,
-    summary="Transfer a demonstration to a new instance and plan it",
+    summary="Transfer a demonstration (or the best of a library) to a new instance and plan it",
     description=(
         "A plan that fails kinematically is a normal result (201) with "
-        "`report.reached_goal = false` and the reason in `report.message`."
+        "`report.reached_goal = false` and the reason in `report.message`. With "
+        "`demonstration_ids` instead of `demonstration_id` the recordings (one task kind; a "
+        "mix is a 422 naming the kinds) are ranked for the instance and tried within "
+        "`budget` until one passes every check; the plan is stored under the one it used "
+        "(`demonstration_id`, `demonstration`) and `library.attempts` says why each other "
+        "one was not taken. A demonstration whose recording is not the task it is planned "
+        "as (`task`, or its own), or does not say which task it is, is a 422."
     ),
     dependencies=[Depends(require_json)],
     responses={201: {"links": _plan_links("")}, **ERRORS(400, 401, 403, 404, 413, 415, 422, 503)},
 )
 async def create_plan(body: PlanRequest, service: ServiceDep) -> Response:
-    instance = instance_from_request(body)
-    record = await service.plan_async(
-        body.demonstration_id,
-        instance,
-        body.method,
-        planning_options(body.options),
-        request=body.model_dump(mode="json", exclude_none=True),
-    )
+    job = plan_job(body, (Method.parse(body.method),))
+    request = body.model_dump(mode="json", exclude_none=True)
+    (record,) = await service.plans.run_async(job, request)
     return await _json_off_loop(lambda: plan_out(record, service.scene_url(record.stored_id)))
 
 
@@ -81,16 +83,12 @@ async def create_plan(body: PlanRequest, service: ServiceDep) -> Response:
     },
 )
 async def compare_plans(body: CompareRequest, service: ServiceDep) -> Response:
-    instance = instance_from_request(body)
-    records = await service.compare_async(
-        body.demonstration_id,
-        instance,
-        planning_options(body.options),
-        request=body.model_dump(mode="json", exclude_none=True),
-    )
+    job = plan_job(body, (Method.CFRAME, Method.BASELINE))
+    request = body.model_dump(mode="json", exclude_none=True)
+    records = await service.plans.run_async(job, request)
     return await _json_off_loop(
         lambda: ComparisonOut(
-            **{m: plan_out(r, service.scene_url(r.stored_id)) for m, r in records.items()}
+            **{r.method: plan_out(r, service.scene_url(r.stored_id)) for r in records}
         )
     )
 

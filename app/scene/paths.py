@@ -1,0 +1,135 @@
+"""The lines and poses of one tab: each shown plan's tool path, and the guiding poses.
+
+Tool paths are line segments in the method's colour, red on the segments that end at a row
+where the held primary collides. Guiding poses are batched axes with a dot at each origin:
+``/guiding/<method>`` for the transferred ones, ``/guiding/demo`` for the recorded ones. A
+scoop's plan has a second line, its tool tip's path (``/path/<method>_tip``, the scooping
+C-frame's origin, paler and thinner): where the tip goes into the contents and out.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+
+import numpy as np
+import viser
+
+from app.scene.handles import wxyz
+from app.scene.plan_view import PlanView
+from app.scene.style import COLLISION_RGB, METHOD_RGB
+
+__all__ = ["DEMO_GUIDING", "TIP_PATH", "PathDrawing", "tip_rgb"]
+
+DEMO_GUIDING = "/guiding/demo"  # the recorded poses' node
+TIP_PATH = "tip"  # the name of a scoop's tip path beside its tool path
+
+
+def tip_rgb(method: str) -> tuple[int, int, int]:
+    """The colour of a scoop's tip path: the method's, halfway to white."""
+    r, g, b = METHOD_RGB[method]
+    return ((r + 255) // 2, (g + 255) // 2, (b + 255) // 2)
+
+
+class PathDrawing:
+    """Tool paths and guiding poses of one tab.
+
+    Args:
+        scene: The tab's scene.
+        guiding_visible: Whether the guiding poses of a node name are shown now.
+    """
+
+    def __init__(self, scene: viser.SceneApi, guiding_visible: Callable[[str], bool]) -> None:
+        self._scene = scene
+        self._guiding_visible = guiding_visible
+        self._paths: dict[str, viser.LineSegmentsHandle] = {}
+        self._guiding: dict[str, viser.SceneNodeHandle] = {}
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """The scene nodes of the lines drawn now."""
+        return tuple(node.name for node in self._paths.values())
+
+    def draw_tool_paths(self, views: Mapping[str, PlanView], visible: bool) -> None:
+        """One line per plan of ``views`` (empty: none), collisions in red; a scoop's tip
+        path beside its tool path."""
+        for node in self._paths.values():
+            node.remove()
+        self._paths = {}
+        for method, view in views.items():
+            hits = (*view.colliding_steps, *view.table_steps)
+            self._line(
+                f"/path/{method}",
+                view.T_world_gripper[:, :3, 3],
+                METHOD_RGB[method],
+                hits,
+                4.0,
+                visible,
+            )
+            if view.task == "scoop":
+                self._line(
+                    f"/path/{method}_{TIP_PATH}",
+                    view.cframe_path,
+                    tip_rgb(method),
+                    hits,
+                    2.5,
+                    visible,
+                )
+
+    def _line(
+        self,
+        name: str,
+        p: np.ndarray,
+        rgb: tuple[int, int, int],
+        hit_steps: tuple[int, ...],
+        thickness: float,
+        visible: bool,
+    ) -> None:
+        """The polyline through ``p`` (M, 3) [m], red on the segments ending at ``hit_steps``."""
+        if len(p) < 2:
+            return
+        colors = np.tile(np.array(rgb, dtype=np.uint8), (len(p) - 1, 2, 1))
+        colors[[s - 1 for s in hit_steps if 1 <= s < len(p)]] = COLLISION_RGB
+        self._paths[name] = self._scene.add_line_segments(
+            name,
+            points=np.stack([p[:-1], p[1:]], axis=1),
+            colors=colors,
+            thickness=thickness,
+            thickness_units="screen",
+            visible=visible,
+        )
+
+    def draw_guiding(
+        self, name: str, T: np.ndarray, rgb: tuple[int, int, int], length_m: float
+    ) -> None:
+        """Guiding poses ``T`` (K, 4, 4) at node ``name`` (K = 0: none)."""
+        old = self._guiding.pop(name, None)
+        if old is not None:
+            old.remove()
+        if len(T) == 0:
+            return
+        self._guiding[name] = self._scene.add_batched_axes(
+            name,
+            batched_wxyzs=np.array([wxyz(t) for t in T]),
+            batched_positions=T[:, :3, 3],
+            axes_length=length_m,
+            axes_radius=length_m * 0.06,
+            visible=self._guiding_visible(name),
+        )
+        self._scene.add_point_cloud(
+            f"{name}/origins",
+            points=T[:, :3, 3],
+            colors=rgb,
+            point_size=length_m * 0.3,
+            point_shape="circle",
+        )
+        if name == DEMO_GUIDING:
+            self._scene.add_label(
+                f"{name}/label", "demonstration's poses", position=tuple(T[0, :3, 3] + [0, 0, 0.04])
+            )
+
+    def show(self, paths: bool) -> None:
+        """Show or hide the tool paths; the guiding poses as ``guiding_visible`` says now."""
+        for name, guiding in self._guiding.items():
+            guiding.visible = self._guiding_visible(name)
+        for path in self._paths.values():
+            path.visible = paths
