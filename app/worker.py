@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from app.errors import NotFound
+from app.lru import LruCache
 from app.options import PlanningOptions
 from app.storage import read_demonstration_texts
 from planner.demonstration import Demonstration, load_demonstration_texts
@@ -147,19 +148,21 @@ def _document(
 
 _db_path: Path | None = None
 _arm: BaxterLeftArm | None = None
-_prepared: dict[tuple[int, TaskKind | None], PreparedDemonstration] = {}
+_prepared: LruCache[tuple[int, TaskKind | None], PreparedDemonstration] = LruCache(32)
 
 
-def init_process(db_path: str, warm_ids: tuple[int, ...] = ()) -> None:
-    """Initializer of a worker process: lower priority, own arm model, database path; then
-    prepare the demonstrations ``warm_ids`` so that the first plans are fast."""
-    global _db_path, _arm
+def init_process(db_path: str, warm_ids: tuple[int, ...] = (), prepared_cache: int = 32) -> None:
+    """Initializer of a worker process: lower priority, own arm model, database path, room
+    for ``prepared_cache`` prepared demonstrations; then prepare the demonstrations
+    ``warm_ids`` so that the first plans are fast."""
+    global _db_path, _arm, _prepared
     # Ctrl-C is for the server, which then shuts the pool down in order.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     with contextlib.suppress(OSError):
         os.nice(PLANNER_NICENESS)
     _db_path = Path(db_path)
     _arm = BaxterLeftArm()
+    _prepared = LruCache(prepared_cache)
     # The planner's compiled kernels: loaded from numba's on-disk cache (~0.4 s), compiled
     # only on the first start after an install; either way not on a request's clock.
     from planner.resolved_rate import warm_up
@@ -182,7 +185,7 @@ def _load_prepared(demo_id: int, task: TaskKind | None = None) -> PreparedDemons
     assert row.joint_angles is not None and row.object_poses is not None
     demo = load_demonstration_texts(row.joint_angles, row.object_poses, row.task_json, row.name)
     prepared = prepare_demonstration(demo, arm=_arm, task=task)
-    _prepared[(demo_id, task)] = prepared
+    _prepared.put((demo_id, task), prepared)
     return prepared
 
 

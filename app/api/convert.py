@@ -37,7 +37,7 @@ from planner.presets import get_preset
 from planner.se3 import yaw_of
 from planner.tasks import TaskKind
 from planner.tools import Tool
-from planner.transfer import Method, PreparedDemonstration, TaskInstance
+from planner.transfer import DemonstrationIdentity, Method, PreparedDemonstration, TaskInstance
 
 __all__ = [
     "container_from_spec",
@@ -138,7 +138,7 @@ def tool_out(tool: Tool) -> ToolOut:
     )
 
 
-def recognition_out(prepared: PreparedDemonstration) -> RecognitionOut:
+def recognition_out(prepared: PreparedDemonstration | DemonstrationIdentity) -> RecognitionOut:
     r = prepared.recognition
     if r is None:  # prepared without recognition: only older callers build such
         return RecognitionOut(
@@ -160,10 +160,10 @@ def recognition_out(prepared: PreparedDemonstration) -> RecognitionOut:
 
 
 def demonstration_summary(
-    record: DemonstrationRecord, prepared: PreparedDemonstration
+    record: DemonstrationRecord, prepared: PreparedDemonstration | DemonstrationIdentity
 ) -> DemonstrationSummary:
     """What every listing says of a demonstration, its task kind and tool included (from
-    its preparation, cached by the service)."""
+    its preparation or its identity, cached by the service)."""
     demo = record.demonstration
     return DemonstrationSummary(
         task=prepared.kind.value,  # type: ignore[arg-type]  # a TaskKind value

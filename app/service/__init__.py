@@ -157,9 +157,9 @@ class PlanningService:
             executor=s.executor,
             memory_limit_bytes=s.worker_memory_limit_mb * 2**20,
             initializer=init_process,
-            initargs=(str(self.storage.db_path), builtin),
+            initargs=(str(self.storage.db_path), builtin, s.prepared_cache),
         )
-        self.catalogue = Catalogue(self.storage, self.pool, s.executor)
+        self.catalogue = Catalogue(self.storage, self.pool, s.executor, s.prepared_cache)
         self.records = Records(self.storage)
         self.plans = PlanRunner(self.catalogue, self.records, self.pool, s.executor)
         self.export = Exporter(self.records, self.catalogue)

@@ -3,8 +3,11 @@
 The shipped demonstrations (:data:`BUILTIN_DEMONSTRATIONS_DIR`) are ensured at start and
 cannot be deleted; an upload is parsed and prepared before it is stored (in the calling thread
 by :meth:`Catalogue.add`, in the bounded pool by :meth:`Catalogue.add_async`). Parsed
-demonstrations and their :class:`~planner.transfer.PreparedDemonstration` are cached by id
-(ids are never reused).
+demonstrations are cached by id (ids are never reused), their
+:class:`~planner.transfer.PreparedDemonstration` too, the ``prepared_cache`` most recently used
+only (each holds a replay and C-frames). A listing needs neither the replay nor the C-frames:
+:meth:`Catalogue.listing` identifies each recording (task kind, tool) without preparing it,
+and leaves out a demonstration deleted while the list is built.
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from app.errors import Conflict, NotFound
+from app.lru import LruCache
 from app.pool import WorkerPool
 from app.service.arm import thread_arm
 from app.storage import DemonstrationRow, Storage
@@ -32,7 +36,12 @@ from planner.demonstration import (
 )
 from planner.errors import DemonstrationFormatError, InvalidInputError, PlannerError
 from planner.tasks import TaskKind
-from planner.transfer import PreparedDemonstration, prepare_demonstration
+from planner.transfer import (
+    DemonstrationIdentity,
+    PreparedDemonstration,
+    identify_demonstration,
+    prepare_demonstration,
+)
 
 __all__ = [
     "BUILTIN_DEMONSTRATIONS_DIR",
@@ -53,13 +62,15 @@ _UNPRINTABLE = frozenset({"Cc", "Cf", "Cs", "Co", "Cn", "Zl", "Zp"})
 
 
 def check_name(name: object, field_name: str = "name") -> str:
-    """A name stripped of surrounding spaces: 1–:data:`MAX_NAME_LENGTH` printable characters.
+    """A name in Unicode NFC stripped of surrounding spaces: 1–:data:`MAX_NAME_LENGTH`
+    printable characters.
 
     Raises:
         InvalidInputError: Empty, too long, or with control, format or unassigned characters
             (NUL, escape sequences, bidirectional overrides); the message names the field.
     """
-    text = name.strip() if isinstance(name, str) else ""
+    # NFC: "é" typed as one code point or as e + combining accent is one name.
+    text = unicodedata.normalize("NFC", name).strip() if isinstance(name, str) else ""
     if not text or len(text) > MAX_NAME_LENGTH:
         raise InvalidInputError(
             f"{field_name}: must be 1–{MAX_NAME_LENGTH} characters, got {len(text)}"
@@ -182,16 +193,22 @@ class Catalogue:
         storage: The open storage.
         pool: The bounded pool that prepares uploads in :meth:`add_async`.
         executor: The pool's kind, ``"process"`` or ``"thread"``.
+        prepared_cache: Prepared demonstrations kept (least recently used dropped).
     """
 
-    def __init__(self, storage: Storage, pool: WorkerPool, executor: str) -> None:
+    def __init__(
+        self, storage: Storage, pool: WorkerPool, executor: str, prepared_cache: int = 32
+    ) -> None:
         self.storage = storage
         self._pool = pool
         self._executor = executor
         self._lock = threading.Lock()
         self._demos: dict[int, DemonstrationRecord] = {}
         # By (id, the kind a request declared, None: the demonstration's own).
-        self._prepared: dict[tuple[int, TaskKind | None], PreparedDemonstration] = {}
+        self._prepared: LruCache[tuple[int, TaskKind | None], PreparedDemonstration] = LruCache(
+            prepared_cache
+        )
+        self._identities: dict[int, DemonstrationIdentity] = {}
         self._prepare_locks: dict[tuple[int, TaskKind | None], threading.Lock] = {}
 
     # ------------------------------------------------------------------ read
@@ -211,6 +228,32 @@ class Catalogue:
         """Every demonstration, built-in ones first, then uploads in upload order."""
         records = [self._record(r) for r in self.storage.list_demonstrations()]
         return sorted(records, key=lambda r: (not r.builtin, r.id))
+
+    def listing(self) -> list[tuple[DemonstrationRecord, DemonstrationIdentity]]:
+        """Every demonstration (in :meth:`demonstrations`' order) with its task kind and tool,
+        without preparing any; one deleted while the list is built is left out."""
+        listed = []
+        for row in self.storage.list_demonstrations():
+            try:
+                record = self._record(row)
+            except NotFound:  # deleted since the rows were read
+                continue
+            listed.append((record, self.identity(record)))
+        return sorted(listed, key=lambda item: (not item[0].builtin, item[0].id))
+
+    def identity(self, record: DemonstrationRecord) -> DemonstrationIdentity:
+        """Task kind, recognition and tool of a demonstration: its preparation's if one is
+        cached, else identified alone (milliseconds; cached)."""
+        with self._lock:
+            prepared = self._prepared.get((record.id, None))
+            cached = self._identities.get(record.id)
+        if prepared is not None:
+            return DemonstrationIdentity(prepared.kind, prepared.recognition, prepared.tool)
+        if cached is None:
+            cached = identify_demonstration(record.demonstration, arm=thread_arm())
+            with self._lock:
+                self._identities[record.id] = cached
+        return cached
 
     def get(self, demo_id: int) -> DemonstrationRecord:
         """The demonstration with its plan count.
@@ -250,8 +293,10 @@ class Catalogue:
             demo = self.record(demo_id).demonstration
             prepared = prepare_demonstration(demo, arm=thread_arm(), task=task)
             with self._lock:
-                self._prepared[key] = prepared
-            return prepared
+                self._prepared.put(key, prepared)
+        with self._lock:
+            self._prepare_locks.pop(key, None)  # the cache holds it now (or drops it later)
+        return prepared
 
     def builtin_ids(self) -> tuple[int, ...]:
         return tuple(r.id for r in self.storage.list_demonstrations() if r.builtin)
@@ -277,8 +322,8 @@ class Catalogue:
         """Drop the cached parse and preparation (the texts changed or it was deleted)."""
         with self._lock:
             self._demos.pop(demo_id, None)
-            for key in [k for k in self._prepared if k[0] == demo_id]:
-                del self._prepared[key]
+            self._identities.pop(demo_id, None)
+            self._prepared.drop(lambda key: key[0] == demo_id)
 
     # ------------------------------------------------------------------ write
 
@@ -324,7 +369,7 @@ class Catalogue:
         record = DemonstrationRecord(row.id, row.name, row.created_at, False, demo)
         with self._lock:
             self._demos[row.id] = record
-            self._prepared[(row.id, None)] = prepared
+            self._prepared.put((row.id, None), prepared)
         return record
 
     def delete(self, demo_id: int, cascade: bool = False) -> int:

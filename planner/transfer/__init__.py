@@ -21,7 +21,12 @@ from __future__ import annotations
 
 from planner.tasks.pour import POUR_FIT_FRACTION, clearance_lift, lip_options, pour_scale
 from planner.transfer.poses import transfer_guiding_poses
-from planner.transfer.prepare import check_replay_budget, prepare_demonstration
+from planner.transfer.prepare import (
+    DemonstrationIdentity,
+    check_replay_budget,
+    identify_demonstration,
+    prepare_demonstration,
+)
 from planner.transfer.search import plan_transfer
 from planner.transfer.types import (
     CLEARANCE_RETRY_M,
@@ -50,6 +55,7 @@ __all__ = [
     "REPLAY_MIN_STEPS",
     "REPLAY_STEPS_PER_ROW",
     "ROI_FACTOR",
+    "DemonstrationIdentity",
     "Method",
     "Plan",
     "PlanReport",
@@ -60,6 +66,7 @@ __all__ = [
     "TransferredPoses",
     "check_replay_budget",
     "clearance_lift",
+    "identify_demonstration",
     "lip_options",
     "plan_transfer",
     "pour_scale",

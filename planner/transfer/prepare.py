@@ -1,9 +1,12 @@
 """Per-demonstration work done once (REFERENCE §1 Steps 1 and 3 on the demonstration):
 forward kinematics, which task it shows, guiding poses, the replay through them,
 demonstration C-frames, checks of the recorded path (by the task kind's rules,
-:mod:`planner.tasks`)."""
+:mod:`planner.tasks`). :func:`identify_demonstration` is the first part alone (which task,
+which tool), for listings."""
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -13,8 +16,10 @@ from planner.motion import MotionOptions, plan_through_poses
 from planner.robot import BaxterLeftArm, load_left_arm
 from planner.segmentation import guiding_poses, screw_steps
 from planner.tasks import TaskKind
-from planner.tasks.recognise import recognise_task
+from planner.tasks.base import Held
+from planner.tasks.recognise import TaskRecognition, recognise_task
 from planner.tasks.rules import rules_for
+from planner.tools import Tool
 from planner.transfer.types import (
     REPLAY_MIN_STEPS,
     REPLAY_STEPS_PER_ROW,
@@ -42,6 +47,46 @@ def check_replay_budget(
     return steps
 
 
+@dataclass(frozen=True)
+class DemonstrationIdentity:
+    """Which task a recording shows and what it holds, without the replay.
+
+    Attributes:
+        kind: What the demonstration does.
+        recognition: How ``kind`` was decided, with the evidence.
+        tool: A scoop's tool (declared or estimated); ``None`` for pours.
+    """
+
+    kind: TaskKind
+    recognition: TaskRecognition | None
+    tool: Tool | None
+
+
+def _identify(
+    demo: Demonstration, T_path: np.ndarray, opt: TransferOptions, task: TaskKind | str | None
+) -> tuple[TaskRecognition, Held]:
+    recognition = recognise_task(
+        demo, T_path, declared=task, tilt_threshold_deg=opt.checks.tilt_threshold_deg
+    )
+    return recognition, rules_for(recognition.kind).demo_held(demo, T_path, opt)
+
+
+def identify_demonstration(
+    demo: Demonstration,
+    options: TransferOptions | None = None,
+    arm: BaxterLeftArm | None = None,
+    task: TaskKind | str | None = None,
+) -> DemonstrationIdentity:
+    """The task kind, its recognition and the tool of a demonstration, as
+    :func:`prepare_demonstration` finds them (forward kinematics and recognition only: no
+    guiding poses, replay or C-frames)."""
+    opt = options or TransferOptions()
+    arm = arm or load_left_arm()
+    T_path = arm.fk_batch(np.asarray(demo.recording.q_left, dtype=float))
+    recognition, held = _identify(demo, T_path, opt, task)
+    return DemonstrationIdentity(recognition.kind, recognition, held.tool)
+
+
 def prepare_demonstration(
     demo: Demonstration,
     options: TransferOptions | None = None,
@@ -59,11 +104,8 @@ def prepare_demonstration(
     Q = np.asarray(demo.recording.q_left, dtype=float)
     T_path = arm.fk_batch(Q)
     T_W_Bs = np.asarray(demo.T_world_passive)
-    recognition = recognise_task(
-        demo, T_path, declared=task, tilt_threshold_deg=opt.checks.tilt_threshold_deg
-    )
+    recognition, held = _identify(demo, T_path, opt, task)
     rules = rules_for(recognition.kind)
-    held = rules.demo_held(demo, T_path, opt)
     task_rows = rules.task_rows(demo, held, T_path, opt.checks)
     guiding = guiding_poses(
         T_path,

@@ -27,15 +27,26 @@ from schemathesis.config import SchemathesisConfig
 
 from api.support import make_settings
 from app.api.main import create_app
+from app.api.routes.feasibility import MAP_TIMEOUT_FACTOR
 from app.storage import Storage
 
 MAX_EXAMPLES = 25
+PLAN_TIMEOUT_S = 120.0
+# The client waits as long as the server may take to answer (a plan waits for a worker up to
+# PLAN_TIMEOUT_S, then works up to PLAN_TIMEOUT_S; a map has MAP_TIMEOUT_FACTOR times it),
+# not schemathesis' default 10 s: on a loaded machine (load 20 on 2 cores) a plan of 1 s CPU
+# takes 10-20 s of wall time, and a client giving up before the server's own deadline fails
+# a request the server answers correctly. The server's 503 comes first; nothing is retried.
+REQUEST_TIMEOUT_S = 2 * PLAN_TIMEOUT_S + 30.0
+MAP_REQUEST_TIMEOUT_S = MAP_TIMEOUT_FACTOR * PLAN_TIMEOUT_S + 30.0
 STARTUP_BOUND_S = 600.0  # a failure bound for the workers' start-up, not a retry
 STATEFUL_EXAMPLES = 10
 STATEFUL_STEPS = 6
 
 CONFIG = SchemathesisConfig.from_str(
-    """
+    f"""
+    request-timeout = {REQUEST_TIMEOUT_S}
+
     [checks]
     enabled = true
 
@@ -53,6 +64,7 @@ CONFIG = SchemathesisConfig.from_str(
 
     [[operations]]
     include-operation-id = "feasibility_api_feasibility_post"
+    request-timeout = {MAP_REQUEST_TIMEOUT_S}
     checks.positive_data_acceptance.expected-statuses = ["2xx", "404", "422"]
 
     [[operations]]
@@ -71,7 +83,7 @@ _APP = create_app(
     make_settings(
         Path(_DATA_DIR.name),
         executor="process",
-        plan_timeout_s=120.0,
+        plan_timeout_s=PLAN_TIMEOUT_S,
         evaluation_max_instances=2,
         max_evaluations=64,
     )

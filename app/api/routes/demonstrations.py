@@ -60,9 +60,8 @@ def _demo_links(pointer: str) -> dict[str, dict[str, object]]:
     responses={200: {"links": _demo_links("/0/id")}},  # built-in ones come first
 )
 def list_demonstrations(service: ServiceDep) -> list[DemonstrationSummary]:
-    # The task kind and tool come from each preparation (cached; the shipped ones are
-    # prepared at start, uploads when they are uploaded).
-    return [demonstration_summary(r, service.prepared(r.id)) for r in service.list_demonstrations()]
+    # The task kind and tool of each without preparing it (no replay, no C-frames).
+    return [demonstration_summary(r, i) for r, i in service.catalogue.listing()]
 
 
 async def _read_text(upload: UploadFile, filename: str, limit: int) -> str:
