@@ -9,10 +9,10 @@ from pathlib import Path
 import pytest
 
 import app.service.catalogue as catalogue_module
+from api.support import DEMO1, make_settings
 from app.lru import LruCache
 from app.service import PlanningService
 from app.service.catalogue import Upload
-from api.support import DEMO1, make_settings
 
 
 def _upload(name: str) -> Upload:
@@ -31,7 +31,9 @@ def service(tmp_path: Path) -> Iterator[PlanningService]:
     svc.close()
 
 
-def test_listing_prepares_nothing(service: PlanningService, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_listing_prepares_nothing(
+    service: PlanningService, monkeypatch: pytest.MonkeyPatch
+) -> None:
     fresh = PlanningService(service.settings, storage=service.storage)  # empty caches
     try:
 
