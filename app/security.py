@@ -13,7 +13,11 @@
   ``Authorization: Bearer <token>`` (401 otherwise).
 * **The 3D scene's websocket**: viser has no hook for the handshake, so
   :func:`guard_viser_handshake` puts the same Host and Origin checks in front of the handler
-  viser passes to its websockets server (403 for a foreign origin).
+  viser passes to its websockets server (403 for a foreign origin). With a token, the scene
+  (its page and its websocket, through which a tab plans, saves and uploads) needs the
+  :data:`SCENE_COOKIE` cookie: ``/?token=<token>`` sets it and redirects to the page without
+  the token; without it the page is a form asking for the token (401), and the websocket is
+  refused (401).
 * A ``Host`` or ``Origin`` header given twice is refused with 400 (HTTP and websocket).
 """
 
@@ -21,6 +25,7 @@ from __future__ import annotations
 
 import contextlib
 import hmac
+import html
 import ipaddress
 import json
 import logging
@@ -34,6 +39,7 @@ from app.settings import Settings
 
 __all__ = [
     "LOOPBACK_HOSTS",
+    "SCENE_COOKIE",
     "UNSAFE_METHODS",
     "HostPolicy",
     "SecurityMiddleware",
@@ -47,6 +53,12 @@ log = logging.getLogger(__name__)
 LOOPBACK_HOSTS = frozenset({"localhost", "127.0.0.1", "::1"})
 UNSAFE_METHODS = frozenset({"POST", "PUT", "PATCH", "DELETE"})
 _WILDCARDS = frozenset({"", "0.0.0.0", "::"})
+SCENE_COOKIE = "motion_transfer_scene"
+_TOKEN_FORM = """<!doctype html><html><head><meta charset="utf-8"><title>motion-transfer</title>
+</head><body style="font-family:sans-serif;max-width:32em;margin:4em auto">
+<h1>motion-transfer: 3D scene</h1><p>{message}</p><form method="get">{hidden}
+<input type="password" name="token" autofocus placeholder="MOTION_TRANSFER_TOKEN" size="40">
+<button type="submit">Open the scene</button></form></body></html>"""
 
 
 def is_loopback(host: str) -> bool:
@@ -254,11 +266,11 @@ def guard_viser_handshake(settings: Settings) -> Iterator[None]:
     ``process_request`` handler viser passes (its page server) and nothing else.
     """
     import websockets.asyncio.server as ws_server
-    from websockets.datastructures import Headers
-    from websockets.http11 import Response
 
     policy = HostPolicy.from_settings(settings)
     original_serve = ws_server.serve
+    gate = _SceneTokenGate(settings.token) if settings.token else None
+    most_connections = 2 * settings.max_scene_tabs
 
     def one(request: Any, name: str) -> str | None:
         values = request.headers.get_all(name)
@@ -266,7 +278,7 @@ def guard_viser_handshake(settings: Settings) -> Iterator[None]:
             raise DoubledHeaderError(name)
         return str(values[0]) if values else None
 
-    def check(connection: Any, request: Any) -> Response | None:
+    def check(connection: Any, request: Any) -> Any:
         status = 400
         try:
             host_header, origin = one(request, "Host"), one(request, "Origin")
@@ -277,13 +289,13 @@ def guard_viser_handshake(settings: Settings) -> Iterator[None]:
             # The page and its websocket come from this same server: same origin only.
             refusal = policy.check_origin(origin, host_header, ())
             status = 403
+        if refusal is None and len(connection.server.connections) >= most_connections:
+            log.warning("3D scene: refused a connection: %d are open", most_connections)
+            return _full_response(request, most_connections)
         if refusal is None:
-            return None
+            return None if gate is None else gate.check(request)
         log.warning("3D scene: refused a connection: %s", refusal)
-        body = json.dumps({"detail": refusal}).encode()
-        headers = Headers([("Content-Type", "application/json")])
-        headers["Content-Length"] = str(len(body))
-        return Response(status, "Forbidden" if status == 403 else "Bad Request", headers, body)
+        return _response(status, refusal)
 
     def guarded_serve(*args: Any, **kwargs: Any) -> Any:
         inner = kwargs.get("process_request")
@@ -303,3 +315,83 @@ def guard_viser_handshake(settings: Settings) -> Iterator[None]:
             yield
         finally:
             ws_server.serve = original_serve  # type: ignore[misc, assignment]
+
+
+class _SceneTokenGate:
+    """The token rule of the scene (module docstring): a cookie holding an HMAC of the token
+    (not the token itself), set by ``/?token=``; HttpOnly and SameSite=Strict, so no other
+    site's page sends it (the websocket's Origin check stands besides)."""
+
+    def __init__(self, token: str) -> None:
+        self._token = token.encode()
+        self._cookie = hmac.new(self._token, b"motion-transfer scene", "sha256").hexdigest()
+
+    def check(self, request: Any) -> Any:
+        """``None`` to let the request through, else the response that refuses it."""
+        from http.cookies import CookieError, SimpleCookie
+        from urllib.parse import parse_qsl, urlencode
+
+        cookies: SimpleCookie = SimpleCookie()
+        with contextlib.suppress(CookieError):
+            for header in request.headers.get_all("Cookie"):
+                cookies.load(header)
+        given = cookies.get(SCENE_COOKIE)
+        if given is not None and hmac.compare_digest(given.value.encode(), self._cookie.encode()):
+            return None
+        if request.headers.get("Upgrade", "").lower() == "websocket":
+            log.warning("3D scene: refused a websocket without the token's cookie")
+            return _response(
+                401, "this scene requires the token: open the page with ?token=<token> first"
+            )
+        path, _, query = request.path.partition("?")
+        params = parse_qsl(query, keep_blank_values=True)
+        rest = [(k, v) for k, v in params if k != "token"]
+        tokens = [v for k, v in params if k == "token"]
+        if tokens and hmac.compare_digest(tokens[-1].encode(), self._token):
+            location = path + (f"?{urlencode(rest)}" if rest else "")
+            return _response(
+                303,
+                "",
+                Location=location,
+                Set_Cookie=f"{SCENE_COOKIE}={self._cookie}; Path=/; HttpOnly; SameSite=Strict",
+            )
+        message = "Wrong token." if tokens else "This server requires its token for the scene."
+        hidden = "".join(
+            f'<input type="hidden" name="{html.escape(k)}" value="{html.escape(v)}">'
+            for k, v in rest
+        )
+        page = _TOKEN_FORM.format(message=message, hidden=hidden).encode()
+        return _response(401, page, content_type="text/html; charset=utf-8")
+
+
+def _full_response(request: Any, connections: int) -> Any:
+    """503 past the scene's connections: a page saying so, or JSON for a websocket."""
+    message = (
+        f"the 3D scene is full ({connections} connections): close a tab of it and retry; "
+        "MOTION_TRANSFER_MAX_SCENE_TABS sets the number"
+    )
+    if request.headers.get("Upgrade", "").lower() == "websocket":
+        return _response(503, message, Retry_After="10")
+    page = f"<!doctype html><title>motion-transfer</title><p>{html.escape(message)}</p>"
+    return _response(503, page.encode(), "text/html; charset=utf-8", Retry_After="10")
+
+
+def _response(
+    status: int, body: str | bytes, content_type: str = "application/json", **headers: str
+) -> Any:
+    """A websockets HTTP response: ``body`` bytes as they are, text as ``{"detail": …}``."""
+    from websockets.datastructures import Headers
+    from websockets.http11 import Response
+
+    data = body if isinstance(body, bytes) else json.dumps({"detail": body}).encode()
+    raw = Headers([("Content-Type", content_type), ("Content-Length", str(len(data)))])
+    for name, value in headers.items():
+        raw[name.replace("_", "-")] = value
+    reasons = {
+        303: "See Other",
+        400: "Bad Request",
+        401: "Unauthorized",
+        403: "Forbidden",
+        503: "Service Unavailable",
+    }
+    return Response(status, reasons.get(status, ""), raw, data)

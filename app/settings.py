@@ -55,6 +55,8 @@ class Settings(BaseSettings):
     max_connections_per_client: Connections one peer address may hold open at once; one
         more from it is closed at once (so one client cannot take every connection).
     max_evaluations: Library evaluations running at once; more are refused with 503.
+    max_scene_tabs: Scene tabs served at once; one more is told in its page that the scene
+        is full, and scene websockets past twice this are refused with 503.
     prepared_cache: Prepared demonstrations (replay, C-frames) each process keeps in
         memory; the least recently used is dropped (and prepared again when asked for).
     evaluation_max_instances: Instances one library evaluation may plan (regions ×
@@ -84,6 +86,7 @@ class Settings(BaseSettings):
     max_connections: int = Field(default=256, ge=1, le=100_000)
     max_connections_per_client: int = Field(default=64, ge=1, le=100_000)
     max_evaluations: int = Field(default=2, ge=1, le=64)
+    max_scene_tabs: int = Field(default=16, ge=1, le=10_000)
     prepared_cache: int = Field(default=32, ge=1, le=100_000)
     evaluation_max_instances: int = Field(default=1024, ge=1, le=1_000_000)
 

@@ -13,9 +13,17 @@ Target on a 2-core machine: 0 errors and 0 5xx at 64 clients, health p99 ≤ 50 
 planning, no process's RSS growing by more than 10 % over a 5-minute soak. The exit status is
 0 when the target is met, 1 otherwise.
 
+Then a scene soak (``--scene-tabs``, 0 to skip; ``--scene-only`` skips the plans): a server
+with the 3D scene takes ``--scene-cycles`` cycles of ``--scene-tabs`` bare websocket tabs at
+once (each sends the camera message a browser sends first, which builds its session, and reads
+the scene until it goes quiet), which then close; the API process's RSS is read with the tabs
+open and at rest 10 s after they closed. Target: the last cycle's resting RSS within 10 % of
+the first's (the memory of closed tabs is given back).
+
 Usage::
 
     .venv/bin/python bench/load.py [--clients 64] [--soak-seconds 300] [--workers 2]
+        [--scene-tabs 50] [--scene-cycles 5] [--scene-only]
 """
 
 from __future__ import annotations
@@ -57,11 +65,14 @@ def free_port() -> int:
 
 
 def start_server(
-    port: int, data_dir: Path, workers: int, queue_limit: int
+    port: int, data_dir: Path, workers: int, queue_limit: int, scene_tabs: int = 0
 ) -> subprocess.Popen[bytes]:
+    """``scene_tabs`` > 0: with the 3D scene on port + 1, taking that many tabs."""
     env = {k: v for k, v in os.environ.items() if not k.startswith("MOTION_TRANSFER_")}
     env.update(
-        MOTION_TRANSFER_SCENE_ENABLED="false",
+        MOTION_TRANSFER_SCENE_ENABLED="true" if scene_tabs else "false",
+        MOTION_TRANSFER_VISER_PORT=str(port + 1),
+        MOTION_TRANSFER_MAX_SCENE_TABS=str(max(1, scene_tabs)),
         MOTION_TRANSFER_WORKERS=str(workers),
         MOTION_TRANSFER_QUEUE_LIMIT=str(queue_limit),
         # Every client and the health poller come from 127.0.0.1: one peer address.
@@ -231,6 +242,107 @@ def run_clients(base: str, clients: int, seconds: float, stats: PlanStats) -> fl
     return time.monotonic() - started
 
 
+SCENE_REST_S = 10.0  # after the tabs closed, before the resting RSS is read
+SCENE_QUIET_S = 2.0  # a tab has its scene when nothing arrived for this long
+SCENE_TAB_BOUND_S = 300.0  # a failure bound for one cycle's tabs to get their scenes
+
+
+def camera_message() -> bytes:
+    """The first message a browser tab sends (its camera), which makes viser build the tab."""
+    import msgspec
+    from viser._messages import ViewerCameraMessage  # viser's own wire format
+
+    message = ViewerCameraMessage(
+        wxyz=(1.0, 0.0, 0.0, 0.0),
+        position=(2.0, 0.0, 1.0),
+        fov=1.0,
+        near=0.01,
+        far=100.0,
+        image_height=900,
+        image_width=1400,
+        look_at=(0.8, 0.2, 0.0),
+        up_direction=(0.0, 0.0, 1.0),
+    )
+    return msgspec.msgpack.encode(message.as_serializable_dict())
+
+
+def _bare_tab(url: str, opened: threading.Barrier, close: threading.Event, got: list[int]) -> None:
+    import viser
+    from websockets.sync.client import connect
+
+    protocols = [f"viser-v{viser.__version__}"]
+    with connect(url, subprotocols=protocols, open_timeout=60, max_size=None) as ws:  # type: ignore[arg-type]
+        ws.send(camera_message())
+        deadline = time.monotonic() + SCENE_TAB_BOUND_S
+        received = 0
+        while time.monotonic() < deadline:
+            try:
+                received += len(ws.recv(timeout=SCENE_QUIET_S))
+            except TimeoutError:
+                break
+        got.append(received)
+        opened.wait()
+        close.wait()
+
+
+def scene_soak(port: int, pid: int, tabs: int, cycles: int) -> bool:
+    """Cycles of ``tabs`` bare tabs on the scene; prints the API process's RSS per cycle and
+    returns whether the last resting RSS is within 10 % of the first."""
+    url = f"ws://{HOST}:{port}/"
+    resting: list[float] = []
+    print(f"scene:   {cycles} cycles of {tabs} bare tabs against {url}", flush=True)
+    print("         cycle  tabs  scene/tab   RSS open   RSS at rest", flush=True)
+    for cycle in range(1, cycles + 1):
+        opened, close, got = threading.Barrier(tabs + 1), threading.Event(), []
+        threads = [
+            threading.Thread(target=_bare_tab, args=(url, opened, close, got), daemon=True)
+            for _ in range(tabs)
+        ]
+        for t in threads:
+            t.start()
+        opened.wait(timeout=SCENE_TAB_BOUND_S + 60)
+        open_rss = process_rss(pid)[pid][1]
+        close.set()
+        for t in threads:
+            t.join()
+        time.sleep(SCENE_REST_S)
+        rest_rss = process_rss(pid)[pid][1]
+        resting.append(rest_rss)
+        per_tab = np.mean(got) / 2**20 if got else 0.0
+        print(
+            f"         {cycle:5d} {len(got):5d} {per_tab:7.2f} MiB {open_rss / 2**20:7.1f} MiB "
+            f"{rest_rss / 2**20:9.1f} MiB",
+            flush=True,
+        )
+    growth = (resting[-1] - resting[0]) / resting[0]
+    met = growth <= RSS_GROWTH_TARGET
+    print(
+        f"target (resting RSS of the last cycle within {100 * RSS_GROWTH_TARGET:g} % of the "
+        f"first): {100 * growth:+.1f} %, {'met' if met else 'MISSED'}"
+    )
+    return met
+
+
+def run_scene_soak(tabs: int, cycles: int, workers: int) -> bool:
+    port = free_port()
+    with tempfile.TemporaryDirectory(prefix="motion-transfer-scene-soak-") as tmp:
+        server = start_server(port, Path(tmp), workers, queue_limit=16, scene_tabs=tabs)
+        try:
+            wait_ready(f"http://{HOST}:{port}", server)
+            return scene_soak(port + 1, server.pid, tabs, cycles)
+        finally:
+            stop_server(server)
+
+
+def stop_server(server: subprocess.Popen[bytes]) -> None:
+    server.send_signal(signal.SIGINT)
+    try:
+        server.wait(timeout=30)
+    except subprocess.TimeoutExpired:
+        server.kill()
+        server.wait()
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--clients", type=int, default=64)
@@ -238,9 +350,16 @@ def main(argv: list[str] | None = None) -> int:
         "--soak-seconds", type=float, default=300.0, help="seconds of load between RSS readings"
     )
     parser.add_argument("--workers", type=int, default=2, help="server planning workers")
+    parser.add_argument("--scene-tabs", type=int, default=50, help="0: no scene soak")
+    parser.add_argument("--scene-cycles", type=int, default=5)
+    parser.add_argument("--scene-only", action="store_true", help="only the scene soak")
     args = parser.parse_args(argv)
     if not 1 <= args.clients <= 256 or not 1.0 <= args.soak_seconds <= 3600.0:
         parser.error("--clients must be in [1, 256] and --soak-seconds in [1, 3600] s")
+    if not 0 <= args.scene_tabs <= 1000 or not 2 <= args.scene_cycles <= 100:
+        parser.error("--scene-tabs must be in [0, 1000] and --scene-cycles in [2, 100]")
+    if args.scene_only:
+        return 0 if run_scene_soak(args.scene_tabs, args.scene_cycles, args.workers) else 1
 
     port = free_port()
     base = f"http://{HOST}:{port}"
@@ -266,12 +385,7 @@ def main(argv: list[str] | None = None) -> int:
             time.sleep(1.0)  # let the last responses' buffers go
             rss_after = process_rss(server.pid)
         finally:
-            server.send_signal(signal.SIGINT)
-            try:
-                server.wait(timeout=30)
-            except subprocess.TimeoutExpired:
-                server.kill()
-                server.wait()
+            stop_server(server)
 
     done = len(stats.latencies_s)
     plan_errors = sum(stats.errors.values())
@@ -316,6 +430,8 @@ def main(argv: list[str] | None = None) -> int:
         f"{100 * RSS_GROWTH_TARGET:g} % per process over {args.soak_seconds:g} s): "
         f"{'met' if met else 'MISSED'}"
     )
+    if args.scene_tabs:
+        met = run_scene_soak(args.scene_tabs, args.scene_cycles, args.workers) and met
     return 0 if met else 1
 
 

@@ -3,7 +3,9 @@
 ``start_scene(service, settings)`` starts it on ``settings.viser_port`` (called from the app
 lifespan) and returns a :class:`SceneHandle`. What every tab shares — the table, the floor,
 the lights, the camera's first view — lives on the server's scene; everything a user can
-change is per tab (:class:`~app.scene.session.SceneSession`).
+change is per tab (:class:`~app.scene.session.SceneSession`). At most ``max_scene_tabs``
+tabs have a session; one more is told in its page that the scene is full (and the handshake
+refuses websockets past twice that, :func:`app.security.guard_viser_handshake`).
 
 Conventions: world = Baxter's ``base`` frame, +Z up, metres and radians inside (container
 sizes are shown in cm), quaternions (w, x, y, z), ``T_a_b`` = pose of b in a.
@@ -11,6 +13,7 @@ sizes are shown in cm), quaternions (w, x, y, z), ``T_a_b`` = pose of b in a.
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import logging
 import threading
@@ -33,6 +36,10 @@ __all__ = ["SceneHandle", "ScenePortInUseError", "start_scene"]
 log = logging.getLogger(__name__)
 
 DEMO_POLL_S = 2.0  # how often the tabs' pickers look for new demonstrations [s]
+FULL_MESSAGE = (
+    "**The 3D scene is full**: {tabs} tabs are open, the most this server takes "
+    "(`MOTION_TRANSFER_MAX_SCENE_TABS`). Close one of them, then reload this page."
+)
 
 
 class SceneHandle:
@@ -43,12 +50,16 @@ class SceneHandle:
         url: Where a browser opens the scene.
     """
 
-    def __init__(self, server: viser.ViserServer, url: str, service: PlanningService) -> None:
+    def __init__(
+        self, server: viser.ViserServer, url: str, service: PlanningService, max_tabs: int = 16
+    ) -> None:
         self.server = server
         self.url = url
         self._service = service
+        self._max_tabs = max_tabs
         self._lock = threading.Lock()
         self._sessions: dict[int, SceneSession] = {}
+        self._building = 0  # sessions being built (they count towards max_tabs)
         self._gone: set[int] = set()  # disconnected before their session was built
         self._stopped = threading.Event()
         self._demo_ids = self._stored_demo_ids()
@@ -86,6 +97,22 @@ class SceneHandle:
         self.server.stop()
 
     def _connect(self, client: viser.ClientHandle) -> None:
+        with self._lock:
+            full = len(self._sessions) + self._building >= self._max_tabs
+            self._building += 0 if full else 1
+        if full:
+            log.warning("3D scene: full (%d tabs), told a new tab so", self._max_tabs)
+            # The tab may be gone already: nothing to tell then.
+            with contextlib.suppress(Exception), client.gui.add_modal("Scene full"):
+                client.gui.add_markdown(FULL_MESSAGE.format(tabs=self._max_tabs))
+            return
+        try:
+            self._build(client)
+        finally:
+            with self._lock:
+                self._building -= 1
+
+    def _build(self, client: viser.ClientHandle) -> None:
         try:
             cid = client.client_id
             session = SceneSession(
@@ -166,7 +193,7 @@ def start_scene(service: PlanningService, settings: Settings) -> SceneHandle:
         server.stop()
         raise ScenePortInUseError(errno.EADDRINUSE, f"the 3D scene cannot listen on {host}:{port}")
     url = f"http://{_browser_host(host)}:{server.get_port()}"
-    handle = SceneHandle(server, url, service)
+    handle = SceneHandle(server, url, service, settings.max_scene_tabs)
     server.on_client_connect(handle._connect)
     server.on_client_disconnect(handle._disconnect)
     server.gui.configure_theme(

@@ -32,7 +32,7 @@ DETECT_TASK = "Detect from the recording"
 # The upload's task picker: label → the ``"task"`` of task.json (None: detected).
 TASK_CHOICES: dict[str, str | None] = {DETECT_TASK: None, "Pour": "pour", "Scoop": "scoop"}
 
-MAX_FILE_BYTES = 20 * 1024 * 1024
+MAX_FILE_BYTES = 5 * 1024 * 1024  # the default of Settings.max_upload_bytes
 KINDS = (JOINT_ANGLES_FILE, OBJECT_POSES_FILE, TASK_FILE, GEOMETRY_FILE)
 
 
@@ -69,14 +69,15 @@ class PendingUpload:
 
     files: dict[str, str] = field(default_factory=dict)
 
-    def add(self, name: str, content: bytes) -> PendingUpload:
-        """With one more file (a later file of the same kind replaces the earlier one).
+    def add(self, name: str, content: bytes, limit: int = MAX_FILE_BYTES) -> PendingUpload:
+        """With one more file (a later file of the same kind replaces the earlier one);
+        ``limit`` is the largest file [bytes] (the server's ``max_upload_bytes``).
 
         Raises:
             DemonstrationFormatError: Too large, not UTF-8, or not a file of a folder.
         """
-        if len(content) > MAX_FILE_BYTES:
-            raise DemonstrationFormatError(name, f"larger than {MAX_FILE_BYTES} bytes")
+        if len(content) > limit:
+            raise DemonstrationFormatError(name, f"larger than {limit} bytes")
         try:
             text = content.decode("utf-8")
         except UnicodeDecodeError as exc:

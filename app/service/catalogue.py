@@ -13,6 +13,7 @@ and leaves out a demonstration deleted while the list is built.
 from __future__ import annotations
 
 import asyncio
+import concurrent.futures
 import json
 import logging
 import threading
@@ -347,12 +348,26 @@ class Catalogue:
             As :meth:`add`, and Overloaded, PlanTimeout, ResourceLimitExceeded.
         """
         upload = replace(upload, name=await asyncio.to_thread(self._check_new_name, upload.name))
-        if self._executor == "process":
-            future = self._pool.submit(prepare_upload_in_process, *upload.texts)
-        else:
-            future = self._pool.submit(lambda: prepare_upload(*upload.texts, thread_arm()))
-        demo, prepared = await asyncio.wrap_future(future)
+        demo, prepared = await asyncio.wrap_future(self._prepare_in_pool(upload))
         return await asyncio.to_thread(self._insert, upload, demo, prepared)
+
+    def add_admitted(self, upload: Upload) -> DemonstrationRecord:
+        """:meth:`add_async` for a blocking caller (the scene's upload): the pool's admission,
+        deadline and memory ceiling, the caller's thread waiting.
+
+        Raises:
+            As :meth:`add_async`.
+        """
+        upload = replace(upload, name=self._check_new_name(upload.name))
+        demo, prepared = self._prepare_in_pool(upload).result()
+        return self._insert(upload, demo, prepared)
+
+    def _prepare_in_pool(
+        self, upload: Upload
+    ) -> concurrent.futures.Future[tuple[Demonstration, PreparedDemonstration]]:
+        if self._executor == "process":
+            return self._pool.submit(prepare_upload_in_process, *upload.texts)
+        return self._pool.submit(lambda: prepare_upload(*upload.texts, thread_arm()))
 
     def _check_new_name(self, name: str) -> str:
         name = check_name(name, "name")

@@ -8,6 +8,7 @@ from app.scene.panel import UploadFolder
 from app.scene.tab import Tab
 from app.scene.upload import TASK_CHOICES, PendingUpload
 from app.service import ServiceError
+from app.service.catalogue import Upload
 from planner.demonstration import JOINT_ANGLES_FILE, OBJECT_POSES_FILE
 
 __all__ = ["UploadController", "bind"]
@@ -23,7 +24,8 @@ class UploadController:
         folder = self._folder
         upload = folder.upload.value
         with self._tab.lock:
-            self.pending = self.pending.add(upload.name, upload.content)
+            limit = self._tab.service.settings.max_upload_bytes  # the API's
+            self.pending = self.pending.add(upload.name, upload.content, limit)
             folder.files.content = self.pending.summary()
             if not folder.name.value:
                 assign(folder.name, self.pending.suggested_name())
@@ -37,11 +39,14 @@ class UploadController:
             task = TASK_CHOICES[folder.task.value]
         if not pending.complete:
             raise ServiceError("add joint_angles.csv and object_poses.csv first")
-        record = tab.service.add_demonstration(
-            pending.files[JOINT_ANGLES_FILE],
-            pending.files[OBJECT_POSES_FILE],
-            pending.task_json(task),
-            name,
+        # Through the pool's admission, as POST /api/demonstrations.
+        record = tab.service.catalogue.add_admitted(
+            Upload(
+                pending.files[JOINT_ANGLES_FILE],
+                pending.files[OBJECT_POSES_FILE],
+                pending.task_json(task),
+                name,
+            )
         )
         with tab.lock:
             self.pending = PendingUpload()
