@@ -243,7 +243,9 @@ def run_clients(base: str, clients: int, seconds: float, stats: PlanStats) -> fl
 
 
 SCENE_REST_S = 10.0  # after the tabs closed, before the resting RSS is read
-SCENE_QUIET_S = 2.0  # a tab has its scene when nothing arrived for this long
+# A tab has its scene when nothing arrived for this long: longer than a session waits for the
+# page's ``?plan=`` (which a bare tab never answers) before it is complete.
+SCENE_QUIET_S = 25.0
 SCENE_TAB_BOUND_S = 300.0  # a failure bound for one cycle's tabs to get their scenes
 
 

@@ -6,7 +6,7 @@ import the modules in the order that would break.
 
 ``app/`` layers, lowest first; a module may import modules of its own layer or lower ones:
 
-0. errors, net, settings, security (hosts, origins, token), connections (slow clients) — no
+0. errors, net, settings, security (hosts, origins, token), connections (slow clients), lru — no
    other ``app`` module but settings
 1. storage (all SQL), options (what a request may tune)
 2. worker (planning off the event loop), pool (the bounded worker pool)
@@ -31,7 +31,7 @@ ROOT = Path(__file__).resolve().parents[1]
 WEB = ("app", "fastapi", "starlette", "uvicorn", "viser")
 
 APP_LAYERS: tuple[tuple[str, ...], ...] = (
-    ("app", "app.errors", "app.net", "app.settings", "app.security", "app.connections"),
+    ("app", "app.errors", "app.net", "app.settings", "app.security", "app.connections", "app.lru"),
     ("app.storage", "app.options"),
     ("app.worker", "app.pool", "app.pool.*"),
     ("app.service", "app.service.*", "app.feasibility"),
