@@ -14,6 +14,7 @@ sizes are shown in cm), quaternions (w, x, y, z), ``T_a_b`` = pose of b in a.
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import errno
 import logging
 import threading
@@ -164,6 +165,17 @@ class SceneHandle:
                 self._gone.add(client.client_id)
         if session is not None:
             session.close()
+            _return_freed_memory()
+
+
+def _return_freed_memory() -> None:
+    """Hand the heap a closed tab freed back to the system (glibc's ``malloc_trim``).
+
+    glibc keeps freed memory in its per-thread arenas, and viser builds each tab from its
+    thread pool: without this, the RSS of the first cycle of tabs stayed after they closed
+    (``make load``'s scene soak: 848 MiB with 16 tabs open and 10 s after they closed)."""
+    with contextlib.suppress(OSError, AttributeError):  # not glibc: nothing to do
+        ctypes.CDLL("libc.so.6").malloc_trim(0)
 
 
 def _browser_host(host: str) -> str:

@@ -158,6 +158,12 @@ def peak_rss_bytes(pid: int) -> int:
     raise ValueError(f"no VmHWM for process {pid}")
 
 
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time of a process so far [s] (``/proc/<pid>/stat``)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 def hold_memory(mib: int, seconds: float) -> int:
     """Touch ``mib`` MiB and hold it for ``seconds`` (a task for the worker pool's tests)."""
     block = bytearray(b"x" * (mib * 2**20))
