@@ -63,10 +63,11 @@ library-shipped: $(STAMP)
 	cp build/library_shipped/coverage.json build/library_shipped/REPORT.md \
 	    build/library_shipped/*.png assets/libraries/shipped/
 
-## load: 64 clients against a server on loopback, a 5-minute soak with RSS before/after (SOAK=seconds)
+## load: 64 clients against a server on loopback, a 5-minute soak with RSS before/after (SOAK=seconds), then 5 cycles of SCENE_TABS (50) scene tabs with the resting RSS of each (0: none)
 SOAK ?= 300
+SCENE_TABS ?= 50
 load: $(STAMP)
-	$(BIN)/python bench/load.py --clients 64 --soak-seconds $(SOAK)
+	$(BIN)/python bench/load.py --clients 64 --soak-seconds $(SOAK) --scene-tabs $(SCENE_TABS)
 
 ## demos: regenerate the shipped synthetic demonstrations from their seeds
 demos: $(STAMP)

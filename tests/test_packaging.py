@@ -117,9 +117,13 @@ def served(installed: Path, tmp_path_factory: pytest.TempPathFactory) -> Iterato
 @pytest.mark.slow
 def test_the_install_runs_its_own_copy_with_its_own_data(installed: Path) -> None:
     code = "import app, planner.data as d; print(app.__file__); print(d.DATA_ROOT)"
+    # Without the caller's PYTHONPATH (the checkout when the tests run with it set), which
+    # would put the checkout's app first, as in ``served``.
+    env = {k: v for k, v in os.environ.items() if not k.startswith("PYTHON")}
     out = subprocess.run(
         [str(installed / "bin" / "python"), "-c", code],
         cwd=installed.parent,
+        env=env,
         capture_output=True,
         text=True,
         check=True,
