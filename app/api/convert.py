@@ -38,7 +38,7 @@ from planner.quality import RecordingQuality
 from planner.se3 import yaw_of
 from planner.tasks import TaskKind
 from planner.tools import Tool
-from planner.transfer import Method, PreparedDemonstration, TaskInstance
+from planner.transfer import DemonstrationIdentity, Method, PreparedDemonstration, TaskInstance
 
 __all__ = [
     "container_from_spec",
@@ -132,7 +132,7 @@ def tool_out(tool: Tool) -> ToolOut:
     )
 
 
-def recognition_out(prepared: PreparedDemonstration) -> RecognitionOut:
+def recognition_out(prepared: PreparedDemonstration | DemonstrationIdentity) -> RecognitionOut:
     r = prepared.recognition
     if r is None:  # prepared without recognition: only older callers build such
         return RecognitionOut(
@@ -168,10 +168,10 @@ def quality_out(quality: RecordingQuality | None) -> QualityOut | None:
 
 
 def demonstration_summary(
-    record: DemonstrationRecord, prepared: PreparedDemonstration
+    record: DemonstrationRecord, prepared: PreparedDemonstration | DemonstrationIdentity
 ) -> DemonstrationSummary:
     """What every listing says of a demonstration, its task kind and tool included (from
-    its preparation, cached by the service)."""
+    its preparation or its identity, cached by the service)."""
     demo = record.demonstration
     return DemonstrationSummary(
         task=prepared.kind.value,  # type: ignore[arg-type]  # a TaskKind value

@@ -3,7 +3,9 @@
 Units: metres and radians unless a field name says otherwise (``_deg``, ``_s``). Poses are
 ``{"position": [x, y, z], "wxyz": [w, x, y, z]}`` or 4×4 row-major matrices, in Baxter's
 ``base`` frame. Every number in a request must be finite: ``NaN`` and ``Infinity`` (which
-Python's JSON reader accepts) are rejected with 422.
+Python's JSON reader accepts) are rejected with 422. An integer field takes a number with a
+zero fractional part as the integer it is (``96941.0``), as JSON Schema's ``integer`` does;
+``true`` and ``"1"`` stay refused (strict models).
 
 :class:`PlanReportOut` has the fields of :class:`planner.transfer.PlanReport`, in its order;
 :class:`PlanOut` and its parts those of :class:`planner.document.PlanDocument` and its sections
@@ -19,6 +21,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import (
     BaseModel,
+    BeforeValidator,
     ConfigDict,
     Discriminator,
     Field,
@@ -55,6 +58,7 @@ __all__ = [
     "ErrorOut",
     "FieldErrorOut",
     "HealthOut",
+    "JsonInt",
     "LibraryOut",
     "MethodName",
     "ObjectOut",
@@ -76,11 +80,23 @@ __all__ = [
     "ToolOut",
 ]
 
+
+def _integral_float_to_int(value: Any) -> Any:
+    # JSON Schema (2020-12, OpenAPI 3.1) calls 96941.0 an integer; strict pydantic would not.
+    if isinstance(value, float) and value.is_integer():
+        return int(value)
+    return value
+
+
+JsonInt = Annotated[int, BeforeValidator(_integral_float_to_int)]
+"""An integer request field: also ``96941.0``, as JSON Schema's ``integer``."""
+
 MethodName = Literal["cframe", "baseline"]
 TaskName = Literal["pour", "scoop"]
 # Recordings a library plan request may name (each may cost up to 8 candidate plans).
 MAX_LIBRARY_PLAN = 8
-DemoId = Annotated[int, Field(ge=1, le=2**62)]
+# Bounds before the validator: after it, pydantic writes them as "ge"/"le" in the JSON schema.
+DemoId = Annotated[int, Field(ge=1, le=2**62), BeforeValidator(_integral_float_to_int)]
 Matrix4 = Annotated[list[list[float]], Field(min_length=4, max_length=4)]
 Vector3 = Annotated[list[float], Field(min_length=3, max_length=3)]
 Vector4 = Annotated[list[float], Field(min_length=4, max_length=4)]
@@ -406,6 +422,10 @@ class HealthOut(_Response):
     version: str
     uptime_s: float
     workers: int
+    ready: int = Field(
+        description="workers done starting (a fresh install's compile the planner's kernels "
+        "first); requests admitted meanwhile wait, their deadline not counting it"
+    )
     running: int
     queued: int
     capacity: int

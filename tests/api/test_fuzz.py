@@ -17,6 +17,7 @@ library evaluation's instances in all (a setting).
 from __future__ import annotations
 
 import tempfile
+import time
 from pathlib import Path
 
 import pytest
@@ -26,14 +27,26 @@ from schemathesis.config import SchemathesisConfig
 
 from api.support import make_settings
 from app.api.main import create_app
+from app.api.routes.feasibility import MAP_TIMEOUT_FACTOR
 from app.storage import Storage
 
 MAX_EXAMPLES = 25
+PLAN_TIMEOUT_S = 120.0
+# The client waits as long as the server may take to answer (a plan waits for a worker up to
+# PLAN_TIMEOUT_S, then works up to PLAN_TIMEOUT_S; a map has MAP_TIMEOUT_FACTOR times it),
+# not schemathesis' default 10 s: on a loaded machine (load 20 on 2 cores) a plan of 1 s CPU
+# takes 10-20 s of wall time, and a client giving up before the server's own deadline fails
+# a request the server answers correctly. The server's 503 comes first; nothing is retried.
+REQUEST_TIMEOUT_S = 2 * PLAN_TIMEOUT_S + 30.0
+MAP_REQUEST_TIMEOUT_S = MAP_TIMEOUT_FACTOR * PLAN_TIMEOUT_S + 30.0
+STARTUP_BOUND_S = 600.0  # a failure bound for the workers' start-up, not a retry
 STATEFUL_EXAMPLES = 10
 STATEFUL_STEPS = 6
 
 CONFIG = SchemathesisConfig.from_str(
-    """
+    f"""
+    request-timeout = {REQUEST_TIMEOUT_S}
+
     [checks]
     enabled = true
 
@@ -51,6 +64,7 @@ CONFIG = SchemathesisConfig.from_str(
 
     [[operations]]
     include-operation-id = "feasibility_api_feasibility_post"
+    request-timeout = {MAP_REQUEST_TIMEOUT_S}
     checks.positive_data_acceptance.expected-statuses = ["2xx", "404", "422"]
 
     [[operations]]
@@ -69,12 +83,31 @@ _APP = create_app(
     make_settings(
         Path(_DATA_DIR.name),
         executor="process",
-        plan_timeout_s=120.0,
+        plan_timeout_s=PLAN_TIMEOUT_S,
         evaluation_max_instances=2,
         max_evaluations=64,
     )
 )
 schema = schemathesis.openapi.from_asgi("/openapi.json", _APP, config=CONFIG)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _workers_ready() -> None:
+    """Wait until the worker processes have started before any request is generated.
+
+    A worker starts by loading (on a fresh clone: compiling, 10–25 s) the planner's kernels
+    and preparing the built-in demonstrations; on a busy machine that took longer than
+    schemathesis' 10 s read timeout, and the first plan (``q_start`` all zeros: hypothesis'
+    simplest example, itself a 0.2–0.5 s plan) waited for it and failed. That is the start-up's
+    time, not the API's: wait for the event (no request is retried).
+    """
+    pool = _APP.state.service.pool  # schemathesis started the lifespan to read the schema
+    deadline = time.monotonic() + STARTUP_BOUND_S
+    while pool.ready < pool.workers:
+        assert time.monotonic() < deadline, f"workers not started in {STARTUP_BOUND_S:g} s"
+        time.sleep(0.1)
+
+
 # A feasibility map is up to 400 plans (seconds each): fuzzed on its own with fewer examples.
 MAP_PATH = "/api/feasibility"
 MAP_EXAMPLES = 8

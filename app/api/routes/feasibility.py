@@ -9,13 +9,14 @@ import time
 from typing import Annotated, Literal
 
 import numpy as np
-from fastapi import APIRouter, Depends
+from fastapi import APIRouter, Depends, Request, Response
 from pydantic import ConfigDict, Field
 
 from app.api.convert import container_from_spec, planning_options, tool_from_spec
 from app.api.deps import ERRORS, ServiceDep, require_json
 from app.api.schemas import (
     ContainerSpec,
+    JsonInt,
     MethodName,
     PassiveYaw,
     PlanOptions,
@@ -40,15 +41,18 @@ router = APIRouter(prefix="/feasibility", tags=["feasibility"])
 MAX_API_GRID_SIDE = min(20, MAX_GRID_SIDE)
 # How much longer than one plan a whole map may take before the answer is a 503.
 MAP_TIMEOUT_FACTOR = 4.0
-Side = Annotated[int, Field(ge=1, le=MAX_API_GRID_SIDE)]
+# The status logged for a map whose client went away before it was done (nginx's 499).
+CLIENT_CLOSED_REQUEST = 499
 
 
 class GridIn(_Request):
     """Cells along x and y over the passive's workspace (x ∈ [0.706, 1.080] m, y ∈
     [−0.237, 0.783] m); each cell is planned with the passive at its centre."""
 
-    nx: Side = DEFAULT_GRID[0]
-    ny: Side = DEFAULT_GRID[1]
+    # Bounds on the field, not in a nested Annotated: pydantic then drops them from the JSON
+    # schema of a JsonInt (they would read "ge"/"le" instead of minimum/maximum).
+    nx: JsonInt = Field(default=DEFAULT_GRID[0], ge=1, le=MAX_API_GRID_SIDE)
+    ny: JsonInt = Field(default=DEFAULT_GRID[1], ge=1, le=MAX_API_GRID_SIDE)
 
 
 class FeasibilityIn(_Request):
@@ -71,7 +75,7 @@ class FeasibilityIn(_Request):
         }
     )
 
-    demonstration_id: int = Field(ge=1, le=2**62)
+    demonstration_id: JsonInt = Field(ge=1, le=2**62)
     primary: ContainerSpec = Field(description="held container: a preset or a, b, n, h")
     passive: ContainerSpec = Field(description="receiving container: a preset or a, b, n, h")
     yaw: PassiveYaw = 0.0
@@ -119,6 +123,12 @@ class FeasibilityOut(_Response):
     cells: list[CellOut] = Field(description="x fastest, then y")
 
 
+async def _client_gone(request: Request) -> None:
+    """Return once the client has disconnected (the body was read in full already)."""
+    while (await request.receive())["type"] != "http.disconnect":
+        pass
+
+
 def cell_out(cell: Cell) -> CellOut:
     r = cell.report
     report = {
@@ -150,7 +160,9 @@ def cell_out(cell: Cell) -> CellOut:
     dependencies=[Depends(require_json)],
     responses=ERRORS(400, 404, 413, 415, 422, 503),
 )
-async def feasibility(body: FeasibilityIn, service: ServiceDep) -> FeasibilityOut:
+async def feasibility(
+    body: FeasibilityIn, service: ServiceDep, http_request: Request
+) -> FeasibilityOut | Response:
     request = FeasibilityRequest(
         demonstration_id=body.demonstration_id,
         primary=container_from_spec(body.primary),
@@ -164,10 +176,21 @@ async def feasibility(body: FeasibilityIn, service: ServiceDep) -> FeasibilityOu
         tool=tool_from_spec(body.tool),
     )
     started = time.perf_counter()
-    job = await asyncio.to_thread(start_feasibility, service, request)
+    owner = "api " + (http_request.client.host if http_request.client else "unknown")
+    job = await asyncio.to_thread(start_feasibility, service, request, None, owner)
     timeout_s = MAP_TIMEOUT_FACTOR * service.settings.plan_timeout_s
+    gone = asyncio.ensure_future(_client_gone(http_request))
     try:
-        cells = await asyncio.to_thread(job.wait, timeout_s)
+        # No thread waits for the map: a map may take minutes, the thread pool is small.
+        await asyncio.wait(
+            [asyncio.wrap_future(job.finished), gone],
+            timeout=timeout_s,
+            return_when=asyncio.FIRST_COMPLETED,
+        )
+        if gone.done():  # nobody waits for this map any more: stop planning it
+            job.cancel()
+            return Response(status_code=CLIENT_CLOSED_REQUEST)
+        cells = job.wait(0)
     except (TimeoutError, PlanTimeout):  # the whole map, or one chunk of cells in the pool
         raise PlanTimeout(
             f"the map did not finish in time (at most {timeout_s:g} s for the map and "
@@ -177,6 +200,7 @@ async def feasibility(body: FeasibilityIn, service: ServiceDep) -> FeasibilityOu
         ) from None
     finally:
         job.cancel()  # done, timed out, or the client went away: plan no more cells
+        gone.cancel()
     counts = {o.value: sum(c.outcome is o for c in cells) for o in Outcome}
     return FeasibilityOut(
         demonstration_id=body.demonstration_id,
