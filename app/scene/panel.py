@@ -19,7 +19,7 @@ from app.scene.coverage import coverage_legend
 from app.scene.plot import plot_caption, tilt_plot
 from app.scene.state import LIP_CHOICES, METHOD_CHOICES
 from app.scene.style import legend_markdown
-from app.scene.upload import DETECT_TASK, TASK_CHOICES
+from app.scene.upload import DETECT_TASK, PAPER_PASSIVE, PAPER_PRIMARY, TASK_CHOICES
 from app.scene.verdict import verdict_markdown
 from app.service.evaluations import MAX_INSTANCES_PER_REGION, MAX_REGION_SIDE
 from planner.feasibility import DEFAULT_GRID, MAX_GRID_SIDE
@@ -48,8 +48,13 @@ ANY_RECORDING = "Any recording (library)"
 MAP_METHODS: Mapping[str, str] = {"C-frame": "cframe", "Baseline": "baseline"}
 
 
+def _names(presets: Mapping[str, Preset], role: str) -> list[str]:
+    """Display names of the presets usable as ``role``, sorted."""
+    return sorted(p.display_name for p in presets.values() if p.role in (role, "either"))
+
+
 class TaskFolder:
-    """What to transfer and how; **Plan**, **Save**, the status line and the collision badge."""
+    """What to transfer and how; **Plan**, **Save**, the status line."""
 
     def __init__(self, gui: viser.GuiApi, demo_names: Sequence[str]) -> None:
         with gui.add_folder("Task"):
@@ -78,7 +83,6 @@ class TaskFolder:
             )
             self.auto = gui.add_checkbox("Auto-replan", initial_value=False)
             self.status = gui.add_markdown("")
-            self.badge = gui.add_markdown("")
 
 
 class VerdictFolder:
@@ -101,7 +105,8 @@ class VerdictFolder:
 
 
 class ReplayFolder:
-    """Replay buttons, the step slider, the speed and the CSV download."""
+    """Replay buttons, the step slider with the collision badge under it (in view while the
+    slider is dragged), the speed and the CSV download."""
 
     def __init__(self, gui: viser.GuiApi) -> None:
         with gui.add_folder("Replay"):
@@ -109,6 +114,7 @@ class ReplayFolder:
             self.step = gui.add_slider(
                 "Replay step", min=0, max=1, step=1, initial_value=0, disabled=True
             )
+            self.badge = gui.add_markdown("")
             self.speed = gui.add_slider(
                 "Speed [×]", min=0.25, max=4.0, step=0.25, initial_value=1.0
             )
@@ -227,7 +233,7 @@ class ViewFolder:
 class UploadFolder:
     """A demonstration folder uploaded file by file."""
 
-    def __init__(self, gui: viser.GuiApi) -> None:
+    def __init__(self, gui: viser.GuiApi, presets: Mapping[str, Preset]) -> None:
         with gui.add_folder("Upload a demonstration", expand_by_default=False):
             self.upload = gui.add_upload_button(
                 "Add a file",
@@ -242,6 +248,20 @@ class UploadFolder:
                 initial_value=DETECT_TASK,
                 hint="pour or scoop; detected from the recording (what the held object does at "
                 "the passive) unless declared here or in task.json",
+            )
+            # Shown while no task.json or geometry.txt is in hand: the sizes to assume.
+            self.assumed = gui.add_markdown("", visible=False)
+            self.assumed_primary = gui.add_dropdown(
+                "Held object",
+                options=(PAPER_PRIMARY, *_names(presets, "primary")),
+                initial_value=PAPER_PRIMARY,
+                visible=False,
+            )
+            self.assumed_passive = gui.add_dropdown(
+                "Passive object",
+                options=(PAPER_PASSIVE, *_names(presets, "passive")),
+                initial_value=PAPER_PASSIVE,
+                visible=False,
             )
             self.add = gui.add_button("Add demonstration", disabled=True)
 
@@ -280,5 +300,5 @@ class Panel:
         self.passive = PassiveFolder(gui, presets)
         self.primary = PrimaryFolder(gui, presets)
         self.view = ViewFolder(gui)
-        self.upload = UploadFolder(gui)
+        self.upload = UploadFolder(gui, presets)
         self.open_plan = OpenPlanFolder(gui)

@@ -27,6 +27,10 @@ __all__ = ["PLOT_SAMPLES", "TiltPlot", "plot_caption", "tilt_plot"]
 PLOT_SAMPLES = 301  # points along path progress 0–100 %
 METHODS = ("cframe", "baseline")
 PLAYHEAD_RGB = (30, 41, 59)
+# Both methods often tilt alike: the baseline is drawn thin and dashed over a wide C-frame
+# line, so equal curves still show both colours.
+LINE_WIDTH = {"cframe": 4.0, "baseline": 1.75}
+BASELINE_DASH = (7.0, 4.0)
 
 
 def _rgba_css(rgb: tuple[int, int, int], alpha: float) -> str:
@@ -116,14 +120,15 @@ def tilt_plot(views: Mapping[str, PlanView]) -> TiltPlot:
     series: list[uplot.Series] = [uplot.Series(label="path [%]")]
     data: list[np.ndarray] = [x]
     for method in METHODS:
-        series.append(
-            uplot.Series(
-                label=f"{METHOD_TITLES[method]} {'bowl ' if scoop else ''}tilt [°]",
-                stroke=rgb_css(METHOD_RGB[method]),
-                width=2,
-                show=method in views,
-            )
+        line = uplot.Series(
+            label=f"{METHOD_TITLES[method]} {'bowl ' if scoop else ''}tilt [°]",
+            stroke=rgb_css(METHOD_RGB[method]),
+            width=LINE_WIDTH[method],
+            show=method in views,
         )
+        if method == "baseline":
+            line["dash"] = BASELINE_DASH
+        series.append(line)
         data.append(tilts[method])
     for method in METHODS:
         series.append(

@@ -346,7 +346,7 @@ class SceneSession:
         rgb = body_colours(colliding)
         if self._state.body_rgb != rgb or self._state.colliding != colliding:
             self.drawing.paint(rgb)
-            self._task.show_badge(collision_badge(colliding))
+            self._replay.show_badge(collision_badge(colliding))
         self._state = replace(self._state, body_rgb=rgb, colliding=colliding)
 
     def update_legend(self) -> None:

@@ -16,23 +16,38 @@ import json
 from dataclasses import dataclass, field, replace
 
 from app.service.catalogue import declare_task
+from planner.containers import Container
 from planner.demonstration import (
+    DEFAULT_TASK,
     GEOMETRY_FILE,
     JOINT_ANGLES_FILE,
     OBJECT_POSES_FILE,
     RECORDER_HEADER,
     TASK_FILE,
+    container_to_json,
     task_json_from_geometry,
 )
 from planner.errors import DemonstrationFormatError
 
-__all__ = ["DETECT_TASK", "MAX_FILE_BYTES", "TASK_CHOICES", "PendingUpload", "kind_of"]
+__all__ = [
+    "DETECT_TASK",
+    "MAX_FILE_BYTES",
+    "PAPER_PASSIVE",
+    "PAPER_PRIMARY",
+    "TASK_CHOICES",
+    "PendingUpload",
+    "assumed_markdown",
+    "kind_of",
+]
 
 DETECT_TASK = "Detect from the recording"
 # The upload's task picker: label → the ``"task"`` of task.json (None: detected).
 TASK_CHOICES: dict[str, str | None] = {DETECT_TASK: None, "Pour": "pour", "Scoop": "scoop"}
 
 MAX_FILE_BYTES = 20 * 1024 * 1024
+# The pickers' entries for the objects a folder without task.json gets (DEFAULT_TASK).
+PAPER_PRIMARY = "The paper's soup can"
+PAPER_PASSIVE = "The paper's bowl"
 KINDS = (JOINT_ANGLES_FILE, OBJECT_POSES_FILE, TASK_FILE, GEOMETRY_FILE)
 
 
@@ -93,8 +108,16 @@ class PendingUpload:
     def complete(self) -> bool:
         return JOINT_ANGLES_FILE in self.files and OBJECT_POSES_FILE in self.files
 
-    def task_json(self, task: str | None = None) -> str | None:
-        """The ``task.json`` text: given, converted from ``geometry.txt``, or ``None``; with
+    @property
+    def describes_objects(self) -> bool:
+        """A ``task.json`` or ``geometry.txt`` is in hand (else sizes must be assumed)."""
+        return TASK_FILE in self.files or GEOMETRY_FILE in self.files
+
+    def task_json(
+        self, task: str | None = None, assumed: tuple[Container, Container] | None = None
+    ) -> str | None:
+        """The ``task.json`` text: given, converted from ``geometry.txt``, written from the
+        ``assumed`` (primary, passive) when the folder has neither, or ``None``; with
         ``task`` (``"pour"`` or ``"scoop"``) that task declared in it
         (:func:`app.service.catalogue.declare_task`).
 
@@ -104,8 +127,15 @@ class PendingUpload:
         """
         if GEOMETRY_FILE in self.files:
             text: str | None = task_json_from_geometry(self.files[GEOMETRY_FILE])
+        elif TASK_FILE in self.files:
+            text = self.files[TASK_FILE]
+        elif assumed is not None and assumed != (DEFAULT_TASK.primary, DEFAULT_TASK.passive):
+            primary, passive = assumed
+            text = json.dumps(
+                {"primary": container_to_json(primary), "passive": container_to_json(passive)}
+            )
         else:
-            text = self.files.get(TASK_FILE)
+            text = None
         return text if task is None else declare_task(text, task)
 
     def suggested_name(self) -> str:
@@ -128,3 +158,16 @@ class PendingUpload:
             if kind not in self.files
         ]
         return "  \n".join(lines)
+
+
+def _sizes_cm(c: Container) -> str:
+    return f"{200 * c.a:.1f} × {200 * c.b:.1f} cm, {100 * c.h:.1f} cm tall"
+
+
+def assumed_markdown(primary: Container, passive: Container) -> str:
+    """What a folder without ``task.json`` or ``geometry.txt`` will be planned with."""
+    return (
+        "⚠ No `task.json` or `geometry.txt`: the objects' sizes are assumed — held "
+        f"{_sizes_cm(primary)}, passive {_sizes_cm(passive)}. Pick the objects recorded "
+        "below before adding (or add the folder's `task.json`)."
+    )

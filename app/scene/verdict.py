@@ -20,6 +20,7 @@ __all__ = [
     "SCOOP_VERDICT_ROWS",
     "VERDICT_ROWS",
     "VerdictRow",
+    "failure_words",
     "library_words",
     "rows_for",
     "verdict_markdown",
@@ -122,14 +123,29 @@ def _tool(view: PlanView) -> str:
     return head + (" (estimated)" if view.report.get("tool_estimated") else "")
 
 
+def failure_words(view: PlanView) -> str:
+    """Why the plan does not pass, in the verdict's words for people ("" when it passes)."""
+    if view.passed:
+        return ""
+    return "; ".join(view.reasons()) or str(view.export_refusal)
+
+
+def _steps_duration(view: PlanView) -> str:
+    """Rows and playback time; a path that stops short has no robot playback to time (its
+    rows are the solver's attempts, which may wander for minutes at robot speed)."""
+    if not view.report["reached_goal"]:
+        return f"{view.steps} · — (stops short of the goal)"
+    return f"{view.steps} · {view.time_s[-1]:.1f} s"
+
+
 _RECORDING_ROW = VerdictRow("Recording used", library_words, shown=_shown_for_library)
 _TAIL_ROWS: tuple[VerdictRow, ...] = (
-    VerdictRow("Why not", lambda v: "; ".join(v.reasons()) or "—"),
+    VerdictRow("Why not", lambda v: failure_words(v) or "—"),
     VerdictRow(
         "C-frames chosen", _chosen, shown=lambda views: any(v.method == "cframe" for v in views)
     ),
     VerdictRow("Robot CSV", lambda v: _yes_no(v.export_refusal is None, "passed", "withheld")),
-    VerdictRow("Steps · duration", lambda v: f"{v.steps} · {v.time_s[-1]:.1f} s"),
+    VerdictRow("Steps · duration", lambda v: _steps_duration(v)),
     VerdictRow("Planning time", lambda v: f"{v.report['planning_time_s']:.2f} s"),
     VerdictRow("Plan id", lambda v: str(v.plan_id) if v.plan_id is not None else "not saved"),
 )

@@ -14,6 +14,7 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 
 from app.scene import SceneHandle, start_scene
@@ -180,6 +181,29 @@ class ScenePage:
     def verdict_column(self, title: str) -> Any:
         """The verdict table's column of a method (headed by its colour swatch and title)."""
         return self.page.get_by_role("columnheader", name=re.compile(rf"^\W*{re.escape(title)}$"))
+
+    def pixel(self, point: Any) -> tuple[float, float]:
+        """Where a world point (3,) [m] is on the page, from the tab's camera as it reports
+        it (x right, y down from the canvas' top left) [px]."""
+        cam = self.scene.server.get_clients()[self.client_id].camera
+        pos, target = np.asarray(cam.position), np.asarray(cam.look_at)
+        forward = (target - pos) / np.linalg.norm(target - pos)
+        right = np.cross(forward, np.asarray(cam.up_direction))
+        right /= np.linalg.norm(right)
+        up = np.cross(right, forward)
+        d = np.asarray(point, dtype=float) - pos
+        depth = d @ forward
+        half = np.tan(cam.fov / 2.0)
+        w, h = cam.image_width, cam.image_height
+        x_ndc = (d @ right) / (depth * half * (w / h))
+        y_ndc = (d @ up) / (depth * half)
+        return (x_ndc + 1.0) / 2.0 * w, (1.0 - y_ndc) / 2.0 * h
+
+    def panel_left_px(self) -> float:
+        """The left edge of viser's control panel on the page [px]."""
+        box = self.page.get_by_text("motion-transfer", exact=True).first.bounding_box()
+        assert box is not None, "the panel's title is not on the page"
+        return float(box["x"])
 
     def screenshot(self, name: str) -> Path:
         ARTIFACTS.mkdir(exist_ok=True)

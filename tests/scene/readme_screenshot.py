@@ -57,7 +57,7 @@ def main() -> int:
                 tab.wait_state(lambda s: s.method == "both", "both methods")
                 tab.button("Plan").click()
                 state = tab.wait_state(
-                    lambda s: len(s.plans) == 2 and s.status.startswith("Planned"), "both plans"
+                    lambda s: len(s.plans) == 2 and "pass" in s.status, "both plans"
                 )
                 cframe, baseline = state.plans["cframe"], state.plans["baseline"]
                 # The C-frame row at which the baseline arm is deepest in its collision.

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import socket
 import warnings
 from collections.abc import Iterator
@@ -100,3 +101,13 @@ def test_scene_link_reaches_the_viser_server(with_scene: tuple[TestClient, int])
     assert target.port == port and target.path == "/"
     page = httpx.get(f"http://127.0.0.1:{port}/", timeout=10.0)
     assert page.status_code == 200 and "<html" in page.text.lower()
+
+
+def test_the_landing_page_has_an_icon_not_a_404(without_scene: TestClient) -> None:
+    page = without_scene.get("/").text
+    icon = re.search(r'<link rel="icon"[^>]*href="([^"]+)"', page)
+    assert icon is not None, "no <link rel=icon>: the browser would ask for /favicon.ico"
+    r = without_scene.get(icon.group(1))
+    assert r.status_code == 200
+    assert r.headers["content-type"].startswith("image/svg+xml")
+    assert "<svg" in r.text

@@ -239,8 +239,11 @@ def test_csv_button_is_withheld_for_a_failed_plan_with_the_reason(
 
     tab = open_tab(f"?plan={record.id}")
     tab.wait_state(lambda s: "baseline" in s.plans, "the failed plan")
-    tab.page.get_by_text("No CSV for Baseline", exact=False).wait_for()
-    tab.page.get_by_text(record.export_refusal, exact=False).wait_for()
+    note = tab.page.get_by_text("No CSV for Baseline", exact=False)
+    note.wait_for()
+    # In the verdict's words for people (the "Why not" row's).
+    reasons = tab.state.plans["baseline"].reasons()
+    assert reasons and all(r in note.inner_text() for r in reasons)
     expect(tab.button("Download plan CSV")).to_be_disabled()
     tab.verdict_cell("✗ withheld").wait_for()
     tab.screenshot("csv_withheld.png")

@@ -47,7 +47,7 @@ def _colliding_baseline(tab: ScenePage) -> Any:
     tab.wait_state(lambda s: s.method == "baseline", "the baseline")
     tab.button("Plan").click()
     state = tab.wait_state(
-        lambda s: "baseline" in s.plans and s.status.startswith("Planned"), "the baseline plan"
+        lambda s: "baseline" in s.plans and "does not pass" in s.status, "the baseline plan"
     )
     return state.plans["baseline"]
 
@@ -116,7 +116,7 @@ def test_both_replays_two_arms_in_lockstep(open_tab: OpenTab) -> None:
     tab.wait_state(lambda s: s.method == "both", "both methods")
     tab.button("Plan").click()
     state = tab.wait_state(
-        lambda s: set(s.plans) == {"cframe", "baseline"} and s.status.startswith("Planned"),
+        lambda s: set(s.plans) == {"cframe", "baseline"} and "does not pass" in s.status,
         "both plans, drawn",
     )
     cframe, baseline = state.plans["cframe"], state.plans["baseline"]
@@ -135,23 +135,6 @@ def test_both_replays_two_arms_in_lockstep(open_tab: OpenTab) -> None:
     tab.wait_state(lambda s: s.playing, "the replay")
     tab.wait_state(lambda s: not s.playing, "the replay to end")
     assert_arrays_close(tab.state.q_second, baseline.q[baseline.step_at(float(cframe.time_s[-1]))])
-
-
-def _pixel(tab: ScenePage, point: np.ndarray) -> tuple[float, float]:
-    """Where a world point (3,) [m] is on the page, from the tab's camera as it reports it."""
-    cam = tab.scene.server.get_clients()[tab.client_id].camera
-    pos, target = np.asarray(cam.position), np.asarray(cam.look_at)
-    forward = (target - pos) / np.linalg.norm(target - pos)
-    right = np.cross(forward, np.asarray(cam.up_direction))
-    right /= np.linalg.norm(right)
-    up = np.cross(right, forward)
-    d = point - pos
-    depth = d @ forward
-    half = np.tan(cam.fov / 2.0)
-    w, h = cam.image_width, cam.image_height
-    x_ndc = (d @ right) / (depth * half * (w / h))
-    y_ndc = (d @ up) / (depth * half)
-    return (x_ndc + 1.0) / 2.0 * w, (1.0 - y_ndc) / 2.0 * h
 
 
 @pytest.mark.usefixtures("no_errors_logged")
@@ -185,11 +168,11 @@ def test_feasibility_map_fills_in_and_a_click_moves_the_passive(open_tab: OpenTa
     assert canvas is not None and panel is not None
 
     def on_page(c: Any) -> bool:
-        px, py = _pixel(tab, np.array([c.x, c.y, -0.06]))
+        px, py = tab.pixel(np.array([c.x, c.y, -0.06]))
         return 60 < px < panel["x"] - 40 and 60 < py < canvas["height"] - 60
 
     target = max((c for c in cells if on_page(c)), key=lambda c: (c.x - x0) ** 2 + (c.y - y0) ** 2)
-    px, py = _pixel(tab, np.array([target.x, target.y, -0.06]))
+    px, py = tab.pixel(np.array([target.x, target.y, -0.06]))
     tab.page.mouse.click(canvas["x"] + px, canvas["y"] + py)
     # The move is published before the status line that names it: wait for both.
     state = tab.wait_state(

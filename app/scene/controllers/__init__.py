@@ -1,7 +1,7 @@
 """One controller per folder of the panel (:mod:`app.scene.panel`), each binding its widgets
 to the tab (:class:`~app.scene.tab.Tab`) with ``bind(folder, tab, ...)``:
 
-- :mod:`~.task` — pickers, **Plan**, **Save**, auto-replan, status and badge
+- :mod:`~.task` — pickers, **Plan**, **Save**, auto-replan, status
 - :mod:`~.verdict` — verdict table and tilt plot (click to seek)
 - :mod:`~.replay` — play, pause, restart, step, speed, plan CSV
 - :mod:`~.feasibility_map` — the map of passive placements

@@ -4,6 +4,8 @@ placement that passes."""
 
 from __future__ import annotations
 
+import threading
+from collections.abc import Callable
 from dataclasses import replace
 
 from app.feasibility import FeasibilityJob, FeasibilityRequest, start_feasibility
@@ -17,7 +19,11 @@ from planner.errors import PlannerError
 from planner.feasibility import Outcome, nearest_cell
 from planner.robot import TABLE_Z_M
 
-__all__ = ["MapController", "bind"]
+__all__ = ["REDRAW_DELAY_S", "MapController", "bind"]
+
+# A change of the grid or method of a shown map recomputes it once the slider rests this long
+# (a dragged slider sends every value it passes).
+REDRAW_DELAY_S = 0.5
 
 
 class MapController:
@@ -25,6 +31,9 @@ class MapController:
         self._folder = folder
         self._tab = tab
         self.drawing = MapDrawing(tab.client.scene, self._on_pick)
+        # Called (under the lock) once a map is complete; the task folder's status uses it.
+        self.finished: Callable[[], None] = lambda: None
+        self._redraw_timer: threading.Timer | None = None
 
     def show(self, show: bool = True) -> FeasibilityJob | None:
         """Compute and draw the feasibility map of the current task (or take it away)."""
@@ -80,9 +89,7 @@ class MapController:
         tab = self._tab
         state = tab.state
         main = state.driving_plan
-        if main is None or main.passed or state.map_method is None:
-            return None
-        if state.map_method not in state.plans or state.map_generation is None:
+        if main is None or main.passed or not self._map_of_shown_plans():
             return None
         x, y, _ = state.passive_xy_yaw
         cell = nearest_cell(state.map_cells, x, y, Outcome.PASSES)
@@ -96,6 +103,46 @@ class MapController:
             f"Nearest placement where every check passes: x = {cell.x:.3f}, y = {cell.y:.3f} m "
             "(labelled on the map; click its cell to move there)."
         )
+
+    def no_hint_reason(self) -> str:
+        """Why :meth:`point_to_nearest` names no placement, as the status's last sentence."""
+        state = self._tab.state
+        if not self.drawing.shown or state.map_method is None:
+            return "Tick **Show feasibility map** to see where it works."
+        if not state.map_done:
+            return "The feasibility map will name the nearest placement that passes once done."
+        if not self._map_of_shown_plans():
+            title = METHOD_TITLES[state.map_method]
+            return f"The map shown is of the {title} method: map the method planned to compare."
+        return "No cell of the map passes every check."
+
+    def _map_of_shown_plans(self) -> bool:
+        state = self._tab.state
+        return (
+            state.map_method is not None
+            and state.map_method in state.plans
+            and state.map_generation is not None
+        )
+
+    def settings_changed(self) -> None:
+        """The grid or method changed: a shown map is recomputed once the sliders rest."""
+        tab, folder = self._tab, self._folder
+        if not self.drawing.shown:
+            return
+        if self._redraw_timer is not None:
+            self._redraw_timer.cancel()
+        grid = f"{int(folder.nx.value)} × {int(folder.ny.value)}"
+        folder.progress.content = f"Recomputing the map ({folder.method.value}, {grid} cells)…"
+
+        def redraw() -> None:
+            with tab.lock:
+                if tab.closed.is_set() or not self.drawing.shown:
+                    return
+            self.show(True)
+
+        self._redraw_timer = threading.Timer(REDRAW_DELAY_S, lambda: tab.guarded(redraw))
+        self._redraw_timer.daemon = True
+        self._redraw_timer.start()
 
     def _on_pick(self, x: float, y: float) -> None:
         tab = self._tab
@@ -139,6 +186,7 @@ class MapController:
                     f"{head}. {tally}. Click a cell to move the passive there."
                 )
                 self.point_to_nearest()
+                self.finished()
             else:
                 folder.progress.content = f"{title} map: {len(cells)} of {job.total} cells… {tally}"
 
@@ -150,5 +198,7 @@ def bind(folder: MapFolder, tab: Tab) -> MapController:
         controller.show(bool(folder.show.value))
 
     tab.on(folder.show, toggle)
+    for control in (folder.method, folder.nx, folder.ny):
+        tab.on(control, controller.settings_changed)
     folder.cancel.on_click(lambda _: tab.guarded(controller.drawing.cancel))
     return controller

@@ -15,6 +15,7 @@ from app.scene.panel import ReplayFolder
 from app.scene.plan_view import PlanView
 from app.scene.replay import Replay
 from app.scene.tab import Tab
+from app.scene.verdict import failure_words
 
 __all__ = ["ReplayController", "bind"]
 
@@ -52,9 +53,12 @@ class ReplayController:
                 return
             if from_user and tab.state.playing:
                 tab.state = replace(tab.state, playing=False)
-            step = int(np.clip(step, 0, view.steps - 1))
-            self._clock_s = float(view.time_s[step])
-            self.show_step(step, echo_slider=not from_user)
+            bounded = int(np.clip(step, 0, view.steps - 1))
+            self._clock_s = float(view.time_s[bounded])
+            # A step typed past the last (or below 0) is put back in the box as the one shown.
+            self.show_step(bounded, echo_slider=not from_user)
+            if bounded != step:
+                assign(self._folder.step, bounded)
 
     def play(self) -> None:
         tab = self._tab
@@ -77,12 +81,17 @@ class ReplayController:
         folder.step.max = max(1, main.steps - 1) if main is not None else 1
         folder.step.disabled = main is None
         assign(folder.step, 0)
-        refused = {v.title: v.export_refusal for v in views if v.export_refusal}
+        # The verdict's words for people (planner.explain), not the refusal's status codes.
+        refused = {v.title: failure_words(v) for v in views if not v.passed}
         folder.csv.disabled = len(refused) == len(views)
         folder.csv_note.content = "\n\n".join(
             f"⚠ No CSV for {title}: {reason}." for title, reason in refused.items()
         )
         self._clock_s = 0.0
+
+    def show_badge(self, markdown: str) -> None:
+        """The "● colliding" line under the step slider (empty: nothing collides)."""
+        self._folder.badge.content = markdown
 
     def show_step(self, step: int, force: bool = False, echo_slider: bool = True) -> None:
         """Robot(s), held container(s), colours and playhead at row ``step`` of the driving

@@ -1,5 +1,5 @@
 """The task folder: the demonstration, method and lip-rule pickers; **Plan** (in the service's
-pool, unsaved), **Save**, **Auto-replan**; the status line and the collision badge.
+pool, unsaved), **Save**, **Auto-replan**; the status line.
 
 The picker says the demonstration's task kind (pour or scoop, declared or detected, with the
 evidence) and offers "any recording": plans from every stored recording of the same kind
@@ -28,7 +28,7 @@ from app.scene.planning import (
 )
 from app.scene.state import LIP_CHOICES, METHOD_CHOICES
 from app.scene.tab import Tab
-from app.scene.verdict import library_words
+from app.scene.verdict import failure_words, library_words
 from app.service import DemonstrationRecord, PlanJob, ServiceError
 from app.worker import PlanDocument
 from planner.cframes import LipRule
@@ -75,6 +75,8 @@ class TaskController:
         self._planning = False
         self._replan_pending = False
         self._replan_timer: threading.Timer | None = None
+        self._status_generation = -1  # of the plans the status last spoke of
+        feasibility_map.finished = self.map_finished
 
     def options(self) -> PlanningOptions:
         return PlanningOptions(lip_rule=LipRule(LIP_CHOICES[self._folder.lip.value]))
@@ -209,9 +211,6 @@ class TaskController:
             next(label for label, ms in METHOD_CHOICES.items() if ms == (method,)),
         )
 
-    def show_badge(self, markdown: str) -> None:
-        self._folder.badge.content = markdown
-
     def show_status(self, markdown: str) -> None:
         self._folder.status.content = markdown
 
@@ -238,23 +237,42 @@ class TaskController:
             self._replan_timer.cancel()
 
     def _planned_message(self, views: Mapping[str, PlanView]) -> str:
-        parts = []
+        """The status after a plan: "Planned." only when every shown plan passed; a plan
+        that failed leads with what failed, and is not offered as if it could leave."""
+        self._status_generation = self._tab.generation
+        passed, failed = [], []
         for view in views.values():
-            reasons = view.reasons()
             title = view.title
             if view.library is not None:
                 title += f" from {library_words(view)}"
-            parts.append(
-                f"{title}: passes every check" if not reasons else f"{title}: " + "; ".join(reasons)
+            if view.passed:
+                passed.append(f"{title} passes every check")
+            else:
+                failed.append(f"{title} does not pass: {failure_words(view)}")
+        if not failed:
+            return (
+                "Planned. "
+                + ". ".join(passed)
+                + ". Press **Play**, drag **Replay step** or **Save**."
             )
-        text = (
-            "Planned. " + ". ".join(parts) + ". Press **Play**, drag **Replay step** or **Save**."
+        text = "⚠ " + ". ".join([*failed, *passed]) + "."
+        text += " Press **Play** or drag **Replay step** to see where; " + (
+            "only a plan that passes leaves as a robot CSV." if passed else "no robot CSV."
         )
-        failed = [v for v in views.values() if not v.passed]
-        if failed:
-            hint = self._map.point_to_nearest()
-            text += " " + (hint or "Tick **Show feasibility map** to see where it works.")
-        return text
+        hint = self._map.point_to_nearest()
+        return text + " " + (hint or self._map.no_hint_reason())
+
+    def map_finished(self) -> None:
+        """The feasibility map is complete: a failed plan's status names the nearest cell
+        that passes (or why there is none)."""
+        tab = self._tab
+        views = tab.state.plans
+        if (
+            views
+            and self._status_generation == tab.generation
+            and not all(v.passed for v in views.values())
+        ):
+            tab.set_status(self._planned_message(views))
 
     def _on_method(self) -> None:
         tab = self._tab

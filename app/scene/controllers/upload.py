@@ -6,9 +6,17 @@ from __future__ import annotations
 from app.scene.handles import assign
 from app.scene.panel import UploadFolder
 from app.scene.tab import Tab
-from app.scene.upload import TASK_CHOICES, PendingUpload
+from app.scene.upload import (
+    PAPER_PASSIVE,
+    PAPER_PRIMARY,
+    TASK_CHOICES,
+    PendingUpload,
+    assumed_markdown,
+)
 from app.service import ServiceError
-from planner.demonstration import JOINT_ANGLES_FILE, OBJECT_POSES_FILE
+from planner.containers import Container
+from planner.demonstration import DEFAULT_TASK, JOINT_ANGLES_FILE, OBJECT_POSES_FILE
+from planner.presets import load_presets
 
 __all__ = ["UploadController", "bind"]
 
@@ -18,6 +26,25 @@ class UploadController:
         self._folder = folder
         self._tab = tab
         self.pending = PendingUpload()
+        self._presets = {p.display_name: p.container for p in load_presets().values()}
+        self._presets[PAPER_PRIMARY] = DEFAULT_TASK.primary
+        self._presets[PAPER_PASSIVE] = DEFAULT_TASK.passive
+
+    def assumed(self) -> tuple[Container, Container]:
+        """The (primary, passive) picked for a folder without task.json or geometry.txt."""
+        folder = self._folder
+        return (
+            self._presets[folder.assumed_primary.value],
+            self._presets[folder.assumed_passive.value],
+        )
+
+    def show_assumed(self) -> None:
+        """Say which sizes are assumed (and offer to change them) while no file says."""
+        folder = self._folder
+        assuming = bool(self.pending.files) and not self.pending.describes_objects
+        for widget in (folder.assumed, folder.assumed_primary, folder.assumed_passive):
+            widget.visible = assuming
+        folder.assumed.content = assumed_markdown(*self.assumed()) if assuming else ""
 
     def _on_upload(self) -> None:
         folder = self._folder
@@ -28,6 +55,7 @@ class UploadController:
             if not folder.name.value:
                 assign(folder.name, self.pending.suggested_name())
             folder.add.disabled = not self.pending.complete
+            self.show_assumed()
 
     def _add(self) -> None:
         tab, folder = self._tab, self._folder
@@ -35,12 +63,14 @@ class UploadController:
             pending = self.pending
             name = str(folder.name.value).strip()
             task = TASK_CHOICES[folder.task.value]
+            assumed = self.assumed()
+            assumed_names = f"{folder.assumed_primary.value} held, {folder.assumed_passive.value}"
         if not pending.complete:
             raise ServiceError("add joint_angles.csv and object_poses.csv first")
         record = tab.service.add_demonstration(
             pending.files[JOINT_ANGLES_FILE],
             pending.files[OBJECT_POSES_FILE],
-            pending.task_json(task),
+            pending.task_json(task, assumed),
             name,
         )
         with tab.lock:
@@ -48,13 +78,15 @@ class UploadController:
             folder.files.content = ""
             assign(folder.name, "")
             folder.add.disabled = True
+            self.show_assumed()
             tab.refresh_demonstrations()
             tab.select_demo(record.id)
             kind = tab.state.task
             how = "declared" if task is not None else "detected"
-            tab.set_status(
-                f"Added demonstration {record.name!r} (id {record.id}): a {kind} ({how})."
-            )
+            text = f"Added demonstration {record.name!r} (id {record.id}): a {kind} ({how})."
+            if not pending.describes_objects:
+                text += f" Sizes assumed (no task.json): {assumed_names} passive."
+            tab.set_status(text)
         tab.demonstrations_changed()
 
 
@@ -62,4 +94,6 @@ def bind(folder: UploadFolder, tab: Tab) -> UploadController:
     controller = UploadController(folder, tab)
     folder.upload.on_upload(lambda _: tab.guarded(controller._on_upload))
     folder.add.on_click(lambda _: tab.guarded(controller._add))
+    for picker in (folder.assumed_primary, folder.assumed_passive):
+        tab.on(picker, controller.show_assumed)
     return controller
