@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: serve test lint bench bench-detect bench-export bench-feasibility bench-study bench-transfer bench-library library-shipped load demos study study-scoop study-all clean
+.PHONY: serve test lint bench bench-scene bench-detect bench-export bench-feasibility bench-study bench-transfer bench-library library-shipped load demos study study-scoop study-all clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -29,6 +29,10 @@ test: lint
 ## bench: planner timings beside bench/baseline.json (per iteration vs kinematics, plans with and without checks, batch plans/s, CLI cold start; BENCH_ARGS=--study adds the paper study)
 bench: $(STAMP)
 	$(BIN)/python bench/bench_planner.py $(BENCH_ARGS)
+
+## bench-scene: where the 3D scene's time goes: per interaction REST vs a bare websocket client vs chromium (SwiftShader), messages, bytes, CPU (BENCH_ARGS=--grid 20 --trials 5)
+bench-scene: $(STAMP)
+	$(BIN)/python bench/scene_bench.py $(BENCH_ARGS)
 
 ## bench-detect: the task (pour / scoop) recognised in every shipped recording and every DEMOS folder, with its evidence and figures (DEMOS="/work/real/pour/d3 ...")
 DEMOS ?=

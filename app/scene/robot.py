@@ -1,6 +1,7 @@
 """The Baxter the 3D scene draws: example-robot-data's URDF with its DAE meshes, via yourdfpy.
 
-The URDF (and its meshes) is loaded once per process; every browser tab gets its own
+The URDF (and its meshes) is loaded once per process and its meshes slimmed for the browser
+(:func:`slim_mesh`: 18 MB of GLB per tab down to ~4 MB); every browser tab gets its own
 :class:`RobotDrawing` — its own scene nodes — driven by left-arm joints in
 :data:`planner.robot.JOINT_NAMES` order. yourdfpy's ``update_cfg`` uses the URDF's
 actuated-joint order (head, right arm, left arm, fingers; mimic joints omitted), so joints
@@ -13,6 +14,7 @@ import functools
 import threading
 
 import numpy as np
+import trimesh
 import viser
 import yourdfpy
 from viser.extras import ViserUrdf
@@ -20,12 +22,23 @@ from viser.extras import ViserUrdf
 from app.scene.handles import wxyz
 from planner.robot import JOINT_NAMES, baxter_share_dir, baxter_urdf_path
 
-__all__ = ["PACKAGE_PREFIX", "RobotDrawing", "load_baxter_urdf", "resolve_package_uri"]
+__all__ = [
+    "MESH_CELL_M",
+    "PACKAGE_PREFIX",
+    "RobotDrawing",
+    "load_baxter_urdf",
+    "resolve_package_uri",
+    "slim_mesh",
+]
 
 PACKAGE_PREFIX = "package://example-robot-data/"
 RIGHT_ARM_NAMES = tuple(name.replace("left_", "right_") for name in JOINT_NAMES)
 LEFT_FINGER = "l_gripper_l_finger_joint"
 RIGHT_FINGER = "r_gripper_l_finger_joint"
+
+# Vertices of the drawn meshes snap to a grid this fine [m]: 3 mm is about 2 px at the
+# default view's 2 m, and halves the triangles sent to every tab (412k → 199k).
+MESH_CELL_M = 0.003
 
 # yourdfpy keeps the configuration inside the URDF object (its scene graph), which every
 # tab's drawing shares: one update at a time.
@@ -50,12 +63,50 @@ def load_baxter_urdf() -> yourdfpy.URDF:
 
 @functools.cache
 def _load_baxter_urdf() -> yourdfpy.URDF:
-    return yourdfpy.URDF.load(
+    urdf = yourdfpy.URDF.load(
         str(baxter_urdf_path()),
         filename_handler=resolve_package_uri,
         build_collision_scene_graph=False,
         load_collision_meshes=False,
     )
+    geometry = urdf.scene.geometry
+    for name in list(geometry):
+        geometry[name] = slim_mesh(geometry[name])
+    return urdf
+
+
+def slim_mesh(mesh: trimesh.Trimesh, cell_m: float = MESH_CELL_M) -> trimesh.Trimesh:
+    """The mesh drawn lighter: vertices snapped to a ``cell_m`` grid [m] and merged (vertex
+    clustering), collapsed triangles dropped, its one colour kept.
+
+    The Baxter's DAE meshes come unindexed (every triangle its own three vertices), with
+    texture coordinates but no texture image, and one colour each: as GLB they are 18 MB a
+    tab. Only the scene's drawing is slimmed: the planner never reads these meshes. A mesh of
+    several colours is kept as it is.
+    """
+    visual = mesh.visual
+    if isinstance(visual, trimesh.visual.ColorVisuals):
+        colours = np.unique(np.asarray(visual.face_colors), axis=0)
+        if len(colours) > 1:
+            return mesh
+        slim_visual: trimesh.visual.ColorVisuals | trimesh.visual.TextureVisuals | None = None
+    elif isinstance(visual, trimesh.visual.TextureVisuals):
+        # No texture image: the material's colour is what is seen.
+        slim_visual = trimesh.visual.TextureVisuals(material=visual.material)
+    else:
+        return mesh
+    vertices = np.round(np.asarray(mesh.vertices) / cell_m) * cell_m
+    out = trimesh.Trimesh(vertices, np.asarray(mesh.faces), process=True)
+    out.update_faces(out.nondegenerate_faces())
+    out.remove_unreferenced_vertices()
+    if len(out.faces) == 0:  # a part smaller than the grid: kept as it is
+        return mesh
+    if slim_visual is None:
+        slim_visual = trimesh.visual.ColorVisuals(
+            out, vertex_colors=np.tile(colours[0], (len(out.vertices), 1))
+        )
+    out.visual = slim_visual
+    return out
 
 
 class RobotDrawing:

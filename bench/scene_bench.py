@@ -1,0 +1,784 @@
+"""Where the 3D scene's time goes (``make bench-scene``; not part of the tests).
+
+Starts ``motion-transfer serve`` in a subprocess on 127.0.0.1 (free ports, a temporary data
+directory, the 3D scene on), then runs the same interactions three ways in one run:
+
+- **REST** — the same work through the API (``POST /api/plans``, ``POST /api/feasibility``,
+  ``GET /api/plans/<id>/csv``): the floor the scene is held against;
+- **bare** — a websocket client with no renderer that speaks viser's protocol (msgpack in,
+  zstd-compressed msgpack frames out) and presses the scene's own buttons: the server side
+  (click sent → last message of the answer received, loopback), its messages and bytes;
+- **browser** — Debian chromium (Playwright, SwiftShader WebGL, 1400 × 900, as the browser
+  tests): click → the page shows the answer, websocket frames and bytes received, and the CPU
+  the browser's renderer and GPU processes used during the interaction (a share of one core:
+  1.0 = one core busy all along).
+
+Also printed: the first load (websocket bytes and messages, time to the **Plan** button), the
+frames the page draws per second while nothing moves (``requestAnimationFrame`` callbacks),
+the machine's load average before and after. The machine may be shared: compare figures
+from one run only, and read them with the load average printed beside them.
+
+Usage::
+
+    .venv/bin/python bench/scene_bench.py [--grid 10] [--trials 3] [--no-browser]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import socket
+import statistics
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import httpx
+import msgspec
+import viser
+import websockets.sync.client
+import zstandard
+from viser import _messages as vm
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+from planner.data import DEMONSTRATIONS_DIR  # noqa: E402
+from planner.demonstration import read_demonstration  # noqa: E402
+
+HOST = "127.0.0.1"
+CHROMIUM = Path("/usr/bin/chromium")
+CHROMIUM_ARGS = [
+    "--no-sandbox",
+    "--use-angle=swiftshader",
+    "--enable-unsafe-swiftshader",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+]
+VIEWPORT = {"width": 1400, "height": 900}
+QUIET_S = 0.6  # no message for this long after the answer: the answer is complete
+UNREACHABLE_XY = (1.08, 0.783)  # out of reach for the first demonstration
+TIMEOUT_S = 240.0
+CLK_TCK = os.sysconf("SC_CLK_TCK")
+
+
+# ----------------------------------------------------------------------------- the server
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind((HOST, 0))
+        return int(s.getsockname()[1])
+
+
+def start_server(port: int, viser_port: int, data_dir: Path) -> subprocess.Popen[bytes]:
+    env = {k: v for k, v in os.environ.items() if not k.startswith("MOTION_TRANSFER_")}
+    # A loaded machine must slow the figures down, not turn them into 503s.
+    env.update(PYTHONPATH=str(REPO), MOTION_TRANSFER_PLAN_TIMEOUT_S="600")
+    code = (
+        "import sys; from app.cli.serve import serve; "
+        f"sys.exit(serve(host={HOST!r}, port={port}, viser_port={viser_port}, "
+        f"data_dir={str(data_dir)!r}, log_level='warning'))"
+    )
+    return subprocess.Popen([sys.executable, "-c", code], cwd=REPO, env=env)
+
+
+def wait_ready(base: str, server: subprocess.Popen[bytes], viser_port: int) -> None:
+    deadline = time.monotonic() + 180.0
+    while time.monotonic() < deadline:
+        if server.poll() is not None:
+            raise SystemExit(f"server exited with status {server.returncode}")
+        try:
+            api = httpx.get(f"{base}/api/health", timeout=1.0).status_code == 200
+            if api and httpx.get(f"http://{HOST}:{viser_port}/", timeout=1.0).is_success:
+                return
+        except httpx.HTTPError:
+            pass
+        time.sleep(0.3)
+    raise SystemExit("server did not become ready")
+
+
+# ----------------------------------------------------------------------------- figures
+
+
+@dataclass
+class Figure:
+    """One interaction measured one way (times [s], bytes received)."""
+
+    way: str
+    action: str
+    seconds: list[float] = field(default_factory=list)  # to the answer (REST: the response)
+    first_s: list[float] = field(default_factory=list)  # to the first visible change
+    messages: list[int] = field(default_factory=list)
+    nbytes: list[int] = field(default_factory=list)
+    cpu_share: list[float] = field(default_factory=list)  # browser: renderer + GPU
+    note: str = ""
+
+
+def _med(values: list[float] | list[int], fmt: str) -> str:
+    if not values:
+        return "—"
+    m = statistics.median(values)
+    if len(values) == 1:
+        return format(m, fmt)
+    return f"{format(m, fmt)} ({format(min(values), fmt)}–{format(max(values), fmt)})"
+
+
+def print_figures(figures: list[Figure], flush: bool = False) -> None:
+    head = (
+        f"{'action':<28} {'way':<8} {'answer [s]':>20} {'first change [s]':>18} "
+        f"{'messages':>10} {'kB':>14} {'CPU share':>16}"
+    )
+    print(head)
+    print("-" * len(head))
+    for f in figures:
+        kb = [b / 1000 for b in f.nbytes]
+        note = f"  {f.note}" if f.note else ""
+        print(
+            f"{f.action:<28} {f.way:<8} {_med(f.seconds, '.3f'):>20} "
+            f"{_med(f.first_s, '.3f'):>18} {_med(f.messages, '.0f'):>10} "
+            f"{_med(kb, '.1f'):>14} {_med(f.cpu_share, '.2f'):>16}{note}",
+            flush=flush,
+        )
+
+
+# ----------------------------------------------------------------------------- REST
+
+
+def demo_instance() -> tuple[dict[str, Any], dict[str, Any], tuple[float, float, float]]:
+    """Demonstration 1's containers and passive pose (what a new tab shows)."""
+    import numpy as np
+
+    demo = read_demonstration(DEMONSTRATIONS_DIR / "demo1_soup_can_bowl")
+    t = demo.task
+
+    def spec(c: Any) -> dict[str, Any]:
+        return {"a": c.a, "b": c.b, "n": c.n, "h": c.h, "wall_m": c.wall_m}
+
+    T = np.asarray(demo.T_world_passive)
+    yaw = float(np.arctan2(T[1, 0], T[0, 0]))
+    return spec(t.primary), spec(t.passive), (float(T[0, 3]), float(T[1, 3]), yaw)
+
+
+def rest_figures(base: str, trials: int, grid: int) -> list[Figure]:
+    primary, passive, (x, y, yaw) = demo_instance()
+    figures = []
+    with httpx.Client(base_url=base, timeout=TIMEOUT_S) as client:
+
+        def plan(px: float, py: float) -> tuple[float, dict[str, Any], int]:
+            body = {
+                "demonstration_id": 1,
+                "primary": primary,
+                "passive": passive,
+                "passive_pose": {"x": px, "y": py, "yaw": yaw},
+                "method": "cframe",
+            }
+            t0 = time.perf_counter()
+            r = client.post("/api/plans", json=body)
+            r.raise_for_status()
+            return time.perf_counter() - t0, r.json(), len(r.content)
+
+        plan(x, y)  # warm-up: the worker prepares the demonstration once
+        for action, xy in (("plan (passes)", (x, y)), ("plan (unreachable)", UNREACHABLE_XY)):
+            f = Figure("REST", action)
+            for _ in range(trials):
+                s, _, n = plan(*xy)
+                f.seconds.append(s)
+                f.nbytes.append(n)
+                f.messages.append(1)
+            figures.append(f)
+        _, doc, _ = plan(x, y)
+        plan_id = doc["id"]
+        f = Figure("REST", "CSV download")
+        for _ in range(trials):
+            t0 = time.perf_counter()
+            r = client.get(f"/api/plans/{plan_id}/csv")
+            r.raise_for_status()
+            f.seconds.append(time.perf_counter() - t0)
+            f.nbytes.append(len(r.content))
+            f.messages.append(1)
+        figures.append(f)
+        f = Figure("REST", f"map {grid} × {grid}")
+        body = {
+            "demonstration_id": 1,
+            "primary": primary,
+            "passive": passive,
+            "yaw": yaw,
+            "method": "cframe",
+            "grid": {"nx": grid, "ny": grid},
+        }
+        for _ in range(max(1, trials - 1)):
+            t0 = time.perf_counter()
+            r = client.post("/api/feasibility", json=body)
+            r.raise_for_status()
+            f.seconds.append(time.perf_counter() - t0)
+            f.nbytes.append(len(r.content))
+            f.messages.append(1)
+        figures.append(f)
+    return figures
+
+
+# ----------------------------------------------------------------------------- bare client
+
+
+def decode_frame(raw: bytes) -> list[dict[str, Any]]:
+    """The messages of one server frame (viser's wire format: two u64 sizes, the
+    zstd-compressed msgpack, raw binary buffers left out)."""
+    size = int.from_bytes(raw[0:8], "little")
+    compressed = int.from_bytes(raw[8:16], "little")
+    inner = zstandard.ZstdDecompressor().decompress(raw[16 : 16 + compressed], size)
+    messages: list[dict[str, Any]] = msgspec.msgpack.decode(inner)["messages"]
+    return messages
+
+
+class BareTab:
+    """One tab with no renderer: it reads the panel, presses its buttons, sets its values."""
+
+    def __init__(self, url: str) -> None:
+        self.lock = threading.Lock()
+        self.frames: list[tuple[float, int, list[dict[str, Any]]]] = []
+        self.label_uuid: dict[str, str] = {}
+        self.content: dict[str, str] = {}  # markdown uuid → content
+        self.t0 = time.perf_counter()
+        self.ws = websockets.sync.client.connect(
+            url.replace("http://", "ws://"),
+            subprotocols=[websockets.typing.Subprotocol(f"viser-v{viser.__version__}")],
+            max_size=None,
+            compression=None,
+        )
+        self.send(
+            vm.ViewerCameraMessage(
+                wxyz=(1.0, 0.0, 0.0, 0.0),
+                position=(2.3, -1.25, 0.95),
+                fov=0.8,
+                near=0.01,
+                far=100.0,
+                image_height=900,
+                image_width=1400,
+                look_at=(0.62, 0.42, -0.12),
+                up_direction=(0.0, 0.0, 1.0),
+            )
+        )
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+
+    def send(self, message: vm.Message) -> None:
+        self.ws.send(msgspec.msgpack.encode(message.as_serializable_dict()))
+
+    def _read(self) -> None:
+        try:
+            for raw in self.ws:
+                assert isinstance(raw, bytes)
+                now = time.perf_counter()
+                messages = decode_frame(raw)
+                with self.lock:
+                    self.frames.append((now, len(raw), messages))
+                    for m in messages:
+                        self._note(m)
+        except websockets.exceptions.ConnectionClosed:
+            return
+
+    def _note(self, m: dict[str, Any]) -> None:
+        kind = m.get("type", "")
+        if kind == "LocalStorageGetItemRequestMessage":  # the page query: none here
+            reply = vm.LocalStorageGetItemResponseMessage(
+                value=None, error=None, request_uuid=m["request_uuid"]
+            )
+            threading.Thread(target=self.send, args=(reply,), daemon=True).start()
+        props = m.get("props")
+        if isinstance(props, dict) and "uuid" in m:
+            label = props.get("label")
+            if isinstance(label, str) and label:
+                self.label_uuid.setdefault(label, m["uuid"])
+            if "_markdown" in props:
+                self.content[m["uuid"]] = str(props["_markdown"])
+        if kind == "GuiUpdateMessage" and "_markdown" in m.get("updates", {}):
+            self.content[m["uuid"]] = str(m["updates"]["_markdown"])
+
+    def texts(self) -> list[str]:
+        with self.lock:
+            return list(self.content.values())
+
+    def shows(self, text: str) -> bool:
+        return any(text in c for c in self.texts())
+
+    def wait(self, predicate: Callable[[], bool], what: str) -> float:
+        deadline = time.monotonic() + TIMEOUT_S
+        while not predicate():
+            if time.monotonic() > deadline:
+                raise SystemExit(f"bare client: timed out waiting for {what}")
+            time.sleep(0.005)
+        return time.perf_counter()
+
+    def quiet(self) -> None:
+        """Wait until no frame came for :data:`QUIET_S`."""
+        while True:
+            with self.lock:
+                last = self.frames[-1][0] if self.frames else self.t0
+            if time.perf_counter() - last > QUIET_S:
+                return
+            time.sleep(0.05)
+
+    def click(self, label: str) -> None:
+        self.send(vm.GuiUpdateMessage(self.label_uuid[label], {"value": True}))
+
+    def set_value(self, label: str, value: Any) -> None:
+        self.send(vm.GuiUpdateMessage(self.label_uuid[label], {"value": value}))
+
+    def measure(
+        self, figure: Figure, act: Callable[[], None], done: Callable[[], bool], what: str
+    ) -> None:
+        """Run ``act``; figure: to the first frame, to the last frame of the answer."""
+        self.quiet()
+        with self.lock:
+            start = len(self.frames)
+        t0 = time.perf_counter()
+        act()
+        self.wait(done, what)
+        self.quiet()
+        with self.lock:
+            frames = self.frames[start:]
+        if not frames:
+            raise SystemExit(f"bare client: no answer to {what}")
+        figure.first_s.append(frames[0][0] - t0)
+        figure.seconds.append(frames[-1][0] - t0)
+        figure.messages.append(sum(len(m) for _, _, m in frames))
+        figure.nbytes.append(sum(n for _, n, _ in frames))
+
+    def close(self) -> None:
+        self.ws.close()
+
+
+def bare_figures(url: str, trials: int, grid: int) -> list[Figure]:
+    figures = []
+    load = Figure("bare", "first load")
+    for _ in range(trials):
+        t0 = time.perf_counter()
+        tab = BareTab(url)
+        tab.wait(lambda t=tab: "Plan" in t.label_uuid and t.shows("press **Plan**"), "the panel")
+        tab.quiet()
+        with tab.lock:
+            frames = list(tab.frames)
+        load.first_s.append(frames[0][0] - t0)
+        load.seconds.append(frames[-1][0] - t0)
+        load.messages.append(sum(len(m) for _, _, m in frames))
+        load.nbytes.append(sum(n for _, n, _ in frames))
+        tab.close()
+    figures.append(load)
+
+    tab = BareTab(url)
+    tab.wait(lambda: tab.shows("press **Plan**"), "the panel")
+    _, _, (_, y, _) = demo_instance()
+    passes = Figure("bare", "plan (passes)")
+    for _ in range(trials):
+        tab.measure(
+            passes, lambda: tab.click("Plan"), lambda: tab.shows("Planned. "), "a plan that passes"
+        )
+        tab.set_value("Passive y [m]", y + 0.005)  # an edit: the next plan is a new one
+        tab.quiet()
+        tab.set_value("Passive y [m]", y)
+    figures.append(passes)
+
+    scrub = Figure("bare", "replay step (scrub)")
+    tab.click("Plan")
+    tab.wait(lambda: tab.shows("Planned. "), "a plan")
+    for i in range(trials):
+        step = 20 + 15 * i
+        tab.measure(
+            scrub,
+            lambda s=step: tab.set_value("Replay step", s),
+            lambda: True,
+            "the robot at the step",
+        )
+    figures.append(scrub)
+
+    csv = Figure("bare", "CSV download")
+    for _ in range(trials):
+        before = _count(tab, "FileTransferStartDownload")
+        tab.measure(
+            csv,
+            lambda: tab.click("Download plan CSV"),
+            lambda b=before: _count(tab, "FileTransferStartDownload") > b,
+            "the CSV",
+        )
+    figures.append(csv)
+
+    tab.set_value("Passive x [m]", UNREACHABLE_XY[0])
+    tab.quiet()
+    fails = Figure("bare", "plan (unreachable)")
+    for i in range(trials):
+        tab.set_value("Passive y [m]", UNREACHABLE_XY[1] - 0.005 * (i % 2))
+        tab.quiet()
+        tab.measure(
+            fails, lambda: tab.click("Plan"), lambda: tab.shows("does not pass"), "a failed plan"
+        )
+    figures.append(fails)
+
+    tab.set_value("Map cells x", grid)
+    tab.set_value("Map cells y", grid)
+    tab.quiet()
+    cells = grid * grid
+    fmap = Figure("bare", f"map {grid} × {grid}")
+    cancel = Figure("bare", "map cancel")
+    pick = Figure("bare", "map cell click → passive")
+    for _ in range(max(1, trials - 1)):
+        tab.measure(
+            fmap,
+            lambda: tab.set_value("Show feasibility map", True),
+            lambda: tab.shows(f"map: {cells} cells."),
+            "the map",
+        )
+        tab.measure(
+            pick,
+            lambda: tab.send(
+                vm.SceneNodeClickMessage(
+                    name="/map",
+                    instance_index=cells // 2,
+                    ray_origin=(0.0, 0.0, 1.0),
+                    ray_direction=(0.0, 0.0, -1.0),
+                    screen_pos=(0.5, 0.5),
+                    modifier=None,
+                )
+            ),
+            lambda: tab.shows("Passive moved to the map cell"),
+            "the passive at the cell",
+        )
+        tab.set_value("Show feasibility map", False)
+        tab.quiet()
+        tab.set_value("Show feasibility map", True)
+        tab.wait(lambda: tab.shows(f"of {cells} cells"), "the map started")
+        tab.measure(
+            cancel,
+            lambda: tab.click("Cancel map"),
+            lambda: tab.shows("map cancelled"),
+            "the map cancelled",
+        )
+        tab.set_value("Show feasibility map", False)
+        tab.quiet()
+    figures += [fmap, cancel, pick]
+    tab.close()
+    return figures
+
+
+def _count(tab: BareTab, kind: str) -> int:
+    with tab.lock:
+        return sum(m.get("type") == kind for _, _, ms in tab.frames for m in ms)
+
+
+# ----------------------------------------------------------------------------- browser
+
+
+def _descendants(pid: int) -> list[int]:
+    children: dict[int, list[int]] = {}
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                ppid = int((entry / "stat").read_text().rsplit(")", 1)[1].split()[1])
+            except (OSError, IndexError, ValueError):
+                continue
+            children.setdefault(ppid, []).append(int(entry.name))
+    out, todo = [], [pid]
+    while todo:
+        p = todo.pop()
+        for c in children.get(p, []):
+            out.append(c)
+            todo.append(c)
+    return out
+
+
+def browser_cpu_s() -> dict[str, float]:
+    """CPU seconds so far of this process's chromium renderers and GPU process."""
+    out = {"renderer": 0.0, "gpu": 0.0}
+    for pid in _descendants(os.getpid()):
+        try:
+            cmd = (Path(f"/proc/{pid}/cmdline").read_bytes()).decode(errors="replace")
+            stat = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        kind = "renderer" if "--type=renderer" in cmd else "gpu" if "--type=gpu" in cmd else ""
+        if kind:
+            out[kind] += (int(stat[11]) + int(stat[12])) / CLK_TCK
+    return out
+
+
+@contextmanager
+def cpu_window(figure: Figure) -> Iterator[None]:
+    c0, t0 = browser_cpu_s(), time.perf_counter()
+    yield
+    c1, t1 = browser_cpu_s(), time.perf_counter()
+    used = sum(c1.values()) - sum(c0.values())
+    figure.cpu_share.append(used / max(t1 - t0, 1e-6))
+
+
+RAF_COUNTER = """
+(() => {
+  window.__rafCount = 0;
+  const raf = window.requestAnimationFrame.bind(window);
+  window.requestAnimationFrame = (cb) => raf((t) => { window.__rafCount++; cb(t); });
+})();
+"""
+
+
+class BrowserTab:
+    """A chromium tab on the scene, with the websocket frames it received."""
+
+    def __init__(self, context: Any, url: str) -> None:
+        self.page = context.new_page()
+        self.lock = threading.Lock()
+        self.frames: list[tuple[float, int]] = []
+        self.page.on("websocket", self._on_websocket)
+        self.page.add_init_script(RAF_COUNTER)
+        self.url = url
+
+    def _on_websocket(self, ws: Any) -> None:
+        def received(payload: str | bytes) -> None:
+            with self.lock:
+                self.frames.append((time.perf_counter(), len(payload)))
+
+        ws.on("framereceived", received)
+
+    def mark(self) -> int:
+        with self.lock:
+            return len(self.frames)
+
+    def since(self, start: int) -> tuple[int, int]:
+        with self.lock:
+            frames = self.frames[start:]
+        return len(frames), sum(n for _, n in frames)
+
+    def _row(self, label: str) -> Any:
+        exact = f'normalize-space(text())="{label}"'
+        return self.page.locator(
+            f'xpath=//label[{exact}]/ancestor::div[contains(@class,"mantine-Flex-root")][1]'
+        )
+
+    def set_number(self, label: str, value: float) -> None:
+        box = self._row(label).locator("input.mantine-NumberInput-input")
+        box.fill(f"{value:g}")
+        box.press("Enter")
+
+    def button(self, name: str) -> Any:
+        return self.page.get_by_role("button", name=name, exact=True)
+
+    def text(self, text: str) -> Any:
+        return self.page.get_by_text(text, exact=False).first
+
+    def settle(self) -> None:
+        """Until no websocket frame came for :data:`QUIET_S` and the page drew a frame."""
+        while True:
+            with self.lock:
+                last = self.frames[-1][0] if self.frames else 0.0
+            if time.perf_counter() - last > QUIET_S:
+                break
+            time.sleep(0.05)
+        self.page.evaluate("() => new Promise((r) => requestAnimationFrame(() => r(0)))")
+
+    def measure(
+        self,
+        figure: Figure,
+        act: Callable[[], None],
+        first: Callable[[], Any] | None,
+        done: Callable[[], Any],
+    ) -> None:
+        self.settle()
+        start = self.mark()
+        with cpu_window(figure):
+            t0 = time.perf_counter()
+            act()
+            if first is not None:
+                first()
+                figure.first_s.append(time.perf_counter() - t0)
+            done()
+            # The answer drawn: a frame rendered after the last message of it arrived.
+            self.page.evaluate("() => new Promise((r) => requestAnimationFrame(() => r(0)))")
+            figure.seconds.append(time.perf_counter() - t0)
+        n, b = self.since(start)
+        figure.messages.append(n)
+        figure.nbytes.append(b)
+
+    def idle_fps(self, seconds: float = 3.0) -> float:
+        self.settle()
+        n0 = self.page.evaluate("() => window.__rafCount")
+        time.sleep(seconds)
+        n1 = self.page.evaluate("() => window.__rafCount")
+        return float(n1 - n0) / seconds
+
+
+def browser_figures(url: str, trials: int, grid: int) -> tuple[list[Figure], dict[str, float]]:
+    from playwright.sync_api import sync_playwright
+
+    figures: list[Figure] = []
+    extra: dict[str, float] = {}
+    timeout_ms = TIMEOUT_S * 1000
+    with sync_playwright() as pw:
+        browser = pw.chromium.launch(
+            executable_path=str(CHROMIUM), headless=True, args=CHROMIUM_ARGS
+        )
+        context = browser.new_context(viewport=VIEWPORT, accept_downloads=True)
+        context.set_default_timeout(timeout_ms)
+        load = Figure("browser", "first load")
+        for _ in range(trials):
+            tab = BrowserTab(context, url)
+            with cpu_window(load):
+                t0 = time.perf_counter()
+                tab.page.goto(url)
+                tab.button("Plan").wait_for()
+                load.first_s.append(time.perf_counter() - t0)
+                tab.text("press Plan").wait_for()
+                tab.settle()
+                load.seconds.append(time.perf_counter() - t0)
+            n, b = tab.since(0)
+            load.messages.append(n)
+            load.nbytes.append(b)
+            tab.page.close()
+        figures.append(load)
+
+        tab = BrowserTab(context, url)
+        tab.page.goto(url)
+        tab.button("Plan").wait_for()
+        tab.settle()
+        extra["idle frames/s"] = tab.idle_fps()
+        _, _, (_, y, _) = demo_instance()
+        status = tab.page.locator("text=/Planned\\. /")
+
+        passes = Figure("browser", "plan (passes)")
+        for i in range(trials):
+            tab.set_number("Passive y [m]", y + 0.005 * (i % 2))
+            tab.settle()
+            tab.measure(
+                passes,
+                lambda: tab.button("Plan").click(),
+                lambda: tab.text("Planning…").wait_for(),
+                lambda: status.first.wait_for(),
+            )
+        figures.append(passes)
+        extra["idle frames/s after a plan"] = tab.idle_fps()
+
+        scrub = Figure("browser", "replay step (scrub)")
+        for i in range(trials):
+            tab.measure(
+                scrub, lambda s=20 + 15 * i: tab.set_number("Replay step", s), None, tab.settle
+            )
+        figures.append(scrub)
+
+        csv = Figure("browser", "CSV download")
+        for _ in range(trials):
+
+            def download() -> None:
+                with tab.page.expect_download(timeout=timeout_ms):
+                    tab.button("Download plan CSV").click()
+
+            tab.measure(csv, download, None, lambda: None)
+        figures.append(csv)
+
+        fails = Figure("browser", "plan (unreachable)")
+        tab.set_number("Passive x [m]", UNREACHABLE_XY[0])
+        for i in range(trials):
+            tab.set_number("Passive y [m]", UNREACHABLE_XY[1] - 0.005 * (i % 2))
+            tab.settle()
+            tab.measure(
+                fails,
+                lambda: tab.button("Plan").click(),
+                lambda: tab.text("Planning…").wait_for(),
+                lambda: tab.text("does not pass").wait_for(),
+            )
+        figures.append(fails)
+
+        tab.page.get_by_text("Feasibility map", exact=True).click()
+        tab.set_number("Map cells x", grid)
+        tab.set_number("Map cells y", grid)
+        tab.settle()
+        cells = grid * grid
+        fmap = Figure("browser", f"map {grid} × {grid}")
+        cancel = Figure("browser", "map cancel")
+        box = tab.page.get_by_label("Show feasibility map")
+        for _ in range(max(1, trials - 1)):
+            tab.measure(
+                fmap,
+                box.check,
+                lambda: tab.text("Planning 0 of").wait_for(),
+                lambda: tab.text(f"map: {cells} cells.").wait_for(),
+            )
+            box.uncheck()
+            tab.settle()
+            box.check()
+            tab.text(f"of {cells} cells").wait_for()
+            tab.measure(
+                cancel,
+                lambda: tab.button("Cancel map").click(),
+                None,
+                lambda: tab.text("map cancelled").wait_for(),
+            )
+            box.uncheck()
+        figures += [fmap, cancel]
+        extra["idle frames/s with the map"] = tab.idle_fps()
+        browser.close()
+    return figures, extra
+
+
+# ----------------------------------------------------------------------------- main
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--grid", type=int, default=10, help="the map's cells per side")
+    parser.add_argument("--trials", type=int, default=3)
+    parser.add_argument("--no-browser", action="store_true", help="REST and bare client only")
+    args = parser.parse_args(argv)
+
+    port, viser_port = free_port(), free_port()
+    with tempfile.TemporaryDirectory(prefix="scene-bench-") as tmp:
+        server = start_server(port, viser_port, Path(tmp))
+        try:
+            wait_ready(f"http://{HOST}:{port}", server, viser_port)
+            url = f"http://{HOST}:{viser_port}"
+            load_before = os.getloadavg()
+            print(
+                f"load average before: {load_before[0]:.2f} {load_before[1]:.2f} "
+                f"{load_before[2]:.2f} on {os.cpu_count()} cores"
+            )
+            figures = rest_figures(f"http://{HOST}:{port}", args.trials, args.grid)
+            print_figures(figures, flush=True)
+            figures += bare_figures(url, args.trials, args.grid)
+            print_figures([f for f in figures if f.way == "bare"], flush=True)
+            extra: dict[str, float] = {}
+            if not args.no_browser:
+                if not CHROMIUM.exists():
+                    print(f"{CHROMIUM} is missing: browser figures skipped")
+                else:
+                    more, extra = browser_figures(url, args.trials, args.grid)
+                    figures += more
+            load_after = os.getloadavg()
+        finally:
+            server.terminate()
+            try:
+                server.wait(30)
+            except subprocess.TimeoutExpired:
+                server.kill()
+    order = [f.action for f in figures]
+    figures.sort(key=lambda f: (order.index(f.action), ("REST", "bare", "browser").index(f.way)))
+    print()
+    print_figures(figures)
+    print()
+    for key, value in extra.items():
+        print(f"{key}: {value:.1f}")
+    print(
+        f"load average after: {load_after[0]:.2f} {load_after[1]:.2f} {load_after[2]:.2f}; "
+        "median (min–max) of the trials; answer: REST the response, bare the last message "
+        "of the answer, browser the page showing it and one frame drawn; CPU share: the "
+        "browser's renderer + GPU processes' CPU over the interaction's wall time"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
