@@ -61,7 +61,7 @@ class TiltPlot:
 
     def with_playhead(self, progress: float | None) -> tuple[np.ndarray, ...]:
         """The data with the playhead at ``progress`` ∈ [0, 1] of the path (``None``: none)."""
-        head = np.zeros(PLOT_SAMPLES)
+        head = np.zeros(PLOT_SAMPLES, dtype=np.float32)
         if progress is not None:
             head[self.playhead_sample(progress)] = self.y_max_deg
         return (*self.data[:-1], head)
@@ -161,4 +161,5 @@ def tilt_plot(views: Mapping[str, PlanView]) -> TiltPlot:
         )
     )
     data.append(np.zeros_like(x))
-    return TiltPlot(tuple(series), tuple(data), y_max)
+    # float32: the chart is redrawn from the whole data at every playhead move (half the bytes).
+    return TiltPlot(tuple(series), tuple(d.astype(np.float32) for d in data), y_max)

@@ -315,3 +315,29 @@ def test_every_panel_folder_has_one_controller() -> None:
     assert sorted(c.__name__ for c in bound.values()) == sorted(c.__name__ for c in folders)
     # ... and the panel builds every folder.
     assert {c.__name__ for c in folders} <= set(panel.Panel.__init__.__code__.co_names)
+
+
+def test_slimmed_meshes_keep_their_shape_and_colour() -> None:
+    """Vertex clustering: a dense sphere loses most triangles, stays within one grid cell of
+    its surface, and keeps its one colour."""
+    import trimesh
+
+    from app.scene.robot import slim_mesh
+
+    sphere = trimesh.creation.icosphere(subdivisions=5, radius=0.05)  # 20480 faces
+    unindexed = trimesh.Trimesh(
+        sphere.vertices[sphere.faces].reshape(-1, 3),
+        np.arange(3 * len(sphere.faces)).reshape(-1, 3),
+        process=False,
+    )
+    unindexed.visual = trimesh.visual.ColorVisuals(
+        unindexed, face_colors=np.tile([200, 30, 30, 255], (len(unindexed.faces), 1))
+    )
+    slim = slim_mesh(unindexed, cell_m=0.004)
+    assert len(slim.faces) < len(unindexed.faces) / 4
+    radii = np.linalg.norm(slim.vertices, axis=1)
+    assert np.all(np.abs(radii - 0.05) < 0.004 * np.sqrt(3))
+    assert np.all(slim.visual.vertex_colors == [200, 30, 30, 255])
+    # A part smaller than the grid is kept as it was, not dropped.
+    tiny = trimesh.creation.box(extents=(0.001, 0.001, 0.001))
+    assert slim_mesh(tiny, cell_m=0.004) is tiny

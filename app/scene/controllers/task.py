@@ -123,8 +123,10 @@ class TaskController:
                 }
                 self._documents = documents
                 self._job = job
-                tab.show_plans(views)
-                tab.set_status(self._planned_message(views))
+                # One window of messages: the page applies (and draws) the plan once.
+                with tab.client.atomic():
+                    tab.show_plans(views)
+                    tab.set_status(self._planned_message(views))
         finally:
             with tab.lock:
                 self._planning = False
