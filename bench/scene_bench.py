@@ -311,6 +311,18 @@ class BareTab:
     def shows(self, text: str) -> bool:
         return any(text in c for c in self.texts())
 
+    def arrived(self, start: int, text: str) -> bool:
+        """Whether a markdown of the panel was set to something with ``text`` in a frame
+        from ``start`` on (what the answer to an action must say)."""
+        with self.lock:
+            frames = self.frames[start:]
+        for _, _, messages in frames:
+            for m in messages:
+                content = m.get("updates", m.get("props", {}))
+                if isinstance(content, dict) and text in str(content.get("_markdown", "")):
+                    return True
+        return False
+
     def wait(self, predicate: Callable[[], bool], what: str) -> float:
         deadline = time.monotonic() + TIMEOUT_S
         while not predicate():
@@ -335,15 +347,16 @@ class BareTab:
         self.send(vm.GuiUpdateMessage(self.label_uuid[label], {"value": value}))
 
     def measure(
-        self, figure: Figure, act: Callable[[], None], done: Callable[[], bool], what: str
+        self, figure: Figure, act: Callable[[], None], done: Callable[[int], bool], what: str
     ) -> None:
-        """Run ``act``; figure: to the first frame, to the last frame of the answer."""
+        """Run ``act``; figure: to the first frame, to the last frame of the answer (once
+        ``done(start)``: see :meth:`arrived`)."""
         self.quiet()
         with self.lock:
             start = len(self.frames)
         t0 = time.perf_counter()
         act()
-        self.wait(done, what)
+        self.wait(lambda: done(start), what)
         self.quiet()
         with self.lock:
             frames = self.frames[start:]
@@ -364,7 +377,7 @@ def bare_figures(url: str, trials: int, grid: int) -> list[Figure]:
     for _ in range(trials):
         t0 = time.perf_counter()
         tab = BareTab(url)
-        tab.wait(lambda t=tab: "Plan" in t.label_uuid and t.shows("press **Plan**"), "the panel")
+        tab.wait(lambda t=tab: "Plan" in t.label_uuid and t.shows("Drag the passive"), "the panel")
         tab.quiet()
         with tab.lock:
             frames = list(tab.frames)
@@ -376,12 +389,15 @@ def bare_figures(url: str, trials: int, grid: int) -> list[Figure]:
     figures.append(load)
 
     tab = BareTab(url)
-    tab.wait(lambda: tab.shows("press **Plan**"), "the panel")
+    tab.wait(lambda: tab.shows("Drag the passive"), "the panel")
     _, _, (_, y, _) = demo_instance()
     passes = Figure("bare", "plan (passes)")
     for _ in range(trials):
         tab.measure(
-            passes, lambda: tab.click("Plan"), lambda: tab.shows("Planned. "), "a plan that passes"
+            passes,
+            lambda: tab.click("Plan"),
+            lambda i: tab.arrived(i, "Planned. "),
+            "a plan that passes",
         )
         tab.set_value("Passive y [m]", y + 0.005)  # an edit: the next plan is a new one
         tab.quiet()
@@ -389,14 +405,15 @@ def bare_figures(url: str, trials: int, grid: int) -> list[Figure]:
     figures.append(passes)
 
     scrub = Figure("bare", "replay step (scrub)")
+    mark = len(tab.frames)
     tab.click("Plan")
-    tab.wait(lambda: tab.shows("Planned. "), "a plan")
+    tab.wait(lambda: tab.arrived(mark, "Planned. "), "a plan")
     for i in range(trials):
         step = 20 + 15 * i
         tab.measure(
             scrub,
             lambda s=step: tab.set_value("Replay step", s),
-            lambda: True,
+            lambda i: True,
             "the robot at the step",
         )
     figures.append(scrub)
@@ -407,7 +424,7 @@ def bare_figures(url: str, trials: int, grid: int) -> list[Figure]:
         tab.measure(
             csv,
             lambda: tab.click("Download plan CSV"),
-            lambda b=before: _count(tab, "FileTransferStartDownload") > b,
+            lambda i, b=before: _count(tab, "FileTransferStartDownload") > b,
             "the CSV",
         )
     figures.append(csv)
@@ -419,7 +436,10 @@ def bare_figures(url: str, trials: int, grid: int) -> list[Figure]:
         tab.set_value("Passive y [m]", UNREACHABLE_XY[1] - 0.005 * (i % 2))
         tab.quiet()
         tab.measure(
-            fails, lambda: tab.click("Plan"), lambda: tab.shows("does not pass"), "a failed plan"
+            fails,
+            lambda: tab.click("Plan"),
+            lambda i: tab.arrived(i, "does not pass"),
+            "a failed plan",
         )
     figures.append(fails)
 
@@ -434,7 +454,7 @@ def bare_figures(url: str, trials: int, grid: int) -> list[Figure]:
         tab.measure(
             fmap,
             lambda: tab.set_value("Show feasibility map", True),
-            lambda: tab.shows(f"map: {cells} cells."),
+            lambda i: tab.arrived(i, f"map: {cells} cells."),
             "the map",
         )
         tab.measure(
@@ -449,17 +469,17 @@ def bare_figures(url: str, trials: int, grid: int) -> list[Figure]:
                     modifier=None,
                 )
             ),
-            lambda: tab.shows("Passive moved to the map cell"),
+            lambda i: tab.arrived(i, "Passive moved to the map cell"),
             "the passive at the cell",
         )
         tab.set_value("Show feasibility map", False)
         tab.quiet()
         tab.set_value("Show feasibility map", True)
-        tab.wait(lambda: tab.shows(f"of {cells} cells"), "the map started")
+        tab.wait(lambda: tab.shows(f"of {cells} cells…"), "the map started")
         tab.measure(
             cancel,
             lambda: tab.click("Cancel map"),
-            lambda: tab.shows("map cancelled"),
+            lambda i: tab.arrived(i, "map cancelled"),
             "the map cancelled",
         )
         tab.set_value("Show feasibility map", False)
@@ -633,7 +653,7 @@ def browser_figures(url: str, trials: int, grid: int) -> tuple[list[Figure], dic
                 tab.page.goto(url)
                 tab.button("Plan").wait_for()
                 load.first_s.append(time.perf_counter() - t0)
-                tab.text("press Plan").wait_for()
+                tab.text("Drag the passive").wait_for()
                 tab.settle()
                 load.seconds.append(time.perf_counter() - t0)
             n, b = tab.since(0)
