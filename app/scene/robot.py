@@ -1,11 +1,11 @@
 """The Baxter the 3D scene draws: example-robot-data's URDF with its DAE meshes, via yourdfpy.
 
 The URDF (and its meshes) is loaded once per process and its meshes slimmed for the browser
-(:func:`slim_mesh`: 18 MB of GLB per tab down to ~4 MB); every browser tab gets its own
-:class:`RobotDrawing` — its own scene nodes — driven by left-arm joints in
-:data:`planner.robot.JOINT_NAMES` order. yourdfpy's ``update_cfg`` uses the URDF's
-actuated-joint order (head, right arm, left arm, fingers; mimic joints omitted), so joints
-are mapped by name.
+(:func:`slim_mesh`: the robot's share of a tab's first load goes from 5.0 MB on the wire to
+1.4 MB); every browser tab gets its own :class:`RobotDrawing` — its own scene nodes —
+driven by left-arm joints in :data:`planner.robot.JOINT_NAMES` order. yourdfpy's
+``update_cfg`` uses the URDF's actuated-joint order (head, right arm, left arm, fingers;
+mimic joints omitted), so joints are mapped by name.
 """
 
 from __future__ import annotations
@@ -80,9 +80,9 @@ def slim_mesh(mesh: trimesh.Trimesh, cell_m: float = MESH_CELL_M) -> trimesh.Tri
     clustering), collapsed triangles dropped, its one colour kept.
 
     The Baxter's DAE meshes come unindexed (every triangle its own three vertices), with
-    texture coordinates but no texture image, and one colour each: as GLB they are 18 MB a
-    tab. Only the scene's drawing is slimmed: the planner never reads these meshes. A mesh of
-    several colours is kept as it is.
+    texture coordinates but no texture image, and one colour each: as GLB they are 11.9 MB
+    a tab (5.0 MB compressed on the wire); slimmed 3.8 MB (1.4 MB). Only the scene's drawing
+    is slimmed: the planner never reads these meshes. A mesh of several colours is kept.
     """
     visual = mesh.visual
     if isinstance(visual, trimesh.visual.ColorVisuals):
