@@ -356,7 +356,7 @@ class BareTab:
             start = len(self.frames)
         t0 = time.perf_counter()
         act()
-        self.wait(lambda: done(start), what)
+        self.wait(lambda: len(self.frames) > start and done(start), what)
         self.quiet()
         with self.lock:
             frames = self.frames[start:]
