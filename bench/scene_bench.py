@@ -402,6 +402,7 @@ def bare_figures(url: str, trials: int, grid: int) -> list[Figure]:
         tab.set_value("Passive y [m]", y + 0.005)  # an edit: the next plan is a new one
         tab.quiet()
         tab.set_value("Passive y [m]", y)
+        tab.quiet()  # viser may run callbacks out of order: the edit first, then the click
     figures.append(passes)
 
     scrub = Figure("bare", "replay step (scrub)")
