@@ -450,28 +450,12 @@ def bare_figures(url: str, trials: int, grid: int) -> list[Figure]:
     cells = grid * grid
     fmap = Figure("bare", f"map {grid} × {grid}")
     cancel = Figure("bare", "map cancel")
-    pick = Figure("bare", "map cell click → passive")
     for _ in range(max(1, trials - 1)):
         tab.measure(
             fmap,
             lambda: tab.set_value("Show feasibility map", True),
             lambda i: tab.arrived(i, f"map: {cells} cells."),
             "the map",
-        )
-        tab.measure(
-            pick,
-            lambda: tab.send(
-                vm.SceneNodeClickMessage(
-                    name="/map",
-                    instance_index=cells // 2,
-                    ray_origin=(0.0, 0.0, 1.0),
-                    ray_direction=(0.0, 0.0, -1.0),
-                    screen_pos=(0.5, 0.5),
-                    modifier=None,
-                )
-            ),
-            lambda i: tab.arrived(i, "Passive moved to the map cell"),
-            "the passive at the cell",
         )
         tab.set_value("Show feasibility map", False)
         tab.quiet()
@@ -485,7 +469,9 @@ def bare_figures(url: str, trials: int, grid: int) -> list[Figure]:
         )
         tab.set_value("Show feasibility map", False)
         tab.quiet()
-    figures += [fmap, cancel, pick]
+    # Not measured: a click on a map cell (viser's SceneNodeClickMessage from a bare client
+    # is not dispatched to the cell grid's handler; the browser tests click cells instead).
+    figures += [fmap, cancel]
     tab.close()
     return figures
 
