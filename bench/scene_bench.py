@@ -67,7 +67,7 @@ CHROMIUM_ARGS = [
 VIEWPORT = {"width": 1400, "height": 900}
 QUIET_S = 0.6  # no message for this long after the answer: the answer is complete
 UNREACHABLE_XY = (1.08, 0.783)  # out of reach for the first demonstration
-TIMEOUT_S = 240.0
+TIMEOUT_S = 90.0
 CLK_TCK = os.sysconf("SC_CLK_TCK")
 
 
@@ -356,7 +356,11 @@ class BareTab:
             start = len(self.frames)
         t0 = time.perf_counter()
         act()
-        self.wait(lambda: len(self.frames) > start and done(start), what)
+        try:
+            self.wait(lambda: len(self.frames) > start and done(start), what)
+        except SystemExit as exc:  # one interaction timed out: say so, go on with the rest
+            figure.note = str(exc)
+            return
         self.quiet()
         with self.lock:
             frames = self.frames[start:]
@@ -600,11 +604,15 @@ class BrowserTab:
         start = self.mark()
         with cpu_window(figure):
             t0 = time.perf_counter()
-            act()
-            if first is not None:
-                first()
-                figure.first_s.append(time.perf_counter() - t0)
-            done()
+            try:
+                act()
+                if first is not None:
+                    first()
+                    figure.first_s.append(time.perf_counter() - t0)
+                done()
+            except Exception as exc:  # a timeout: say so, go on with the rest
+                figure.note = f"browser: {type(exc).__name__}"
+                return
             # The answer drawn: a frame rendered after the last message of it arrived.
             self.page.evaluate("() => new Promise((r) => requestAnimationFrame(() => r(0)))")
             figure.seconds.append(time.perf_counter() - t0)
