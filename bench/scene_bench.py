@@ -412,7 +412,10 @@ def bare_figures(url: str, trials: int, grid: int) -> list[Figure]:
     scrub = Figure("bare", "replay step (scrub)")
     mark = len(tab.frames)
     tab.click("Plan")
-    tab.wait(lambda: tab.arrived(mark, "Planned. "), "a plan")
+    try:
+        tab.wait(lambda: tab.arrived(mark, "Planned. ") or tab.arrived(mark, "⚠"), "a plan")
+    except SystemExit as exc:
+        scrub.note = str(exc)
     for i in range(trials):
         step = 20 + 15 * i
         tab.measure(
