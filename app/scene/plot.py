@@ -27,6 +27,10 @@ __all__ = ["PLOT_SAMPLES", "TiltPlot", "plot_caption", "tilt_plot"]
 PLOT_SAMPLES = 301  # points along path progress 0–100 %
 METHODS = ("cframe", "baseline")
 PLAYHEAD_RGB = (30, 41, 59)
+# Both methods often tilt alike: the baseline is drawn thin and dashed over a wide C-frame
+# line, so equal curves still show both colours.
+LINE_WIDTH = {"cframe": 4.0, "baseline": 1.75}
+BASELINE_DASH = (7.0, 4.0)
 
 
 def _rgba_css(rgb: tuple[int, int, int], alpha: float) -> str:
@@ -57,7 +61,7 @@ class TiltPlot:
 
     def with_playhead(self, progress: float | None) -> tuple[np.ndarray, ...]:
         """The data with the playhead at ``progress`` ∈ [0, 1] of the path (``None``: none)."""
-        head = np.zeros(PLOT_SAMPLES)
+        head = np.zeros(PLOT_SAMPLES, dtype=np.float32)
         if progress is not None:
             head[self.playhead_sample(progress)] = self.y_max_deg
         return (*self.data[:-1], head)
@@ -117,14 +121,15 @@ def tilt_plot(views: Mapping[str, PlanView]) -> TiltPlot:
     series: list[uplot.Series] = [uplot.Series(label="path [%]")]
     data: list[np.ndarray] = [x]
     for method in METHODS:
-        series.append(
-            uplot.Series(
-                label=f"{METHOD_TITLES[method]} {'bowl ' if scoop else ''}tilt [°]",
-                stroke=rgb_css(METHOD_RGB[method]),
-                width=2,
-                show=method in views,
-            )
+        line = uplot.Series(
+            label=f"{METHOD_TITLES[method]} {'bowl ' if scoop else ''}tilt [°]",
+            stroke=rgb_css(METHOD_RGB[method]),
+            width=LINE_WIDTH[method],
+            show=method in views,
         )
+        if method == "baseline":
+            line["dash"] = BASELINE_DASH
+        series.append(line)
         data.append(tilts[method])
     for method in METHODS:
         series.append(
@@ -157,4 +162,5 @@ def tilt_plot(views: Mapping[str, PlanView]) -> TiltPlot:
         )
     )
     data.append(np.zeros_like(x))
-    return TiltPlot(tuple(series), tuple(data), y_max)
+    # float32: the chart is redrawn from the whole data at every playhead move (half the bytes).
+    return TiltPlot(tuple(series), tuple(d.astype(np.float32) for d in data), y_max)
