@@ -249,28 +249,11 @@ SCENE_QUIET_S = 25.0
 SCENE_TAB_BOUND_S = 300.0  # a failure bound for one cycle's tabs to get their scenes
 
 
-def camera_message() -> bytes:
-    """The first message a browser tab sends (its camera), which makes viser build the tab."""
-    import msgspec
-    from viser._messages import ViewerCameraMessage  # viser's own wire format
-
-    message = ViewerCameraMessage(
-        wxyz=(1.0, 0.0, 0.0, 0.0),
-        position=(2.0, 0.0, 1.0),
-        fov=1.0,
-        near=0.01,
-        far=100.0,
-        image_height=900,
-        image_width=1400,
-        look_at=(0.8, 0.2, 0.0),
-        up_direction=(0.0, 0.0, 1.0),
-    )
-    return msgspec.msgpack.encode(message.as_serializable_dict())
-
-
 def _bare_tab(url: str, opened: threading.Barrier, close: threading.Event, got: list[int]) -> None:
     import viser
     from websockets.sync.client import connect
+
+    from app.scene.viser_private import camera_message
 
     protocols = [f"viser-v{viser.__version__}"]
     with connect(url, subprotocols=protocols, open_timeout=60, max_size=None) as ws:  # type: ignore[arg-type]

@@ -63,7 +63,7 @@ PAIRS = [
     ("cracker_box", "plate"),
     ("sugar_box", "bowl"),
     ("chips_can", "skillet"),
-    ("tomato_soup_can", "bowl"),
+    ("potted_meat_can", "bowl"),
 ]
 VARIANTS: dict[str, tuple[Method, TransferOptions]] = {
     "cframe": (Method.CFRAME, TransferOptions()),
@@ -85,6 +85,13 @@ class Outcome:
 
 
 @cache
+def _label(folder: str) -> str:
+    """A recording's name in the tables: its folder's name, with the parent's in front so
+    ``real/pour/d3`` and ``real/scoop/d3`` stay apart."""
+    path = Path(folder)
+    return path.name if path.parent == DEMOS else f"{path.parent.name}/{path.name}"
+
+
 def _prepared(folder: str) -> PreparedDemonstration:
     return prepare_demonstration(read_demonstration(folder))
 
@@ -118,7 +125,7 @@ def _run(job: tuple[str, int, str, str, tuple[float, float, float]]) -> list[Out
             ).T_world_gripper[1:]
             rng = np.random.default_rng(case)
             feasible = all(solve_ik_multistart(arm, T, rng) is not None for T in goals)
-        out.append(Outcome(Path(folder).name, case, name, report, feasible, upright, spill))
+        out.append(Outcome(_label(folder), case, name, report, feasible, upright, spill))
     return out
 
 
@@ -188,7 +195,7 @@ def main() -> None:
         f"{'table clear':>16} {'pours in':>16} {'every check':>16} {'IK-unreachable':>16}"
     )
     print(header)
-    for demo in [Path(f).name for f in folders]:
+    for demo in [_label(f) for f in folders]:
         for variant in VARIANTS:
             rows = by[demo, variant]
             n = len(rows)
@@ -219,7 +226,7 @@ def main() -> None:
         )
 
     print("\nTargets (per demonstration, same instances):")
-    for demo in [Path(f).name for f in folders]:
+    for demo in [_label(f) for f in folders]:
         cf = {o.case: o.report for o in by[demo, "cframe"]}
         base = {o.case: o.report for o in by[demo, "baseline"]}
         reach_cf = sum(r.reached_goal for r in cf.values())

@@ -73,6 +73,18 @@ class PassiveHeading(StrEnum):
     DEMONSTRATION = "demonstration"
     FROM_SHOULDER = "from_shoulder"
 
+    @property
+    def words(self) -> str | None:
+        """How a verdict names this heading when a plan used it; ``None`` for the paper's."""
+        return _HEADING_WORDS[self]
+
+
+_HEADING_WORDS: dict[PassiveHeading, str | None] = {
+    PassiveHeading.TOWARDS_PRIMARY: None,
+    PassiveHeading.DEMONSTRATION: "the demonstrated heading",
+    PassiveHeading.FROM_SHOULDER: "the demonstrated heading seen from the shoulder",
+}
+
 
 def frame_from_x(origin: np.ndarray, x_dir: np.ndarray) -> np.ndarray:
     """Upright frame (4, 4) at ``origin`` (3,) with x along the horizontal part of ``x_dir``."""

@@ -642,6 +642,11 @@ class PlanReportOut(_Response):
     level_tolerance_deg: float = Field(
         default=0.0, description="scoop: tolerance of carried_level [deg]"
     )
+    approach_poses: int = Field(
+        default=0,
+        description="poses the task kind put before the transferred guiding poses (a pour's "
+        "upright pre-pour pose above the passive); they lead guiding_poses",
+    )
     export_refusal: str | None = Field(
         default=None,
         description="why the plan may not be played on the robot (its CSV answers 409 "

@@ -184,6 +184,7 @@ def _print_attempts(attempts: Sequence[LibraryAttempt]) -> None:
 
 
 def _cmd_plan(args: argparse.Namespace) -> int:
+    from planner.cframes import PassiveHeading
     from planner.demonstration import read_demonstration
     from planner.document import plan_to_dict
     from planner.errors import InvalidInputError
@@ -247,8 +248,11 @@ def _cmd_plan(args: argparse.Namespace) -> int:
                 if r.task == "pour"
                 else [f"C-frame at the {r.lip_label}"]
             )
-            if r.passive_heading != "towards_primary":
-                changes.append("passive C-frame with the demonstrated heading")
+            heading = PassiveHeading(r.passive_heading).words
+            if heading is not None:
+                changes.append(f"passive C-frame with {heading}")
+            if r.approach_poses:
+                changes.append("carried upright to above the passive before the pour")
             if r.lift_m > 0:
                 changes.append(f"lifted up to {r.lift_m * 100:.1f} cm")
             if r.pour_scale < 1:

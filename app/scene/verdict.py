@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 from app.scene.plan_view import PlanView
 from app.scene.style import METHOD_RGB, swatch
+from planner.cframes import PassiveHeading
 
 __all__ = [
     "NOT_CHECKED",
@@ -39,8 +40,11 @@ def _chosen(view: PlanView) -> str:
     if view.method != "cframe" or not r.lip_label:
         return "—"
     parts = [f"lip {r.lip_label} ({r.lip_angle_deg:.0f}°, {r.lip_rule} rule)"]
-    if r.passive_heading == "demonstration":
-        parts.append("demonstrated heading")
+    heading = PassiveHeading(r.passive_heading).words
+    if heading is not None:
+        parts.append(heading)
+    if r.approach_poses:
+        parts.append("carried upright to above the passive")
     if r.lift_m > 0.0:
         parts.append(f"lifted ≤ {r.lift_m * 100:.1f} cm")
     if r.pour_scale < 1.0:

@@ -1,10 +1,12 @@
 """The one place the scene uses viser's private API, pinned to the viser version it was tested on.
 
 viser offers no public way to run a script in one tab, and it keeps the tab's URL query to
-itself, so the scene reaches past its public API twice:
+itself, so the scene reaches past its public API here:
 
 - :func:`run_javascript` queues viser's internal ``RunJavascriptMessage`` on one client's
   websocket (``client._websock_connection``);
+- :func:`camera_message` encodes viser's internal ``ViewerCameraMessage``, the first message a
+  browser tab sends, for clients without a browser (the token test, ``make load``'s soak);
 - :data:`LOCAL_STORAGE_PREFIX` is the prefix viser's browser client puts before every key of
   ``client.local_storage`` (a script that writes there directly must use it).
 
@@ -22,6 +24,7 @@ __all__ = [
     "LOCAL_STORAGE_PREFIX",
     "TESTED_VISER_VERSION",
     "UntestedViserError",
+    "camera_message",
     "check_viser_version",
     "run_javascript",
 ]
@@ -55,3 +58,23 @@ from viser._messages import RunJavascriptMessage  # noqa: E402
 def run_javascript(client: viser.ClientHandle, source: str) -> None:
     """Run ``source`` once in the tab of ``client`` (nothing is returned to the server)."""
     client._websock_connection.queue_message(RunJavascriptMessage(source=source))
+
+
+def camera_message() -> bytes:
+    """The first message a browser tab sends (its camera, msgpack as on viser's wire), which
+    makes viser build the tab: what a client without a browser sends to open a session."""
+    import msgspec
+    from viser._messages import ViewerCameraMessage
+
+    message = ViewerCameraMessage(
+        wxyz=(1.0, 0.0, 0.0, 0.0),
+        position=(2.0, 0.0, 1.0),
+        fov=1.0,
+        near=0.01,
+        far=100.0,
+        image_height=900,
+        image_width=1400,
+        look_at=(0.8, 0.2, 0.0),
+        up_direction=(0.0, 0.0, 1.0),
+    )
+    return msgspec.msgpack.encode(message.as_serializable_dict())

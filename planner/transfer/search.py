@@ -242,6 +242,7 @@ def _checked(
         passive_heading=candidate.frame.heading.value,
         pour_scale=repair.pour_scale,
         task=prepared.kind.value,
+        approach_poses=len(candidate.T_world_approach),
     )
     report = rules.fill_report(report, checks, held, opt.checks)
     return Plan(

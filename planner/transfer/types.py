@@ -261,6 +261,9 @@ class PlanReport:
             the bowl's axis stays within ``level_tolerance_deg`` of vertical.
         max_carry_tilt_deg: Largest tilt of the bowl's axis over that carry [deg].
         level_tolerance_deg: Tolerance of (c) [deg].
+        approach_poses: Poses the kind put before the transferred guiding poses (a pour's
+            upright pre-pour pose above the passive: the held container is carried upright
+            and tilts over the opening); they lead ``Plan.guiding_T_world_gripper``.
     """
 
     status: str
@@ -293,6 +296,7 @@ class PlanReport:
     carried_level: bool = False
     max_carry_tilt_deg: float = 0.0
     level_tolerance_deg: float = 0.0
+    approach_poses: int = 0
 
     @property
     def does_task(self) -> bool:

@@ -16,9 +16,9 @@ from websockets.sync.client import ClientConnection, connect
 
 from app.scene import SceneHandle, start_scene
 from app.scene.upload import PendingUpload
+from app.scene.viser_private import camera_message
 from app.security import SCENE_COOKIE
 from app.service import PlanningService
-from bench.load import camera_message
 from planner.errors import DemonstrationFormatError
 from scene.conftest import scene_settings, wait_until
 
