@@ -71,6 +71,7 @@ NOT_IN_ROWS: dict[str, str] = {
     "tool_estimated": "the study's tools are sampled, never estimated",
     "tip_enter_index": "a path step; tip_enters says whether there is one",
     "level_tolerance_deg": "the checks', the same on every row",
+    "approach_poses": "how the path was shaped, not a result (the plan's document has it)",
 }
 # The scoop's own report fields: columns of a scoop study's files only, after the pour's.
 SCOOP_REPORT_COLUMNS: tuple[str, ...] = (
