@@ -165,8 +165,17 @@ def test_sql_only_in_storage() -> None:
 
 def test_api_schemas_are_built_from_the_planner_only() -> None:
     # Request and response models, separate from the service and the storage they describe.
-    path = APP["app.api.schemas"]
-    inside = sorted({t for t in imported_names(path, "app.api.schemas") if t.startswith("app")})
+    package = "app.api.schemas"
+    modules = {n: p for n, p in APP.items() if n == package or n.startswith(package + ".")}
+    assert len(modules) > 1, "app.api.schemas is a package of modules"
+    inside = sorted(
+        {
+            target
+            for name, path in modules.items()
+            for target in imported_names(path, name)
+            if target.startswith("app") and not target.startswith(package)
+        }
+    )
     assert inside == []
 
 

@@ -4,7 +4,8 @@ over one or many demonstrations and planner variants, on this machine or a Ray c
 One concern per module, imported in this order (none imports a later one):
 :mod:`~planner.study.errors`, :mod:`~planner.study.protocol` (categories, groups),
 :mod:`~planner.study.config` (the config file as pydantic models, the resolved
-:class:`Study`, its hash), :mod:`~planner.study.sampling` (the seeded draws),
+:class:`Study`, its hash; in :mod:`~planner.study.ranges`, :mod:`~planner.study.experiment` and
+:mod:`~planner.study.resolved`), :mod:`~planner.study.sampling` (the seeded draws),
 :mod:`~planner.study.results` (rows, the CSV store and its metadata),
 :mod:`~planner.study.worker` (plans one instance, under every backend),
 :mod:`~planner.study.pool` and :mod:`~planner.study.ray_backend` (backends of any worker type),
