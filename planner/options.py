@@ -4,7 +4,7 @@
 rule, the candidate search, planning a recording that does not look like its task) and
 :class:`PassivePlacement` where the passive stands on the table; both are checked when they
 are built, so a value that exists is a valid one. Every front end builds them: the REST API's
-request models (``app/api/schemas.py``, whose fields, defaults and bounds
+request models (``app/api/schemas/requests.py``, whose fields, defaults and bounds
 ``tests/api/test_schemas.py`` holds equal to these), the command line (``app/cli/plan.py``:
 one line on stderr and exit status 2 for a bad value) and the study's variants
 (``planner/study/worker.py``).

@@ -12,6 +12,7 @@ from helpers import ATOL, assert_arrays_close
 from scipy.spatial.transform import Rotation
 
 import planner.resolved_rate as rr
+import planner.resolved_rate_context as rrc
 from planner.motion import MotionOptions, _Tracker
 from planner.robot import START_CONFIGURATION, BaxterLeftArm
 
@@ -118,68 +119,84 @@ def test_warm_up_compiles_every_kernel() -> None:
 
 
 def test_context_constants_follow_the_layout_table() -> None:
-    offsets = rr.context_offsets(rr.CONTEXT_LAYOUT)
-    names = [name for name, _ in rr.CONTEXT_LAYOUT]
-    constants = [rr.C_REF, rr.C_START, rr.C_GOAL, rr.C_XI, rr.C_STATE, rr.C_LIMITS]
-    constants += [rr.C_PARAMS, rr.C_UPRIGHT, rr.C_WORK]
+    offsets = rrc.context_offsets(rrc.CONTEXT_LAYOUT)
+    names = [name for name, _ in rrc.CONTEXT_LAYOUT]
+    constants = [rrc.C_REF, rrc.C_START, rrc.C_GOAL, rrc.C_XI, rrc.C_STATE, rrc.C_LIMITS]
+    constants += [rrc.C_PARAMS, rrc.C_UPRIGHT, rrc.C_WORK]
     assert constants == [offsets[name] for name in names]
     # neighbouring slots touch: the kernels slice ctx[C_A:C_B] between them
-    sizes = dict(rr.CONTEXT_LAYOUT)
-    for (name, size), nxt in zip(rr.CONTEXT_LAYOUT, [*names[1:], "end"], strict=True):
+    sizes = dict(rrc.CONTEXT_LAYOUT)
+    for (name, size), nxt in zip(rrc.CONTEXT_LAYOUT, [*names[1:], "end"], strict=True):
         assert offsets[nxt] - offsets[name] == size, name
-    assert sum(sizes.values()) == rr.CONTEXT_SIZE
-    assert (sizes["state"], sizes["params"]) == (rr.STATE_SIZE, rr.PARAM_SIZE)
+    assert sum(sizes.values()) == rrc.CONTEXT_SIZE
+    assert (sizes["state"], sizes["params"]) == (rrc.STATE_SIZE, rrc.PARAM_SIZE)
 
 
-UPRIGHT_CONSTANTS = [rr.U_GAIN, rr.U_CAP, rr.U_REACH, rr.U_COS_MAX]
+UPRIGHT_CONSTANTS = [rrc.U_GAIN, rrc.U_CAP, rrc.U_REACH, rrc.U_COS_MAX]
 
 
 def test_the_nested_scratch_tables_fill_their_slots_and_give_the_constants() -> None:
     # (table, the slot of the parent table it fills, constants the kernels slice with)
     nested = (
-        (rr.WORK_LAYOUT, dict(rr.CONTEXT_LAYOUT)["work"], [rr.W_ERROR, rr.W_GRADIENT, rr.W_STEP]),
         (
-            rr.DLS_LAYOUT,
-            dict(rr.WORK_LAYOUT)["step"],
-            [rr.D_SOLVE, rr.D_TASK_ERROR, rr.D_FREE, rr.D_DQ, rr.D_OVER, rr.D_PINNED],
+            rrc.WORK_LAYOUT,
+            dict(rrc.CONTEXT_LAYOUT)["work"],
+            [rrc.W_ERROR, rrc.W_GRADIENT, rrc.W_STEP],
         ),
-        (rr.SOLVE_LAYOUT, dict(rr.DLS_LAYOUT)["solve"], [rr.S_A, rr.S_L, rr.S_RHS]),
         (
-            rr.UPRIGHT_LAYOUT,
-            dict(rr.CONTEXT_LAYOUT)["upright"],
-            [rr.U_Q_FROM, rr.U_Q_GOAL, rr.U_UP0, rr.U_UP1, *UPRIGHT_CONSTANTS],
+            rrc.DLS_LAYOUT,
+            dict(rrc.WORK_LAYOUT)["step"],
+            [rrc.D_SOLVE, rrc.D_TASK_ERROR, rrc.D_FREE, rrc.D_DQ, rrc.D_OVER, rrc.D_PINNED],
+        ),
+        (rrc.SOLVE_LAYOUT, dict(rrc.DLS_LAYOUT)["solve"], [rrc.S_A, rrc.S_L, rrc.S_RHS]),
+        (
+            rrc.UPRIGHT_LAYOUT,
+            dict(rrc.CONTEXT_LAYOUT)["upright"],
+            [rrc.U_Q_FROM, rrc.U_Q_GOAL, rrc.U_UP0, rrc.U_UP1, *UPRIGHT_CONSTANTS],
         ),
     )
     for layout, slot_size, constants in nested:
-        offsets = rr.context_offsets(layout)
+        offsets = rrc.context_offsets(layout)
         assert constants == [offsets[name] for name, _ in layout]
         assert offsets["end"] == sum(size for _, size in layout) == slot_size
     # the sizes the kernels' comments state: e (6) + gradient (7) + the step's 118
-    assert (rr.WORK_SIZE, rr.DLS_SIZE, rr.SOLVE_SIZE, rr.UPRIGHT_SIZE) == (131, 118, 84, 24)
+    assert (rrc.WORK_SIZE, rrc.DLS_SIZE, rrc.SOLVE_SIZE, rrc.UPRIGHT_SIZE) == (131, 118, 84, 24)
 
 
 def test_start_upright_writes_the_upright_slots() -> None:
-    ctx = rr.new_context(np.zeros((4, 7)), np.zeros(rr.PARAM_SIZE))
+    ctx = rrc.new_context(np.zeros((4, 7)), np.zeros(rrc.PARAM_SIZE))
     q_from, q_goal = np.arange(7.0), np.arange(7.0) + 10
     up0, up1 = np.array([1.0, 2.0, 3.0]), np.array([4.0, 5.0, 6.0])
-    rr.start_upright(ctx, q_from, q_goal, up0, up1, (0.1, 0.2, 0.3, 0.4))
-    u = ctx[rr.C_UPRIGHT : rr.C_WORK]
+    rrc.start_upright(ctx, q_from, q_goal, up0, up1, (0.1, 0.2, 0.3, 0.4))
+    u = ctx[rrc.C_UPRIGHT : rrc.C_WORK]
     assert_arrays_close(u, np.r_[q_from, q_goal, up0, up1, 0.1, 0.2, 0.3, 0.4], atol=0)
 
 
 def test_context_offsets_refuse_a_repeated_name_or_a_bad_size() -> None:
     with pytest.raises(ValueError, match="named twice"):
-        rr.context_offsets((("a", 2), ("a", 3)))
+        rrc.context_offsets((("a", 2), ("a", 3)))
     with pytest.raises(ValueError, match="positive int"):
-        rr.context_offsets((("a", 2), ("b", 0)))
+        rrc.context_offsets((("a", 2), ("b", 0)))
 
 
 def test_new_context_puts_limits_and_parameters_in_their_slots() -> None:
     limits = np.arange(28, dtype=float).reshape(4, 7)
-    params = np.linspace(1.0, 2.0, rr.PARAM_SIZE)
-    ctx = rr.new_context(limits, params)
-    assert ctx.shape == (rr.CONTEXT_SIZE,)
-    assert_arrays_close(ctx[rr.C_LIMITS : rr.C_LIMITS + 28].reshape(4, 7), limits, atol=0)
-    assert_arrays_close(ctx[rr.C_PARAMS : rr.C_PARAMS + rr.PARAM_SIZE], params, atol=0)
-    rest = np.delete(ctx, np.r_[rr.C_LIMITS : rr.C_LIMITS + 28, rr.C_PARAMS : rr.C_UPRIGHT])
+    params = np.linspace(1.0, 2.0, rrc.PARAM_SIZE)
+    ctx = rrc.new_context(limits, params)
+    assert ctx.shape == (rrc.CONTEXT_SIZE,)
+    assert_arrays_close(ctx[rrc.C_LIMITS : rrc.C_LIMITS + 28].reshape(4, 7), limits, atol=0)
+    assert_arrays_close(ctx[rrc.C_PARAMS : rrc.C_PARAMS + rrc.PARAM_SIZE], params, atol=0)
+    rest = np.delete(ctx, np.r_[rrc.C_LIMITS : rrc.C_LIMITS + 28, rrc.C_PARAMS : rrc.C_UPRIGHT])
     assert not rest.any()
+
+
+def test_the_context_digest_follows_every_constant_the_kernels_freeze(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # numba's cache is keyed by resolved_rate.py; a context change must show in its digest.
+    assert rr.context_digest() == rr.CONTEXT_DIGEST
+    monkeypatch.setattr(rrc, "W_STEP", rrc.W_STEP + 1)
+    assert rr.context_digest() != rr.CONTEXT_DIGEST
+    monkeypatch.setattr(rrc, "W_STEP", rrc.W_STEP - 1)
+    monkeypatch.setattr(rrc, "UPRIGHT_LAYOUT", (*rrc.UPRIGHT_LAYOUT, ("extra", 1)))
+    assert rr.context_digest() != rr.CONTEXT_DIGEST
