@@ -76,6 +76,9 @@ class Tool:
         grip_offset_m: Translation of ``T_gripper_tool`` in ``left_gripper`` coordinates [m].
         grip_rpy_rad: Its roll, pitch, yaw, applied after the translation [rad].
         estimated: The tool was estimated from a recording, not declared.
+        grip_declared: Held at this grip even when it is the default one (a scoop holds a
+            tool with the default grip as the demonstration holds its own unless this is
+            set: the candidate search's other grip).
         note: Where the numbers come from, for people (the preset's source, or how the
             estimate was made).
     """
@@ -88,6 +91,7 @@ class Tool:
     grip_rpy_rad: tuple[float, float, float] = _GRIP_RPY
     estimated: bool = False
     note: str = field(default="", compare=False)
+    grip_declared: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "shape", ToolShape.parse(self.shape))
@@ -160,6 +164,8 @@ class Tool:
     def has_default_grip(self) -> bool:
         """Held as :func:`spoon_tool` or :func:`cup_tool` hold it: a preset, or a tool given
         by its sizes alone (no grip declared)."""
+        if self.grip_declared:
+            return False
         if self.shape is ToolShape.CUP:
             default = cup_tool(self.bowl)
         else:

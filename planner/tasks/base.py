@@ -140,6 +140,18 @@ class TaskRules(Protocol):
         (its observed ``Cs^d`` may be kept)."""
         ...
 
+    def pose_lifts(self, prepared: PreparedDemonstration, instance: TaskInstance) -> np.ndarray:
+        """Per guiding pose, how far every C-frame transfer raises it (K,) [m] (zeros: none),
+        before any repair's lift."""
+        ...
+
+    def instance_variants(
+        self, prepared: PreparedDemonstration, instance: TaskInstance
+    ) -> list[TaskInstance]:
+        """The instance as the candidate search tries it, in order: ``instance`` first, then
+        any other way of holding its object (a scoop's tool in its own grip)."""
+        ...
+
     def narrowing_weights(
         self, prepared: PreparedDemonstration, options: CheckOptions
     ) -> np.ndarray:

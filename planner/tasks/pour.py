@@ -182,6 +182,14 @@ class PourRules:
         T_W_Bs = np.asarray(instance.T_world_passive)
         return passive_cframe(instance.passive, T_W_Bs, held_cframe_world0, cs_xy)
 
+    def pose_lifts(self, prepared: PreparedDemonstration, instance: TaskInstance) -> np.ndarray:
+        return np.zeros(len(prepared.guiding.T_world_gripper))
+
+    def instance_variants(
+        self, prepared: PreparedDemonstration, instance: TaskInstance
+    ) -> list[TaskInstance]:
+        return [instance]
+
     def narrowing_weights(
         self, prepared: PreparedDemonstration, options: CheckOptions
     ) -> np.ndarray:

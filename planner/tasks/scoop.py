@@ -298,11 +298,36 @@ class ScoopRules:
 
         * ``h0 · Dⁿ / Dᵈ`` — the dip's height over the floor scaled with the cavity's depth,
           so a shallow passive's contents (half its cavity) are still reached;
-        * ``c − Lⁿ`` — the new tool's lowest point (its bowl's mesh, at the demonstrated tip
-          orientations of the poses with the tip in the cavity) no lower over the floor than
-          ``c``, the demonstration tool's least clearance there scaled down (never up) with
-          the depth: a deep bowl tilted on its side hangs below its tip.
+        * what keeps the new tool's lowest point (its bowl's mesh, at the demonstrated tip
+          orientations) no lower over the floor than ``c``, the demonstration tool's least
+          clearance in the cavity scaled down (never up) with the depth, at the poses with
+          the tip in the contents (:meth:`_floor_needs`): a deep bowl tilted on its side
+          hangs below its tip. The poses going in and coming out, held more upright, are
+          raised on their own instead (:meth:`pose_lifts`), so the dip keeps its depth.
         """
+        needs = self._floor_needs(prepared, instance)
+        if needs is None:
+            return 0.0
+        h0, scaled, need, in_contents = needs
+        return max(scaled - h0, float(need[in_contents].max()))
+
+    def pose_lifts(self, prepared: PreparedDemonstration, instance: TaskInstance) -> np.ndarray:
+        """Per guiding pose, the lift [m] (K,) that keeps the new tool's lowest point ``c``
+        over the floor (:meth:`dip_height`) at the poses with the tip in the cavity above
+        the contents (going in, coming out), beyond what the dip's own height gives."""
+        lifts = np.zeros(len(prepared.guiding.T_world_gripper))
+        needs = self._floor_needs(prepared, instance)
+        if needs is not None:
+            lifts = np.maximum(needs[2] - self.dip_height(prepared, instance), 0.0)
+        return lifts
+
+    def _floor_needs(
+        self, prepared: PreparedDemonstration, instance: TaskInstance
+    ) -> tuple[float, float, np.ndarray, np.ndarray] | None:
+        """``h0``, ``h0 · Dⁿ / Dᵈ`` [m] (:meth:`dip_height`), per guiding pose the rise the
+        new tool needs to keep ``c`` over the floor (K,) [m] (−inf where the tip is not in
+        the cavity below its rim), and the poses with the tip in the contents (K,) bool
+        (the deepest always); ``None`` when the tip never goes below the rim inside it."""
         demo_tool = prepared.tool
         tool = _tool(self.instance_held(prepared, instance))
         assert demo_tool is not None, "a prepared scoop has its tool"
@@ -312,17 +337,29 @@ class ScoopRules:
         tip = (T_W_tip[:, :, 3] @ invert(np.asarray(prepared.demo.T_world_passive)).T)[:, :3]
         rows = inside_cavity(demo, tip[:, :2]) & (tip[:, 2] < demo.h)
         if not rows.any():
-            return 0.0
-        deepest = float(tip[rows, 2].min())
-        h0 = deepest - demo.wall_m
+            return None
+        over_floor = tip[:, 2] - demo.wall_m
+        h0 = float(over_floor[rows].min())
         depth_ratio = (new.h - new.wall_m) / (demo.h - demo.wall_m)
         R = T_W_tip[rows, :3, :3]
-        low_demo = _lowest_below_tip(demo_tool, R)
-        low_new = _lowest_below_tip(tool, R)
-        clearance = float(np.min(tip[rows, 2] - demo.wall_m + low_demo))
-        reach_new = float(np.min(tip[rows, 2] - deepest + low_new))
-        target = max(h0 * depth_ratio, max(clearance, 0.0) * min(1.0, depth_ratio) - reach_new)
-        return target - h0
+        clearance = float(np.min(over_floor[rows] + _lowest_below_tip(demo_tool, R)))
+        c = max(clearance, 0.0) * min(1.0, depth_ratio)
+        need = np.full(len(tip), -np.inf)
+        need[rows] = c - (over_floor[rows] + _lowest_below_tip(tool, R))
+        surface = max(CONTENTS_FRACTION * (demo.h - demo.wall_m), h0)
+        return h0, h0 * depth_ratio, need, rows & (over_floor <= surface)
+
+    def instance_variants(
+        self, prepared: PreparedDemonstration, instance: TaskInstance
+    ) -> list[TaskInstance]:
+        """A tool given with the default grip: held as the demonstration holds its tool
+        (:meth:`instance_held`), then in its own default grip — neither wins everywhere
+        (the arm's joint limits meet one or the other depending on where the passive
+        stands)."""
+        tool = instance.tool
+        if tool is None or not tool.has_default_grip:
+            return [instance]
+        return [instance, replace(instance, tool=replace(tool, grip_declared=True))]
 
     def narrowing_weights(
         self, prepared: PreparedDemonstration, options: CheckOptions

@@ -104,6 +104,8 @@ def transfer_guiding_poses(
             T_Cs_Cr[:, :2, 3] *= (1.0 - weight * (1.0 - pour_scale))[:, None]
         # T_W_E^n(i) = T_W_Cs^n T_Cs_Cr(i) inv(T_E_Br^n T_Br_Cr^n)
         T_new = T_W_Cs[None] @ T_Cs_Cr @ invert(T_grip_primary @ T_Br_Cr)[None]
+        # the kind's own per-pose lift (a scoop's deep tool going in and out; a pour: none)
+        lift_m = lift_m + rules.pose_lifts(prepared, instance)
     if np.any(lift_m):
         T_new = T_new.copy()
         T_new[:, 2, 3] += lift_m

@@ -58,7 +58,9 @@ def plan_transfer(
     With ``options.candidate_search`` (C-frames only) the held C-frames of the kind's rules
     (a pour's lips, :func:`~planner.tasks.pour.lip_options`; a scoop's tip) are tried in
     order, each with both :class:`~planner.cframes.PassiveHeading` values (the paper's
-    first). A candidate that misses the goal is retried once at the demonstrated clearance
+    first), for each of the rules' ``instance_variants`` in turn (a scoop's tool held as the
+    demonstration holds its own, then in its own grip; the returned plan's instance is the
+    variant planned). A candidate that misses the goal is retried once at the demonstrated clearance
     when that lifts it by more than :data:`CLEARANCE_RETRY_M`. A plan that reaches the goal
     but hits the passive or the table is tried again repaired (the rules'
     ``collision_repairs``: a pour's lifts, :func:`~planner.tasks.pour.clearance_lift` then
@@ -80,14 +82,13 @@ def plan_transfer(
     q_start = prepared.q_start if instance.q_start is None else arm.check_q(instance.q_start)
     if not arm.within_limits(q_start, tol=1e-6):
         raise InvalidInputError("start configuration is outside the joint limits")
-    lips = rules.held_cframes(prepared, instance, arm, opt)
     search = opt.candidate_search and method is Method.CFRAME
     best: Plan | None = None  # the best candidate that reached the goal, checked
-    first_miss: Candidate | None = None  # checked only if no candidate reaches
+    first_miss: tuple[Candidate, TaskInstance] | None = None  # checked only if none reaches
     tried = 0
     headings = list(SEARCH_HEADINGS) if search else [PassiveHeading.TOWARDS_PRIMARY]
-    frames = [CandidateFrames(lip, h) for lip in (lips if search else lips[:1]) for h in headings]
-    for frame in frames:
+    frames = _frames(prepared, instance, arm, opt, rules, headings, search)
+    for instance, frame in frames:
         queue = [Repair()]
         while queue:
             repair = queue.pop(0)
@@ -100,7 +101,7 @@ def plan_transfer(
             )
             tried += 1
             if not candidate.reached:
-                first_miss = first_miss or candidate
+                first_miss = first_miss or (candidate, instance)
                 if tried >= opt.max_candidates:
                     break
                 # The kind's approach poses (a pour's upright pre-pour pose) are one more
@@ -138,8 +139,35 @@ def plan_transfer(
             break
     if best is None:
         assert first_miss is not None
-        best = _checked(first_miss, prepared, instance, method, opt, rules)
+        best = _checked(first_miss[0], prepared, first_miss[1], method, opt, rules)
     return _finish(best, tried, started)
+
+
+def _frames(
+    prepared: PreparedDemonstration,
+    instance: TaskInstance,
+    arm: BaxterLeftArm,
+    opt: TransferOptions,
+    rules: TaskRules,
+    headings: list[PassiveHeading],
+    search: bool,
+) -> list[tuple[TaskInstance, CandidateFrames]]:
+    """The candidates' instances and C-frames in the order they are tried: each of the
+    rules' instance variants (a scoop's tool in another grip) with its held C-frames ×
+    headings, the variants taking turns frame by frame (one variant: its frames)."""
+    variants = rules.instance_variants(prepared, instance) if search else [instance]
+    per_variant = []
+    for task in variants:
+        lips = rules.held_cframes(prepared, task, arm, opt)
+        per_variant.append(
+            [
+                (task, CandidateFrames(lip, h))
+                for lip in (lips if search else lips[:1])
+                for h in headings
+            ]
+        )
+    longest = max(len(f) for f in per_variant)
+    return [f[i] for i in range(longest) for f in per_variant if i < len(f)]
 
 
 def _rank(r: PlanReport) -> tuple[bool, ...]:
