@@ -26,9 +26,9 @@ from planner.robot import load_left_arm
 from planner.se3 import axis_tilt_rad, invert
 from planner.study.config import Variant, parse_config
 from planner.study.results import ResultRow, read_meta, read_results
-from planner.study.sampling import held_like, sample_instance
+from planner.study.sampling import sample_instance
 from planner.study.worker import transfer_options
-from planner.tasks.scoop import check_scoop
+from planner.tasks.scoop import SCOOP, check_scoop
 from planner.tools import Tool
 from planner.transfer import Plan, TaskInstance, plan_transfer, prepare_demonstration
 
@@ -103,11 +103,12 @@ def main(argv: list[str]) -> int:
         for r in picked:
             s = sample_instance(config, r.group, r.instance, r.attempt)
             assert s.tool is not None
-            tool = held_like(s.tool, prepared.tool)
             instance = TaskInstance.on_table(
-                s.primary, s.passive, s.x_m, s.y_m, s.yaw_rad, tool=tool
+                s.primary, s.passive, s.x_m, s.y_m, s.yaw_rad, tool=s.tool
             )
             plan = plan_transfer(prepared, instance, method, options, arm)
+            tool = SCOOP.instance_held(prepared, plan.instance).body  # the grip planned
+            assert isinstance(tool, Tool)
             if not plan.report.collision_free:
                 hits += 1
                 found, deepest = _where(plan, tool, s.passive)

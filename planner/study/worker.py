@@ -21,7 +21,7 @@ from planner.robot import load_left_arm
 from planner.segmentation import SegmentationOptions
 from planner.study.config import ExperimentConfig, InstanceKey, Variant
 from planner.study.results import PLAN_REPORT_COLUMNS, SCOOP_REPORT_COLUMNS, ResultRow
-from planner.study.sampling import SampledInstance, held_like, sample_instance
+from planner.study.sampling import SampledInstance, sample_instance
 from planner.tasks import TaskKind
 from planner.transfer import (
     PlanReport,
@@ -121,8 +121,8 @@ class StudyWorker:
         tool = s.tool
         scoop: dict[str, Any] = {}
         if tool is not None:
-            assert prepared.tool is not None, "a scoop study's demonstration holds a tool"
-            tool = held_like(tool, prepared.tool)
+            # drawn with the default grip: the scoop's rules hold it as the demonstration
+            # holds its tool, and the candidate search tries its own grip too
             scoop = {"tool_shape": tool.shape.value, "tool_handle_m": tool.handle_length_m}
         rows = []
         for method in self.config.methods:

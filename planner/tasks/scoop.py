@@ -355,11 +355,15 @@ class ScoopRules:
         """A tool given with the default grip: held as the demonstration holds its tool
         (:meth:`instance_held`), then in its own default grip — neither wins everywhere
         (the arm's joint limits meet one or the other depending on where the passive
-        stands)."""
+        stands). One variant when the two grips are the same."""
         tool = instance.tool
         if tool is None or not tool.has_default_grip:
             return [instance]
-        return [instance, replace(instance, tool=replace(tool, grip_declared=True))]
+        own = replace(instance, tool=replace(tool, grip_declared=True))
+        held = self.instance_held(prepared, instance).T_gripper_held
+        if np.allclose(held, tool.T_gripper_tool, atol=1e-9):
+            return [instance]  # the demonstration holds its tool in the default grip too
+        return [instance, own]
 
     def narrowing_weights(
         self, prepared: PreparedDemonstration, options: CheckOptions

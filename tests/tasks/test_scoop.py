@@ -364,3 +364,97 @@ def test_a_long_handle_that_would_hit_a_tall_rim_is_raised_over_it(
     assert "handle raised" in raised.lip_label and kept.lip_label == "tip of the spoon"
     assert len(raised.colliding_steps) < len(kept.colliding_steps)
     assert raised.carried_level and raised.tip_enters
+
+
+def test_a_deep_tool_held_upright_going_in_is_raised_there_not_over_the_whole_dip(
+    scoop: PreparedDemonstration, arm: BaxterLeftArm
+) -> None:
+    """A mug's body hangs below its tip when held more upright going in: that pose is raised
+    so the body keeps the floor clearance the dip gives it, and the dip keeps its depth."""
+    from planner.tasks.scoop import SCOOP
+    from planner.tools import cup_tool
+    from planner.transfer import transfer_guiding_poses
+
+    assert scoop.tool is not None
+    demo_tool, passive = scoop.tool, scoop.demo.task.passive
+    mug = cup_tool(Container(0.04, 0.04, 2, 0.08))
+    instance = dataclasses.replace(_identity(scoop.demo), tool=mug)
+    G = np.asarray(scoop.guiding.T_world_gripper)
+    T_B_W = invert(scoop.demo.T_world_passive)
+    over_floor = (T_B_W @ G @ demo_tool.T_gripper_tip)[:, 2, 3] - passive.wall_m
+    inside = np.asarray(passive.inside_opening((T_B_W @ G @ demo_tool.T_gripper_tip)[:, :2, 3]))
+    k = int(np.argmin(np.where(inside, over_floor, np.inf)))
+    surface = 0.5 * (passive.h - passive.wall_m)  # CONTENTS_FRACTION
+    # going in: the tip above the contents, the gripper turned about the tip so that the
+    # mug hangs lowest below it
+    tip = (G[k] @ demo_tool.T_gripper_tip)[:3, 3]
+
+    def going_in(angle: float) -> np.ndarray:
+        R = np.eye(4)
+        R[:3, :3] = _rot_y(angle)[:3, :3]
+        T = R @ G[k]
+        T[:3, 3] = R[:3, :3] @ (G[k][:3, 3] - tip) + tip
+        T[2, 3] += surface - over_floor[k] + 0.005
+        return T
+
+    def hang(T: np.ndarray) -> float:
+        T_tool = T @ SCOOP.instance_held(scoop, instance).T_gripper_held
+        return float(((T_tool[:3, :3] @ mug.mesh_arrays()[0].T)[2] + T_tool[2, 3]).min())
+
+    angles = np.linspace(-0.8, 0.8, 17)
+    pose = going_in(float(angles[np.argmin([hang(going_in(a)) for a in angles])]))
+    guiding = dataclasses.replace(
+        scoop.guiding,
+        rows=np.insert(scoop.guiding.rows, k, scoop.guiding.rows[k]),
+        T_world_gripper=np.insert(G, k, pose, axis=0),
+        T_passive_gripper=np.insert(scoop.guiding.T_passive_gripper, k, T_B_W @ pose, axis=0),
+    )
+    going = dataclasses.replace(scoop, guiding=guiding)
+    assert SCOOP.dip_height(going, instance) == pytest.approx(SCOOP.dip_height(scoop, instance))
+    lifts = SCOOP.pose_lifts(going, instance)
+    assert lifts[k] > 0.005 and np.all(np.delete(lifts, k) == 0.0)
+    assert np.all(SCOOP.pose_lifts(scoop, _identity(scoop.demo)) == 0.0)
+    moved = transfer_guiding_poses(going, instance, Method.CFRAME, arm, lip=None)
+    T_B_W_new = invert(instance.T_world_passive)
+    lows = [hang(T_B_W_new @ T) for T in moved.T_world_gripper[[k, k + 1]]]
+    # the lifted pose keeps the clearance the deepest pose has (within the heading's turn)
+    assert lows[0] == pytest.approx(lows[1], abs=0.002) and lows[1] > passive.wall_m
+
+
+def test_a_tool_with_the_default_grip_is_also_tried_in_it_frame_by_frame(
+    scoop: PreparedDemonstration, arm: BaxterLeftArm
+) -> None:
+    from planner.tasks.rules import rules_for
+    from planner.tasks.scoop import SCOOP
+    from planner.tools import spoon_tool, with_grip
+    from planner.transfer.search import SEARCH_HEADINGS, _frames
+
+    ladle = spoon_tool(Container(0.04, 0.04, 2, 0.035), handle_length_m=0.2)
+    instance = dataclasses.replace(_identity(scoop.demo), tool=ladle)
+    # the fixture's spoon is held in the default grip: one grip to try
+    assert SCOOP.instance_variants(scoop, instance) == [instance]
+    demo_tool = scoop.tool
+    assert demo_tool is not None
+    rolled = np.eye(4)
+    rolled[:3, :3] = [[0, -1, 0], [1, 0, 0], [0, 0, 1]]  # a quarter turn about the approach
+    turned = with_grip(demo_tool, rolled @ demo_tool.T_gripper_tool, estimated=False, note="")
+    demo = dataclasses.replace(scoop.demo, task=dataclasses.replace(scoop.demo.task, tool=turned))
+    scoop = prepare_demonstration(demo)
+    instance = dataclasses.replace(_identity(demo), tool=ladle)
+    variants = SCOOP.instance_variants(scoop, instance)
+    assert variants[0] is instance
+    assert [v.tool.has_default_grip for v in variants] == [True, False]  # type: ignore[union-attr]
+    demo_like, own = (SCOOP.instance_held(scoop, v).T_gripper_held for v in variants)
+    assert_arrays_close(own, ladle.T_gripper_tool, atol=1e-12)
+    assert_arrays_close(demo_like[:3, :3], turned.T_gripper_tool[:3, :3], atol=1e-9)
+    declared = variants[1]
+    assert SCOOP.instance_variants(scoop, declared) == [declared]
+    assert rules_for("pour").instance_variants(scoop, instance) == [instance]
+    frames = _frames(scoop, instance, arm, TransferOptions(), SCOOP, list(SEARCH_HEADINGS), True)
+    # the grips take turns: each grip's first C-frame and heading, then each one's second
+    assert [f[0].tool.grip_declared for f in frames[:4]] == [False, True, False, True]  # type: ignore[union-attr]
+    assert frames[0][1].heading == frames[1][1].heading == SEARCH_HEADINGS[0]
+    assert frames[2][1].heading == frames[3][1].heading == SEARCH_HEADINGS[1]
+    paper = [SEARCH_HEADINGS[1]]  # the paper's heading, the only one without the search
+    alone = _frames(scoop, instance, arm, TransferOptions(), SCOOP, paper, False)
+    assert len(alone) == 1 and alone[0][0] is instance
