@@ -29,7 +29,7 @@ from planner.study.results import ResultRow, read_meta, read_results
 from planner.study.sampling import sample_instance
 from planner.study.worker import transfer_options
 from planner.tasks.scoop import SCOOP, check_scoop
-from planner.tools import Tool
+from planner.tools import Tool, in_default_grip
 from planner.transfer import Plan, TaskInstance, plan_transfer, prepare_demonstration
 
 _HANDLE_POINTS = 24
@@ -104,7 +104,7 @@ def main(argv: list[str]) -> int:
             s = sample_instance(config, r.group, r.instance, r.attempt)
             assert s.tool is not None
             instance = TaskInstance.on_table(
-                s.primary, s.passive, s.x_m, s.y_m, s.yaw_rad, tool=s.tool
+                s.primary, s.passive, s.x_m, s.y_m, s.yaw_rad, tool=in_default_grip(s.tool)
             )
             plan = plan_transfer(prepared, instance, method, options, arm)
             tool = SCOOP.instance_held(prepared, plan.instance).body  # the grip planned

@@ -41,6 +41,7 @@ __all__ = [
     "ToolShape",
     "cup_tool",
     "held_like",
+    "in_default_grip",
     "spoon_tool",
     "with_grip",
 ]
@@ -166,10 +167,7 @@ class Tool:
         by its sizes alone (no grip declared)."""
         if self.grip_declared:
             return False
-        if self.shape is ToolShape.CUP:
-            default = cup_tool(self.bowl)
-        else:
-            default = spoon_tool(self.bowl, self.handle_length_m, self.handle_width_m)
+        default = in_default_grip(self)
         return bool(np.allclose(self.T_gripper_tool, default.T_gripper_tool, atol=1e-9))
 
     @property
@@ -224,6 +222,14 @@ def cup_tool(cup: Container, note: str = "") -> Tool:
     rpy = tuple(float(v) for v in pin.rpy.matrixToRpy(T[:3, :3]))
     offset = tuple(float(v) for v in T[:3, 3])
     return Tool(ToolShape.CUP, cup, 0.0, 0.01, offset, rpy, note=note)  # type: ignore[arg-type]
+
+
+def in_default_grip(tool: Tool) -> Tool:
+    """``tool`` (its shape and sizes) held in the default grip of :func:`spoon_tool` or
+    :func:`cup_tool`."""
+    if tool.shape is ToolShape.CUP:
+        return cup_tool(tool.bowl, note=tool.note)
+    return spoon_tool(tool.bowl, tool.handle_length_m, tool.handle_width_m, note=tool.note)
 
 
 def with_grip(tool: Tool, T_gripper_tool: np.ndarray, estimated: bool, note: str) -> Tool:

@@ -23,6 +23,7 @@ from planner.study.config import ExperimentConfig, InstanceKey, Variant
 from planner.study.results import PLAN_REPORT_COLUMNS, SCOOP_REPORT_COLUMNS, ResultRow
 from planner.study.sampling import SampledInstance, sample_instance
 from planner.tasks import TaskKind
+from planner.tools import in_default_grip
 from planner.transfer import (
     PlanReport,
     PreparedDemonstration,
@@ -121,8 +122,9 @@ class StudyWorker:
         tool = s.tool
         scoop: dict[str, Any] = {}
         if tool is not None:
-            # drawn with the default grip: the scoop's rules hold it as the demonstration
-            # holds its tool, and the candidate search tries its own grip too
+            # in its default grip: the scoop's rules hold it as the demonstration holds its
+            # tool, and the candidate search tries the default grip too
+            tool = in_default_grip(tool)
             scoop = {"tool_shape": tool.shape.value, "tool_handle_m": tool.handle_length_m}
         rows = []
         for method in self.config.methods:
