@@ -58,9 +58,11 @@ def plan_transfer(
     With ``options.candidate_search`` (C-frames only) the held C-frames of the kind's rules
     (a pour's lips, :func:`~planner.tasks.pour.lip_options`; a scoop's tip) are tried in
     order, each with both :class:`~planner.cframes.PassiveHeading` values (the paper's
-    first), for each of the rules' ``instance_variants`` in turn (a scoop's tool held as the
-    demonstration holds its own, then in its own grip; the returned plan's instance is the
-    variant planned). A candidate that misses the goal is retried once at the demonstrated clearance
+    first); a C-frame and heading whose candidate misses the goal is tried next with the
+    rules' other ``instance_variants`` (a scoop's tool held as the demonstration holds its
+    own misses, then in its own default grip: the arm's joint limits meet one grip or the
+    other depending on where the passive stands); the returned plan's instance is the
+    variant planned. A candidate that misses the goal is retried once at the demonstrated clearance
     when that lifts it by more than :data:`CLEARANCE_RETRY_M`. A plan that reaches the goal
     but hits the passive or the table is tried again repaired (the rules'
     ``collision_repairs``: a pour's lifts, :func:`~planner.tasks.pour.clearance_lift` then
@@ -87,53 +89,61 @@ def plan_transfer(
     first_miss: tuple[Candidate, TaskInstance] | None = None  # checked only if none reaches
     tried = 0
     headings = list(SEARCH_HEADINGS) if search else [PassiveHeading.TOWARDS_PRIMARY]
-    frames = _frames(prepared, instance, arm, opt, rules, headings, search)
-    for instance, frame in frames:
-        queue = [Repair()]
-        while queue:
-            repair = queue.pop(0)
-            # Re-routing costs ~10× a direct plan: only the first candidate may re-route (and
-            # the same one planned again without its approach poses).
-            first = tried == 0 or (tried == 1 and not repair.approach and best is None)
-            motion = opt.motion if first else replace(opt.motion, reroute_attempts=0)
-            candidate = _plan_candidate(
-                prepared, instance, method, opt, arm, q_start, frame, repair, motion, rules
-            )
-            tried += 1
-            if not candidate.reached:
-                first_miss = first_miss or (candidate, instance)
-                if tried >= opt.max_candidates:
-                    break
-                # The kind's approach poses (a pour's upright pre-pour pose) are one more
-                # pose to reach: without them the plan may still pass every check.
-                if len(candidate.T_world_approach) and candidate.repair.approach:
-                    queue = [replace(candidate.repair, approach=False)]
-                    continue
-                # A primary much taller than the demonstration's can miss only because its
-                # body is carried too low: try it at the demonstrated clearance once.
-                if search and not candidate.repair.lifted:
-                    lift = rules.clearance_lift(prepared, instance, candidate.moved)
-                    if lift.max() > CLEARANCE_RETRY_M:
-                        queue = [replace(candidate.repair, lift_m=lift)]
+    groups = _frames(prepared, instance, arm, opt, rules, headings, search)
+    for group in groups:
+        # a frame's other variants (a scoop's other grip) only when its first misses the goal
+        for instance, frame in group:
+            reached = False
+            queue = [Repair()]
+            while queue:
+                repair = queue.pop(0)
+                # Re-routing costs ~10× a direct plan: only the first candidate may re-route (and
+                # the same one planned again without its approach poses).
+                first = tried == 0 or (tried == 1 and not repair.approach and best is None)
+                motion = opt.motion if first else replace(opt.motion, reroute_attempts=0)
+                candidate = _plan_candidate(
+                    prepared, instance, method, opt, arm, q_start, frame, repair, motion, rules
+                )
+                tried += 1
+                if not candidate.reached:
+                    first_miss = first_miss or (candidate, instance)
+                    if tried >= opt.max_candidates:
+                        break
+                    # The kind's approach poses (a pour's upright pre-pour pose) are one more
+                    # pose to reach: without them the plan may still pass every check.
+                    if len(candidate.T_world_approach) and candidate.repair.approach:
+                        queue = [replace(candidate.repair, approach=False)]
                         continue
-                break  # other frames, if any
-            plan = _checked(candidate, prepared, instance, method, opt, rules)
-            if best is None or _rank(plan.report) > _rank(best.report):
-                best = plan
-            r = plan.report
-            if r.passed or tried >= opt.max_candidates or not search:
-                return _finish(best, tried, started)
-            clear = r.collision_free and r.table_collision_free
-            repairs = [] if clear else rules.collision_repairs(prepared, instance, candidate, opt)
-            if repairs:
-                queue = repairs
-            elif (
-                clear
-                and not r.does_task
-                and (more := rules.task_repairs(prepared, instance, candidate, plan, opt))
-            ):
-                queue = more
-            elif clear:
+                    # A primary much taller than the demonstration's can miss only because its
+                    # body is carried too low: try it at the demonstrated clearance once.
+                    if search and not candidate.repair.lifted:
+                        lift = rules.clearance_lift(prepared, instance, candidate.moved)
+                        if lift.max() > CLEARANCE_RETRY_M:
+                            queue = [replace(candidate.repair, lift_m=lift)]
+                            continue
+                    break  # other frames, if any
+                reached = True
+                plan = _checked(candidate, prepared, instance, method, opt, rules)
+                if best is None or _rank(plan.report) > _rank(best.report):
+                    best = plan
+                r = plan.report
+                if r.passed or tried >= opt.max_candidates or not search:
+                    return _finish(best, tried, started)
+                clear = r.collision_free and r.table_collision_free
+                repairs = (
+                    [] if clear else rules.collision_repairs(prepared, instance, candidate, opt)
+                )
+                if repairs:
+                    queue = repairs
+                elif (
+                    clear
+                    and not r.does_task
+                    and (more := rules.task_repairs(prepared, instance, candidate, plan, opt))
+                ):
+                    queue = more
+                elif clear:
+                    break
+            if reached or tried >= opt.max_candidates:
                 break
         if tried >= opt.max_candidates:
             break
@@ -151,10 +161,10 @@ def _frames(
     rules: TaskRules,
     headings: list[PassiveHeading],
     search: bool,
-) -> list[tuple[TaskInstance, CandidateFrames]]:
-    """The candidates' instances and C-frames in the order they are tried: each of the
-    rules' instance variants (a scoop's tool in another grip) with its held C-frames ×
-    headings, the variants taking turns frame by frame (one variant: its frames)."""
+) -> list[list[tuple[TaskInstance, CandidateFrames]]]:
+    """The candidates' instances and C-frames in the order they are tried, grouped by
+    frame: the held C-frames × headings, each with the rules' instance variants of it in
+    order (a scoop's tool in its other grip; one variant: groups of one)."""
     variants = rules.instance_variants(prepared, instance) if search else [instance]
     per_variant = []
     for task in variants:
@@ -167,7 +177,7 @@ def _frames(
             ]
         )
     longest = max(len(f) for f in per_variant)
-    return [f[i] for i in range(longest) for f in per_variant if i < len(f)]
+    return [[f[i] for f in per_variant if i < len(f)] for i in range(longest)]
 
 
 def _rank(r: PlanReport) -> tuple[bool, ...]:

@@ -451,10 +451,46 @@ def test_a_tool_with_the_default_grip_is_also_tried_in_it_frame_by_frame(
     assert SCOOP.instance_variants(scoop, declared) == [declared]
     assert rules_for("pour").instance_variants(scoop, instance) == [instance]
     frames = _frames(scoop, instance, arm, TransferOptions(), SCOOP, list(SEARCH_HEADINGS), True)
-    # the grips take turns: each grip's first C-frame and heading, then each one's second
-    assert [f[0].tool.grip_declared for f in frames[:4]] == [False, True, False, True]  # type: ignore[union-attr]
-    assert frames[0][1].heading == frames[1][1].heading == SEARCH_HEADINGS[0]
-    assert frames[2][1].heading == frames[3][1].heading == SEARCH_HEADINGS[1]
+    # grouped by C-frame and heading: each group's first grip, then the other
+    assert [[f[0].tool.grip_declared for f in g] for g in frames] == [[False, True]] * len(frames)  # type: ignore[union-attr]
+    assert [g[0][1].heading for g in frames[:3]] == list(SEARCH_HEADINGS)
+    assert all(g[0][1].heading == g[1][1].heading for g in frames)
     paper = [SEARCH_HEADINGS[1]]  # the paper's heading, the only one without the search
     alone = _frames(scoop, instance, arm, TransferOptions(), SCOOP, paper, False)
-    assert len(alone) == 1 and alone[0][0] is instance
+    assert len(alone) == 1 and len(alone[0]) == 1 and alone[0][0][0] is instance
+
+
+def test_a_frame_the_demonstrations_grip_cannot_reach_is_tried_in_the_tools_own_grip(
+    scoop: PreparedDemonstration, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Joint limits meet one grip or the other: a miss in the first is planned in the other
+    with the same C-frame and heading, and the plan that passes is the other grip's."""
+    import planner.transfer.search as search
+    from planner.motion import StopReason
+    from planner.tools import spoon_tool, with_grip
+
+    assert scoop.tool is not None
+    rolled = np.eye(4)
+    rolled[:3, :3] = [[0, -1, 0], [1, 0, 0], [0, 0, 1]]
+    turned = with_grip(scoop.tool, rolled @ scoop.tool.T_gripper_tool, estimated=False, note="")
+    demo = dataclasses.replace(scoop.demo, task=dataclasses.replace(scoop.demo.task, tool=turned))
+    prepared = prepare_demonstration(demo)
+    spoon = spoon_tool(scoop.tool.bowl, scoop.tool.handle_length_m, scoop.tool.handle_width_m)
+    real = search._plan_candidate
+    tried: list[tuple[bool, str]] = []
+
+    def first_grip_misses(*args, **kwargs):  # type: ignore[no-untyped-def]
+        candidate = real(*args, **kwargs)
+        grip_declared = args[1].tool.grip_declared
+        tried.append((grip_declared, args[6].heading.value))
+        if grip_declared:
+            return candidate
+        missed = dataclasses.replace(candidate.path, status=StopReason.JOINT_LIMIT)
+        return dataclasses.replace(candidate, path=missed)
+
+    monkeypatch.setattr(search, "_plan_candidate", first_grip_misses)
+    instance = dataclasses.replace(_identity(demo), tool=spoon)
+    plan = plan_transfer(prepared, instance, Method.CFRAME, TransferOptions())
+    assert tried[0][0] is False and tried[1] == (True, tried[0][1])
+    assert plan.report.reached_goal and plan.instance.tool.grip_declared  # type: ignore[union-attr]
+    assert "held as the demonstration" not in plan.report.tool
