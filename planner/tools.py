@@ -41,6 +41,7 @@ __all__ = [
     "ToolShape",
     "cup_tool",
     "held_like",
+    "in_default_grip",
     "spoon_tool",
     "with_grip",
 ]
@@ -76,6 +77,9 @@ class Tool:
         grip_offset_m: Translation of ``T_gripper_tool`` in ``left_gripper`` coordinates [m].
         grip_rpy_rad: Its roll, pitch, yaw, applied after the translation [rad].
         estimated: The tool was estimated from a recording, not declared.
+        grip_declared: Held at this grip even when it is the default one (a scoop holds a
+            tool with the default grip as the demonstration holds its own unless this is
+            set: the candidate search's other grip).
         note: Where the numbers come from, for people (the preset's source, or how the
             estimate was made).
     """
@@ -88,6 +92,7 @@ class Tool:
     grip_rpy_rad: tuple[float, float, float] = _GRIP_RPY
     estimated: bool = False
     note: str = field(default="", compare=False)
+    grip_declared: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "shape", ToolShape.parse(self.shape))
@@ -160,10 +165,9 @@ class Tool:
     def has_default_grip(self) -> bool:
         """Held as :func:`spoon_tool` or :func:`cup_tool` hold it: a preset, or a tool given
         by its sizes alone (no grip declared)."""
-        if self.shape is ToolShape.CUP:
-            default = cup_tool(self.bowl)
-        else:
-            default = spoon_tool(self.bowl, self.handle_length_m, self.handle_width_m)
+        if self.grip_declared:
+            return False
+        default = in_default_grip(self)
         return bool(np.allclose(self.T_gripper_tool, default.T_gripper_tool, atol=1e-9))
 
     @property
@@ -218,6 +222,14 @@ def cup_tool(cup: Container, note: str = "") -> Tool:
     rpy = tuple(float(v) for v in pin.rpy.matrixToRpy(T[:3, :3]))
     offset = tuple(float(v) for v in T[:3, 3])
     return Tool(ToolShape.CUP, cup, 0.0, 0.01, offset, rpy, note=note)  # type: ignore[arg-type]
+
+
+def in_default_grip(tool: Tool) -> Tool:
+    """``tool`` (its shape and sizes) held in the default grip of :func:`spoon_tool` or
+    :func:`cup_tool`."""
+    if tool.shape is ToolShape.CUP:
+        return cup_tool(tool.bowl, note=tool.note)
+    return spoon_tool(tool.bowl, tool.handle_length_m, tool.handle_width_m, note=tool.note)
 
 
 def with_grip(tool: Tool, T_gripper_tool: np.ndarray, estimated: bool, note: str) -> Tool:
