@@ -18,6 +18,7 @@ upright) and its x axis in the rim plane:
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from enum import StrEnum
@@ -35,6 +36,7 @@ __all__ = [
     "PassiveHeading",
     "demo_cframes",
     "frame_from_x",
+    "frames_close",
     "heading_rad",
     "lip_candidates",
     "passive_cframe",
@@ -81,9 +83,17 @@ def frame_from_x(origin: np.ndarray, x_dir: np.ndarray) -> np.ndarray:
     if norm < 1e-12:
         raise InvalidInputError("C-frame x direction is vertical or zero; frames are undefined")
     x /= norm
-    z = np.array([0.0, 0.0, 1.0])
-    T = np.eye(4)
-    T[:3, 0], T[:3, 1], T[:3, 2] = x, np.cross(z, x), z
+    x0, x1 = float(x[0]), float(x[1])
+    # y = z × x with z = (0, 0, 1), each term as np.cross computes it (products, then the
+    # difference), so the frame is the same to the bit at a tenth of np.cross's cost.
+    T = np.array(
+        [
+            [x0, 0.0 * 0.0 - 1.0 * x1, 0.0, 0.0],
+            [x1, 1.0 * x0 - 0.0 * 0.0, 0.0, 0.0],
+            [0.0, 0.0 * x1 - 0.0 * x0, 1.0, 0.0],
+            [0.0, 0.0, 0.0, 1.0],
+        ]
+    )
     T[:3, 3] = origin
     return T
 
@@ -256,40 +266,12 @@ def lip_candidates(
         other side) and the paper's lip.
     """
     paper = primary.corner_point(np.asarray(passive_in_primary_xy, dtype=float))
-    raw: list[tuple[str, np.ndarray, np.ndarray]]
-    round_exponent = abs(primary.n - 2.0) <= SHAPE_RTOL * 2.0
-    equal_axes = abs(primary.a - primary.b) <= SHAPE_RTOL * max(primary.a, primary.b)
-    if round_exponent and equal_axes:
-        raw = []
-        for label, heading in (("demonstration side", demo_heading), ("other side", -demo_heading)):
-            u = np.array([np.cos(heading), np.sin(heading)])
-            raw.append((label, primary.a * u, u))
-    else:
-        raw = [(label, lip.point, lip.normal) for label, lip in primary.paper_lips()]
-    candidates = [
-        LipCandidate(
-            frame_from_x(np.array([p[0], p[1], primary.h]), np.r_[n, 0.0]),
-            label,
-            math.degrees(_wrap(math.atan2(n[1], n[0]) - demo_heading)),
-        )
-        for label, p, n in raw
-    ]
-    paper_lip = LipCandidate(
-        frame_from_x(np.array([paper.point[0], paper.point[1], primary.h]), np.r_[paper.normal, 0]),
-        "towards the passive (paper)",
-        math.degrees(_wrap(math.atan2(paper.normal[1], paper.normal[0]) - demo_heading)),
-    )
-    extras = [
-        LipCandidate(
-            frame_from_x(np.array([p[0], p[1], primary.h]), np.r_[n, 0.0]),
-            label,
-            math.degrees(_wrap(math.atan2(n[1], n[0]) - demo_heading)),
-        )
-        for label, p, n in (_shorter_axis_vertices(primary) if beyond_paper else [])
-    ]
+    circle, candidates, extras = _fixed_lips(primary, float(demo_heading), bool(beyond_paper))
+    paper_label = "towards the passive (paper)"
+    paper_lip = _lip(paper.point, paper.normal, primary, paper_label, demo_heading)
     if rule is LipRule.PAPER:
         ordered = [paper_lip, *sorted([*candidates, *extras], key=lambda c: abs(c.turn_deg))]
-    elif round_exponent and equal_axes:
+    elif circle:
         # Circle: the demonstrated heading, then the other side, then the paper's point.
         ordered = [*candidates, paper_lip]
     else:
@@ -299,6 +281,50 @@ def lip_candidates(
         ordered = [valid[0], *sorted([*valid[1:], *extras], key=lambda c: abs(c.turn_deg))]
     unique: list[LipCandidate] = []
     for c in ordered:
-        if not any(np.allclose(c.T_primary_cframe, u.T_primary_cframe, atol=1e-9) for u in unique):
+        if not any(frames_close(c.T_primary_cframe, u.T_primary_cframe, 1e-9) for u in unique):
             unique.append(c)
     return unique
+
+
+def frames_close(A: np.ndarray, B: np.ndarray, atol: float = 1e-8) -> bool:
+    """``np.allclose(A, B, atol=atol)`` for finite frames (4, 4), without its overhead: the
+    same elementwise test ``|A − B| ≤ atol + 1e-5·|B|``."""
+    return bool((np.abs(A - B) <= atol + 1e-5 * np.abs(B)).all())
+
+
+def _lip(
+    point: np.ndarray, normal: np.ndarray, primary: Container, label: str, demo_heading: float
+) -> LipCandidate:
+    """The lip at rim ``point`` (2,) with outward ``normal`` (2,), its turn from the
+    demonstrated heading [rad]."""
+    return LipCandidate(
+        frame_from_x(np.array([point[0], point[1], primary.h]), np.r_[normal, 0.0]),
+        label,
+        math.degrees(_wrap(math.atan2(normal[1], normal[0]) - demo_heading)),
+    )
+
+
+@functools.lru_cache(maxsize=1024)
+def _fixed_lips(
+    primary: Container, demo_heading: float, beyond_paper: bool
+) -> tuple[bool, tuple[LipCandidate, ...], tuple[LipCandidate, ...]]:
+    """(circle, the geometrically valid lips, the shorter axis' vertices) of a primary: the
+    candidates that do not depend on where the passive is, built once per container and
+    demonstrated heading (the candidate search asks for them every plan). Their frames are
+    read-only: every plan shares them."""
+    round_exponent = abs(primary.n - 2.0) <= SHAPE_RTOL * 2.0
+    equal_axes = abs(primary.a - primary.b) <= SHAPE_RTOL * max(primary.a, primary.b)
+    raw: list[tuple[str, np.ndarray, np.ndarray]]
+    if round_exponent and equal_axes:
+        raw = []
+        for label, heading in (("demonstration side", demo_heading), ("other side", -demo_heading)):
+            u = np.array([np.cos(heading), np.sin(heading)])
+            raw.append((label, primary.a * u, u))
+    else:
+        raw = [(label, lip.point, lip.normal) for label, lip in primary.paper_lips()]
+    extras = _shorter_axis_vertices(primary) if beyond_paper else []
+    candidates = tuple(_lip(p, n, primary, label, demo_heading) for label, p, n in raw)
+    shorter = tuple(_lip(p, n, primary, label, demo_heading) for label, p, n in extras)
+    for lip in (*candidates, *shorter):
+        lip.T_primary_cframe.flags.writeable = False
+    return round_exponent and equal_axes, candidates, shorter

@@ -5,6 +5,7 @@ REFERENCE §1 "Task completion", "Quality metric" and "Collision".
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -220,10 +221,19 @@ def lowest_point_z(
     The container is a prism: its lowest point is on the outline of its base or of its rim
     (:meth:`Container.outline_points`, ``count`` points each).
     """
-    points = container.outline_points(count)
+    points = _outline_points(container, count)
     T = np.asarray(T_world_container, dtype=float).reshape(-1, 4, 4)
     z = np.einsum("nj,pj->np", T[:, 2, :3], points) + T[:, 2, 3:4]
     return np.asarray(np.min(z, axis=1))
+
+
+@functools.lru_cache(maxsize=256)
+def _outline_points(container: Container, count: int) -> np.ndarray:
+    """:meth:`Container.outline_points`, built once per container (read-only, shared): the
+    checks and the candidate search ask for the same outlines at every plan."""
+    points = container.outline_points(count)
+    points.flags.writeable = False
+    return points
 
 
 def approach_clearance(

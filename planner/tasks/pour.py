@@ -10,6 +10,7 @@ every step tilted past the threshold).
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, replace
@@ -24,6 +25,7 @@ from planner.cframes import (
     LipRule,
     demo_cframes,
     frame_from_x,
+    frames_close,
     heading_rad,
     lip_candidates,
     passive_cframe,
@@ -326,10 +328,8 @@ def lip_options(
         lips = sorted([*lips, *_side_lips(instance.primary, demo_heading)], key=_turn)
     if reuse_demo_cframes and instance.primary == demo.task.primary:
         own = LipCandidate(prepared.cframes.T_primary_cframe, "demonstrated lip", 0.0)
-        lips = [
-            own,
-            *(c for c in lips if not np.allclose(c.T_primary_cframe, own.T_primary_cframe)),
-        ]
+        T_own = own.T_primary_cframe
+        lips = [own, *(c for c in lips if not frames_close(c.T_primary_cframe, T_own))]
     return lips
 
 
@@ -337,7 +337,8 @@ def _turn(lip: LipCandidate) -> float:
     return abs(lip.turn_deg)
 
 
-def _side_lips(primary: Container, demo_heading: float) -> list[LipCandidate]:
+@functools.lru_cache(maxsize=1024)
+def _side_lips(primary: Container, demo_heading: float) -> tuple[LipCandidate, ...]:
     """The middles of a box-like rim's (n > 2) sides as lips (the paper's are its corners).
 
     A corner is 45° about the axis from the nearest side's middle; real pours tip the can a
@@ -345,23 +346,29 @@ def _side_lips(primary: Container, demo_heading: float) -> list[LipCandidate]:
     demonstration and runs the wrist out of reach where the side's middle (turn 0–28°) does
     not: in the paper's study protocol on a real recording, C-frames with corner lips missed
     the goal for 56–64 % of the n > 2 primaries against 28–47 % for the baseline.
+
+    Built once per container and demonstrated heading (every plan asks); the frames are
+    read-only, shared by every plan.
     """
     if primary.n <= 2.0 + SHAPE_RTOL * 2.0:
-        return []
+        return ()
     sides = (
         ("side +x", np.array([primary.a, 0.0]), np.array([1.0, 0.0])),
         ("side −x", np.array([-primary.a, 0.0]), np.array([-1.0, 0.0])),
         ("side +y", np.array([0.0, primary.b]), np.array([0.0, 1.0])),
         ("side −y", np.array([0.0, -primary.b]), np.array([0.0, -1.0])),
     )
-    return [
+    lips = tuple(
         LipCandidate(
             frame_from_x(np.array([p[0], p[1], primary.h]), np.r_[normal, 0.0]),
             label,
             math.degrees(math.remainder(math.atan2(normal[1], normal[0]) - demo_heading, math.tau)),
         )
         for label, p, normal in sides
-    ]
+    )
+    for lip in lips:
+        lip.T_primary_cframe.flags.writeable = False
+    return lips
 
 
 def pour_scale(prepared: PreparedDemonstration, passive: Container) -> float:
@@ -439,7 +446,9 @@ def pre_pour_pose(
         return None
     axis = T_world_primary[:3, 2]
     up = np.array([0.0, 0.0, 1.0])
-    turn = np.cross(axis, up)
+    # axis × up, each term as np.cross computes it (products, then the difference).
+    a0, a1, a2 = (float(v) for v in axis)
+    turn = np.array([a1 * 1.0 - a2 * 0.0, a2 * 0.0 - a0 * 1.0, a0 * 0.0 - a1 * 0.0])
     angle = math.atan2(float(np.linalg.norm(turn)), float(axis @ up))
     R = pin.exp3(turn / np.linalg.norm(turn) * angle) if angle > 1e-9 else np.eye(3)
     lip = (T_world_primary @ T_primary_cframe)[:3, 3]

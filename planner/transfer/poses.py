@@ -92,11 +92,7 @@ def transfer_guiding_poses(
         T_new = T_W_Bs[None] @ T_Bs_E
     else:
         # T_Cs_Cr(i) = inv(T_Bs_Cs^d) T_Bs_E^d(i) T_E_Br^d T_Br_Cr^d
-        T_Cs_Cr = (
-            invert(prepared.cframes.T_passive_cframe)[None]
-            @ T_Bs_E
-            @ (prepared.T_gripper_primary @ prepared.cframes.T_primary_cframe)[None]
-        )
+        T_Cs_Cr = prepared.T_passive_cframe_held_cframe
         if pour_scale != 1.0:
             T_Cs_Cr = T_Cs_Cr.copy()
             checks = CheckOptions(tilt_threshold_deg=tilt_threshold_deg)

@@ -3,6 +3,7 @@ demonstration, the transferred poses and their repairs, the plan and its report.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 from enum import StrEnum
@@ -26,7 +27,7 @@ from planner.errors import InvalidInputError, parse_choice
 from planner.grasp import Grasp
 from planner.motion import JointPath, MotionOptions, StopReason
 from planner.robot import TABLE_Z_M
-from planner.se3 import as_pose, pose_from_xyz_yaw
+from planner.se3 import as_pose, invert, pose_from_xyz_yaw
 from planner.segmentation import GuidingPoses, SegmentationOptions
 from planner.tasks import COMPLETION_FIELDS, TaskKind
 from planner.tools import Tool
@@ -214,6 +215,20 @@ class PreparedDemonstration:
     @property
     def q_start(self) -> np.ndarray:
         return np.asarray(self.demo.recording.q_left[0])
+
+    @functools.cached_property
+    def T_passive_cframe_held_cframe(self) -> np.ndarray:
+        """The demonstrated held C-frame in the demonstrated passive C-frame at each guiding
+        pose (K, 4, 4), ``inv(T_Bs_Cs^d) T_Bs_E^d(i) T_E_Br^d T_Br_Cr^d``: the part of the
+        C-frame transfer that depends on the demonstration only, computed on first use and
+        shared (read-only) by every transfer."""
+        T = (
+            invert(self.cframes.T_passive_cframe)[None]
+            @ self.guiding.T_passive_gripper
+            @ (self.T_gripper_primary @ self.cframes.T_primary_cframe)[None]
+        )
+        T.flags.writeable = False
+        return T
 
 
 @dataclass(frozen=True)
