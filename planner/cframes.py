@@ -279,17 +279,23 @@ def lip_candidates(
         # rule's pick first.
         valid = sorted(candidates, key=lambda c: abs(c.turn_deg))
         ordered = [valid[0], *sorted([*valid[1:], *extras], key=lambda c: abs(c.turn_deg))]
-    unique: list[LipCandidate] = []
-    for c in ordered:
-        if not any(frames_close(c.T_primary_cframe, u.T_primary_cframe, 1e-9) for u in unique):
-            unique.append(c)
-    return unique
+    # Each candidate unless close to one kept before it; every pair's test in one go.
+    close = frames_close(np.stack([c.T_primary_cframe for c in ordered]), atol=1e-9)
+    kept: list[int] = []
+    for i in range(len(ordered)):
+        if not close[i, kept].any():
+            kept.append(i)
+    return [ordered[i] for i in kept]
 
 
-def frames_close(A: np.ndarray, B: np.ndarray, atol: float = 1e-8) -> bool:
-    """``np.allclose(A, B, atol=atol)`` for finite frames (4, 4), without its overhead: the
-    same elementwise test ``|A − B| ≤ atol + 1e-5·|B|``."""
-    return bool((np.abs(A - B) <= atol + 1e-5 * np.abs(B)).all())
+def frames_close(A: np.ndarray, B: np.ndarray | None = None, atol: float = 1e-8) -> np.ndarray:
+    """``np.allclose(A[i], B[j], atol=atol)`` for every pair of finite frames of ``A`` (N, 4, 4)
+    and ``B`` (M, 4, 4) (default ``A``) → bool (N, M): the same elementwise test
+    ``|A − B| ≤ atol + 1e-5·|B|``, without its overhead."""
+    B = A if B is None else B
+    return np.asarray(
+        (np.abs(A[:, None] - B[None]) <= atol + 1e-5 * np.abs(B[None])).all(axis=(2, 3))
+    )
 
 
 def _lip(

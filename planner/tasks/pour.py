@@ -328,8 +328,9 @@ def lip_options(
         lips = sorted([*lips, *_side_lips(instance.primary, demo_heading)], key=_turn)
     if reuse_demo_cframes and instance.primary == demo.task.primary:
         own = LipCandidate(prepared.cframes.T_primary_cframe, "demonstrated lip", 0.0)
-        T_own = own.T_primary_cframe
-        lips = [own, *(c for c in lips if not frames_close(c.T_primary_cframe, T_own))]
+        Ts = np.stack([c.T_primary_cframe for c in lips])
+        same = frames_close(Ts, own.T_primary_cframe[None])[:, 0]
+        lips = [own, *(c for c, s in zip(lips, same, strict=True) if not s)]
     return lips
 
 
