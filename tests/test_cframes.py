@@ -13,6 +13,8 @@ from planner.cframes import (
     LipRule,
     _lowest_rim_sample,
     demo_cframes,
+    frame_from_x,
+    frames_close,
     heading_rad,
     lip_candidates,
     passive_cframe,
@@ -246,3 +248,41 @@ def test_lowest_lip_search_in_blocks_matches_the_whole_grid() -> None:
         expected = tuple(int(v) for v in np.unravel_index(int(np.argmin(z)), z.shape))
         assert _lowest_rim_sample(path, rim_local) == expected
         assert expected[0] < m
+
+
+def test_frame_from_x_is_the_cross_product_frame_to_the_bit() -> None:
+    # frame_from_x writes y = z × x term by term; it must equal np.cross's frame exactly
+    # (signed zeros included), since plans are compared to the bit.
+    rng = np.random.default_rng(5)
+    directions = [
+        *rng.normal(size=(500, 3)),
+        np.array([-0.0, 1.0, 0.0]),
+        np.array([1.0, -0.0, 2.0]),
+    ]
+    for x_dir in directions:
+        origin = rng.normal(size=3)
+        x = np.array([x_dir[0], x_dir[1], 0.0]) / np.linalg.norm(x_dir[:2])
+        expected = np.eye(4)
+        expected[:3, 0], expected[:3, 1] = x, np.cross([0.0, 0.0, 1.0], x)
+        expected[:3, 3] = origin
+        assert frame_from_x(origin, x_dir).tobytes() == expected.tobytes()
+
+
+def test_frames_close_is_allclose_for_every_pair() -> None:
+    rng = np.random.default_rng(6)
+    base = np.stack([frame_from_x(rng.normal(size=3), rng.normal(size=3)) for _ in range(6)])
+    frames = np.concatenate([base, base + rng.choice([0.0, 1e-10, 1e-6], size=base.shape)])
+    close = frames_close(frames, atol=1e-9)
+    for i, A in enumerate(frames):
+        for j, B in enumerate(frames):
+            assert close[i, j] == np.allclose(A, B, atol=1e-9)
+
+
+def test_lip_candidates_share_read_only_frames_across_calls() -> None:
+    box = Container(0.04, 0.03, 8.0, 0.1)
+    first = lip_candidates(box, 0.3, np.array([0.2, 0.0]))
+    again = lip_candidates(box, 0.3, np.array([-0.2, 0.1]))
+    shared = [c for c in first if any(c is d for d in again)]
+    assert shared, "the lips that do not depend on the passive are built once"
+    for c in shared:
+        assert not c.T_primary_cframe.flags.writeable
