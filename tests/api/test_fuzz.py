@@ -91,19 +91,28 @@ _APP = create_app(
 schema = schemathesis.openapi.from_asgi("/openapi.json", _APP, config=CONFIG)
 
 
-@pytest.fixture(scope="module", autouse=True)
+@pytest.fixture(autouse=True)
 def _workers_ready() -> None:
-    """Wait until the worker processes have started before any request is generated.
+    """Start the app and wait until its worker processes are ready, before each test.
 
     A worker starts by loading (on a fresh clone: compiling, 10–25 s) the planner's kernels
     and preparing the built-in demonstrations; on a busy machine that took longer than
-    schemathesis' 10 s read timeout, and the first plan (``q_start`` all zeros: hypothesis'
-    simplest example, itself a 0.2–0.5 s plan) waited for it and failed. That is the start-up's
-    time, not the API's: wait for the event (no request is retried).
+    schemathesis' 10 s read timeout, and the first plan waited for it and failed. That is the
+    start-up's time, not the API's, so this waits for it (no request is retried).
+
+    schemathesis' pytest plugin ends every ASGI lifespan at the teardown of *every* test in
+    the session, and the next request starts it again with a new pool: the lifespan started
+    at collection (to read the schema) is gone by the time this module runs in the full
+    suite, and each test here gets a fresh app. So each test starts it with a health request
+    first and waits for that app's workers; waiting on a pool read before the request would
+    wait on the closed one for ever.
     """
-    pool = _APP.state.service.pool  # schemathesis started the lifespan to read the schema
+    response = schema["/api/health"]["GET"].Case().call()
+    assert response.status_code == 200, response.text
+    pool = _APP.state.service.pool
     deadline = time.monotonic() + STARTUP_BOUND_S
     while pool.ready < pool.workers:
+        assert not pool.closed, "the app's pool was closed while its workers started"
         assert time.monotonic() < deadline, f"workers not started in {STARTUP_BOUND_S:g} s"
         time.sleep(0.1)
 
