@@ -60,7 +60,7 @@ def test_a_failed_plan_says_so_and_the_map_names_the_nearest_passing_cell(
     _place_passive(tab, *UNREACHABLE_XY)
     state = _plan_and_wait(tab, {"cframe"})
     view = state.plans["cframe"]
-    assert not view.report["reached_goal"]
+    assert not view.report.reached_goal
     status = state.status
     assert not status.startswith("Planned"), status
     assert "does not pass" in status and "cannot reach" in status
@@ -75,7 +75,7 @@ def test_a_failed_plan_says_so_and_the_map_names_the_nearest_passing_cell(
     note = tab.page.get_by_text("No CSV for C-frame", exact=False)
     note.wait_for()
     assert "cannot reach the first pose" in note.inner_text()
-    assert view.report["status"] not in note.inner_text()  # e.g. "no_progress"
+    assert view.report.status not in note.inner_text()  # e.g. "no_progress"
 
     tab.open_folder("Feasibility map")
     tab.set_number("Map cells x", 3)

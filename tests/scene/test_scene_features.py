@@ -261,7 +261,8 @@ def test_opening_a_plan_link_draws_its_tilt_every_time(
         chart = wait_until(drawn, what=f"the plan's tilt in the chart (open {attempt + 1})")
         curve = np.asarray(chart["data"][1])
         expected = np.interp(np.linspace(0, 100, len(curve)), np.linspace(0, 100, len(tilt)), tilt)
-        assert_arrays_close(curve, expected, atol=1e-6)
+        # The chart's data goes to the page as float32: ~1e-5° at 180°.
+        assert_arrays_close(curve, expected, atol=1e-4)
         # The y axis spans the pour, not the empty plot's range.
         assert chart["y"][0] == 0 and chart["y"][1] >= tilt.max()
         tab.page.close()
