@@ -7,8 +7,8 @@ a plan); it then submits its cells in chunks as the pool's background work of it
 and start only when no plan waits, so plans submitted meanwhile wait for the chunks already
 running at most (≤ :data:`MAX_CHUNK_CELLS` cells each); one owner's maps together have at most
 ``settings.workers`` chunks admitted, and a chunk refused for that waits its turn. A cancelled
-job (its client went away) stops within :data:`RETRY_WHEN_BUSY_S`; its queued chunks are
-dropped and the running ones finish. Cells are
+job (its client went away) stops within :data:`~app.service.pooled.RETRY_WHEN_BUSY_S`; its
+queued chunks are dropped and the running ones finish. Cells are
 planned by :func:`planner.feasibility.plan_cell`, in worker processes
 (:func:`cells_in_process`) or threads, exactly as :func:`planner.feasibility.feasibility_map`
 would plan them in one loop. Nothing is stored.

@@ -3,7 +3,7 @@
 :func:`compute_plans` is the one place a transfer is planned for the service. It runs either
 in a thread of the server (the blocking :meth:`~app.service.PlanningService.plan`, or the
 thread pool in tests) or in a worker process of :class:`~app.pool.WorkerPool`
-(:func:`documents_in_process`; uploads: :func:`prepare_upload_in_process`). Worker processes
+(:func:`documents_in_process`; uploads: :func:`prepare_upload_graded_in_process`). Worker processes
 keep the GIL away from the event loop and run at a lower CPU priority, so ``/api/health`` stays
 quick however busy the planners are; each one owns its arm model and reads demonstrations from
 the database itself (read only), caching their preparation.
@@ -60,7 +60,6 @@ __all__ = [
     "prepare_upload",
     "prepare_upload_graded",
     "prepare_upload_graded_in_process",
-    "prepare_upload_in_process",
     "warm_process",
 ]
 
@@ -262,14 +261,6 @@ def prepare_upload(
     """
     demo = load_demonstration_texts(joint_angles_text, object_poses_text, task_json_text, name)
     return demo, prepare_demonstration(demo, arm=arm)
-
-
-def prepare_upload_in_process(
-    joint_angles_text: str, object_poses_text: str, task_json_text: str | None, name: str
-) -> tuple[Demonstration, PreparedDemonstration]:
-    """Worker-process entry point of :func:`prepare_upload` (with the process's arm)."""
-    assert _arm is not None, "init_process was not run"
-    return prepare_upload(joint_angles_text, object_poses_text, task_json_text, name, _arm)
 
 
 def grade_recording(prepared: PreparedDemonstration, arm: BaxterLeftArm) -> RecordingQuality | None:
