@@ -3,7 +3,7 @@
 For each shipped demonstration and each passive pose of an 8 × 10 grid over the workspace
 (yaw 0), then of 100 poses drawn uniformly over it with a yaw uniform in [−45°, 45°] (the
 study's range), plan the baseline transfer from the demonstration's start with the planner
-as shipped and, where that re-routed, with re-routing off (``MotionOptions(reroute_attempts=0)``).
+as shipped and, where that re-routed, with re-routing off (``motion_options(reroute=False)``).
 A miss is classed as out of reach when some transferred guiding pose has no IK solution
 from 40 random starts. Prints the share of feasible replays that reach the goal and the
 planning times. Every plan is given the approach check of the product
@@ -24,10 +24,11 @@ from planner.checks import ApproachFigures, approach_clearance, approach_figures
 from planner.data import DEMONSTRATIONS_DIR as DEMOS
 from planner.demonstration import read_demonstration
 from planner.motion import JointPath, MotionOptions, plan_through_poses, solve_ik_multistart
+from planner.options import motion_options
 from planner.robot import PASSIVE_WORKSPACE_X_M, PASSIVE_WORKSPACE_Y_M, load_left_arm
 from planner.transfer import Method, TaskInstance, prepare_demonstration, transfer_guiding_poses
 
-NO_REROUTE = MotionOptions(reroute_attempts=0)
+NO_REROUTE = motion_options(reroute=False)
 
 
 def _ms(times: list[float]) -> str:

@@ -13,7 +13,8 @@ from matplotlib.figure import Figure
 
 from planner.data import ASSETS_DIR, DATA_ROOT, DEMONSTRATIONS_DIR
 from planner.demonstration import read_demonstration
-from planner.motion import JointPath, MotionOptions, plan_through_poses
+from planner.motion import JointPath, plan_through_poses
+from planner.options import motion_options
 from planner.robot import load_left_arm
 from planner.transfer import Method, TaskInstance, prepare_demonstration, transfer_guiding_poses
 
@@ -32,7 +33,7 @@ def main() -> None:
     task = prepared.demo.task
     instance = TaskInstance.on_table(task.primary, task.passive, *PASSIVE_XY, 0.0)
     goals = transfer_guiding_poses(prepared, instance, Method.BASELINE).T_world_gripper
-    direct = plan_through_poses(arm, prepared.q_start, goals, MotionOptions(reroute_attempts=0))
+    direct = plan_through_poses(arm, prepared.q_start, goals, motion_options(reroute=False))
     rerouted = plan_through_poses(arm, prepared.q_start, goals)
     assert rerouted.rerouted and rerouted.converged, rerouted.message
 
