@@ -72,26 +72,39 @@ def _bvh_model(container: Container | Tool, sections: int) -> fcl.BVHModel:
 def _support_points(container: Container | Tool, sections: int) -> np.ndarray:
     """The outer wall's vertices of the container's cup mesh (P, 3) [m], base frame: every
     other vertex lies inside their convex hull, so the lowest point of the mesh in any pose
-    is one of them. A tool gives all its vertices."""
+    is one of them. A tool gives all its vertices.
+
+    A container's are built from its rim polygon alone, exactly as the cup mesh lays out its
+    first 2·sections vertices (the bottom ring, then the top ring), so the prefilters need no
+    cavity outline: most plans never ask FCL anything."""
     if isinstance(container, Tool):
         return container.mesh_arrays(sections)[0]
-    vertices = container.cup_mesh_arrays(sections)[0]
-    return vertices[: 2 * sections]
+    ring = container.rim_polyline(sections)
+    points = np.ascontiguousarray(
+        np.concatenate(
+            [
+                np.column_stack([ring, np.zeros(len(ring))]),
+                np.column_stack([ring, np.full(len(ring), container.h)]),
+            ]
+        ),
+        dtype=float,
+    )
+    points.flags.writeable = False
+    return points
 
 
-class _ColliderShape(NamedTuple):
+class _ColliderBounds(NamedTuple):
     """What every collider of one (container, sections) shares; see :class:`ContainerCollider`."""
 
-    geometry: fcl.BVHModel
     hull_points_m: np.ndarray
     sphere_centre_m: np.ndarray
     sphere_radius_m: float
 
 
 @functools.lru_cache(maxsize=256)
-def _collider_shape(container: Container | Tool, sections: int) -> _ColliderShape:
-    """The BVH, hull points and bounding sphere of a body, built once: a plan's checker then
-    only makes its own fcl objects (the poses)."""
+def _collider_bounds(container: Container | Tool, sections: int) -> _ColliderBounds:
+    """The hull points and bounding sphere of a body, built once: a plan's checker then only
+    makes its own fcl objects (the poses), and only when a prefilter cannot decide."""
     hull = _support_points(container, sections)
     if isinstance(container, Tool):
         # A tool's sphere is centred on its axis (the bowl's) like a container's, at the
@@ -103,20 +116,20 @@ def _collider_shape(container: Container | Tool, sections: int) -> _ColliderShap
         sphere_centre = np.array([0.0, 0.0, 0.5 * container.h])
         radius = math.hypot(container.rim_radius_m, 0.5 * container.h)
     sphere_centre.setflags(write=False)
-    return _ColliderShape(_bvh_model(container, sections), hull, sphere_centre, radius)
+    return _ColliderBounds(hull, sphere_centre, radius)
 
 
 class ContainerCollider:
     """An fcl collision object for one container's cup mesh, with a settable pose.
 
-    The BVH is cached per (container, sections); every collider owns its own
+    The BVH is cached per (container, sections) and built on the first FCL query (the cavity
+    outline and the BVH are most of a new container's cost, and the sphere, rim and table
+    prefilters decide most plans without FCL); every collider owns its own
     :class:`fcl.CollisionObject` (which carries the pose), so two colliders of equal
     containers never disturb each other.
 
     Attributes:
         container: The container.
-        geometry: The shared fcl BVH of its cup mesh (base frame).
-        object: The fcl collision object placed in the world.
         sphere_centre_m: Centre of a bounding sphere in the base frame (3,) [m].
         sphere_radius_m: Its radius [m].
         hull_points_m: Outer-wall vertices of the mesh in the base frame (P, 3) [m]; the
@@ -125,21 +138,45 @@ class ContainerCollider:
 
     def __init__(self, container: Container | Tool, sections: int = MESH_SECTIONS) -> None:
         self.container = container
-        shape = _collider_shape(container, sections)
-        self.geometry = shape.geometry
-        self.object = fcl.CollisionObject(self.geometry, fcl.Transform())
-        self.hull_points_m = shape.hull_points_m
-        self.sphere_centre_m = shape.sphere_centre_m
-        self.sphere_radius_m = shape.sphere_radius_m
+        self._sections = sections
+        bounds = _collider_bounds(container, sections)
+        self.hull_points_m = bounds.hull_points_m
+        self.sphere_centre_m = bounds.sphere_centre_m
+        self.sphere_radius_m = bounds.sphere_radius_m
+        self._object: fcl.CollisionObject | None = None
+        self._pending_pose: np.ndarray | None = None  # set before the object existed
+
+    @property
+    def geometry(self) -> fcl.BVHModel:
+        """The shared fcl BVH of its cup mesh (base frame), built on first use."""
+        return _bvh_model(self.container, self._sections)
+
+    @property
+    def object(self) -> fcl.CollisionObject:
+        """The fcl collision object placed in the world (made on first use, at the last pose
+        given to :meth:`set_pose`)."""
+        if self._object is None:
+            self._object = fcl.CollisionObject(self.geometry, fcl.Transform())
+            if self._pending_pose is not None:
+                self._object.setTransform(_transform(self._pending_pose))
+                self._pending_pose = None
+        return self._object
 
     def set_pose(self, T_world_container: np.ndarray) -> None:
         """Place the container; ``T_world_container`` (4, 4), not re-validated (hot path)."""
-        self.object.setTransform(fcl.Transform(T_world_container[:3, :3], T_world_container[:3, 3]))
+        if self._object is None:
+            self._pending_pose = np.array(T_world_container, dtype=float)
+        else:
+            self._object.setTransform(_transform(T_world_container))
 
     def sphere_centres_world(self, T_world_container: np.ndarray) -> np.ndarray:
         """World position(s) of the bounding-sphere centre for pose(s) (..., 4, 4) → (..., 3)."""
         T = np.asarray(T_world_container)
         return T[..., :3, 2] * self.sphere_centre_m[2] + T[..., :3, 3]
+
+
+def _transform(T: np.ndarray) -> fcl.Transform:
+    return fcl.Transform(T[:3, :3], T[:3, 3])
 
 
 class PairChecker:

@@ -266,10 +266,12 @@ class _Tracker:
         # The hot loop: local names only (each attribute look-up costs ~30 ns of ~6 µs).
         iterate, continue_code = rr.track_iteration, rr.CONTINUE
         append_q, append_T = out_q.append, out_T.append
+        empty = np.empty
         code = continue_code
         steps_done = 0
         for _ in range(budget):
-            code, q_next = iterate(q, T, J, ctx)
+            q_next = empty(7)  # the kernel writes the new joints here (a new row of the path)
+            code = iterate(q, T, J, ctx, q_next)
             if code != continue_code:
                 break
             q = q_next
@@ -311,7 +313,8 @@ class _Tracker:
         iterate = rr.ik_iteration
         for _ in range(steps):
             T, J = kinematics(q)
-            code, q_next = iterate(q, T, J, ctx, _IK_STALL_STEPS)
+            q_next = np.empty(7)
+            code = iterate(q, T, J, ctx, _IK_STALL_STEPS, q_next)
             if code != rr.CONTINUE:
                 break
             q = q_next
@@ -343,7 +346,8 @@ class _Tracker:
         kinematics, iterate = arm.fk_matrix_and_jacobian, rr.upright_iteration
         T, J = kinematics(q)
         for i in range(ramp + _REROUTE_SETTLE_ITERATIONS):
-            code, q_next = iterate(q, T, J, ctx, min(1.0, i / ramp))
+            q_next = np.empty(7)
+            code = iterate(q, T, J, ctx, min(1.0, i / ramp), q_next)
             if code == rr.LAG_STALL:
                 return False
             q = q_next

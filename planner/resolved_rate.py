@@ -503,9 +503,12 @@ def _errors(T_ref: np.ndarray, T: np.ndarray, e: np.ndarray) -> None:
 
 
 @_kernel
-def _limited_step(q: np.ndarray, J: np.ndarray, e: np.ndarray, ctx: np.ndarray) -> np.ndarray:
+def _limited_step(
+    q: np.ndarray, J: np.ndarray, e: np.ndarray, ctx: np.ndarray, q_out: np.ndarray
+) -> None:
     """The step of :func:`dls_step` with the joint-limit gradient in the null space, using
-    the context's limits, parameters and scratch; records whether a joint saturated."""
+    the context's limits, parameters and scratch, into ``q_out`` (7,); records whether a
+    joint saturated."""
     limits = ctx[C_LIMITS:C_PARAMS].reshape(4, 7)
     params = ctx[C_PARAMS:C_UPRIGHT]
     work = ctx[C_WORK:]
@@ -513,20 +516,21 @@ def _limited_step(q: np.ndarray, J: np.ndarray, e: np.ndarray, ctx: np.ndarray) 
     _limit_gradient_into(grad, q, limits, params)
     q_new, saturated = _dls_step(q, J, e, grad, limits, params, work[W_STEP:])
     ctx[C_STATE + SATURATED] = 1.0 if saturated else 0.0
-    return q_new
+    q_out[:] = q_new
 
 
 @_kernel
 def track_iteration(
-    q: np.ndarray, T: np.ndarray, J: np.ndarray, ctx: np.ndarray
-) -> tuple[int, np.ndarray]:
+    q: np.ndarray, T: np.ndarray, J: np.ndarray, ctx: np.ndarray, q_out: np.ndarray
+) -> int:
     """One iteration of following the screw of ``ctx`` (:func:`start_screw`) (REFERENCE §1).
 
     ``T`` (4, 4) and ``J`` (6, 7) are the tool pose and Jacobian at ``q``. The reference
     advances by the state's DTAU whenever the tool is within ``lag`` of it; at τ = 1 the
     goal must be reached within the tolerances, and an iteration whose error did not shrink
-    counts as a stall. Returns a code and the new joints (``q`` itself unless the code is
-    :data:`CONTINUE`).
+    counts as a stall. Returns a code; the new joints are written into ``q_out`` (7,) when
+    it is :data:`CONTINUE` (an int alone: a returned array costs numba an unpickle of the
+    array type per call, ~1 µs of a ~6 µs iteration).
     """
     T_ref = ctx[C_REF:C_START].reshape(4, 4)
     state = ctx[C_STATE:C_LIMITS]
@@ -557,14 +561,14 @@ def track_iteration(
         else:
             state[LAG_STALL_COUNT] += 1.0
             if state[LAG_STALL_COUNT] >= params[P_STALL]:
-                return LAG_STALL, q
+                return LAG_STALL
     if tau >= 1.0:
         pos_err = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
         rot_err = math.sqrt(e[3] * e[3] + e[4] * e[4] + e[5] * e[5])
         state[POS_ERR] = pos_err
         state[ROT_ERR] = rot_err
         if pos_err < params[P_POS_TOL] and rot_err < params[P_ROT_TOL]:
-            return CONVERGED, q
+            return CONVERGED
         err = pos_err + 0.1 * rot_err
         if err < state[BEST] - 1e-6:
             state[BEST] = err
@@ -572,15 +576,22 @@ def track_iteration(
         else:
             state[STALL] += 1.0
             if state[STALL] >= params[P_STALL]:
-                return GOAL_STALL, q
-    return CONTINUE, _limited_step(q, J, e, ctx)
+                return GOAL_STALL
+    _limited_step(q, J, e, ctx, q_out)
+    return CONTINUE
 
 
 @_kernel
 def ik_iteration(
-    q: np.ndarray, T: np.ndarray, J: np.ndarray, ctx: np.ndarray, stall_steps: int
-) -> tuple[int, np.ndarray]:
-    """One resolved-rate step towards the fixed pose of ``ctx`` (:func:`start_ik`).
+    q: np.ndarray,
+    T: np.ndarray,
+    J: np.ndarray,
+    ctx: np.ndarray,
+    stall_steps: int,
+    q_out: np.ndarray,
+) -> int:
+    """One resolved-rate step towards the fixed pose of ``ctx`` (:func:`start_ik`), into
+    ``q_out`` (7,) when the code is :data:`CONTINUE` (as :func:`track_iteration`).
 
     :data:`CONVERGED` once within 1e-5 m and 1e-4 rad; :data:`GOAL_STALL` after
     ``stall_steps`` steps without the error e_p² + 0.01 e_r² shrinking by 2 %.
@@ -593,7 +604,7 @@ def ik_iteration(
     pos2 = e[0] * e[0] + e[1] * e[1] + e[2] * e[2]
     rot2 = e[3] * e[3] + e[4] * e[4] + e[5] * e[5]
     if pos2 < 1e-10 and rot2 < 1e-8:
-        return CONVERGED, q
+        return CONVERGED
     err = pos2 + 0.01 * rot2
     if err < 0.98 * state[BEST]:
         state[BEST] = err
@@ -601,22 +612,23 @@ def ik_iteration(
     else:
         state[STALL] += 1.0
         if state[STALL] >= stall_steps:
-            return GOAL_STALL, q
-    return CONTINUE, _limited_step(q, J, e, ctx)
+            return GOAL_STALL
+    _limited_step(q, J, e, ctx, q_out)
+    return CONTINUE
 
 
 @_kernel
 def upright_iteration(
-    q: np.ndarray, T: np.ndarray, J: np.ndarray, ctx: np.ndarray, s: float
-) -> tuple[int, np.ndarray]:
+    q: np.ndarray, T: np.ndarray, J: np.ndarray, ctx: np.ndarray, s: float, q_out: np.ndarray
+) -> int:
     """One step of the upright move of ``ctx`` (:func:`start_upright`) at blend ``s`` ∈ [0, 1].
 
     The task is the two tilting components of the tool's rotation, (u_y, −u_x) of the world
     direction u of the blended tool-frame up vector; the null space pulls the joints towards
     the joint-space reference q_from + s (q_goal − q_from), capped. Returns
     :data:`LAG_STALL` when the tilt left the allowed cone (or the blend vanished),
-    :data:`CONVERGED` with the new joints when ``s`` = 1 and they are within the reach of
-    q_goal, else :data:`CONTINUE`.
+    :data:`CONVERGED` when ``s`` = 1 and the new joints are within the reach of q_goal, else
+    :data:`CONTINUE`; the new joints are written into ``q_out`` (7,) but for LAG_STALL.
     """
     u = ctx[C_UPRIGHT:C_WORK]
     limits = ctx[C_LIMITS:C_PARAMS].reshape(4, 7)
@@ -628,14 +640,14 @@ def upright_iteration(
         up[i] = (1.0 - s) * u[U_UP0 + i] + s * u[U_UP1 + i]
     norm = math.sqrt(up[0] * up[0] + up[1] * up[1] + up[2] * up[2])
     if norm < 1e-3:  # start and goal hold opposite directions up: nothing to keep
-        return LAG_STALL, q
+        return LAG_STALL
     for i in range(3):
         up[i] /= norm
     uw0 = T[0, 0] * up[0] + T[0, 1] * up[1] + T[0, 2] * up[2]
     uw1 = T[1, 0] * up[0] + T[1, 1] * up[1] + T[1, 2] * up[2]
     uw2 = T[2, 0] * up[0] + T[2, 1] * up[1] + T[2, 2] * up[2]
     if uw2 < cos_max:
-        return LAG_STALL, q
+        return LAG_STALL
     e = work[W_ERROR : W_ERROR + 2]
     e[0], e[1] = uw1, -uw0  # u × (0, 0, 1), first two components
     pull = work[W_GRADIENT:W_STEP]
@@ -648,13 +660,14 @@ def upright_iteration(
         for j in range(7):
             pull[j] *= cap / peak
     q_new, _ = _dls_step(q, J[3:5], e, pull, limits, params, work[W_STEP:])
+    q_out[:] = q_new
     if s >= 1.0:
         far = 0.0
         for j in range(7):
             far = max(far, abs(q_new[j] - u[U_Q_GOAL + j]))
         if far < reach:
-            return CONVERGED, q_new
-    return CONTINUE, q_new
+            return CONVERGED
+    return CONTINUE
 
 
 def warm_up() -> float:
@@ -679,13 +692,14 @@ def warm_up() -> float:
     ctx = new_context(limits, params)
     q, T, J = np.zeros(7), np.eye(4), np.ascontiguousarray(np.eye(6, 7))
     start_screw(ctx, T, T, np.zeros(6), 0.5)
-    track_iteration(q, T, J, ctx)
+    q_out = np.empty(7)
+    track_iteration(q, T, J, ctx, q_out)
     start_ik(ctx, T)
-    ik_iteration(q, T, J, ctx, 10)
+    ik_iteration(q, T, J, ctx, 10, q_out)
     start_upright(
         ctx, q, q, np.array([0.0, 0.0, 1.0]), np.array([0.0, 0.0, 1.0]), (0.5, 0.03, 0.01, 0.99)
     )
-    upright_iteration(q, T, J, ctx, 0.5)
+    upright_iteration(q, T, J, ctx, 0.5, q_out)
     grad = limit_gradient(q, limits, params)
     dls_step(q, J, np.zeros(6), grad, limits, params)
     return time.perf_counter() - started

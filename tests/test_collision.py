@@ -258,3 +258,27 @@ def test_first_hits_above_the_rim_are_clear_without_fcl(checker: PairChecker) ->
         checker.distance(above) == 0.0,
         checker.distance(below) == 0.0,
     ]
+
+
+def test_collision_geometry_is_built_only_when_fcl_is_asked() -> None:
+    # A container of its own (the caches are per container): the prefilters decide these
+    # poses, so no BVH is built; the hull points are the cup mesh's outer wall all the same.
+    primary = Container(0.031, 0.029, 3.0, 0.09)
+    passive = Container(0.07, 0.09, 1.5, 0.05)
+    pair = PairChecker(primary, passive, T_WORLD_PASSIVE)
+    assert pair.primary._object is None and pair.passive._object is None
+    far = above_passive(0.0, 0.0, 0.5)
+    assert pair.first_hits(far[None]).tolist() == [False]
+    assert pair.table_hits(far[None]).tolist() == [False]
+    assert pair.primary._object is None and pair.passive._object is None
+    for body, collider in ((primary, pair.primary), (passive, pair.passive)):
+        assert_arrays_close(
+            collider.hull_points_m, body.cup_mesh_arrays(96)[0][: 2 * 96], atol=0, rtol=0
+        )
+    # FCL asked: the passive's object is made at the pose it was given before it existed.
+    wall = above_passive(passive.a, 0.0, 0.01)
+    assert pair.collides(wall)
+    assert pair.passive._object is not None
+    fresh = PairChecker(primary, passive, T_WORLD_PASSIVE)
+    assert fresh.passive.object is not None  # made before the first query, then placed
+    assert fresh.collides(wall) and fresh.distance(far) == pytest.approx(pair.distance(far))

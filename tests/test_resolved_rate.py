@@ -104,9 +104,11 @@ def test_track_iteration_reaches_a_nearby_goal_with_the_error_shrinking(
     for _ in range(50):
         T, J = arm.fk_matrix_and_jacobian(q)
         errors.append(float(np.linalg.norm(T_goal[:3, 3] - T[:3, 3])))
-        code, q = rr.track_iteration(q, T, J, ctx)
+        q_next = np.empty(7)
+        code = rr.track_iteration(q, T, J, ctx, q_next)
         if code != rr.CONTINUE:
             break
+        q = q_next
     assert code == rr.CONVERGED
     assert errors[-1] < MotionOptions().position_tol_m
     assert all(b < a for a, b in itertools.pairwise(errors))
