@@ -33,6 +33,7 @@ from planner.document import PlanDocument, plan_document
 from planner.errors import PlannerError
 from planner.library import DemonstrationLibrary, LibraryBudget, LibraryPlan, plan_from_library
 from planner.library.document import library_plan_document
+from planner.prepared_cache import prepare_cached
 from planner.quality import RecordingQuality, recording_quality
 from planner.robot import BaxterLeftArm
 from planner.tasks import TaskKind
@@ -253,14 +254,18 @@ def prepare_upload(
     name: str,
     arm: BaxterLeftArm,
 ) -> tuple[Demonstration, PreparedDemonstration]:
-    """Parse and prepare an uploaded demonstration (the costly part of an upload).
+    """Parse and prepare an uploaded demonstration (the costly part of an upload), from the
+    prepared-recording cache when the same content was prepared before
+    (:mod:`planner.prepared_cache`, ``MOTION_TRANSFER_CACHE_DIR``; a broken entry is a miss),
+    so a second upload of the same files skips the preparation.
 
     Raises:
         DemonstrationFormatError: A file is malformed.
         InvalidInputError: It cannot be prepared (e.g. ``ReplayBudgetError``).
     """
     demo = load_demonstration_texts(joint_angles_text, object_poses_text, task_json_text, name)
-    return demo, prepare_demonstration(demo, arm=arm)
+    # The catalogue keeps the prepared demonstrations it serves: no second in-process copy.
+    return demo, prepare_cached(demo, arm=arm, memory=False)
 
 
 def grade_recording(prepared: PreparedDemonstration, arm: BaxterLeftArm) -> RecordingQuality | None:

@@ -40,6 +40,7 @@ import numpy as np
 import pinocchio as pin
 
 import planner.checks
+import planner.collision
 import planner.tasks.pour
 import planner.transfer.search
 from planner.batch import BatchPlanner
@@ -163,8 +164,9 @@ class Profile:
     """Thread CPU time of a full plan's parts, summed over plans: the kinematic planning
     (resolved-rate iterations and re-routing, :func:`planner.motion.plan_through_poses`),
     the checks (:func:`planner.checks.check_path`) and, within them, the collision geometry
-    (:class:`planner.collision.PairChecker`: colliders, and BVHs not built before); the
-    transfer set-up (C-frames, lips, transferred poses, candidates) is the rest."""
+    (:class:`planner.collision.PairChecker`'s colliders, and the BVHs with their cavity
+    outlines, built on the first FCL query of a container not seen before); the transfer
+    set-up (C-frames, lips, transferred poses, candidates) is the rest."""
 
     PARTS = ("total", "planning", "checks", "geometry")
 
@@ -188,6 +190,7 @@ class Profile:
             (planner.transfer.search, "plan_through_poses", "planning"),
             (planner.tasks.pour, "check_path", "checks"),
             (planner.checks, "PairChecker", "geometry"),
+            (planner.collision, "_bvh_model", "geometry"),
         )
         saved = [(module, name, getattr(module, name)) for module, name, _ in patches]
         for module, name, part in patches:
@@ -272,8 +275,9 @@ def bench_recording(
 
 
 def bench_new_geometry(count: int, seed: int) -> float:
-    """Collision geometry of a container never seen before (cavity outline, cup mesh, BVH,
-    collider) [ms each, thread CPU], as the study meets one per instance."""
+    """Collision geometry of a container never seen before (collider, then the cavity
+    outline, cup mesh and BVH that its first FCL query builds) [ms each, thread CPU], as the
+    study meets one per instance (most checkers never ask FCL, so never build the BVH)."""
     from planner.collision import PairChecker
 
     rng = np.random.default_rng(seed)
@@ -289,7 +293,8 @@ def bench_new_geometry(count: int, seed: int) -> float:
             float(rng.uniform(0.03, 0.1)),
         )
         started = time.thread_time()
-        PairChecker(primary, passive, np.eye(4))
+        pair = PairChecker(primary, passive, np.eye(4))
+        pair.primary.object, pair.passive.object  # noqa: B018 - built on first use
         spent += time.thread_time() - started
     return 1e3 * spent / (2 * count)
 
@@ -350,21 +355,48 @@ def bench_cli(recording: Path, repeat: int) -> dict[str, float]:
     return figures
 
 
-def bench_study(workers: int) -> dict[str, float]:
-    """The paper's study (``make study``: assets/experiments/paper.json) from an empty file."""
+def bench_study(workers: int, instances_per_n: int | None = None) -> dict[str, float]:
+    """The paper's study (``make study``: assets/experiments/paper.json) from an empty file;
+    ``instances_per_n`` plans a reduced study (the same config with fewer instances per n).
+    Wall time and the CPU time of this process and its workers."""
     import tempfile
 
-    from planner.study import load_study, run_experiment
+    from planner.study import run_experiment
+    from planner.study.resolved import study_from_dict
 
-    study = load_study(ROOT / "assets" / "experiments" / "paper.json")
+    path = ROOT / "assets" / "experiments" / "paper.json"
+    config = json.loads(path.read_text(encoding="utf-8"))
+    if instances_per_n is not None:
+        config["instances_per_n"] = instances_per_n
+    study = study_from_dict(config, source=str(path), base_dir=path.parent)
+    before = [resource.getrusage(who) for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN)]
     with tempfile.TemporaryDirectory() as tmp:
         summary = run_experiment(study, Path(tmp) / "results.csv", workers=workers, progress=False)
+    after = [resource.getrusage(who) for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN)]
+    cpu_s = sum(
+        a.ru_utime + a.ru_stime - b.ru_utime - b.ru_stime
+        for a, b in zip(after, before, strict=True)
+    )
     return {
         "plans": summary.plans,
+        "instances_per_n": int(config["instances_per_n"]),
         "wall_s": summary.wall_s,
+        "cpu_s": cpu_s,
         "plans_per_s": summary.plans / summary.wall_s,
+        "plans_per_cpu_s": summary.plans / cpu_s if cpu_s > 0 else float("nan"),
         "workers": workers,
     }
+
+
+def attempt(what: str, fn: Callable[..., Any], *args: Any) -> Any:
+    """``fn(*args)``, or ``None`` with a one-line note when it fails: one failed figure must
+    not cost the others (the bench is run unattended on an idle machine)."""
+    try:
+        return fn(*args)
+    except (Exception, SystemExit) as exc:  # any failure is a note, never a traceback
+        message = " ".join(str(exc).split())[:300]
+        print(f"note: {what} not measured ({type(exc).__name__}: {message})", flush=True)
+        return None
 
 
 def _median_ms(seconds: list[float]) -> float:
@@ -414,6 +446,9 @@ def report(figures: dict[str, Any], base: dict[str, Any] | None) -> None:
             f"{target if target == '—' else f'{target} {unit}'.rstrip():>12}"
             f"{_text(previous, unit, digits):>12}"
         )
+    if not figures["recordings"]:
+        print("  (no recording planned: see the notes above)")
+        return
     print(
         f"  ({now['plans']} plans: {len(figures['recordings'])} recordings × "
         f"{figures['poses']} bowl poses, C-frame method; plan + one candidate's checks "
@@ -434,6 +469,13 @@ def report(figures: dict[str, Any], base: dict[str, Any] | None) -> None:
             f"{_median_ms(f['plan_checked_s']):7.2f}ms{_median_ms(f['full_s']):6.2f}ms"
             f"  {f['reached']}/{f['passed']} of {f['plans']}"
         )
+    if "study" in figures:
+        st = figures["study"]
+        print(
+            f"\npaper's study ({st['instances_per_n']} instances per n, {st['workers']} workers): "
+            f"{st['plans']} plans in {st['wall_s']:.1f} s wall ({st['plans_per_s']:.1f} plans/s), "
+            f"{st['cpu_s']:.1f} s CPU ({st['plans_per_cpu_s']:.1f} plans per CPU second)"
+        )
     p = figures["profile_ms"]
     print("\nwhere a full plan's time goes (mean per plan, thread CPU)")
     for key, label in (
@@ -443,8 +485,9 @@ def report(figures: dict[str, Any], base: dict[str, Any] | None) -> None:
         ("checks", "  checks (swept collisions, tilt, pour)"),
         ("geometry", "    of which collision geometry set-up"),
     ):
-        share = 100 * p[key] / p["total"] if p["total"] else 0.0
-        print(f"  {label:<62}{p[key]:7.3f} ms {share:5.1f} %")
+        value, total = p.get(key, 0.0), p.get("total", 0.0)
+        share = 100 * value / total if total else 0.0
+        print(f"  {label:<62}{value:7.3f} ms {share:5.1f} %")
 
 
 def main() -> None:
@@ -465,6 +508,12 @@ def main() -> None:
     parser.add_argument(
         "--study", action="store_true", help="also run the paper's study (minutes) and time it"
     )
+    parser.add_argument(
+        "--study-instances",
+        type=int,
+        metavar="N",
+        help="also run a reduced paper study (the same config, N instances per n) and time it",
+    )
     parser.add_argument("--write-baseline", action="store_true", help=f"store as {BASELINE.name}")
     parser.add_argument("--json", type=Path, help="also write this run's figures here")
     args = parser.parse_args()
@@ -473,51 +522,70 @@ def main() -> None:
         f"numpy {np.__version__}, pinocchio {pin.__version__}; {os.cpu_count()} CPUs, "
         f"load average {load:.1f} before (a shared machine flattens every figure)"
     )
-    folders = recording_folders(args.recordings)
+    folders = attempt("the recordings", recording_folders, args.recordings) or []
     poses = bowl_poses(args.poses, 24)
     profile = Profile()
     per: dict[str, dict[str, Any]] = {}
     all_q = []
     for folder in folders:
-        f, Q = bench_recording(folder, poses, args.repeat, profile)
-        per[str(folder.name)] = f
-        all_q.append(Q)
-    rng = np.random.default_rng(0)
-    Q = np.concatenate(all_q)
-    Q = Q[rng.choice(len(Q), size=min(len(Q), 20000), replace=False)]
-    now = headline(per, _kinematics_us(np.ascontiguousarray(Q)))
+        measured = attempt(
+            f"recording {folder}", bench_recording, folder, poses, args.repeat, profile
+        )
+        if measured is not None:
+            per[str(folder.name)] = measured[0]
+            all_q.append(measured[1])
+    kinematics_us = float("nan")
+    if all_q:
+        rng = np.random.default_rng(0)
+        Q = np.concatenate(all_q)
+        Q = Q[rng.choice(len(Q), size=min(len(Q), 20000), replace=False)]
+        kinematics_us = attempt("the kinematics", _kinematics_us, np.ascontiguousarray(Q))
+    now = headline(per, kinematics_us if kinematics_us is not None else float("nan"))
     runs = sum(f["plans"] for f in per.values()) * args.repeat
     parts = {k: 1e3 * v / max(1, runs) for k, v in profile.seconds.items()}
+    geometry_ms = attempt("the new container's geometry", bench_new_geometry, 20, 3)
     figures: dict[str, Any] = {
         "headline": now,
         "recordings": per,
         "poses": args.poses,
         "load_average": load,
-        "new_geometry_ms": bench_new_geometry(20, 3),
+        "new_geometry_ms": float("nan") if geometry_ms is None else geometry_ms,
         "profile_ms": {
             **parts,
-            "setup": max(0.0, parts["total"] - parts["planning"] - parts["checks"]),
+            "setup": max(
+                0.0, parts.get("total", 0.0) - parts.get("planning", 0.0) - parts.get("checks", 0.0)
+            ),
         },
     }
-    if not args.no_batch:
-        prepared = prepare_demonstration(read_demonstration(folders[0]))
-        figures["batch"] = bench_batch(prepared, args.batch_instances, args.workers)
-        now["batch_plans_per_s"] = figures["batch"]["plans_per_s"]
-    if args.study:
-        figures["study"] = bench_study(args.workers)
-        now["study_s"] = figures["study"]["wall_s"]
-    if not args.no_cli:
-        figures["cli_recording"] = str(folders[0])
-        figures["cli"] = bench_cli(folders[0], args.cli_repeat)
-        now["inspect_s"] = figures["cli"]["inspect_s"]
-        now["inspect_first_s"] = figures["cli"]["inspect_first_s"]
-        now["plan_cli_s"] = figures["cli"]["plan_s"]
-    base = json.loads(BASELINE.read_text()) if BASELINE.exists() else None
+    first = folders[0] if folders else None
+    if not args.no_batch and first is not None:
+        prepared = attempt("the batch's recording", _prepared, first)
+        batch = prepared and attempt(
+            "batch plans/s", bench_batch, prepared, args.batch_instances, args.workers
+        )
+        if batch:
+            figures["batch"] = batch
+            now["batch_plans_per_s"] = batch["plans_per_s"]
+    if args.study or args.study_instances is not None:
+        study = attempt("the paper's study", bench_study, args.workers, args.study_instances)
+        if study:
+            figures["study"] = study
+            if args.study_instances is None:  # the issue's figure is the whole study
+                now["study_s"] = study["wall_s"]
+    if not args.no_cli and first is not None:
+        cli = attempt("the command line", bench_cli, first, args.cli_repeat)
+        if cli:
+            figures["cli_recording"] = str(first)
+            figures["cli"] = cli
+            now["inspect_s"] = cli["inspect_s"]
+            now["inspect_first_s"] = cli["inspect_first_s"]
+            now["plan_cli_s"] = cli["plan_s"]
+    base = attempt(f"the previous figures ({BASELINE.name})", _baseline)
     if base is not None:
         print(f"previous: {base.get('label', BASELINE.name)}")
-    report(figures, base)
+    attempt("the report", report, figures, base)
     if args.json:
-        args.json.write_text(json.dumps(figures, indent=1))
+        attempt(f"writing {args.json}", args.json.write_text, json.dumps(figures, indent=1))
     if args.write_baseline:
         figures["label"] = (
             f"bench_planner.py on {', '.join(per)}, {time.strftime('%Y-%m-%d %H:%M')}, "
@@ -525,6 +593,17 @@ def main() -> None:
         )
         BASELINE.write_text(json.dumps(figures, indent=1) + "\n")
         print(f"wrote {BASELINE}")
+
+
+def _prepared(folder: Path) -> PreparedDemonstration:
+    return prepare_demonstration(read_demonstration(folder))
+
+
+def _baseline() -> dict[str, Any] | None:
+    if not BASELINE.exists():
+        return None
+    base = json.loads(BASELINE.read_text())
+    return base if isinstance(base, dict) else None
 
 
 if __name__ == "__main__":

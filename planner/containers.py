@@ -320,15 +320,25 @@ def _quadrant_arcs(container: Container) -> list[tuple[np.ndarray, bool]]:
 
 
 @functools.lru_cache(maxsize=256)
-def _rim_polyline(container: Container, count: int) -> np.ndarray:
-    q = count // 4
+def _arc_tables(container: Container) -> tuple[tuple[np.ndarray, bool, np.ndarray], ...]:
+    """Each first-quadrant sub-arc's graph coordinates, axis and cumulative chord length: the
+    same for every polyline size, so the rim, the hull and the dense rim of the cavity
+    outline of one container share them."""
     arcs = []
-    lengths = []
     for u, along_y in _quadrant_arcs(container):
         pts = _graph_points(container, u, along_y)
         cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+        u.setflags(write=False)
+        cum.setflags(write=False)
         arcs.append((u, along_y, cum))
-        lengths.append(cum[-1])
+    return tuple(arcs)
+
+
+@functools.lru_cache(maxsize=256)
+def _rim_polyline(container: Container, count: int) -> np.ndarray:
+    q = count // 4
+    arcs = _arc_tables(container)
+    lengths = [cum[-1] for _, _, cum in arcs]
     q1 = int(np.clip(round(q * lengths[0] / (lengths[0] + lengths[1])), 1, q - 1))
     quarter = []
     for (u, along_y, cum), k in zip(arcs, (q1, q - q1), strict=True):

@@ -14,9 +14,11 @@ the result on disk, keyed by what the preparation reads:
 
 Entries live under ``$MOTION_TRANSFER_CACHE_DIR`` if set (empty: no disk cache), else
 ``$XDG_CACHE_HOME/motion-transfer/prepared`` (``~/.cache/…``), as pickles in a folder made
-0700: only the user's own cache is read. The newest :data:`DISK_ENTRIES` are kept. A small
-in-process LRU (:data:`MEMORY_ENTRIES`) sits in front, for services and loops that prepare
-the same recording again.
+0700: only the user's own cache is read (a folder another user owns, or that group or others
+may write, is not read at all: a pickle can run code). Anything wrong with an entry (torn,
+foreign, another type) is a miss, never an error: the server's uploads go through here too.
+The newest :data:`DISK_ENTRIES` are kept. A small in-process LRU (:data:`MEMORY_ENTRIES`)
+sits in front, for services and loops that prepare the same recording again.
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:  # planner.transfer loads the kernels: only on a miss
     from planner.demonstration import Demonstration
+    from planner.robot import BaxterLeftArm
     from planner.tasks import TaskKind
     from planner.transfer import PreparedDemonstration, TransferOptions
 
@@ -85,13 +88,29 @@ def cache_key(
     return h.hexdigest()
 
 
+def _private(directory: Path) -> bool:
+    """Whether ``directory`` is this user's and only this user may write it (or is absent)."""
+    try:
+        st = directory.stat()
+    except FileNotFoundError:
+        return True
+    except OSError:
+        return False
+    getuid = getattr(os, "getuid", None)  # POSIX only
+    return (getuid is None or st.st_uid == getuid()) and not st.st_mode & 0o022
+
+
 def _read(path: Path) -> PreparedDemonstration | None:
+    from planner.transfer import PreparedDemonstration
+
     try:
         with path.open("rb") as f:
             prepared = pickle.load(f)
     except FileNotFoundError:
         return None
     except Exception:  # a truncated or stale entry is a miss, and is replaced
+        return None
+    if not isinstance(prepared, PreparedDemonstration):
         return None
     with contextlib.suppress(OSError):
         os.utime(path)  # recently used: kept longest
@@ -119,6 +138,8 @@ def prepare_cached(
     task: TaskKind | str | None = None,
     *,
     directory: Path | bool | None = True,
+    arm: BaxterLeftArm | None = None,
+    memory: bool = True,
 ) -> PreparedDemonstration:
     """:func:`planner.transfer.prepare_demonstration` of ``demo``, from the cache when the same
     content was prepared before (by any process, with the default arm).
@@ -130,21 +151,28 @@ def prepare_cached(
     Args:
         directory: The disk cache's folder; ``True`` for :func:`cache_dir`, ``None`` or
             ``False`` for the in-process cache only.
+        arm: The arm to prepare with on a miss (default :func:`~planner.robot.load_left_arm`);
+            the key does not name it, so it must be an arm of the one model.
+        memory: Keep the result in the in-process LRU too (a service that keeps prepared
+            demonstrations itself says ``False``).
     """
     key = cache_key(demo, options, task)
     prepared = _memory.get(key)
     folder = cache_dir() if directory is True else directory or None
+    if folder is not None and not _private(folder):
+        folder = None
     path = folder / f"{key}.pickle" if folder is not None else None
     if prepared is None and path is not None:
         prepared = _read(path)
     if prepared is None:
         from planner.transfer import prepare_demonstration
 
-        prepared = prepare_demonstration(demo, options, task=task)
+        prepared = prepare_demonstration(demo, options, arm, task=task)
         if folder is not None and path is not None:
             _write(folder, path, prepared)
-    _memory[key] = prepared
-    _memory.move_to_end(key)
-    while len(_memory) > MEMORY_ENTRIES:
-        _memory.popitem(last=False)
+    if memory:
+        _memory[key] = prepared
+        _memory.move_to_end(key)
+        while len(_memory) > MEMORY_ENTRIES:
+            _memory.popitem(last=False)
     return replace(prepared, demo=demo)

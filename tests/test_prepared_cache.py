@@ -84,3 +84,43 @@ def test_an_empty_setting_turns_the_disk_cache_off(monkeypatch: pytest.MonkeyPat
     monkeypatch.delenv("MOTION_TRANSFER_CACHE_DIR")
     monkeypatch.setenv("XDG_CACHE_HOME", "/somewhere")
     assert pc.cache_dir() == Path("/somewhere/motion-transfer/prepared")
+
+
+def test_an_entry_of_another_type_is_a_miss(
+    demo1: Demonstration, prepared1: PreparedDemonstration, tmp_path: Path
+) -> None:
+    (tmp_path / f"{pc.cache_key(demo1)}.pickle").write_bytes(pickle.dumps({"not": "prepared"}))
+    _same(pc.prepare_cached(demo1, directory=tmp_path), prepared1)
+
+
+def test_a_folder_others_may_write_is_never_read(demo1: Demonstration, tmp_path: Path) -> None:
+    shared = tmp_path / "shared"
+    pc.prepare_cached(demo1, directory=shared, memory=False)
+    entry = shared / f"{pc.cache_key(demo1)}.pickle"
+    prepared = pickle.loads(entry.read_bytes())
+    entry.write_bytes(pickle.dumps(replace(prepared, warnings=("planted",))))
+    assert pc.prepare_cached(demo1, directory=shared, memory=False).warnings == ("planted",)
+    shared.chmod(0o777)
+    assert pc.prepare_cached(demo1, directory=shared, memory=False).warnings != ("planted",)
+
+
+def test_an_upload_of_the_same_files_is_prepared_once(
+    demo1: Demonstration, arm: object, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from app.worker import prepare_upload
+
+    monkeypatch.setenv("MOTION_TRANSFER_CACHE_DIR", str(tmp_path))
+    folder = Path(demo1.source_dir)
+    texts = [(folder / f).read_text() for f in ("joint_angles.csv", "object_poses.csv")]
+    task = folder / "task.json"
+    args = (*texts, task.read_text() if task.exists() else None)
+    _, first = prepare_upload(*args, "first", arm)  # type: ignore[arg-type]
+    assert len(list(tmp_path.glob("*.pickle"))) == 1 and not pc._memory
+    entry = next(tmp_path.glob("*.pickle"))
+    entry.write_bytes(pickle.dumps(replace(first, warnings=("from the disk",))))
+    demo, second = prepare_upload(*args, "second", arm)  # type: ignore[arg-type]
+    assert second.warnings == ("from the disk",) and second.demo is demo
+    assert demo.name == "second"
+    entry.write_bytes(b"torn")  # a broken entry: prepared again, the upload still answered
+    _, third = prepare_upload(*args, "third", arm)  # type: ignore[arg-type]
+    _same(third, first)
