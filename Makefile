@@ -26,7 +26,7 @@ lint: $(STAMP)
 test: lint
 	$(BIN)/pytest
 
-## bench: planner timings beside bench/baseline.json (per iteration vs kinematics, plans with and without checks, batch plans/s, CLI cold start; BENCH_ARGS=--study adds the paper study)
+## bench: planner timings beside bench/baseline.json (per iteration vs kinematics, plans with and without checks, batch plans/s, CLI cold start; BENCH_ARGS=--study adds the paper study, --study-instances N a reduced one with its CPU time)
 bench: $(STAMP)
 	$(BIN)/python bench/bench_planner.py $(BENCH_ARGS)
 

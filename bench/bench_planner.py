@@ -12,7 +12,12 @@ kinematics), not absolute figures across runs; the targets hold on an idle machi
 
     make bench                                       # shipped demonstrations #1–#4
     make bench BENCH_ARGS="--recordings /work/real/pour"   # real recordings
+    make bench BENCH_ARGS="--study"                  # and the whole paper study (minutes)
+    make bench BENCH_ARGS="--study-instances 2"      # and a reduced one (2 instances per n)
     python bench/bench_planner.py --write-baseline   # store this run as the new previous figures
+
+A figure that cannot be measured (a missing recording, a crashed worker pool, a broken
+baseline file) prints a one-line note and the others are still measured and reported.
 
 Figures, not assertions. kinlib (the lab's C++ planner) is measured outside the project (its
 code has no licence); its planning-only median on the same kind of instances is
