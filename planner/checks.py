@@ -170,10 +170,19 @@ def swept_hits(
     dense, step_of = swept_samples(
         T_world_held, max_point_step_m=options.max_point_step_m, radius_m=radius_m
     )
-    hits = np.asarray(pair.first_hits(dense), dtype=bool)
-    table = pair.table_hits(dense, table_z=options.table_z_m)
     count = len(T_world_held)
+    # Only which steps are hit is kept: once a step is hit, its other samples are not asked.
+    steps = _flagged_steps(step_of, count)
+    hits = np.asarray(pair.first_hits(dense, groups=steps), dtype=bool)
+    table = pair.table_hits(dense, table_z=options.table_z_m, groups=steps)
     return SweptHits(hit_steps(hits, step_of, count), hit_steps(table, step_of, count), len(dense))
+
+
+def _flagged_steps(step_of: np.ndarray, count: int) -> np.ndarray:
+    """The path step a hit on each sample flags (:func:`hit_steps`) (K,)."""
+    step_of = np.asarray(step_of)
+    at_point = np.r_[True, step_of[1:] != step_of[:-1]]  # first sample of a segment is its point
+    return np.where(at_point, step_of, np.minimum(step_of + 1, count - 1))
 
 
 def hit_steps(hit: np.ndarray, step_of: np.ndarray, count: int) -> tuple[int, ...]:
@@ -182,9 +191,7 @@ def hit_steps(hit: np.ndarray, step_of: np.ndarray, count: int) -> tuple[int, ..
     A hit at a path point flags that step; a hit on the motion from step i towards step
     i + 1 flags step i + 1, the step the motion is heading to.
     """
-    step_of = np.asarray(step_of)
-    at_point = np.r_[True, step_of[1:] != step_of[:-1]]  # first sample of a segment is its point
-    steps = np.where(at_point, step_of, np.minimum(step_of + 1, count - 1))[hit]
+    steps = _flagged_steps(step_of, count)[hit]
     return tuple(int(s) for s in np.unique(steps))
 
 
@@ -266,9 +273,10 @@ def approach_clearance(
         if not pairs:
             pairs.append(PairChecker(primary, passive, T_world_passive))
         pair = pairs[0]
-        if pair.table_hits(dense, table_z=opt.table_z_m).any():
+        one = np.zeros(len(dense), dtype=np.intp)  # any hit decides: stop at the first
+        if pair.table_hits(dense, table_z=opt.table_z_m, groups=one).any():
             return "the held container goes into the table"
-        if np.any(pair.first_hits(dense)):
+        if np.any(pair.first_hits(dense, groups=one)):
             return "the held container runs into the passive"
         return None
 
@@ -318,7 +326,7 @@ def approach_figures(
         length_m=float(np.sum(np.linalg.norm(np.diff(P, axis=0), axis=1))),
         bound_m=float(bound_m),
         table_clearance_m=float(np.min(lowest_point_z(primary, T_world_primary))) - opt.table_z_m,
-        touches_passive=bool(np.any(pair.first_hits(dense))),
+        touches_passive=bool(np.any(pair.first_hits(dense, groups=np.zeros(len(dense), int)))),
     )
 
 

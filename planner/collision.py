@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Callable
 from typing import NamedTuple
 
 import fcl
@@ -219,8 +220,16 @@ class PairChecker:
             return False
         return self._fcl_collides(T)
 
-    def first_hits(self, T_world_primary_seq: np.ndarray) -> np.ndarray:
-        """Per-pose collision flags for poses (M, 4, 4) → bool (M,)."""
+    def first_hits(
+        self, T_world_primary_seq: np.ndarray, groups: np.ndarray | None = None
+    ) -> np.ndarray:
+        """Per-pose collision flags for poses (M, 4, 4) → bool (M,).
+
+        With ``groups`` (M,) ints, poses are asked in order and a pose whose group already
+        has a hit is not asked (its flag is False): the flags then mark each hit group's
+        first hitting pose, which is all a caller that only wants the groups needs, at fewer
+        FCL calls (a colliding stretch of a path is many poses of few groups).
+        """
         T_seq = _pose_stack(T_world_primary_seq, "T_world_primary_seq")
         centres = self.primary.sphere_centres_world(T_seq)
         near = np.flatnonzero(
@@ -233,10 +242,9 @@ class PairChecker:
         along = np.einsum("i,kij->kj", axis, T_near[:, :3, :3])
         lowest = np.min(along @ self.primary.hull_points_m.T, axis=1)
         lowest += (T_near[:, :3, 3] - self.T_world_passive[:3, 3]) @ axis
-        hits = np.zeros(len(T_seq), dtype=bool)
-        for i in near[lowest <= self._passive_h + _ABOVE_RIM_MARGIN_M]:
-            hits[i] = self._fcl_collides(T_seq[i])
-        return hits
+        return self._ask(
+            near[lowest <= self._passive_h + _ABOVE_RIM_MARGIN_M], T_seq, groups, self._fcl_collides
+        )
 
     def distance(self, T_world_primary: np.ndarray) -> float:
         """Minimum distance between the primary's and the passive's meshes [m], 0 if touching."""
@@ -258,8 +266,14 @@ class PairChecker:
         T = _pose(T_world_primary, "T_world_primary")
         return self._table_fcl(T, self._table(table_z))
 
-    def table_hits(self, T_world_primary_seq: np.ndarray, table_z: float = TABLE_Z_M) -> np.ndarray:
-        """:meth:`table_collides` for poses (M, 4, 4) → bool (M,).
+    def table_hits(
+        self,
+        T_world_primary_seq: np.ndarray,
+        table_z: float = TABLE_Z_M,
+        groups: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """:meth:`table_collides` for poses (M, 4, 4) → bool (M,); ``groups`` as in
+        :meth:`first_hits`.
 
         A pose whose lowest mesh vertex (the lowest point of the mesh) is more than
         :data:`_TABLE_MARGIN_M` above the table top is clear without asking FCL; FCL decides
@@ -268,12 +282,31 @@ class PairChecker:
         T_seq = _pose_stack(T_world_primary_seq, "T_world_primary_seq")
         table = self._table(table_z)
         lowest = np.min(T_seq[:, 2, :3] @ self.primary.hull_points_m.T, axis=1) + T_seq[:, 2, 3]
-        hits = np.zeros(len(T_seq), dtype=bool)
-        for i in np.flatnonzero(lowest <= table_z + _TABLE_MARGIN_M):
-            hits[i] = self._table_fcl(T_seq[i], table)
-        return hits
+        unsure = np.flatnonzero(lowest <= table_z + _TABLE_MARGIN_M)
+        return self._ask(unsure, T_seq, groups, lambda T: self._table_fcl(T, table))
 
     # ------------------------------------------------------------------ internals
+
+    @staticmethod
+    def _ask(
+        unsure: np.ndarray,
+        T_seq: np.ndarray,
+        groups: np.ndarray | None,
+        collides: Callable[[np.ndarray], bool],
+    ) -> np.ndarray:
+        """Flags (M,) of the poses ``unsure`` (ascending indices) that ``collides``, skipping
+        those whose group already has a hit (see :meth:`first_hits`)."""
+        hits = np.zeros(len(T_seq), dtype=bool)
+        if groups is None:
+            for i in unsure:
+                hits[i] = collides(T_seq[i])
+            return hits
+        hit_groups: set[int] = set()
+        for i, group in zip(unsure.tolist(), np.asarray(groups)[unsure].tolist(), strict=True):
+            if group not in hit_groups and collides(T_seq[i]):
+                hits[i] = True
+                hit_groups.add(group)
+        return hits
 
     def _spheres_apart(self, T: np.ndarray) -> bool:
         centre = self.primary.sphere_centres_world(T)

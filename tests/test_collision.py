@@ -282,3 +282,35 @@ def test_collision_geometry_is_built_only_when_fcl_is_asked() -> None:
     fresh = PairChecker(primary, passive, T_WORLD_PASSIVE)
     assert fresh.passive.object is not None  # made before the first query, then placed
     assert fresh.collides(wall) and fresh.distance(far) == pytest.approx(pair.distance(far))
+
+
+def test_grouped_hits_flag_each_hit_group_once_with_fewer_fcl_calls(checker: PairChecker) -> None:
+    rng = np.random.default_rng(11)
+    M = 300
+    T_seq = np.tile(np.eye(4), (M, 1, 1))
+    T_seq[:, :3, :3] = Rotation.random(M, random_state=12).as_matrix()
+    T_seq[:, :3, 3] = PASSIVE_XYZ + rng.uniform([-0.15, -0.15, -0.06], [0.15, 0.15, 0.15], (M, 3))
+    groups = np.sort(rng.integers(0, 40, M))
+    every = checker.first_hits(T_seq)
+    table_every = checker.table_hits(T_seq)
+    calls = 0
+    ask = checker._fcl_collides
+
+    def counted(T: np.ndarray) -> bool:
+        nonlocal calls
+        calls += 1
+        return ask(T)
+
+    checker._fcl_collides = counted  # type: ignore[method-assign]
+    try:
+        grouped = checker.first_hits(T_seq, groups=groups)
+    finally:
+        del checker._fcl_collides
+    assert set(groups[grouped]) == set(groups[every]) and len(set(groups[every])) > 3
+    # one flag per hit group, its first hitting pose
+    assert sorted(np.flatnonzero(grouped)) == sorted(
+        int(np.flatnonzero(every & (groups == g))[0]) for g in set(groups[every])
+    )
+    assert calls < int(np.sum(every))  # the hits after a group's first were not asked
+    table = checker.table_hits(T_seq, groups=groups)
+    assert set(groups[table]) == set(groups[table_every]) and table_every.any()
