@@ -55,7 +55,12 @@ def cache_dir() -> Path | None:
     configured = os.environ.get("MOTION_TRANSFER_CACHE_DIR")
     if configured is not None:
         return Path(configured).expanduser() if configured.strip() else None
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    base = os.environ.get("XDG_CACHE_HOME")
+    if not base:
+        try:
+            base = str(Path.home() / ".cache")
+        except (RuntimeError, KeyError):  # no home (a service user): no disk cache
+            return None
     return Path(base) / "motion-transfer" / "prepared"
 
 

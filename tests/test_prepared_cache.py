@@ -124,3 +124,13 @@ def test_an_upload_of_the_same_files_is_prepared_once(
     entry.write_bytes(b"torn")  # a broken entry: prepared again, the upload still answered
     _, third = prepare_upload(*args, "third", arm)  # type: ignore[arg-type]
     _same(third, first)
+
+
+def test_no_home_means_no_disk_cache(monkeypatch: pytest.MonkeyPatch) -> None:
+    def no_home() -> Path:
+        raise RuntimeError("Could not determine home directory.")
+
+    monkeypatch.delenv("MOTION_TRANSFER_CACHE_DIR")
+    monkeypatch.delenv("XDG_CACHE_HOME", raising=False)
+    monkeypatch.setattr(Path, "home", no_home)
+    assert pc.cache_dir() is None
