@@ -258,3 +258,59 @@ def test_first_hits_above_the_rim_are_clear_without_fcl(checker: PairChecker) ->
         checker.distance(above) == 0.0,
         checker.distance(below) == 0.0,
     ]
+
+
+def test_collision_geometry_is_built_only_when_fcl_is_asked() -> None:
+    # A container of its own (the caches are per container): the prefilters decide these
+    # poses, so no BVH is built; the hull points are the cup mesh's outer wall all the same.
+    primary = Container(0.031, 0.029, 3.0, 0.09)
+    passive = Container(0.07, 0.09, 1.5, 0.05)
+    pair = PairChecker(primary, passive, T_WORLD_PASSIVE)
+    assert pair.primary._object is None and pair.passive._object is None
+    far = above_passive(0.0, 0.0, 0.5)
+    assert pair.first_hits(far[None]).tolist() == [False]
+    assert pair.table_hits(far[None]).tolist() == [False]
+    assert pair.primary._object is None and pair.passive._object is None
+    for body, collider in ((primary, pair.primary), (passive, pair.passive)):
+        assert_arrays_close(
+            collider.hull_points_m, body.cup_mesh_arrays(96)[0][: 2 * 96], atol=0, rtol=0
+        )
+    # FCL asked: the passive's object is made at the pose it was given before it existed.
+    wall = above_passive(passive.a, 0.0, 0.01)
+    assert pair.collides(wall)
+    assert pair.passive._object is not None
+    fresh = PairChecker(primary, passive, T_WORLD_PASSIVE)
+    assert fresh.passive.object is not None  # made before the first query, then placed
+    assert fresh.collides(wall) and fresh.distance(far) == pytest.approx(pair.distance(far))
+
+
+def test_grouped_hits_flag_each_hit_group_once_with_fewer_fcl_calls(checker: PairChecker) -> None:
+    rng = np.random.default_rng(11)
+    M = 300
+    T_seq = np.tile(np.eye(4), (M, 1, 1))
+    T_seq[:, :3, :3] = Rotation.random(M, random_state=12).as_matrix()
+    T_seq[:, :3, 3] = PASSIVE_XYZ + rng.uniform([-0.15, -0.15, -0.06], [0.15, 0.15, 0.15], (M, 3))
+    groups = np.sort(rng.integers(0, 40, M))
+    every = checker.first_hits(T_seq)
+    table_every = checker.table_hits(T_seq)
+    calls = 0
+    ask = checker._fcl_collides
+
+    def counted(T: np.ndarray) -> bool:
+        nonlocal calls
+        calls += 1
+        return ask(T)
+
+    checker._fcl_collides = counted  # type: ignore[method-assign]
+    try:
+        grouped = checker.first_hits(T_seq, groups=groups)
+    finally:
+        del checker._fcl_collides
+    assert set(groups[grouped]) == set(groups[every]) and len(set(groups[every])) > 3
+    # one flag per hit group, its first hitting pose
+    assert sorted(np.flatnonzero(grouped)) == sorted(
+        int(np.flatnonzero(every & (groups == g))[0]) for g in set(groups[every])
+    )
+    assert calls < int(np.sum(every))  # the hits after a group's first were not asked
+    table = checker.table_hits(T_seq, groups=groups)
+    assert set(groups[table]) == set(groups[table_every]) and table_every.any()
