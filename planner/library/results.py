@@ -3,8 +3,9 @@
 A row holds the instance, what the library plan did (the recording taken, pass or the first
 failed check) and what **every** recording does on its own on that instance, so the greedy
 selection (:mod:`planner.library.selection`) needs no re-planning. Each line is written with
-one ``write``, flushed and fsync'd: an interruption loses at most the instances in flight; a
-torn last line is cut off on resume. ``rows.meta.json`` beside it holds the config's digest
+one ``write`` and flushed (fsync'd at most once a second, :mod:`planner.study.store`): an
+interruption loses at most the instances in flight; a torn last line is cut off on resume.
+``rows.meta.json`` beside it holds the config's digest
 (:meth:`~planner.library.config.EvaluationConfig.digest`) and a log of the run sessions;
 resuming with another config is refused with :class:`~planner.study.ResultsConfigMismatchError`.
 """
@@ -192,7 +193,7 @@ class RowStore(AppendOnlyStore):
         self._start(session)
 
     def append(self, row: InstanceRow) -> None:
-        """Write one row with a single write, flushed and fsync'd."""
+        """Write one row with a single write (see :class:`AppendOnlyStore`)."""
         text = json.dumps(asdict(row), separators=(",", ":")) + "\n"
         self._write_record(text, plans=row.plans_computed)
         self.rows.append(row)

@@ -9,8 +9,9 @@ still read, with those filled in from their metadata, but are not resumed. A sco
 files add the scoop's own columns at the end (:data:`SCOOP_COLUMNS`); a pour study's keep
 exactly the pouring columns (:data:`COLUMNS`).
 
-All rows of an instance are written with one ``write`` followed by ``flush`` and ``fsync``, so
-an interruption loses at most the instances in flight; a torn tail (partial line, or an
+All rows of an instance are written with one ``write`` followed by ``flush`` (fsync'd at most
+once a second, :mod:`planner.study.store`), so an interruption loses at most the instances in
+flight; a torn tail (partial line, or an
 instance with missing rows) is cut off on resume. The sidecar ``<results>.meta.json`` holds the
 config, its hash, the demonstrations and a log of the run sessions (backend, workers, wall
 time, plans); resuming a file made with another config raises
@@ -437,7 +438,7 @@ class ResultsStore(AppendOnlyStore):
             os.fsync(f.fileno())
 
     def append(self, rows: Sequence[ResultRow]) -> None:
-        """Write one instance's rows with a single write, flushed and fsync'd."""
+        """Write one instance's rows with a single write (see :class:`AppendOnlyStore`)."""
         buffer = io.StringIO()
         writer = csv.writer(buffer, lineterminator="\n")
         for row in rows:

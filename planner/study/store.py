@@ -1,8 +1,13 @@
 """What the study's and the library's results writers share: an append-only file of whole
-records, each written with one ``write``, flushed and fsync'd, beside a metadata sidecar
+records, each written with one ``write`` and flushed, beside a metadata sidecar
 (``<name>.meta.json``, replaced atomically) that logs every run session of the file.
 
-An interruption loses at most the records in flight, and the sidecar is never half written.
+A flushed record is in the operating system's hands, so an interrupted or killed run loses at
+most the records in flight. The file is fsync'd at most once a second (:data:`FSYNC_EVERY_S`),
+before each sidecar write and at the end: an fsync per record cost the study ~17 ms an
+instance on a loaded machine, and what a crash of the machine itself can now lose is the last
+second of records, which a resumed run computes again (it keeps whole records only). The
+sidecar is never half written.
 The writers (:class:`~planner.study.results.ResultsStore`,
 :class:`~planner.library.results.RowStore`) decide what a record and the sidecar hold, and
 how a file is resumed.
@@ -25,6 +30,8 @@ __all__ = ["AppendOnlyStore", "meta_path_for", "new_session", "read_sidecar"]
 
 # The sidecar is rewritten at most this often while records come in [s] (and at the end).
 META_REFRESH_S = 10.0
+# The file is fsync'd at most this often while records come in [s] (and before the sidecar).
+FSYNC_EVERY_S = 1.0
 
 
 def meta_path_for(results_path: str | Path) -> Path:
@@ -84,28 +91,38 @@ class AppendOnlyStore:
         self.meta["sessions"].append(self.session)
         self.started = time.perf_counter()
         self.last_meta = 0.0
-        self.write_meta()
         self.file = self.path.open("a", encoding="utf-8", newline=newline)
+        self.last_sync = time.perf_counter()
+        self.write_meta()
 
     def _write_record(self, text: str, plans: int) -> None:
-        """Append one instance's ``text`` with a single write, flushed and fsync'd."""
+        """Append one instance's ``text`` with a single write, flushed (fsync'd at most once a
+        second)."""
         self.file.write(text)
         self.file.flush()
-        os.fsync(self.file.fileno())
+        if time.perf_counter() - self.last_sync >= FSYNC_EVERY_S:
+            self.sync()
         self.session["instances"] += 1
         self.session["plans"] += plans
         if time.perf_counter() - self.last_meta > META_REFRESH_S:
             self.write_meta()
 
     def write_meta(self, state: str | None = None) -> None:
-        """Rewrite the sidecar (atomically) with this session's wall time and ``state``."""
+        """Rewrite the sidecar (atomically) with this session's wall time and ``state``, after
+        the records it counts are fsync'd."""
+        self.sync()
         self.session["wall_s"] = round(time.perf_counter() - self.started, 3)
         if state is not None:
             self.session["state"] = state
         write_text_atomic(self.meta_path, json.dumps(self.meta, indent=2) + "\n")
         self.last_meta = time.perf_counter()
 
+    def sync(self) -> None:
+        """fsync the records written so far."""
+        os.fsync(self.file.fileno())
+        self.last_sync = time.perf_counter()
+
     def close(self, state: str) -> None:
         """Close the file; the sidecar's session ends in ``state`` (``done``, ``interrupted``)."""
-        self.file.close()
         self.write_meta(state)
+        self.file.close()
