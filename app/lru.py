@@ -1,5 +1,6 @@
 """A bounded mapping that forgets the least recently used entry: the prepared-demonstration
-caches of the service and of its worker processes (``PREPARED_CACHE``)."""
+caches of the service and of its worker processes (``PREPARED_CACHE``), the service's parsed
+demonstrations and their identities (``DEMONSTRATION_CACHE``)."""
 
 from __future__ import annotations
 
@@ -39,6 +40,10 @@ class LruCache(Generic[K, V]):
         self._entries.move_to_end(key)
         while len(self._entries) > self.size:
             self._entries.popitem(last=False)
+
+    def discard(self, key: K) -> None:
+        """Forget ``key`` if it is there."""
+        self._entries.pop(key, None)
 
     def drop(self, where: Callable[[K], bool]) -> None:
         """Forget every entry whose key ``where`` holds for."""

@@ -59,6 +59,9 @@ class Settings(BaseSettings):
         is full, and scene websockets past twice this are refused with 503.
     prepared_cache: Prepared demonstrations (replay, C-frames) each process keeps in
         memory; the least recently used is dropped (and prepared again when asked for).
+    demonstration_cache: Parsed demonstrations (and as many task identities) the server
+        keeps in memory; the least recently used is dropped (and parsed again from the
+        stored texts when asked for: a list of more recordings than this parses the rest).
     evaluation_max_instances: Instances one library evaluation may plan (regions ×
         instances per region); more are refused with 422.
     """
@@ -88,6 +91,7 @@ class Settings(BaseSettings):
     max_evaluations: int = Field(default=2, ge=1, le=64)
     max_scene_tabs: int = Field(default=16, ge=1, le=10_000)
     prepared_cache: int = Field(default=32, ge=1, le=100_000)
+    demonstration_cache: int = Field(default=256, ge=1, le=1_000_000)
     evaluation_max_instances: int = Field(default=1024, ge=1, le=1_000_000)
 
     @property

@@ -17,8 +17,10 @@ Then a scene soak (``--scene-tabs``, 0 to skip; ``--scene-only`` skips the plans
 with the 3D scene takes ``--scene-cycles`` cycles of ``--scene-tabs`` bare websocket tabs at
 once (each sends the camera message a browser sends first, which builds its session, and reads
 the scene until it goes quiet), which then close; the API process's RSS is read with the tabs
-open and at rest 10 s after they closed. Target: the last cycle's resting RSS within 10 % of
-the first's (the memory of closed tabs is given back).
+open and at rest (at least 10 s after they closed), each time once the server has settled (its
+CPU idle: every session built, or every closed one freed). Tabs that got no scene (the scene
+full, a refused connection) are counted apart. Target: the last cycle's resting RSS within
+10 % of the first's (the memory of closed tabs is given back).
 
 Usage::
 
@@ -29,6 +31,7 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import multiprocessing as mp
 import os
@@ -242,68 +245,142 @@ def run_clients(base: str, clients: int, seconds: float, stats: PlanStats) -> fl
     return time.monotonic() - started
 
 
-SCENE_REST_S = 10.0  # after the tabs closed, before the resting RSS is read
-# A tab has its scene when nothing arrived for this long: longer than a session waits for the
-# page's ``?plan=`` (which a bare tab never answers) before it is complete.
-SCENE_QUIET_S = 25.0
+SCENE_REST_S = 10.0  # after the tabs closed, at least, before the resting RSS is read
+# A tab has its scene when nothing arrived for this long.
+SCENE_QUIET_S = 10.0
 SCENE_TAB_BOUND_S = 300.0  # a failure bound for one cycle's tabs to get their scenes
+# The server has settled when its API process used less than this share of one core over
+# a window (sessions built, or closed and freed); the RSS is read then, never before.
+SETTLED_CPU_SHARE = 0.05
+SETTLE_WINDOW_S = 2.0
+SETTLE_BOUND_S = 180.0
+# A tab that received less than this got no scene of its own (the "scene full" note only).
+SCENE_MIN_BYTES = 256 * 1024
 
 
-def _bare_tab(url: str, opened: threading.Barrier, close: threading.Event, got: list[int]) -> None:
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time of process ``pid`` so far [s] (0 once it is gone)."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return 0.0
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def wait_settled(pid: int, at_least_s: float = 0.0) -> float | None:
+    """Wait ``at_least_s``, then until process ``pid`` is idle for one
+    :data:`SETTLE_WINDOW_S` window; the seconds waited, ``None`` if it never settled within
+    :data:`SETTLE_BOUND_S`."""
+    started = time.monotonic()
+    time.sleep(at_least_s)
+    while time.monotonic() - started < SETTLE_BOUND_S:
+        before = cpu_seconds(pid)
+        time.sleep(SETTLE_WINDOW_S)
+        if cpu_seconds(pid) - before < SETTLED_CPU_SHARE * SETTLE_WINDOW_S:
+            return time.monotonic() - started
+    return None
+
+
+@dataclass
+class TabOutcome:
+    received: int = 0  # bytes of the scene
+    error: str = ""  # why the tab could not connect ("" when it did)
+
+
+def _bare_tab(
+    url: str, opened: threading.Barrier, close: threading.Event, out: list[TabOutcome]
+) -> None:
+    """One tab: the camera message, the scene read until it goes quiet, then held open until
+    ``close``. Never raises: a refused or broken connection is noted in its outcome."""
     import viser
     from websockets.sync.client import connect
 
     from app.scene.viser_private import camera_message
 
-    protocols = [f"viser-v{viser.__version__}"]
-    with connect(url, subprotocols=protocols, open_timeout=60, max_size=None) as ws:  # type: ignore[arg-type]
-        ws.send(camera_message())
-        deadline = time.monotonic() + SCENE_TAB_BOUND_S
-        received = 0
-        while time.monotonic() < deadline:
-            try:
-                received += len(ws.recv(timeout=SCENE_QUIET_S))
-            except TimeoutError:
-                break
-        got.append(received)
-        opened.wait()
-        close.wait()
+    outcome = TabOutcome()
+    out.append(outcome)
+    try:
+        protocols = [f"viser-v{viser.__version__}"]
+        with connect(url, subprotocols=protocols, open_timeout=60, max_size=None) as ws:  # type: ignore[arg-type]
+            ws.send(camera_message())
+            deadline = time.monotonic() + SCENE_TAB_BOUND_S
+            while time.monotonic() < deadline:
+                try:
+                    outcome.received += len(ws.recv(timeout=SCENE_QUIET_S))
+                except TimeoutError:
+                    break
+            _wait_barrier(opened)
+            close.wait()
+    except Exception as exc:  # refused past the cap, reset under load: counted, not raised
+        outcome.error = f"{type(exc).__name__}: {exc}"[:120]
+    finally:
+        _wait_barrier(opened)  # at once if it was passed already
+
+
+def _wait_barrier(barrier: threading.Barrier) -> None:
+    with contextlib.suppress(threading.BrokenBarrierError):
+        barrier.wait(timeout=SCENE_TAB_BOUND_S + 60)
+
+
+def _settled_note(waited: float | None) -> str:
+    return f"{waited:5.0f} s" if waited is not None else "  NOT settled"
 
 
 def scene_soak(port: int, pid: int, tabs: int, cycles: int) -> bool:
     """Cycles of ``tabs`` bare tabs on the scene; prints the API process's RSS per cycle and
-    returns whether the last resting RSS is within 10 % of the first."""
+    returns whether the last resting RSS is within 10 % of the first.
+
+    Each RSS is read once the server has settled (:func:`wait_settled`): with the tabs open,
+    after every session was built; at rest, after every closed session was freed. A reading
+    taken before that would count sessions still building (or still being freed)."""
     url = f"ws://{HOST}:{port}/"
     resting: list[float] = []
+    settled_every_time = True
     print(f"scene:   {cycles} cycles of {tabs} bare tabs against {url}", flush=True)
-    print("         cycle  tabs  scene/tab   RSS open   RSS at rest", flush=True)
+    print(
+        "         cycle  scenes  full/failed  scene/tab  settled   RSS open  settled  RSS at rest",
+        flush=True,
+    )
     for cycle in range(1, cycles + 1):
-        opened, close, got = threading.Barrier(tabs + 1), threading.Event(), []
+        opened, close = threading.Barrier(tabs + 1), threading.Event()
+        outcomes: list[TabOutcome] = []
         threads = [
-            threading.Thread(target=_bare_tab, args=(url, opened, close, got), daemon=True)
+            threading.Thread(target=_bare_tab, args=(url, opened, close, outcomes), daemon=True)
             for _ in range(tabs)
         ]
         for t in threads:
             t.start()
-        opened.wait(timeout=SCENE_TAB_BOUND_S + 60)
-        open_rss = process_rss(pid)[pid][1]
+        _wait_barrier(opened)
+        open_waited = wait_settled(pid)
+        open_rss = process_rss(pid).get(pid, ("", 0))[1]
         close.set()
         for t in threads:
             t.join()
-        time.sleep(SCENE_REST_S)
-        rest_rss = process_rss(pid)[pid][1]
+        rest_waited = wait_settled(pid, at_least_s=SCENE_REST_S)
+        rest_rss = process_rss(pid).get(pid, ("", 0))[1]
+        settled_every_time &= open_waited is not None and rest_waited is not None
         resting.append(rest_rss)
-        per_tab = np.mean(got) / 2**20 if got else 0.0
+        scenes = [o.received for o in outcomes if not o.error and o.received >= SCENE_MIN_BYTES]
+        others = len(outcomes) - len(scenes)
+        per_tab = np.mean(scenes) / 2**20 if scenes else 0.0
         print(
-            f"         {cycle:5d} {len(got):5d} {per_tab:7.2f} MiB {open_rss / 2**20:7.1f} MiB "
-            f"{rest_rss / 2**20:9.1f} MiB",
+            f"         {cycle:5d} {len(scenes):7d} {others:12d} {per_tab:6.2f} MiB "
+            f"{_settled_note(open_waited)} {open_rss / 2**20:7.1f} MiB "
+            f"{_settled_note(rest_waited)} {rest_rss / 2**20:8.1f} MiB",
             flush=True,
         )
+        for error in sorted({o.error for o in outcomes if o.error}):
+            print(f"           a tab failed: {error}", flush=True)
+    if not resting or resting[0] <= 0:
+        print("target: no resting RSS was read (the server is gone?): MISSED")
+        return False
     growth = (resting[-1] - resting[0]) / resting[0]
-    met = growth <= RSS_GROWTH_TARGET
+    met = growth <= RSS_GROWTH_TARGET and settled_every_time
+    note = "" if settled_every_time else " (a reading was taken before the server settled)"
     print(
         f"target (resting RSS of the last cycle within {100 * RSS_GROWTH_TARGET:g} % of the "
-        f"first): {100 * growth:+.1f} %, {'met' if met else 'MISSED'}"
+        f"first, {resting[0] / 2**20:.1f} MiB): {100 * growth:+.1f} %{note}, "
+        f"{'met' if met else 'MISSED'}"
     )
     return met
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import uuid
+from collections.abc import Callable
 
 import viser
 
@@ -11,14 +12,27 @@ from app.scene.viser_private import LOCAL_STORAGE_PREFIX, run_javascript
 
 __all__ = ["read_page_query"]
 
+# How long one request for the page's answer waits before it is sent again (the tab being
+# still open) [s]. Not a limit on the page: a busy page answers whenever it gets to it.
+ASK_AGAIN_S = 30.0
 
-def read_page_query(client: viser.ClientHandle, key: str, timeout_s: float) -> str | None:
-    """Value of ``?key=`` in the tab's own URL, or ``None``.
+
+def read_page_query(
+    client: viser.ClientHandle, key: str, keep_waiting: Callable[[], bool]
+) -> str | None:
+    """Value of ``?key=`` in the tab's own URL, or ``None`` (no such query, or the tab went
+    away before its page answered).
 
     viser does not pass the page URL to the server (its websocket URL drops the query), so a
     one-line script copies the value into the tab's localStorage under a key unique to this
     connection, which the server then reads through viser's localStorage API (the script and
     the key's prefix are viser internals: :mod:`app.scene.viser_private`).
+
+    The page runs the script after the scene and the panel sent before it, which a loaded
+    software-rendered page takes seconds to get through: this waits for the answer for as
+    long as ``keep_waiting()`` holds (the tab is open), with no deadline of its own — a
+    deadline dropped the linked plan of a page slower than it. Call it from a thread of its
+    own, not from viser's callback pool.
     """
     token = f"motion-transfer-query-{uuid.uuid4().hex}"
     script = (
@@ -28,9 +42,13 @@ def read_page_query(client: viser.ClientHandle, key: str, timeout_s: float) -> s
         "); } catch (e) {}"
     )
     run_javascript(client, script)
-    try:
-        value = client.local_storage.get_item(token, timeout=timeout_s)
-    except (RuntimeError, TimeoutError):
-        return None
-    client.local_storage.remove_item(token)
-    return value or None
+    while keep_waiting():
+        try:
+            value = client.local_storage.get_item(token, timeout=ASK_AGAIN_S)
+        except TimeoutError:
+            continue  # the page is still busy; a disconnect raises RuntimeError at once
+        except RuntimeError:  # the tab disconnected, or its browser refuses localStorage
+            return None
+        client.local_storage.remove_item(token)
+        return value or None
+    return None

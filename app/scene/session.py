@@ -63,12 +63,6 @@ __all__ = ["SceneSession"]
 
 log = logging.getLogger(__name__)
 
-# How long a new tab may take to report its own ``?plan=`` (a round trip through the page's
-# localStorage). An idle page answers in well under a second; a software-rendered page on a
-# busy 2-core machine was measured at up to 3.8 s and timed out at 5 s, leaving the linked
-# plan unshown. A page without the query answers at once, so a long limit costs nothing.
-URL_QUERY_TIMEOUT_S = 20.0
-
 
 class SceneSession:
     """The scene of one browser tab (it is the :class:`~app.scene.tab.Tab` of its controllers).
@@ -76,7 +70,8 @@ class SceneSession:
     Args:
         client: The tab.
         service: The planning service shared with the REST routes.
-        open_plan_from_url: Open the plan named by the tab's ``?plan=<id>`` on start.
+        open_plan_from_url: Open the plan named by the tab's ``?plan=<id>`` once its page
+            tells it (a thread waits for the page's answer while the tab is open).
         connected: Whether the tab is still connected (the replay stops drawing as soon as it
             is not, before the disconnect callback closes the session).
         demonstrations_changed: Called after this tab stored a new demonstration (every tab's
@@ -132,9 +127,13 @@ class SceneSession:
             )
         self._verdict.enable_click_to_seek()
         if open_plan_from_url:
-            plan = read_page_query(client, "plan", URL_QUERY_TIMEOUT_S)
-            if plan is not None and not self.closed.is_set():
-                self.guarded(lambda: self.open_plan(plan))
+            # Not waited for here: the session is complete without it, and viser's callback
+            # pool, which builds every tab, must not wait on one page.
+            threading.Thread(
+                target=self._open_plan_from_url,
+                name=f"scene-page-query-{client.client_id}",
+                daemon=True,
+            ).start()
 
     # ------------------------------------------------------------------ public API
 
@@ -391,6 +390,12 @@ class SceneSession:
             task=task,
             tool=tool,
         )
+
+    def _open_plan_from_url(self) -> None:
+        """Open the plan of the tab's ``?plan=<id>``, however long its page takes to say it."""
+        plan = read_page_query(self.client, "plan", keep_waiting=lambda: not self.gone())
+        if plan is not None:
+            self.guarded(lambda: self.open_plan(plan))
 
     def _guiding_visible(self, name: str) -> bool:
         return self._view.guiding_visible(name)

@@ -159,7 +159,9 @@ class PlanningService:
             initializer=init_process,
             initargs=(str(self.storage.db_path), builtin, s.prepared_cache),
         )
-        self.catalogue = Catalogue(self.storage, self.pool, s.executor, s.prepared_cache)
+        self.catalogue = Catalogue(
+            self.storage, self.pool, s.executor, s.prepared_cache, s.demonstration_cache
+        )
         self.records = Records(self.storage)
         self.plans = PlanRunner(self.catalogue, self.records, self.pool, s.executor)
         self.export = Exporter(self.records, self.catalogue)

@@ -3,9 +3,12 @@
 The shipped demonstrations (:data:`BUILTIN_DEMONSTRATIONS_DIR`) are ensured at start and
 cannot be deleted; an upload is parsed and prepared before it is stored (in the calling thread
 by :meth:`Catalogue.add`, in the bounded pool by :meth:`Catalogue.add_async`). Parsed
-demonstrations are cached by id (ids are never reused), their
+demonstrations and their identities are cached by id (ids are never reused), the
+``demonstration_cache`` most recently used only; their
 :class:`~planner.transfer.PreparedDemonstration` too, the ``prepared_cache`` most recently used
-only (each holds a replay and C-frames). A listing needs neither the replay nor the C-frames:
+only (each holds a replay and C-frames). A dropped entry is parsed (or identified, or
+prepared) again from the stored texts when asked for. A listing needs neither the replay nor
+the C-frames:
 :meth:`Catalogue.listing` identifies each recording (task kind, tool) without preparing it,
 and leaves out a demonstration deleted while the list is built.
 """
@@ -197,21 +200,28 @@ class Catalogue:
         pool: The bounded pool that prepares uploads in :meth:`add_async`.
         executor: The pool's kind, ``"process"`` or ``"thread"``.
         prepared_cache: Prepared demonstrations kept (least recently used dropped).
+        demonstration_cache: Parsed demonstrations kept, and as many identities (least
+            recently used dropped).
     """
 
     def __init__(
-        self, storage: Storage, pool: WorkerPool, executor: str, prepared_cache: int = 32
+        self,
+        storage: Storage,
+        pool: WorkerPool,
+        executor: str,
+        prepared_cache: int = 32,
+        demonstration_cache: int = 256,
     ) -> None:
         self.storage = storage
         self._pool = pool
         self._executor = executor
         self._lock = threading.Lock()
-        self._demos: dict[int, DemonstrationRecord] = {}
+        self._demos: LruCache[int, DemonstrationRecord] = LruCache(demonstration_cache)
         # By (id, the kind a request declared, None: the demonstration's own).
         self._prepared: LruCache[tuple[int, TaskKind | None], PreparedDemonstration] = LruCache(
             prepared_cache
         )
-        self._identities: dict[int, DemonstrationIdentity] = {}
+        self._identities: LruCache[int, DemonstrationIdentity] = LruCache(demonstration_cache)
         self._prepare_locks: dict[tuple[int, TaskKind | None], threading.Lock] = {}
         self.grades = Grades(storage, pool, executor, self.prepared)
 
@@ -256,7 +266,7 @@ class Catalogue:
         if cached is None:
             cached = identify_demonstration(record.demonstration, arm=thread_arm())
             with self._lock:
-                self._identities[record.id] = cached
+                self._identities.put(record.id, cached)
         return cached
 
     def get(self, demo_id: int) -> DemonstrationRecord:
@@ -324,7 +334,7 @@ class Catalogue:
         )
         record = DemonstrationRecord(full.id, full.name, full.created_at, full.builtin, demo)
         with self._lock:
-            self._demos[row.id] = record
+            self._demos.put(row.id, record)
         return record
 
     def forget(self, demo_id: int) -> None:
@@ -332,8 +342,8 @@ class Catalogue:
         deleted)."""
         self.grades.forget(demo_id)
         with self._lock:
-            self._demos.pop(demo_id, None)
-            self._identities.pop(demo_id, None)
+            self._demos.discard(demo_id)
+            self._identities.discard(demo_id)
             self._prepared.drop(lambda key: key[0] == demo_id)
 
     # ------------------------------------------------------------------ write
@@ -403,7 +413,7 @@ class Catalogue:
             self.grades.remember(row.id, quality)
         record = DemonstrationRecord(row.id, row.name, row.created_at, False, demo)
         with self._lock:
-            self._demos[row.id] = record
+            self._demos.put(row.id, record)
             self._prepared.put((row.id, None), prepared)
         return record
 

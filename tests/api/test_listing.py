@@ -1,5 +1,6 @@
 """``GET /api/demonstrations`` lists without preparing, survives a concurrent delete, and the
-prepared-demonstration cache is bounded (``PREPARED_CACHE``)."""
+caches are bounded: prepared demonstrations (``PREPARED_CACHE``), parsed ones and their
+identities (``DEMONSTRATION_CACHE``)."""
 
 from __future__ import annotations
 
@@ -88,6 +89,40 @@ def test_the_prepared_cache_keeps_the_most_recent(service: PlanningService) -> N
     assert cache.get((ids[0], None)) is first
 
 
+def test_parsed_demonstrations_and_identities_are_bounded(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """More recordings than ``demonstration_cache``: every one is still listed, with the same
+    identity, without preparing any, and the caches hold the bound only."""
+    svc = PlanningService(make_settings(tmp_path, demonstration_cache=2))
+    try:
+        for i in range(2):
+            svc.catalogue.add(_upload(f"upload {i}"))
+        rows = svc.storage.list_demonstrations()
+        assert len(rows) > 3  # the shipped ones and the uploads
+
+        def refuse(*args: object, **kwargs: object) -> None:
+            raise AssertionError("a listing prepared a demonstration")
+
+        monkeypatch.setattr(catalogue_module, "prepare_demonstration", refuse)
+        first = svc.catalogue.listing()
+        second = svc.catalogue.listing()  # parses the dropped ones again
+        monkeypatch.undo()
+        assert sorted(r.id for r, _ in first) == sorted(r.id for r in rows)
+        assert [(r.id, r.name, i.kind, i.tool) for r, i in second] == [
+            (r.id, r.name, i.kind, i.tool) for r, i in first
+        ]
+        assert len(svc.catalogue._demos) == 2
+        assert len(svc.catalogue._identities) == 2
+        oldest = first[0][0]  # dropped from the cache by the later ones
+        assert svc.catalogue._demos.get(oldest.id) is None
+        again = svc.get_demonstration(oldest.id)  # parsed again from the stored texts
+        assert again.name == oldest.name
+        assert again.demonstration.recording.n_rows == oldest.demonstration.recording.n_rows
+    finally:
+        svc.close()
+
+
 def test_lru_cache_bounds() -> None:
     cache: LruCache[int, str] = LruCache(2)
     cache.put(1, "a")
@@ -97,6 +132,9 @@ def test_lru_cache_bounds() -> None:
     assert (cache.get(1), cache.get(2), cache.get(3)) == ("a", None, "c")
     cache.drop(lambda k: k == 1)
     assert len(cache) == 1
+    cache.discard(3)
+    cache.discard(4)  # absent: nothing to do
+    assert len(cache) == 0
     with pytest.raises(ValueError):
         LruCache(0)
 
