@@ -299,9 +299,18 @@ def _bare_tab(
 
     outcome = TabOutcome()
     out.append(outcome)
+    waited = False  # the barrier is cyclic: each tab passes it once
     try:
         protocols = [f"viser-v{viser.__version__}"]
-        with connect(url, subprotocols=protocols, open_timeout=60, max_size=None) as ws:  # type: ignore[arg-type]
+        # No keep-alive pings (a browser sends none): a server busy building 50 sessions
+        # answers late, and the client would close the tab itself.
+        with connect(
+            url,
+            subprotocols=protocols,  # type: ignore[arg-type]
+            open_timeout=60,
+            max_size=None,
+            ping_interval=None,
+        ) as ws:
             ws.send(camera_message())
             deadline = time.monotonic() + SCENE_TAB_BOUND_S
             while time.monotonic() < deadline:
@@ -309,12 +318,15 @@ def _bare_tab(
                     outcome.received += len(ws.recv(timeout=SCENE_QUIET_S))
                 except TimeoutError:
                     break
+            waited = True
             _wait_barrier(opened)
             close.wait()
     except Exception as exc:  # refused past the cap, reset under load: counted, not raised
-        outcome.error = f"{type(exc).__name__}: {exc}"[:120]
+        if not waited:  # (a close the busy server answers late is no failure of the tab)
+            outcome.error = f"{type(exc).__name__}: {exc}"[:120]
     finally:
-        _wait_barrier(opened)  # at once if it was passed already
+        if not waited:
+            _wait_barrier(opened)
 
 
 def _wait_barrier(barrier: threading.Barrier) -> None:

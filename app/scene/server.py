@@ -37,6 +37,7 @@ __all__ = ["SceneHandle", "ScenePortInUseError", "start_scene"]
 log = logging.getLogger(__name__)
 
 DEMO_POLL_S = 2.0  # how often the tabs' pickers look for new demonstrations [s]
+TRIM_DELAY_S = 1.0  # after the last of a batch of closed tabs, their heap is given back [s]
 FULL_MESSAGE = (
     "**The 3D scene is full**: {tabs} tabs are open, the most this server takes "
     "(`MOTION_TRANSFER_MAX_SCENE_TABS`). Close one of them, then reload this page."
@@ -61,8 +62,8 @@ class SceneHandle:
         self._lock = threading.Lock()
         self._sessions: dict[int, SceneSession] = {}
         self._building = 0  # sessions being built (they count towards max_tabs)
-        self._gone: set[int] = set()  # disconnected before their session was built
         self._stopped = threading.Event()
+        self._trim_timer: threading.Timer | None = None
         self._demo_ids = self._stored_demo_ids()
         # Uploads through the API (or another tab) appear in every open tab's picker.
         self._watcher = threading.Thread(
@@ -93,6 +94,8 @@ class SceneHandle:
             self._stopped.set()
             sessions = list(self._sessions.values())
             self._sessions.clear()
+            if self._trim_timer is not None:
+                self._trim_timer.cancel()
         for session in sessions:
             session.close()
         self.server.stop()
@@ -114,8 +117,8 @@ class SceneHandle:
                 self._building -= 1
 
     def _build(self, client: viser.ClientHandle) -> None:
+        cid = client.client_id
         try:
-            cid = client.client_id
             session = SceneSession(
                 client,
                 self._service,
@@ -123,17 +126,18 @@ class SceneHandle:
                 demonstrations_changed=self.refresh_demonstrations,
             )
         except Exception:
-            if client.client_id not in self.server.get_clients():
+            if cid not in self.server.get_clients():
                 return  # the tab closed while its scene was being built
-            log.exception("building the scene for client %s failed", client.client_id)
+            log.exception("building the scene for client %s failed", cid)
             return
         with self._lock:
-            gone = self._stopped.is_set() or client.client_id in self._gone
-            self._gone.discard(client.client_id)
-            if not gone:
-                self._sessions[client.client_id] = session
-        if gone:
-            session.close()
+            if not self._stopped.is_set():
+                self._sessions[cid] = session
+        # viser forgets a client before it calls the disconnect callbacks: a tab that went
+        # while its session was built is either found here or by _disconnect, never by
+        # neither (nor kept for ever).
+        if cid not in self.server.get_clients() or self._stopped.is_set():
+            self._drop(cid, session)
 
     def refresh_demonstrations(self) -> None:
         """List the stored demonstrations in every tab's picker."""
@@ -161,11 +165,28 @@ class SceneHandle:
     def _disconnect(self, client: viser.ClientHandle) -> None:
         with self._lock:
             session = self._sessions.pop(client.client_id, None)
-            if session is None:
-                self._gone.add(client.client_id)
         if session is not None:
-            session.close()
-            _return_freed_memory()
+            self._close(session)
+
+    def _drop(self, cid: int, session: SceneSession) -> None:
+        """Close ``session`` unless _disconnect (or stop) took it already."""
+        with self._lock:
+            mine = self._sessions.get(cid) is session
+            if mine:
+                del self._sessions[cid]
+        if mine or self._stopped.is_set():
+            self._close(session)
+
+    def _close(self, session: SceneSession) -> None:
+        session.close()
+        # Once per batch of closes (tabs often close together): trimming takes the heap's
+        # lock and walks it, a few ms a time.
+        with self._lock:
+            if self._trim_timer is not None:
+                self._trim_timer.cancel()
+            self._trim_timer = threading.Timer(TRIM_DELAY_S, _return_freed_memory)
+            self._trim_timer.daemon = True
+            self._trim_timer.start()
 
 
 def _return_freed_memory() -> None:

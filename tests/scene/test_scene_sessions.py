@@ -1,6 +1,7 @@
-"""A tab's ``?plan=`` query is read however slow its page is, and waiting for it neither holds
-up the tab's session nor viser's callback pool: a fake client for the first, a real viser
-server and a bare websocket tab (which never answers) for the second."""
+"""A tab's session: its ``?plan=`` query is read however slow its page is, and waiting for it
+neither holds up the session nor viser's callback pool (a fake client for the first, a real
+viser server and a bare websocket tab, which never answers, for the second); a tab that goes
+while its session is being built leaves no session behind."""
 
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ import viser
 from websockets.sync.client import connect
 
 import app.scene.page_query as page_query
+import app.scene.server as scene_server
 from app.scene import SceneHandle, start_scene
 from app.scene.viser_private import camera_message
 from app.service import PlanningService
@@ -74,6 +76,17 @@ def scene(tmp_path_factory: pytest.TempPathFactory) -> Iterator[SceneHandle]:
     service.close()
 
 
+def _bare_tab(scene: SceneHandle) -> Any:
+    ws = connect(
+        f"ws://127.0.0.1:{scene.port}/",
+        subprotocols=[f"viser-v{viser.__version__}"],  # type: ignore[list-item]
+        open_timeout=10,
+        max_size=None,
+    )
+    ws.send(camera_message())
+    return ws
+
+
 def _query_threads(client_id: int) -> list[threading.Thread]:
     return [t for t in threading.enumerate() if t.name == f"scene-page-query-{client_id}"]
 
@@ -81,15 +94,34 @@ def _query_threads(client_id: int) -> list[threading.Thread]:
 def test_the_session_does_not_wait_for_the_page(scene: SceneHandle) -> None:
     """A bare tab never answers the query: its session is complete all the same, the wait
     goes on in a thread of its own, and ends when the tab goes."""
-    with connect(
-        f"ws://127.0.0.1:{scene.port}/",
-        subprotocols=[f"viser-v{viser.__version__}"],  # type: ignore[list-item]
-        open_timeout=10,
-        max_size=None,
-    ) as ws:
-        ws.send(camera_message())
+    with _bare_tab(scene):
         (client_id,) = wait_until(lambda: set(scene.clients), what="the bare tab's session")
         assert _query_threads(client_id), "nothing waits for the page's ?plan="
         assert scene.clients[client_id].plans == {}
     wait_until(lambda: client_id not in scene.clients, what="the closed tab to be dropped")
     wait_until(lambda: not _query_threads(client_id), what="the wait for its page to end")
+
+
+def test_a_tab_gone_while_its_session_is_built_leaves_none(
+    scene: SceneHandle, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    built, release, closed = threading.Event(), threading.Event(), threading.Event()
+
+    class HeldSession(scene_server.SceneSession):  # type: ignore[misc]
+        def __init__(self, *args: Any, **kwargs: Any) -> None:
+            super().__init__(*args, **kwargs)
+            built.set()
+            release.wait(timeout=60)  # the tab closes meanwhile
+
+        def close(self) -> None:
+            super().close()
+            closed.set()
+
+    monkeypatch.setattr(scene_server, "SceneSession", HeldSession)
+    ws = _bare_tab(scene)
+    assert built.wait(timeout=60)
+    ws.close()
+    wait_until(lambda: not scene.server.get_clients(), what="viser to drop the tab")
+    release.set()
+    assert closed.wait(timeout=60), "the session of the closed tab was not closed"
+    assert scene.clients == {}
