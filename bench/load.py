@@ -16,7 +16,8 @@ planning, no process's RSS growing by more than 10 % over a 5-minute soak. The e
 Then a scene soak (``--scene-tabs``, 0 to skip; ``--scene-only`` skips the plans): a server
 with the 3D scene takes ``--scene-cycles`` cycles of ``--scene-tabs`` bare websocket tabs at
 once (each sends the camera message a browser sends first, which builds its session, and reads
-the scene until it goes quiet), which then close; the API process's RSS is read with the tabs
+the scene until its session's last message, the one asking for the page's ``?plan=``), which
+then close; the API process's RSS is read with the tabs
 open and at rest (at least 10 s after they closed), each time once the server has settled (its
 CPU idle: every session built, or every closed one freed). Tabs that got no scene (the scene
 full, a refused connection) are counted apart. Target: the last cycle's resting RSS within
@@ -246,16 +247,12 @@ def run_clients(base: str, clients: int, seconds: float, stats: PlanStats) -> fl
 
 
 SCENE_REST_S = 10.0  # after the tabs closed, at least, before the resting RSS is read
-# A tab has its scene when nothing arrived for this long.
-SCENE_QUIET_S = 10.0
 SCENE_TAB_BOUND_S = 300.0  # a failure bound for one cycle's tabs to get their scenes
 # The server has settled when its API process used less than this share of one core over
 # a window (sessions built, or closed and freed); the RSS is read then, never before.
 SETTLED_CPU_SHARE = 0.05
 SETTLE_WINDOW_S = 2.0
 SETTLE_BOUND_S = 180.0
-# A tab that received less than this got no scene of its own (the "scene full" note only).
-SCENE_MIN_BYTES = 256 * 1024
 
 
 def cpu_seconds(pid: int) -> float:
@@ -284,7 +281,29 @@ def wait_settled(pid: int, at_least_s: float = 0.0) -> float | None:
 @dataclass
 class TabOutcome:
     received: int = 0  # bytes of the scene
+    done: str = ""  # "built": its session was; "full": told the scene is full
     error: str = ""  # why the tab could not connect ("" when it did)
+
+
+ZSTD_MAGIC = b"\x28\xb5\x2f\xfd"
+# The last thing a session sends when it is built: the script that asks for the page's
+# ``?plan=`` (app/scene/page_query.py); or the note a tab past the cap gets.
+SESSION_BUILT = b"motion-transfer-query-"
+SCENE_FULL = b"scene is full"
+
+
+def _scene_done(message: bytes | str) -> str:
+    """``"built"`` when a websocket message of the scene is its session's last, ``"full"``
+    when it is the note that the scene is full, else ``""`` (viser sends zstd frames of
+    msgpack)."""
+    data = message.encode() if isinstance(message, str) else message
+    start = data.find(ZSTD_MAGIC)
+    if start >= 0:
+        import zstandard
+
+        with contextlib.suppress(zstandard.ZstdError):
+            data = zstandard.ZstdDecompressor().decompressobj().decompress(data[start:])
+    return "built" if SESSION_BUILT in data else "full" if SCENE_FULL in data else ""
 
 
 def _bare_tab(
@@ -313,11 +332,13 @@ def _bare_tab(
         ) as ws:
             ws.send(camera_message())
             deadline = time.monotonic() + SCENE_TAB_BOUND_S
-            while time.monotonic() < deadline:
+            while time.monotonic() < deadline and not outcome.done:
                 try:
-                    outcome.received += len(ws.recv(timeout=SCENE_QUIET_S))
+                    message = ws.recv(timeout=max(0.1, deadline - time.monotonic()))
                 except TimeoutError:
                     break
+                outcome.received += len(message)
+                outcome.done = _scene_done(message)
             waited = True
             _wait_barrier(opened)
             close.wait()
@@ -347,10 +368,10 @@ def scene_soak(port: int, pid: int, tabs: int, cycles: int) -> bool:
     taken before that would count sessions still building (or still being freed)."""
     url = f"ws://{HOST}:{port}/"
     resting: list[float] = []
-    settled_every_time = True
+    settled_every_time = every_tab_built = True
     print(f"scene:   {cycles} cycles of {tabs} bare tabs against {url}", flush=True)
     print(
-        "         cycle  scenes  full/failed  scene/tab  settled   RSS open  settled  RSS at rest",
+        "         cycle  built  full  failed  scene/tab  settled   RSS open  settled  RSS at rest",
         flush=True,
     )
     for cycle in range(1, cycles + 1):
@@ -372,11 +393,13 @@ def scene_soak(port: int, pid: int, tabs: int, cycles: int) -> bool:
         rest_rss = process_rss(pid).get(pid, ("", 0))[1]
         settled_every_time &= open_waited is not None and rest_waited is not None
         resting.append(rest_rss)
-        scenes = [o.received for o in outcomes if not o.error and o.received >= SCENE_MIN_BYTES]
-        others = len(outcomes) - len(scenes)
+        scenes = [o.received for o in outcomes if o.done == "built"]
+        full = sum(o.done == "full" for o in outcomes)
+        failed = len(outcomes) - len(scenes) - full
+        every_tab_built &= failed == 0 and full == 0
         per_tab = np.mean(scenes) / 2**20 if scenes else 0.0
         print(
-            f"         {cycle:5d} {len(scenes):7d} {others:12d} {per_tab:6.2f} MiB "
+            f"         {cycle:5d} {len(scenes):6d} {full:5d} {failed:7d} {per_tab:6.2f} MiB "
             f"{_settled_note(open_waited)} {open_rss / 2**20:7.1f} MiB "
             f"{_settled_note(rest_waited)} {rest_rss / 2**20:8.1f} MiB",
             flush=True,
@@ -387,8 +410,10 @@ def scene_soak(port: int, pid: int, tabs: int, cycles: int) -> bool:
         print("target: no resting RSS was read (the server is gone?): MISSED")
         return False
     growth = (resting[-1] - resting[0]) / resting[0]
-    met = growth <= RSS_GROWTH_TARGET and settled_every_time
+    met = growth <= RSS_GROWTH_TARGET and settled_every_time and every_tab_built
     note = "" if settled_every_time else " (a reading was taken before the server settled)"
+    if not every_tab_built:
+        note += f" (not every one of the {tabs} tabs had its session built)"
     print(
         f"target (resting RSS of the last cycle within {100 * RSS_GROWTH_TARGET:g} % of the "
         f"first, {resting[0] / 2**20:.1f} MiB): {100 * growth:+.1f} %{note}, "
