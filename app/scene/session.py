@@ -12,7 +12,8 @@ demonstration, an edit of the task (:meth:`SceneSession.edited`), showing plans
 Threading: viser runs callbacks in a thread pool, possibly out of order, so every callback
 takes the session's lock; planning runs without it (and a result whose instance was edited
 meanwhile is dropped); the replay is one daemon thread per tab (:mod:`app.scene.replay`), the
-feasibility map one job in the pool and a watcher thread that redraws it.
+feasibility map one job in the pool and a watcher thread that redraws it, the wait for the
+page's ``?plan=`` one daemon thread per tab until its page answers or the tab goes.
 """
 
 from __future__ import annotations
@@ -130,7 +131,7 @@ class SceneSession:
             # Not waited for here: the session is complete without it, and viser's callback
             # pool, which builds every tab, must not wait on one page.
             threading.Thread(
-                target=self._open_plan_from_url,
+                target=lambda: self.guarded(self._open_plan_from_url),
                 name=f"scene-page-query-{client.client_id}",
                 daemon=True,
             ).start()
@@ -395,7 +396,7 @@ class SceneSession:
         """Open the plan of the tab's ``?plan=<id>``, however long its page takes to say it."""
         plan = read_page_query(self.client, "plan", keep_waiting=lambda: not self.gone())
         if plan is not None:
-            self.guarded(lambda: self.open_plan(plan))
+            self.open_plan(plan)
 
     def _guiding_visible(self, name: str) -> bool:
         return self._view.guiding_visible(name)
