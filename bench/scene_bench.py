@@ -50,24 +50,19 @@ from viser import _messages as vm
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
+from app.scene.headless import CHROMIUM, VIEWPORT, control_row_xpath, launch  # noqa: E402
 from planner.data import DEMONSTRATIONS_DIR  # noqa: E402
 from planner.demonstration import read_demonstration  # noqa: E402
+from planner.feasibility import grid_positions  # noqa: E402
 
 HOST = "127.0.0.1"
-CHROMIUM = Path("/usr/bin/chromium")
-CHROMIUM_ARGS = [
-    "--no-sandbox",
-    "--use-angle=swiftshader",
-    "--enable-unsafe-swiftshader",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--no-first-run",
-]
-VIEWPORT = {"width": 1400, "height": 900}
 QUIET_S = 0.6  # no message for this long after the answer: the answer is complete
 UNREACHABLE_XY = (1.08, 0.783)  # out of reach for the first demonstration
 TIMEOUT_S = 90.0
+# A map big enough to be still computing when Cancel is pressed (the scene goes to 40 × 40).
+CANCEL_GRID = 20
+EDIT_WAIT_S = 5.0
+UPLOAD_DIR = DEMONSTRATIONS_DIR / "demo1_soup_can_bowl"
 CLK_TCK = os.sysconf("SC_CLK_TCK")
 
 
@@ -124,6 +119,32 @@ class Figure:
     note: str = ""
 
 
+class NoAnswerError(Exception):
+    """One interaction did not give its answer (a timeout, a missing control)."""
+
+
+def note(figure: Figure, exc: BaseException) -> None:
+    """Record (and print at once) why ``figure`` lacks a trial; the run goes on."""
+    lines = str(exc).strip().splitlines()
+    what = lines[0] if lines else ""
+    # Playwright's timeouts name what they waited for further down.
+    what += "".join(f" ({ln.strip(' -')})" for ln in lines[1:] if "waiting for" in ln)[:200]
+    text = what if isinstance(exc, NoAnswerError) else f"{type(exc).__name__}: {what}"
+    figure.note = text
+    print(f"note: {figure.way} / {figure.action}: {text}", flush=True)
+
+
+def run_steps(figures: list[Figure], steps: list[tuple[Figure, Callable[[Figure], None]]]) -> None:
+    """Run each step in order, its figure appended first: a step that raises leaves a note on
+    its figure (the trials measured before it stay) and the next step runs."""
+    for figure, step in steps:
+        figures.append(figure)
+        try:
+            step(figure)
+        except Exception as exc:
+            note(figure, exc)
+
+
 def _med(values: list[float] | list[int], fmt: str) -> str:
     if not values:
         return "—"
@@ -169,9 +190,8 @@ def demo_instance() -> tuple[dict[str, Any], dict[str, Any], tuple[float, float,
     return spec(t.primary), spec(t.passive), (float(T[0, 3]), float(T[1, 3]), yaw)
 
 
-def rest_figures(base: str, trials: int, grid: int) -> list[Figure]:
+def rest_figures(base: str, trials: int, grid: int, figures: list[Figure]) -> None:
     primary, passive, (x, y, yaw) = demo_instance()
-    figures = []
     with httpx.Client(base_url=base, timeout=TIMEOUT_S) as client:
 
         def plan(px: float, py: float) -> tuple[float, dict[str, Any], int]:
@@ -187,44 +207,82 @@ def rest_figures(base: str, trials: int, grid: int) -> list[Figure]:
             r.raise_for_status()
             return time.perf_counter() - t0, r.json(), len(r.content)
 
-        plan(x, y)  # warm-up: the worker prepares the demonstration once
-        for action, xy in (("plan (passes)", (x, y)), ("plan (unreachable)", UNREACHABLE_XY)):
-            f = Figure("REST", action)
+        def plans(xy: tuple[float, float]) -> Callable[[Figure], None]:
+            def step(f: Figure) -> None:
+                for _ in range(trials):
+                    s, _, n = plan(*xy)
+                    f.seconds.append(s)
+                    f.nbytes.append(n)
+                    f.messages.append(1)
+
+            return step
+
+        def csv(f: Figure) -> None:
+            _, doc, _ = plan(x, y)
             for _ in range(trials):
-                s, _, n = plan(*xy)
+                t0 = time.perf_counter()
+                r = client.get(f"/api/plans/{doc['id']}/csv")
+                r.raise_for_status()
+                f.seconds.append(time.perf_counter() - t0)
+                f.nbytes.append(len(r.content))
+                f.messages.append(1)
+
+        def feasibility(f: Figure) -> None:
+            body = {
+                "demonstration_id": 1,
+                "primary": primary,
+                "passive": passive,
+                "yaw": yaw,
+                "method": "cframe",
+                "grid": {"nx": grid, "ny": grid},
+            }
+            for _ in range(max(1, trials - 1)):
+                t0 = time.perf_counter()
+                r = client.post("/api/feasibility", json=body)
+                r.raise_for_status()
+                f.seconds.append(time.perf_counter() - t0)
+                f.nbytes.append(len(r.content))
+                f.messages.append(1)
+
+        def upload(f: Figure) -> None:
+            for i in range(trials):
+                s, n = upload_demonstration(client, f"bench REST upload {i + 1}")
                 f.seconds.append(s)
                 f.nbytes.append(n)
                 f.messages.append(1)
-            figures.append(f)
-        _, doc, _ = plan(x, y)
-        plan_id = doc["id"]
-        f = Figure("REST", "CSV download")
-        for _ in range(trials):
-            t0 = time.perf_counter()
-            r = client.get(f"/api/plans/{plan_id}/csv")
-            r.raise_for_status()
-            f.seconds.append(time.perf_counter() - t0)
-            f.nbytes.append(len(r.content))
-            f.messages.append(1)
-        figures.append(f)
-        f = Figure("REST", f"map {grid} × {grid}")
-        body = {
-            "demonstration_id": 1,
-            "primary": primary,
-            "passive": passive,
-            "yaw": yaw,
-            "method": "cframe",
-            "grid": {"nx": grid, "ny": grid},
-        }
-        for _ in range(max(1, trials - 1)):
-            t0 = time.perf_counter()
-            r = client.post("/api/feasibility", json=body)
-            r.raise_for_status()
-            f.seconds.append(time.perf_counter() - t0)
-            f.nbytes.append(len(r.content))
-            f.messages.append(1)
-        figures.append(f)
-    return figures
+
+        warm = Figure("REST", "warm-up plan")
+        try:
+            plan(x, y)  # the worker prepares the demonstration once
+        except Exception as exc:
+            note(warm, exc)
+            figures.append(warm)
+        if trials == 0:
+            return
+        run_steps(
+            figures,
+            [
+                (Figure("REST", "plan (passes)"), plans((x, y))),
+                (Figure("REST", "plan (unreachable)"), plans(UNREACHABLE_XY)),
+                (Figure("REST", "CSV download"), csv),
+                (Figure("REST", f"map {grid} × {grid}"), feasibility),
+                (Figure("REST", "upload → in a tab"), upload),
+            ],
+        )
+
+
+def upload_demonstration(client: httpx.Client, name: str) -> tuple[float, int]:
+    """``POST /api/demonstrations`` of demonstration 1's files as ``name``: the response's
+    time [s] and bytes."""
+    files = {
+        part: (f"{part}.csv", (UPLOAD_DIR / f"{part}.csv").read_bytes(), "text/csv")
+        for part in ("joint_angles", "object_poses")
+    }
+    files["task"] = ("task.json", (UPLOAD_DIR / "task.json").read_bytes(), "application/json")
+    t0 = time.perf_counter()
+    r = client.post("/api/demonstrations", files=files, data={"name": name})
+    r.raise_for_status()
+    return time.perf_counter() - t0, len(r.content)
 
 
 # ----------------------------------------------------------------------------- bare client
@@ -248,6 +306,7 @@ class BareTab:
         self.frames: list[tuple[float, int, list[dict[str, Any]]]] = []
         self.label_uuid: dict[str, str] = {}
         self.content: dict[str, str] = {}  # markdown uuid → content
+        self.owner: dict[str, str] = {}  # scene node name → the scope that sent it
         self.t0 = time.perf_counter()
         self.ws = websockets.sync.client.connect(
             url.replace("http://", "ws://"),
@@ -294,6 +353,8 @@ class BareTab:
                 value=None, error=None, request_uuid=m["request_uuid"]
             )
             threading.Thread(target=self.send, args=(reply,), daemon=True).start()
+        if isinstance(m.get("name"), str) and isinstance(m.get("owner"), str):
+            self.owner[m["name"]] = m["owner"]
         props = m.get("props")
         if isinstance(props, dict) and "uuid" in m:
             label = props.get("label")
@@ -323,11 +384,22 @@ class BareTab:
                     return True
         return False
 
+    def options_with(self, start: int, text: str) -> bool:
+        """Whether a dropdown's options were set to include ``text`` from frame ``start`` on."""
+        with self.lock:
+            frames = self.frames[start:]
+        for _, _, messages in frames:
+            for m in messages:
+                content = m.get("updates", m.get("props", {}))
+                if isinstance(content, dict) and text in content.get("options", ()):
+                    return True
+        return False
+
     def wait(self, predicate: Callable[[], bool], what: str) -> float:
         deadline = time.monotonic() + TIMEOUT_S
         while not predicate():
             if time.monotonic() > deadline:
-                raise SystemExit(f"bare client: timed out waiting for {what}")
+                raise NoAnswerError(f"timed out after {TIMEOUT_S:g} s waiting for {what}")
             time.sleep(0.005)
         return time.perf_counter()
 
@@ -340,32 +412,69 @@ class BareTab:
                 return
             time.sleep(0.05)
 
+    def uuid(self, label: str) -> str:
+        if label not in self.label_uuid:
+            raise NoAnswerError(f"no control {label!r} in the panel")
+        return self.label_uuid[label]
+
     def click(self, label: str) -> None:
-        self.send(vm.GuiUpdateMessage(self.label_uuid[label], {"value": True}))
+        self.send(vm.GuiUpdateMessage(self.uuid(label), {"value": True}))
 
     def set_value(self, label: str, value: Any) -> None:
-        self.send(vm.GuiUpdateMessage(self.label_uuid[label], {"value": value}))
+        self.send(vm.GuiUpdateMessage(self.uuid(label), {"value": value}))
+
+    def click_node(self, name: str, instance: int | None = None) -> None:
+        """What the page sends for a click on scene node ``name`` (``instance``: of an
+        instanced mesh). viser dispatches it only to the scope whose node was clicked: the
+        tab's own (``owner``: its client id, as stamped on the node's messages)."""
+        if name not in self.owner:
+            raise NoAnswerError(f"no scene node {name!r} was sent")
+        self.send(
+            vm.SceneNodeClickMessage(
+                name=name,
+                instance_index=instance,
+                ray_origin=(0.0, 0.0, 2.0),
+                ray_direction=(0.0, 0.0, -1.0),
+                screen_pos=(0.5, 0.5),
+                modifier=None,
+                owner=self.owner[name],
+            )
+        )
+
+    def edit(self, label: str, value: Any) -> None:
+        """Set a control and wait for the tab's answer to it (viser may run the callbacks of
+        quick successive messages out of order: an edit still running when **Plan** is
+        pressed makes that plan stale). An edit that changes nothing has no answer: after
+        :data:`EDIT_WAIT_S` it is taken as done."""
+        with self.lock:
+            start = len(self.frames)
+        self.set_value(label, value)
+        deadline = time.monotonic() + EDIT_WAIT_S
+        while len(self.frames) == start and time.monotonic() < deadline:
+            time.sleep(0.01)
+        self.quiet()
 
     def measure(
-        self, figure: Figure, act: Callable[[], None], done: Callable[[int], bool], what: str
+        self,
+        figure: Figure,
+        act: Callable[[], None],
+        done: Callable[[int], bool],
+        what: str,
+        settle: bool = True,
     ) -> None:
-        """Run ``act``; figure: to the first frame, to the last frame of the answer (once
-        ``done(start)``: see :meth:`arrived`)."""
-        self.quiet()
+        """Run ``act`` (once no frame came for :data:`QUIET_S`, unless not ``settle``);
+        figure: to the first frame, to the last frame of the answer (once ``done(start)``:
+        see :meth:`arrived`). Raises :class:`NoAnswerError` without an answer."""
+        if settle:
+            self.quiet()
         with self.lock:
             start = len(self.frames)
         t0 = time.perf_counter()
         act()
-        try:
-            self.wait(lambda: len(self.frames) > start and done(start), what)
-        except SystemExit as exc:  # one interaction timed out: say so, go on with the rest
-            figure.note = str(exc)
-            return
+        self.wait(lambda: len(self.frames) > start and done(start), what)
         self.quiet()
         with self.lock:
             frames = self.frames[start:]
-        if not frames:
-            raise SystemExit(f"bare client: no answer to {what}")
         figure.first_s.append(frames[0][0] - t0)
         figure.seconds.append(frames[-1][0] - t0)
         figure.messages.append(sum(len(m) for _, _, m in frames))
@@ -375,112 +484,167 @@ class BareTab:
         self.ws.close()
 
 
-def bare_figures(url: str, trials: int, grid: int) -> list[Figure]:
-    figures = []
-    load = Figure("bare", "first load")
-    for _ in range(trials):
-        t0 = time.perf_counter()
-        tab = BareTab(url)
-        tab.wait(lambda t=tab: "Plan" in t.label_uuid and t.shows("Drag the passive"), "the panel")
-        tab.quiet()
-        with tab.lock:
-            frames = list(tab.frames)
-        load.first_s.append(frames[0][0] - t0)
-        load.seconds.append(frames[-1][0] - t0)
-        load.messages.append(sum(len(m) for _, _, m in frames))
-        load.nbytes.append(sum(n for _, n, _ in frames))
-        tab.close()
-    figures.append(load)
-
-    tab = BareTab(url)
-    tab.wait(lambda: tab.shows("Drag the passive"), "the panel")
+def bare_figures(url: str, api: str, trials: int, grid: int, figures: list[Figure]) -> None:
     _, _, (_, y, _) = demo_instance()
-    passes = Figure("bare", "plan (passes)")
-    for _ in range(trials):
-        tab.measure(
-            passes,
-            lambda: tab.click("Plan"),
-            lambda i: tab.arrived(i, "Planned. "),
-            "a plan that passes",
-        )
-        tab.set_value("Passive y [m]", y + 0.005)  # an edit: the next plan is a new one
-        tab.quiet()
-        tab.set_value("Passive y [m]", y)
-        tab.quiet()  # viser may run callbacks out of order: the edit first, then the click
-    figures.append(passes)
-
-    scrub = Figure("bare", "replay step (scrub)")
-    mark = len(tab.frames)
-    tab.click("Plan")
-    try:
-        tab.wait(lambda: tab.arrived(mark, "Planned. ") or tab.arrived(mark, "⚠"), "a plan")
-    except SystemExit as exc:
-        scrub.note = str(exc)
-    for i in range(trials):
-        step = 20 + 15 * i
-        tab.measure(
-            scrub,
-            lambda s=step: tab.set_value("Replay step", s),
-            lambda i: True,
-            "the robot at the step",
-        )
-    figures.append(scrub)
-
-    csv = Figure("bare", "CSV download")
-    for _ in range(trials):
-        before = _count(tab, "FileTransferStartDownload")
-        tab.measure(
-            csv,
-            lambda: tab.click("Download plan CSV"),
-            lambda i, b=before: _count(tab, "FileTransferStartDownload") > b,
-            "the CSV",
-        )
-    figures.append(csv)
-
-    tab.set_value("Passive x [m]", UNREACHABLE_XY[0])
-    tab.quiet()
-    fails = Figure("bare", "plan (unreachable)")
-    for i in range(trials):
-        tab.set_value("Passive y [m]", UNREACHABLE_XY[1] - 0.005 * (i % 2))
-        tab.quiet()
-        tab.measure(
-            fails,
-            lambda: tab.click("Plan"),
-            lambda i: tab.arrived(i, "does not pass"),
-            "a failed plan",
-        )
-    figures.append(fails)
-
-    tab.set_value("Map cells x", grid)
-    tab.set_value("Map cells y", grid)
-    tab.quiet()
     cells = grid * grid
-    fmap = Figure("bare", f"map {grid} × {grid}")
-    cancel = Figure("bare", "map cancel")
-    for _ in range(max(1, trials - 1)):
-        tab.measure(
-            fmap,
-            lambda: tab.set_value("Show feasibility map", True),
-            lambda i: tab.arrived(i, f"map: {cells} cells."),
-            "the map",
-        )
-        tab.set_value("Show feasibility map", False)
-        tab.quiet()
+    cancel_cells = CANCEL_GRID * CANCEL_GRID
+
+    def first_load(f: Figure) -> None:
+        for _ in range(trials):
+            t0 = time.perf_counter()
+            tab = BareTab(url)
+            try:
+                tab.wait(
+                    lambda t=tab: "Plan" in t.label_uuid and t.shows("Drag the passive"),
+                    "the panel",
+                )
+                tab.quiet()
+                with tab.lock:
+                    frames = list(tab.frames)
+            finally:
+                tab.close()
+            f.first_s.append(frames[0][0] - t0)
+            f.seconds.append(frames[-1][0] - t0)
+            f.messages.append(sum(len(m) for _, _, m in frames))
+            f.nbytes.append(sum(n for _, n, _ in frames))
+
+    run_steps(figures, [(Figure("bare", "first load"), first_load)])
+    tab = BareTab(url)
+    try:
+        tab.wait(lambda: tab.shows("Drag the passive"), "the panel")
+    except NoAnswerError as exc:
+        note(figures[-1], exc)
+        tab.close()
+        return
+
+    def passes(f: Figure) -> None:
+        for _ in range(trials):
+            tab.measure(
+                f,
+                lambda: tab.click("Plan"),
+                lambda i: tab.arrived(i, "Planned. "),
+                "a plan that passes",
+            )
+            tab.edit("Passive y [m]", y + 0.005)  # an edit: the next plan is a new one
+            tab.edit("Passive y [m]", y)
+
+    def scrub(f: Figure) -> None:
+        mark = len(tab.frames)
+        tab.click("Plan")
+        tab.wait(lambda: tab.arrived(mark, "Planned. ") or tab.arrived(mark, "⚠"), "a plan")
+        for i in range(trials):
+            tab.measure(
+                f,
+                lambda s=20 + 15 * i: tab.set_value("Replay step", s),
+                lambda i: True,
+                "the robot at the step",
+            )
+
+    def csv(f: Figure) -> None:
+        for _ in range(trials):
+            before = _count(tab, "FileTransferStartDownload")
+            tab.measure(
+                f,
+                lambda: tab.click("Download plan CSV"),
+                lambda i, b=before: _count(tab, "FileTransferStartDownload") > b,
+                "the CSV",
+            )
+
+    def fails(f: Figure) -> None:
+        tab.edit("Passive x [m]", UNREACHABLE_XY[0])
+        for i in range(trials):
+            tab.edit("Passive y [m]", UNREACHABLE_XY[1] - 0.005 * (i % 2))
+            tab.measure(
+                f,
+                lambda: tab.click("Plan"),
+                lambda i: tab.arrived(i, "does not pass"),
+                "a failed plan",
+            )
+
+    def feasibility(f: Figure) -> None:
+        for _ in range(max(1, trials - 1)):
+            set_grid(grid)
+            tab.measure(
+                f,
+                lambda: tab.set_value("Show feasibility map", True),
+                lambda i: tab.arrived(i, f"map: {cells} cells."),
+                "the map",
+            )
+            tab.edit("Show feasibility map", False)
+
+    def set_grid(n: int) -> None:
+        tab.edit("Map cells x", n)
+        tab.edit("Map cells y", n)
+
+    def cancel(f: Figure) -> None:
+        # A map still computing (a new one: re-ticking the box plans every cell again):
+        # Cancel is pressed as soon as its progress shows, not once the tab is quiet.
+        for _ in range(max(1, trials - 1)):
+            set_grid(CANCEL_GRID)
+            mark = len(tab.frames)
+            tab.set_value("Show feasibility map", True)
+            tab.wait(lambda m=mark: tab.arrived(m, f"of {cancel_cells} cells…"), "the map started")
+            if tab.arrived(mark, f"map: {cancel_cells} cells."):
+                raise NoAnswerError("the map was done before Cancel was pressed")
+            tab.measure(
+                f,
+                lambda: tab.click("Cancel map"),
+                lambda i: tab.arrived(i, "map cancelled"),
+                "the map cancelled",
+                settle=False,
+            )
+            tab.edit("Show feasibility map", False)
+
+    def cell_click(f: Figure) -> None:
+        # The page sends viser's SceneNodeClickMessage for a click on an instance of the
+        # map's instanced mesh; the tab moves the passive to that cell's centre.
+        set_grid(grid)
+        mark = len(tab.frames)
         tab.set_value("Show feasibility map", True)
-        tab.wait(lambda: tab.shows(f"of {cells} cells…"), "the map started")
-        tab.measure(
-            cancel,
-            lambda: tab.click("Cancel map"),
-            lambda i: tab.arrived(i, "map cancelled"),
-            "the map cancelled",
-        )
-        tab.set_value("Show feasibility map", False)
-        tab.quiet()
-    # Not measured: a click on a map cell (viser's SceneNodeClickMessage from a bare client
-    # is not dispatched to the cell grid's handler; the browser tests click cells instead).
-    figures += [fmap, cancel]
+        tab.wait(lambda: tab.arrived(mark, f"map: {cells} cells."), "the map")
+        positions = grid_positions(grid, grid)
+        for i in range(trials):
+            cell = (len(positions) // 2 + 3 * i) % len(positions)
+            cx, cy = positions[cell]
+            tab.measure(
+                f,
+                lambda c=cell: tab.click_node("/map", c),
+                lambda i, cx=cx, cy=cy: tab.arrived(i, f"map cell at ({cx:.3f}, {cy:.3f})"),
+                "the passive moved to the cell",
+            )
+        tab.edit("Show feasibility map", False)
+
+    def upload(f: Figure) -> None:
+        with httpx.Client(base_url=api, timeout=TIMEOUT_S) as client:
+            for i in range(trials):
+                name = f"bench bare upload {i + 1}"
+                tab.quiet()
+                start = len(tab.frames)
+                t0 = time.perf_counter()
+                upload_demonstration(client, name)
+                f.first_s.append(time.perf_counter() - t0)  # the upload's response
+                done = tab.wait(lambda n=name, s=start: tab.options_with(s, n), "the picker")
+                f.seconds.append(done - t0)
+                tab.quiet()
+                with tab.lock:
+                    frames = tab.frames[start:]
+                f.messages.append(sum(len(m) for _, _, m in frames))
+                f.nbytes.append(sum(n for _, n, _ in frames))
+
+    run_steps(
+        figures,
+        [
+            (Figure("bare", "plan (passes)"), passes),
+            (Figure("bare", "replay step (scrub)"), scrub),
+            (Figure("bare", "CSV download"), csv),
+            (Figure("bare", "plan (unreachable)"), fails),
+            (Figure("bare", f"map {grid} × {grid}"), feasibility),
+            (Figure("bare", f"map cancel ({CANCEL_GRID} × {CANCEL_GRID})"), cancel),
+            (Figure("bare", "map cell click"), cell_click),
+            (Figure("bare", "upload → in a tab"), upload),
+        ],
+    )
     tab.close()
-    return figures
 
 
 def _count(tab: BareTab, kind: str) -> int:
@@ -570,10 +734,7 @@ class BrowserTab:
         return len(frames), sum(n for _, n in frames)
 
     def _row(self, label: str) -> Any:
-        exact = f'normalize-space(text())="{label}"'
-        return self.page.locator(
-            f'xpath=//label[{exact}]/ancestor::div[contains(@class,"mantine-Flex-root")][1]'
-        )
+        return self.page.locator(control_row_xpath(label))
 
     def set_number(self, label: str, value: float) -> None:
         box = self._row(label).locator("input.mantine-NumberInput-input")
@@ -602,20 +763,21 @@ class BrowserTab:
         act: Callable[[], None],
         first: Callable[[], Any] | None,
         done: Callable[[], Any],
+        settle: bool = True,
     ) -> None:
-        self.settle()
+        """Run ``act`` (once the page is quiet, unless not ``settle``); figure: to ``first()``
+        and ``done()`` returning (each waits for what the page shows) and a frame drawn after.
+        Raises what they raise (e.g. Playwright's timeout)."""
+        if settle:
+            self.settle()
         start = self.mark()
         with cpu_window(figure):
             t0 = time.perf_counter()
-            try:
-                act()
-                if first is not None:
-                    first()
-                    figure.first_s.append(time.perf_counter() - t0)
-                done()
-            except Exception as exc:  # a timeout: say so, go on with the rest
-                figure.note = f"browser: {type(exc).__name__}"
-                return
+            act()
+            if first is not None:
+                first()
+                figure.first_s.append(time.perf_counter() - t0)
+            done()
             # The answer drawn: a frame rendered after the last message of it arrived.
             self.page.evaluate("() => new Promise((r) => requestAnimationFrame(() => r(0)))")
             figure.seconds.append(time.perf_counter() - t0)
@@ -631,119 +793,178 @@ class BrowserTab:
         return float(n1 - n0) / seconds
 
 
-def browser_figures(url: str, trials: int, grid: int) -> tuple[list[Figure], dict[str, float]]:
+def browser_figures(
+    url: str, api: str, trials: int, grid: int, figures: list[Figure], extra: dict[str, float]
+) -> None:
     from playwright.sync_api import sync_playwright
 
-    figures: list[Figure] = []
-    extra: dict[str, float] = {}
     timeout_ms = TIMEOUT_S * 1000
+    cells = grid * grid
+    cancel_cells = CANCEL_GRID * CANCEL_GRID
+    _, _, (_, y, _) = demo_instance()
     with sync_playwright() as pw:
-        browser = pw.chromium.launch(
-            executable_path=str(CHROMIUM), headless=True, args=CHROMIUM_ARGS
-        )
+        browser = launch(pw)
         context = browser.new_context(viewport=VIEWPORT, accept_downloads=True)
         context.set_default_timeout(timeout_ms)
-        load = Figure("browser", "first load")
-        for _ in range(trials):
-            tab = BrowserTab(context, url)
-            with cpu_window(load):
-                t0 = time.perf_counter()
-                tab.page.goto(url)
-                tab.button("Plan").wait_for()
-                load.first_s.append(time.perf_counter() - t0)
-                tab.text("Drag the passive").wait_for()
-                tab.settle()
-                load.seconds.append(time.perf_counter() - t0)
-            n, b = tab.since(0)
-            load.messages.append(n)
-            load.nbytes.append(b)
-            tab.page.close()
-        figures.append(load)
+
+        def first_load(f: Figure) -> None:
+            for _ in range(trials):
+                tab = BrowserTab(context, url)
+                try:
+                    with cpu_window(f):
+                        t0 = time.perf_counter()
+                        tab.page.goto(url)
+                        tab.button("Plan").wait_for()
+                        f.first_s.append(time.perf_counter() - t0)
+                        tab.text("Drag the passive").wait_for()
+                        tab.settle()
+                        f.seconds.append(time.perf_counter() - t0)
+                finally:
+                    tab.page.close()
+                n, b = tab.since(0)
+                f.messages.append(n)
+                f.nbytes.append(b)
+
+        run_steps(figures, [(Figure("browser", "first load"), first_load)])
 
         tab = BrowserTab(context, url)
-        tab.page.goto(url)
-        tab.button("Plan").wait_for()
-        tab.settle()
-        extra["idle frames/s"] = tab.idle_fps()
-        _, _, (_, y, _) = demo_instance()
-        status = tab.page.locator("text=/Planned\\. /")
-
-        passes = Figure("browser", "plan (passes)")
-        for i in range(trials):
-            tab.set_number("Passive y [m]", y + 0.005 * (i % 2))
+        try:
+            tab.page.goto(url)
+            tab.button("Plan").wait_for()
             tab.settle()
-            tab.measure(
-                passes,
-                lambda: tab.button("Plan").click(),
-                lambda: tab.text("Planning…").wait_for(),
-                lambda: status.first.wait_for(),
-            )
-        figures.append(passes)
-        extra["idle frames/s after a plan"] = tab.idle_fps()
+            extra["idle frames/s"] = tab.idle_fps()
+        except Exception as exc:
+            note(figures[-1], exc)
+            browser.close()
+            return
+        status = tab.page.locator("text=/Planned\\. /")
+        box = tab.page.get_by_label("Show feasibility map")
 
-        scrub = Figure("browser", "replay step (scrub)")
-        for i in range(trials):
-            tab.measure(
-                scrub, lambda s=20 + 15 * i: tab.set_number("Replay step", s), None, tab.settle
-            )
-        figures.append(scrub)
+        def passes(f: Figure) -> None:
+            for i in range(trials):
+                tab.set_number("Passive y [m]", y + 0.005 * (i % 2))
+                tab.settle()
+                tab.measure(
+                    f,
+                    lambda: tab.button("Plan").click(),
+                    lambda: tab.text("Planning…").wait_for(),
+                    lambda: status.first.wait_for(),
+                )
+            extra["idle frames/s after a plan"] = tab.idle_fps()
 
-        csv = Figure("browser", "CSV download")
-        for _ in range(trials):
+        def scrub(f: Figure) -> None:
+            for i in range(trials):
+                tab.measure(
+                    f, lambda s=20 + 15 * i: tab.set_number("Replay step", s), None, tab.settle
+                )
 
+        def csv(f: Figure) -> None:
             def download() -> None:
                 with tab.page.expect_download(timeout=timeout_ms):
                     tab.button("Download plan CSV").click()
 
-            tab.measure(csv, download, None, lambda: None)
-        figures.append(csv)
+            for _ in range(trials):
+                tab.measure(f, download, None, lambda: None)
 
-        fails = Figure("browser", "plan (unreachable)")
-        tab.set_number("Passive x [m]", UNREACHABLE_XY[0])
-        for i in range(trials):
-            tab.set_number("Passive y [m]", UNREACHABLE_XY[1] - 0.005 * (i % 2))
-            tab.settle()
-            tab.measure(
-                fails,
-                lambda: tab.button("Plan").click(),
-                lambda: tab.text("Planning…").wait_for(),
-                lambda: tab.text("does not pass").wait_for(),
-            )
-        figures.append(fails)
+        def fails(f: Figure) -> None:
+            tab.set_number("Passive x [m]", UNREACHABLE_XY[0])
+            for i in range(trials):
+                tab.set_number("Passive y [m]", UNREACHABLE_XY[1] - 0.005 * (i % 2))
+                tab.settle()
+                tab.measure(
+                    f,
+                    lambda: tab.button("Plan").click(),
+                    lambda: tab.text("Planning…").wait_for(),
+                    lambda: tab.text("does not pass").wait_for(),
+                )
 
-        tab.page.get_by_text("Feasibility map", exact=True).click()
-        tab.set_number("Map cells x", grid)
-        tab.set_number("Map cells y", grid)
-        tab.settle()
-        cells = grid * grid
-        fmap = Figure("browser", f"map {grid} × {grid}")
-        cancel = Figure("browser", "map cancel")
-        box = tab.page.get_by_label("Show feasibility map")
-        for _ in range(max(1, trials - 1)):
-            tab.measure(
-                fmap,
-                box.check,
-                lambda: tab.text("Planning 0 of").wait_for(),
-                lambda: tab.text(f"map: {cells} cells.").wait_for(),
-            )
-            box.uncheck()
+        def set_grid(n: int) -> None:
+            tab.set_number("Map cells x", n)
+            tab.set_number("Map cells y", n)
             tab.settle()
-            box.check()
-            tab.text(f"of {cells} cells").wait_for()
-            tab.measure(
-                cancel,
-                lambda: tab.button("Cancel map").click(),
-                None,
-                lambda: tab.text("map cancelled").wait_for(),
-            )
-            box.uncheck()
-        figures += [fmap, cancel]
-        extra["idle frames/s with the map"] = tab.idle_fps()
+
+        def feasibility(f: Figure) -> None:
+            tab.page.get_by_text("Feasibility map", exact=True).click()
+            for _ in range(max(1, trials - 1)):
+                set_grid(grid)
+                tab.measure(
+                    f,
+                    box.check,
+                    # The first progress the page shows (the watcher's first count replaces
+                    # "Planning 0 of N cells…" at once: the page may never draw that one).
+                    lambda: tab.text(f"of {cells} cells…").wait_for(),
+                    lambda: tab.text(f"map: {cells} cells.").wait_for(),
+                )
+                box.uncheck()
+            extra["idle frames/s with the map"] = tab.idle_fps()
+
+        def cancel(f: Figure) -> None:
+            for _ in range(max(1, trials - 1)):
+                if box.is_checked():
+                    box.uncheck()
+                set_grid(CANCEL_GRID)
+                box.check()
+                tab.text(f"of {cancel_cells} cells…").wait_for()
+
+                def press() -> None:
+                    try:
+                        tab.button("Cancel map").click(timeout=5000)
+                    except Exception as exc:  # disabled: the map was done already
+                        raise NoAnswerError("the map was done before Cancel was pressed") from exc
+
+                tab.measure(
+                    f, press, None, lambda: tab.text("map cancelled").wait_for(), settle=False
+                )
+                box.uncheck()
+            set_grid(grid)
+
+        def upload(f: Figure) -> None:
+            # The picker opened, then a demonstration uploaded elsewhere (REST): until the
+            # open list shows it (the server looks for new ones every 2 s).
+            picker = tab._row("Demonstration").locator("input.mantine-Select-input")
+            with httpx.Client(base_url=api, timeout=TIMEOUT_S) as client:
+                for i in range(trials):
+                    name = f"bench browser upload {i + 1}"
+                    picker.click()
+
+                    def send(n: str = name) -> None:
+                        upload_demonstration(client, n)
+
+                    tab.measure(
+                        f,
+                        send,
+                        None,
+                        lambda n=name: tab.page.get_by_role("option", name=n).wait_for(),
+                    )
+                    tab.page.keyboard.press("Escape")
+
+        run_steps(
+            figures,
+            [
+                (Figure("browser", "plan (passes)"), passes),
+                (Figure("browser", "replay step (scrub)"), scrub),
+                (Figure("browser", "CSV download"), csv),
+                (Figure("browser", "plan (unreachable)"), fails),
+                (Figure("browser", f"map {grid} × {grid}"), feasibility),
+                (Figure("browser", f"map cancel ({CANCEL_GRID} × {CANCEL_GRID})"), cancel),
+                (Figure("browser", "upload → in a tab"), upload),
+            ],
+        )
         browser.close()
-    return figures, extra
 
 
 # ----------------------------------------------------------------------------- main
+
+
+def section(name: str, figures: list[Figure], run: Callable[[], None]) -> None:
+    """Run one way's figures; a crash of its own set-up is a printed note, not the end."""
+    try:
+        run()
+    except Exception as exc:
+        failed = Figure(name, "(the rest of this way)")
+        note(failed, exc)
+        figures.append(failed)
+    print_figures([f for f in figures if f.way == name], flush=True)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -751,38 +972,62 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--grid", type=int, default=10, help="the map's cells per side")
     parser.add_argument("--trials", type=int, default=3)
     parser.add_argument("--no-browser", action="store_true", help="REST and bare client only")
+    parser.add_argument(
+        "--ways",
+        default="REST,bare,browser",
+        help="which ways to measure, comma-separated (default: all three)",
+    )
     args = parser.parse_args(argv)
+    ways = {w.strip().lower() for w in args.ways.split(",")} - (
+        {"browser"} if args.no_browser else set()
+    )
 
     port, viser_port = free_port(), free_port()
+    figures: list[Figure] = []
+    extra: dict[str, float] = {}
     with tempfile.TemporaryDirectory(prefix="scene-bench-") as tmp:
         server = start_server(port, viser_port, Path(tmp))
         try:
-            wait_ready(f"http://{HOST}:{port}", server, viser_port)
+            api = f"http://{HOST}:{port}"
+            wait_ready(api, server, viser_port)
             url = f"http://{HOST}:{viser_port}"
             load_before = os.getloadavg()
             print(
                 f"load average before: {load_before[0]:.2f} {load_before[1]:.2f} "
-                f"{load_before[2]:.2f} on {os.cpu_count()} cores"
+                f"{load_before[2]:.2f} on {os.cpu_count()} cores",
+                flush=True,
             )
-            figures = rest_figures(f"http://{HOST}:{port}", args.trials, args.grid)
-            print_figures(figures, flush=True)
-            figures += bare_figures(url, args.trials, args.grid)
-            print_figures([f for f in figures if f.way == "bare"], flush=True)
-            extra: dict[str, float] = {}
-            if not args.no_browser:
-                if not CHROMIUM.exists():
-                    print(f"{CHROMIUM} is missing: browser figures skipped")
-                else:
-                    more, extra = browser_figures(url, args.trials, args.grid)
-                    figures += more
-            load_after = os.getloadavg()
+            if "rest" in ways:
+                section("REST", figures, lambda: rest_figures(api, args.trials, args.grid, figures))
+            else:  # still the warm-up: the workers prepare the demonstration once
+                section("REST", figures, lambda: rest_figures(api, 0, args.grid, []))
+            if "bare" in ways:
+                section(
+                    "bare", figures, lambda: bare_figures(url, api, args.trials, args.grid, figures)
+                )
+            if "browser" not in ways:
+                pass
+            elif not CHROMIUM.exists():
+                print(f"{CHROMIUM} is missing: browser figures skipped")
+            else:
+                section(
+                    "browser",
+                    figures,
+                    lambda: browser_figures(url, api, args.trials, args.grid, figures, extra),
+                )
+        except KeyboardInterrupt:
+            print("interrupted: the figures so far", flush=True)
         finally:
+            load_after = os.getloadavg()
             server.terminate()
             try:
                 server.wait(30)
             except subprocess.TimeoutExpired:
                 server.kill()
-    order = [f.action for f in figures]
+    # Rows in the order the interactions ran (the bare client's first: it has every one).
+    ways_order = ("bare", "browser", "REST")
+    ranked = sorted(figures, key=lambda f: ways_order.index(f.way))
+    order = list(dict.fromkeys(f.action for f in ranked))
     figures.sort(key=lambda f: (order.index(f.action), ("REST", "bare", "browser").index(f.way)))
     print()
     print_figures(figures)
@@ -792,8 +1037,10 @@ def main(argv: list[str] | None = None) -> int:
     print(
         f"load average after: {load_after[0]:.2f} {load_after[1]:.2f} {load_after[2]:.2f}; "
         "median (min–max) of the trials; answer: REST the response, bare the last message "
-        "of the answer, browser the page showing it and one frame drawn; CPU share: the "
-        "browser's renderer + GPU processes' CPU over the interaction's wall time"
+        "of the answer, browser the page showing it and one frame drawn; first change: bare "
+        "the first message, browser the first progress shown (upload: bare the upload's "
+        "response; answer: the tab's picker lists it); CPU share: the browser's renderer + "
+        "GPU processes' CPU over the interaction's wall time"
     )
     return 0
 

@@ -189,8 +189,10 @@ class MapDrawing:
             self.job.cancel()
 
     def remove(self) -> None:
-        """Cancel any computation and take the map off the table."""
+        """Cancel any computation and take the map off the table (its watcher's last update
+        then changes nothing: the job is no longer this map's)."""
         self.cancel()
+        self.job = None
         self._grid.remove()
 
     @property

@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 from app.scene import SceneHandle, start_scene
+from app.scene.headless import CHROMIUM, VIEWPORT, control_row_xpath, launch
 from app.scene.session import SceneSession
 from app.scene.state import ClientState
 from app.service import PlanningService
@@ -25,17 +26,6 @@ from app.settings import Settings
 
 REPO = Path(__file__).resolve().parents[2]
 ARTIFACTS = REPO / "test-artifacts"
-CHROMIUM = Path("/usr/bin/chromium")
-CHROMIUM_ARGS = [
-    "--no-sandbox",
-    "--use-angle=swiftshader",
-    "--enable-unsafe-swiftshader",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--no-first-run",
-]
-VIEWPORT = {"width": 1400, "height": 900}
 CONNECT_TIMEOUT_S = 120.0
 STEP_TIMEOUT_S = 60.0
 
@@ -95,7 +85,7 @@ def browser() -> Iterator[Any]:
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as pw:
-        b = pw.chromium.launch(executable_path=str(CHROMIUM), headless=True, args=CHROMIUM_ARGS)
+        b = launch(pw)
         yield b
         b.close()
 
@@ -146,10 +136,7 @@ class ScenePage:
 
     # viser lays every control out as a row: the label, then its input(s).
     def _row(self, label: str) -> Any:
-        exact = f'normalize-space(text())="{label}"'
-        return self.page.locator(
-            f'xpath=//label[{exact}]/ancestor::div[contains(@class,"mantine-Flex-root")][1]'
-        )
+        return self.page.locator(control_row_xpath(label))
 
     def number_input(self, label: str) -> Any:
         """The number box beside a slider (typing there moves the slider)."""

@@ -21,8 +21,9 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from app.scene import start_scene
+from app.scene.headless import VIEWPORT, launch
 from app.service import PlanningService
-from scene.conftest import CHROMIUM, CHROMIUM_ARGS, REPO, VIEWPORT, ScenePage, scene_settings
+from scene.conftest import REPO, ScenePage, scene_settings
 
 
 def _settle(tab: ScenePage) -> None:
@@ -41,9 +42,7 @@ def main() -> int:
         scene = start_scene(service, service.settings)
         try:
             with sync_playwright() as pw:
-                browser = pw.chromium.launch(
-                    executable_path=str(CHROMIUM), headless=True, args=CHROMIUM_ARGS
-                )
+                browser = launch(pw)
                 page = browser.new_page(viewport=VIEWPORT)
                 tab = ScenePage(page, scene).open()
                 tab.choose("Primary preset", "Tomato soup can (YCB 005)")

@@ -6,6 +6,7 @@ framing, and an upload without ``task.json``."""
 from __future__ import annotations
 
 import re
+import threading
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -22,7 +23,7 @@ from planner.demonstration import DEFAULT_TASK
 from planner.presets import get_preset
 from planner.robot import PASSIVE_WORKSPACE_X_M, PASSIVE_WORKSPACE_Y_M, TABLE_Z_M
 
-from .conftest import ScenePage, plain, wait_until
+from .conftest import STEP_TIMEOUT_S, ScenePage, plain, wait_until
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
 
@@ -99,6 +100,27 @@ def test_a_failed_plan_says_so_and_the_map_names_the_nearest_passing_cell(
     tab.choose("Map method", "Baseline")
     tab.wait_state(lambda s: s.map_method == "baseline" and s.map_done, "the baseline's map")
     tab.page.get_by_text("Baseline map: 12 cells.", exact=False).wait_for()
+
+
+@pytest.mark.usefixtures("no_errors_logged")
+def test_unticking_a_map_being_computed_leaves_no_map_words(open_tab: OpenTab) -> None:
+    tab = open_tab()
+    tab.open_folder("Feasibility map")
+    tab.set_number("Map cells x", 20)
+    tab.set_number("Map cells y", 20)
+    box = tab.page.get_by_label("Show feasibility map")
+    box.check()
+    tab.page.get_by_text("of 400 cells…", exact=False).wait_for()
+    box.uncheck()
+    tab.wait_state(lambda s: s.map_total == 0, "the map taken away")
+    # The map's watcher ends after one last look at its cancelled job: that look must not
+    # write the cancelled map's words (and "Click a cell") under a box that is unticked.
+    for watcher in [t for t in threading.enumerate() if t.name == "scene-map"]:
+        watcher.join(STEP_TIMEOUT_S)
+    tab.page.wait_for_timeout(500)  # anything the watcher sent has reached the page
+    assert not tab.session.map.shown
+    expect(tab.page.get_by_text("map cancelled", exact=False)).to_have_count(0)
+    expect(tab.page.get_by_text("of 400 cells", exact=False)).to_have_count(0)
 
 
 @pytest.mark.usefixtures("no_errors_logged")
