@@ -1,9 +1,9 @@
 """The Baxter the 3D scene draws: example-robot-data's URDF with its DAE meshes, via yourdfpy.
 
 The URDF (and its meshes) is loaded once per process and its meshes slimmed for the browser
-(:func:`slim_mesh`: the robot's share of a tab's first load goes from 5.0 MB on the wire to
-1.4 MB); every browser tab gets its own :class:`RobotDrawing` — its own scene nodes —
-driven by left-arm joints in :data:`planner.robot.JOINT_NAMES` order. yourdfpy's
+(:func:`slim_mesh`: half the triangles; the robot's share of a tab's first load goes from
+7.8 MB on the wire to 3.0 MB); every browser tab gets its own :class:`RobotDrawing` — its own
+scene nodes — driven by left-arm joints in :data:`planner.robot.JOINT_NAMES` order. yourdfpy's
 ``update_cfg`` uses the URDF's actuated-joint order (head, right arm, left arm, fingers;
 mimic joints omitted), so joints are mapped by name.
 """
@@ -36,8 +36,8 @@ RIGHT_ARM_NAMES = tuple(name.replace("left_", "right_") for name in JOINT_NAMES)
 LEFT_FINGER = "l_gripper_l_finger_joint"
 RIGHT_FINGER = "r_gripper_l_finger_joint"
 
-# Vertices of the drawn meshes snap to a grid this fine [m]: 3 mm is about 2 px at the
-# default view's 2 m, and halves the triangles sent to every tab (412k → 199k).
+# Vertices of the drawn meshes cluster in cubes this wide [m]: 3 mm is about 2 px at the
+# default view's 2 m, and halves the triangles sent to every tab (413k → 206k).
 MESH_CELL_M = 0.003
 
 # yourdfpy keeps the configuration inside the URDF object (its scene graph), which every
@@ -76,13 +76,17 @@ def _load_baxter_urdf() -> yourdfpy.URDF:
 
 
 def slim_mesh(mesh: trimesh.Trimesh, cell_m: float = MESH_CELL_M) -> trimesh.Trimesh:
-    """The mesh drawn lighter: vertices snapped to a ``cell_m`` grid [m] and merged (vertex
-    clustering), collapsed triangles dropped, its one colour kept.
+    """The mesh drawn lighter by vertex clustering: the vertices in one ``cell_m`` cube [m]
+    become one, at their mean position with their mean normal; collapsed and repeated
+    triangles dropped; its one colour kept.
 
     The Baxter's DAE meshes come unindexed (every triangle its own three vertices), with
-    texture coordinates but no texture image, and one colour each: as GLB they are 11.9 MB
-    a tab (5.0 MB compressed on the wire); slimmed 3.8 MB (1.4 MB). Only the scene's drawing
-    is slimmed: the planner never reads these meshes. A mesh of several colours is kept.
+    smooth normals, texture coordinates but no texture image, and one colour each: as GLB
+    they are 18 MB a tab (7.8 MB compressed on the wire); slimmed 3.8 MB (1.3 MB). The
+    mean position and the recording's own normals keep curved parts smooth: snapped to the
+    grid's corners with normals recomputed from the clustered triangles, they looked
+    crumpled and stepped. Only the scene's drawing is slimmed: the planner never reads
+    these meshes. A mesh of several colours is kept.
     """
     visual = mesh.visual
     if isinstance(visual, trimesh.visual.ColorVisuals):
@@ -95,12 +99,39 @@ def slim_mesh(mesh: trimesh.Trimesh, cell_m: float = MESH_CELL_M) -> trimesh.Tri
         slim_visual = trimesh.visual.TextureVisuals(material=visual.material)
     else:
         return mesh
-    vertices = np.round(np.asarray(mesh.vertices) / cell_m) * cell_m
-    out = trimesh.Trimesh(vertices, np.asarray(mesh.faces), process=True)
-    out.update_faces(out.nondegenerate_faces())
-    out.remove_unreferenced_vertices()
-    if len(out.faces) == 0:  # a part smaller than the grid: kept as it is
+    vertices = np.asarray(mesh.vertices, dtype=float)
+    normals = np.asarray(mesh.vertex_normals, dtype=float)
+    _, cluster, counts = np.unique(
+        np.round(vertices / cell_m).astype(np.int64),
+        axis=0,
+        return_inverse=True,
+        return_counts=True,
+    )
+    cluster = cluster.reshape(-1)
+    n = len(counts)
+    mean = np.zeros((n, 3))
+    np.add.at(mean, cluster, vertices)
+    mean /= counts[:, None]
+    normal = np.zeros((n, 3))
+    np.add.at(normal, cluster, normals)
+    length = np.linalg.norm(normal, axis=1, keepdims=True)
+    normal = np.divide(normal, length, out=np.zeros_like(normal), where=length > 1e-12)
+    faces = cluster[np.asarray(mesh.faces)]
+    keep = (
+        (faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 0] != faces[:, 2])
+    )
+    faces = faces[keep]
+    if len(faces) == 0:  # a part smaller than the grid: kept as it is
         return mesh
+    # The same triangle from several originals (either winding kept once).
+    _, first = np.unique(np.sort(faces, axis=1), axis=0, return_index=True)
+    faces = faces[np.sort(first)]
+    used = np.unique(faces)
+    index = np.full(n, -1)
+    index[used] = np.arange(len(used))
+    out = trimesh.Trimesh(
+        mean[used], index[faces], vertex_normals=normal[used], process=False, validate=False
+    )
     if slim_visual is None:
         slim_visual = trimesh.visual.ColorVisuals(
             out, vertex_colors=np.tile(colours[0], (len(out.vertices), 1))

@@ -36,7 +36,10 @@ __all__ = ["SceneHandle", "ScenePortInUseError", "start_scene"]
 
 log = logging.getLogger(__name__)
 
-DEMO_POLL_S = 2.0  # how often the tabs' pickers look for new demonstrations [s]
+# How often the tabs' pickers look for new demonstrations [s] (an id list from SQLite): every
+# picker lists one uploaded elsewhere (e.g. over REST) within this, plus the refresh itself,
+# which the README promises under 2 s.
+DEMO_POLL_S = 1.0
 FULL_MESSAGE = (
     "**The 3D scene is full**: {tabs} tabs are open, the most this server takes "
     "(`MOTION_TRANSFER_MAX_SCENE_TABS`). Close one of them, then reload this page."

@@ -319,7 +319,7 @@ def test_every_panel_folder_has_one_controller() -> None:
 
 def test_slimmed_meshes_keep_their_shape_and_colour() -> None:
     """Vertex clustering: a dense sphere loses most triangles, stays within one grid cell of
-    its surface, and keeps its one colour."""
+    its surface, keeps smooth outward normals and its one colour."""
     import trimesh
 
     from app.scene.robot import slim_mesh
@@ -337,6 +337,9 @@ def test_slimmed_meshes_keep_their_shape_and_colour() -> None:
     assert len(slim.faces) < len(unindexed.faces) / 4
     radii = np.linalg.norm(slim.vertices, axis=1)
     assert np.all(np.abs(radii - 0.05) < 0.004 * np.sqrt(3))
+    # Smooth: each vertex keeps the mean of its originals' normals (outward here).
+    outward = np.sum(slim.vertex_normals * slim.vertices / radii[:, None], axis=1)
+    assert np.all(outward > 0.99), outward.min()
     assert np.all(slim.visual.vertex_colors == [200, 30, 30, 255])
     # A part smaller than the grid is kept as it was, not dropped.
     tiny = trimesh.creation.box(extents=(0.001, 0.001, 0.001))
