@@ -180,9 +180,9 @@ class MapDrawing:
         """Call ``update(job)`` :data:`REDRAW_HZ` times a second until the job ends (and once
         after)."""
         self.job = job
-        self._watcher = watch(
-            lambda: job.done or job.cancelled, lambda: update(job), closed, "scene-map"
-        )
+        # Until done, not until cancelled: a cancelled job ends a moment later (its running
+        # chunks are dropped), and only the update after that says "cancelled".
+        self._watcher = watch(lambda: job.done, lambda: update(job), closed, "scene-map")
 
     def cancel(self) -> None:
         if self.job is not None:

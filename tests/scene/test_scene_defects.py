@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import re
 import threading
+import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -15,6 +16,7 @@ import numpy as np
 import pytest
 from playwright.sync_api import expect
 
+from app import feasibility
 from app.scene.camera import FOLLOW_DISTANCE_M
 from app.scene.held import held_centre
 from app.service import PlanningService
@@ -103,12 +105,32 @@ def test_a_failed_plan_says_so_and_the_map_names_the_nearest_passing_cell(
 
 
 @pytest.mark.usefixtures("no_errors_logged")
-def test_unticking_a_map_being_computed_leaves_no_map_words(open_tab: OpenTab) -> None:
+def test_a_map_being_computed_cancels_and_unticked_leaves_no_map_words(
+    open_tab: OpenTab, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # Slow cells (the tests plan in threads of this process): the map is still computing
+    # when Cancel is pressed or the box unticked.
+    plan_cells = feasibility._plan_cells
+
+    def slow(*args: Any) -> Any:
+        time.sleep(0.05 * len(args[2]))
+        return plan_cells(*args)
+
+    monkeypatch.setattr(feasibility, "_plan_cells", slow)
     tab = open_tab()
     tab.open_folder("Feasibility map")
     tab.set_number("Map cells x", 20)
     tab.set_number("Map cells y", 20)
     box = tab.page.get_by_label("Show feasibility map")
+    box.check()
+    tab.page.get_by_text("of 400 cells…", exact=False).wait_for()
+    tab.button("Cancel map").click()
+    tab.page.get_by_text("C-frame map cancelled after", exact=False).wait_for()
+    state = tab.wait_state(lambda s: s.map_done, "the cancelled map ended")
+    assert len(state.map_cells) < 400
+    expect(tab.button("Cancel map")).to_be_disabled()
+
+    box.uncheck()
     box.check()
     tab.page.get_by_text("of 400 cells…", exact=False).wait_for()
     box.uncheck()

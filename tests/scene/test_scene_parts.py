@@ -344,3 +344,26 @@ def test_slimmed_meshes_keep_their_shape_and_colour() -> None:
     # A part smaller than the grid is kept as it was, not dropped.
     tiny = trimesh.creation.box(extents=(0.001, 0.001, 0.001))
     assert slim_mesh(tiny, cell_m=0.004) is tiny
+
+
+def test_a_cancelled_map_is_watched_until_its_job_ends() -> None:
+    """Cancel, then the job ends a moment later: the map's last update must come after the
+    end (only that one can say "cancelled"), not stop at the cancel."""
+    import threading
+    import time
+
+    from app.scene.feasibility_map import REDRAW_HZ, MapDrawing
+
+    class Job:  # cancelled already; its running chunk still finishing
+        cancelled = True
+        done = False
+
+    job = Job()
+    seen: list[bool] = []
+    drawing = MapDrawing(typing.cast(typing.Any, None), lambda x, y: None)
+    drawing.watch(typing.cast(typing.Any, job), lambda j: seen.append(j.done), threading.Event())
+    time.sleep(2.0 / REDRAW_HZ)
+    job.done = True
+    for watcher in [t for t in threading.enumerate() if t.name == "scene-map"]:
+        watcher.join(10.0)
+    assert seen and seen[-1] is True, seen
