@@ -13,6 +13,13 @@ directory, the 3D scene on), then runs the same interactions three ways in one r
   the browser's renderer and GPU processes used during the interaction (a share of one core:
   1.0 = one core busy all along).
 
+The interactions: the first load, **Plan** (a placement that passes, one out of reach), a
+replay step, the CSV download, the 10 × 10 map (``--grid``), **Cancel** of a 20 × 20 map
+still computing, a click on a map cell (bare client: the ``SceneNodeClickMessage`` the page
+sends), and a demonstration uploaded over REST until a tab's picker lists it. An
+interaction that fails (a timeout, a control missing) is a printed note beside its row and
+the run goes on; the figures measured before it are kept.
+
 Also printed: the first load (websocket bytes and messages, time to the **Plan** button), the
 frames the page draws per second while nothing moves (``requestAnimationFrame`` callbacks),
 the machine's load average before and after. The machine may be shared: compare figures
@@ -21,6 +28,7 @@ from one run only, and read them with the load average printed beside them.
 Usage::
 
     .venv/bin/python bench/scene_bench.py [--grid 10] [--trials 3] [--no-browser]
+        [--ways REST,bare,browser]
 """
 
 from __future__ import annotations
