@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import socket
 import statistics
 import subprocess
@@ -793,12 +794,15 @@ class BrowserTab:
         figure.messages.append(n)
         figure.nbytes.append(b)
 
-    def idle_fps(self, seconds: float = 3.0) -> float:
+    def idle(self, extra: dict[str, float], when: str, seconds: float = 5.0) -> None:
+        """Frames/s and the renderer + GPU processes' CPU share while nothing happens, into
+        ``extra`` (keys ``idle frames/s{when}``, ``idle CPU share{when}``)."""
         self.settle()
-        n0 = self.page.evaluate("() => window.__rafCount")
+        n0, c0, t0 = self.page.evaluate("() => window.__rafCount"), browser_cpu_s(), time.time()
         time.sleep(seconds)
-        n1 = self.page.evaluate("() => window.__rafCount")
-        return float(n1 - n0) / seconds
+        n1, c1, t1 = self.page.evaluate("() => window.__rafCount"), browser_cpu_s(), time.time()
+        extra[f"idle frames/s{when}"] = float(n1 - n0) / (t1 - t0)
+        extra[f"idle CPU share{when}"] = (sum(c1.values()) - sum(c0.values())) / (t1 - t0)
 
 
 def browser_figures(
@@ -840,7 +844,7 @@ def browser_figures(
             tab.page.goto(url)
             tab.button("Plan").wait_for()
             tab.settle()
-            extra["idle frames/s"] = tab.idle_fps()
+            tab.idle(extra, "")
         except Exception as exc:
             note(figures[-1], exc)
             browser.close()
@@ -858,7 +862,7 @@ def browser_figures(
                     lambda: tab.text("Planning…").wait_for(),
                     lambda: status.first.wait_for(),
                 )
-            extra["idle frames/s after a plan"] = tab.idle_fps()
+            tab.idle(extra, " after a plan")
 
         def scrub(f: Figure) -> None:
             for i in range(trials):
@@ -899,12 +903,15 @@ def browser_figures(
                     f,
                     box.check,
                     # The first progress the page shows (the watcher's first count replaces
-                    # "Planning 0 of N cells…" at once: the page may never draw that one).
-                    lambda: tab.text(f"of {cells} cells…").wait_for(),
+                    # "Planning 0 of N cells…" at once: the page may never draw that one; a
+                    # map done within one watcher period goes straight to its last words).
+                    lambda: tab.page.get_by_text(
+                        re.compile(rf"of {cells} cells…|map: {cells} cells\.")
+                    ).first.wait_for(),
                     lambda: tab.text(f"map: {cells} cells.").wait_for(),
                 )
                 box.uncheck()
-            extra["idle frames/s with the map"] = tab.idle_fps()
+            tab.idle(extra, " with the map")
 
         def cancel(f: Figure) -> None:
             for _ in range(max(1, trials - 1)):
