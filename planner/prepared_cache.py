@@ -32,21 +32,31 @@ import tempfile
 from collections import OrderedDict
 from dataclasses import replace
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TypeVar
 
 if TYPE_CHECKING:  # planner.transfer loads the kernels: only on a miss
+    from collections.abc import Callable
+
     from planner.demonstration import Demonstration
     from planner.robot import BaxterLeftArm
     from planner.tasks import TaskKind
     from planner.transfer import PreparedDemonstration, TransferOptions
 
-__all__ = ["DISK_ENTRIES", "MEMORY_ENTRIES", "cache_dir", "cache_key", "prepare_cached"]
+__all__ = [
+    "DISK_ENTRIES",
+    "MEMORY_ENTRIES",
+    "cache_dir",
+    "cache_key",
+    "derived_cached",
+    "prepare_cached",
+]
 
 DISK_ENTRIES = 64
 MEMORY_ENTRIES = 16
 _FORMAT = b"prepared-v1"
 _PLANNER_DIR = Path(__file__).resolve().parent
 _memory: OrderedDict[str, PreparedDemonstration] = OrderedDict()
+_T = TypeVar("_T")
 _code: bytes | None = None
 
 
@@ -105,24 +115,29 @@ def _private(directory: Path) -> bool:
     return (getuid is None or st.st_uid == getuid()) and not st.st_mode & 0o022
 
 
-def _read(path: Path) -> PreparedDemonstration | None:
-    from planner.transfer import PreparedDemonstration
-
+def _read(path: Path, kind: type[_T]) -> _T | None:
     try:
         with path.open("rb") as f:
-            prepared = pickle.load(f)
+            value = pickle.load(f)
     except FileNotFoundError:
         return None
     except Exception:  # a truncated or stale entry is a miss, and is replaced
         return None
-    if not isinstance(prepared, PreparedDemonstration):
+    if not isinstance(value, kind):
         return None
     with contextlib.suppress(OSError):
         os.utime(path)  # recently used: kept longest
-    return prepared
+    return value
 
 
-def _write(directory: Path, path: Path, prepared: PreparedDemonstration) -> None:
+def _folder(directory: Path | bool | None) -> Path | None:
+    """The disk cache's folder to use: ``directory`` as :func:`prepare_cached` takes it, and
+    only if it is this user's own."""
+    folder = cache_dir() if directory is True else directory or None
+    return folder if folder is not None and _private(folder) else None
+
+
+def _write(directory: Path, path: Path, prepared: object) -> None:
     try:
         directory.mkdir(parents=True, exist_ok=True, mode=0o700)
         fd, tmp = tempfile.mkstemp(dir=directory, prefix=".entry.", suffix=".tmp")
@@ -161,14 +176,14 @@ def prepare_cached(
         memory: Keep the result in the in-process LRU too (a service that keeps prepared
             demonstrations itself says ``False``).
     """
+    from planner.transfer import PreparedDemonstration
+
     key = cache_key(demo, options, task)
     prepared = _memory.get(key)
-    folder = cache_dir() if directory is True else directory or None
-    if folder is not None and not _private(folder):
-        folder = None
+    folder = _folder(directory)
     path = folder / f"{key}.pickle" if folder is not None else None
     if prepared is None and path is not None:
-        prepared = _read(path)
+        prepared = _read(path, PreparedDemonstration)
     if prepared is None:
         from planner.transfer import prepare_demonstration
 
@@ -181,3 +196,29 @@ def prepare_cached(
         while len(_memory) > MEMORY_ENTRIES:
             _memory.popitem(last=False)
     return replace(prepared, demo=demo)
+
+
+def derived_cached(
+    name: str,
+    kind: type[_T],
+    compute: Callable[[], _T],
+    demo: Demonstration,
+    options: TransferOptions | None = None,
+    task: TaskKind | str | None = None,
+    *,
+    directory: Path | bool | None = True,
+) -> _T:
+    """A value computed from the preparation of ``demo`` (e.g. its quality grade, ``name``),
+    from the disk cache when the same content, options and planner code made it before, else
+    ``compute()`` (then stored). The entry is keyed like :func:`prepare_cached`'s, plus
+    ``name``, and is read only as a ``kind``; ``compute`` must depend on nothing else."""
+    folder = _folder(directory)
+    if folder is None:
+        return compute()
+    key = hashlib.sha256(f"{cache_key(demo, options, task)}|{name}".encode()).hexdigest()
+    path = folder / f"{key}.pickle"
+    value = _read(path, kind)
+    if value is None:
+        value = compute()
+        _write(folder, path, value)
+    return value

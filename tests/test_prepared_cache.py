@@ -134,3 +134,26 @@ def test_no_home_means_no_disk_cache(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.delenv("XDG_CACHE_HOME", raising=False)
     monkeypatch.setattr(Path, "home", no_home)
     assert pc.cache_dir() is None
+
+
+def test_a_derived_value_is_computed_once_per_content_and_read_as_its_kind(
+    demo1: Demonstration, tmp_path: Path
+) -> None:
+    calls: list[int] = []
+
+    def grade() -> str:
+        calls.append(1)
+        return f"grade {len(calls)}"
+
+    def look(name: str = "quality", task: str | None = None) -> str:
+        return pc.derived_cached(name, str, grade, demo1, task=task, directory=tmp_path)
+
+    assert look() == "grade 1"
+    assert look() == "grade 1"  # from the disk: not computed again
+    assert look("other") == "grade 2"  # another name, another entry
+    assert look(task="scoop") == "grade 3"  # another task, another key
+    # An entry of another type under the name is a miss, then replaced.
+    assert pc.derived_cached("quality", int, lambda: 7, demo1, directory=tmp_path) == 7
+    assert pc.derived_cached("quality", int, lambda: 8, demo1, directory=tmp_path) == 7
+    # No disk cache: always computed.
+    assert pc.derived_cached("quality", str, grade, demo1, directory=None) == "grade 4"

@@ -107,16 +107,24 @@ def _cmd_inspect(args: argparse.Namespace) -> int:
     ]
     lines += [f"WARNING         {w}" for w in prepared.warnings]
     if not args.no_quality:
-        lines += _quality_lines(prepared)
+        lines += _quality_lines(prepared, task=parse_task(args.task))
     print("\n".join(lines))
     return 0
 
 
-def _quality_lines(prepared: PreparedDemonstration) -> list[str]:
-    """The recording's grade from its probe of transfers, with the reasons."""
-    from planner.quality import recording_quality
+def _quality_lines(prepared: PreparedDemonstration, task: TaskKind | None) -> list[str]:
+    """The recording's grade from its probe of transfers, with the reasons (cached by content
+    like the preparation: a second look plans nothing, so the kernels are never loaded)."""
+    from planner.prepared_cache import derived_cached
+    from planner.quality import RecordingQuality, recording_quality
 
-    q = recording_quality(prepared)
+    q = derived_cached(
+        "quality",
+        RecordingQuality,
+        lambda: recording_quality(prepared),
+        prepared.demo,
+        task=task,
+    )
     head = f"quality         {q.grade.value}"
     if q.probes:
         head += (
