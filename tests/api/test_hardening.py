@@ -205,6 +205,9 @@ def test_cross_origin_writes_are_refused(server: ServerProcess) -> None:
     assert httpx.get(f"{server.base}/api/plans", headers=foreign).status_code == 200  # reads
 
 
+DEATH_DEADLINE_S = 60.0
+
+
 @pytest.mark.slow
 def test_workers_die_with_the_server(tmp_path: Path) -> None:
     server = start_server(tmp_path, workers="2")
@@ -213,11 +216,16 @@ def test_workers_die_with_the_server(tmp_path: Path) -> None:
         assert len(children) >= 2  # the two workers (and multiprocessing's resource tracker)
         os.kill(server.process.pid, signal.SIGKILL)
         server.process.wait()
-        deadline = time.monotonic() + 5.0
+        # Generous: a worker still importing the planner when the server dies reads its
+        # lifeline's EOF only once its imports are done (0.3–3 s idle, more on a busy machine:
+        # one CI run at load 10 took over 5 s). Orphans that never exit still fail.
+        deadline = time.monotonic() + DEATH_DEADLINE_S
         while any(is_alive(p) for p in children) and time.monotonic() < deadline:
             time.sleep(0.05)
         survivors = [p for p in children if is_alive(p)]
-        assert not survivors, f"processes alive 5 s after kill -9 of the server: {survivors}"
+        assert not survivors, (
+            f"processes alive {DEATH_DEADLINE_S:.0f} s after kill -9 of the server: {survivors}"
+        )
     finally:
         for pid in descendants(server.process.pid):
             os.kill(pid, signal.SIGKILL)
