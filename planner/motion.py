@@ -203,8 +203,9 @@ def _pose_error(T_ref: np.ndarray, T: np.ndarray) -> np.ndarray:
 class _Tracker:
     """The inner resolved-rate loop, one instance per planning call.
 
-    Each iteration is one pinocchio call for the kinematics and one compiled kernel of
-    :mod:`planner.resolved_rate` for everything else.
+    Each loop (a screw, an IK solve, the upright move) is one compiled call of
+    :mod:`planner.resolved_rate`, its kinematics included (from the arm's
+    :attr:`~planner.robot.BaxterLeftArm.chain`); pinocchio sets each loop up.
     """
 
     def __init__(self, arm: BaxterLeftArm, options: MotionOptions) -> None:
@@ -249,13 +250,12 @@ class _Tracker:
         return rr.dls_step(q, J, e, grad, self.limits, self.params)  # type: ignore[no-any-return]
 
     def segment(
-        self, q: np.ndarray, T_goal: np.ndarray, out_q: list[np.ndarray], out_T: list[np.ndarray]
-    ) -> tuple[np.ndarray, StopReason, str]:
-        """Follow the screw from the current tool pose to ``T_goal``."""
+        self, q: np.ndarray, T_goal: np.ndarray
+    ) -> tuple[np.ndarray, StopReason, str, np.ndarray, np.ndarray]:
+        """Follow the screw from the current tool pose to ``T_goal``: the last joints, why it
+        stopped, and the rows of the path (joints (n, 7), tool poses (n, 4, 4)) after ``q``."""
         opt = self.opt
-        kinematics = self.arm.fk_matrix_and_jacobian
-        T, J = kinematics(q)
-        T_a = T
+        T_a = self.arm.fk(q)
         xi = pin.log6(pin.SE3(T_a).actInv(pin.SE3(T_goal))).vector
         length_m = math.dist(T_goal[:3, 3].tolist(), T_a[:3, 3].tolist())
         angle_rad = math.hypot(*xi[3:].tolist())
@@ -263,43 +263,31 @@ class _Tracker:
         budget = int(opt.iterations_per_step * steps) + 10 * opt.stall_iterations
         ctx = self.ctx
         rr.start_screw(ctx, T_a, T_goal, xi, 1.0 / steps)
-        # The hot loop: local names only (each attribute look-up costs ~30 ns of ~6 µs).
-        iterate, continue_code = rr.track_iteration, rr.CONTINUE
-        append_q, append_T = out_q.append, out_T.append
-        empty = np.empty
-        code = continue_code
-        steps_done = 0
-        for _ in range(budget):
-            q_next = empty(7)  # the kernel writes the new joints here (a new row of the path)
-            code = iterate(q, T, J, ctx, q_next)
-            if code != continue_code:
-                break
-            q = q_next
-            steps_done += 1
-            T, J = kinematics(q)
-            append_q(q)
-            append_T(T)
-        self.iterations += steps_done
-        if code == continue_code:
-            return q, StopReason.ITERATION_LIMIT, f"no convergence within {budget} iterations"
+        out_q, out_T = np.empty((budget, 7)), np.empty((budget, 4, 4))
+        chain = self.arm.chain
+        code, done = rr.track_segment(q, chain.placements, chain.axes, ctx, out_q, out_T)
+        self.iterations += done
+        Q, Ts = out_q[:done], out_T[:done]
+        if done:
+            q = Q[-1]
+        if code == rr.CONTINUE:
+            message = f"no convergence within {budget} iterations"
+            return q, StopReason.ITERATION_LIMIT, message, Q, Ts
         state = rr.state_of(ctx)
         if code == rr.CONVERGED:
-            return q, StopReason.CONVERGED, "reached"
+            return q, StopReason.CONVERGED, "reached", Q, Ts
         saturated = bool(state[rr.SATURATED])
         reason = StopReason.JOINT_LIMIT if saturated else StopReason.NO_PROGRESS
         limits_note = " with joints at their limits" if saturated else ""
         if code == rr.LAG_STALL:
             off_mm = math.sqrt(state[rr.LAG]) * 1000
-            return (
-                q,
-                reason,
-                (
-                    f"cannot follow the screw {off_mm:.1f} mm off it, "
-                    f"{100 * state[rr.TAU]:.0f}% of the way{limits_note}"
-                ),
+            message = (
+                f"cannot follow the screw {off_mm:.1f} mm off it, "
+                f"{100 * state[rr.TAU]:.0f}% of the way{limits_note}"
             )
+            return q, reason, message, Q, Ts
         where = f"{state[rr.POS_ERR] * 1000:.1f} mm / {math.degrees(state[rr.ROT_ERR]):.1f}°"
-        return q, reason, f"stuck {where} from the goal{limits_note}"
+        return q, reason, f"stuck {where} from the goal{limits_note}", Q, Ts
 
     def solve_ik(self, q: np.ndarray, T_goal: np.ndarray, steps: int) -> np.ndarray:
         """Resolved-rate steps from ``q`` towards the fixed pose ``T_goal``; the last joints.
@@ -307,23 +295,17 @@ class _Tracker:
         Stops early at convergence or when the error has not shrunk for
         :data:`_IK_STALL_STEPS` steps (a start stuck against the limits).
         """
-        kinematics = self.arm.fk_matrix_and_jacobian
-        ctx = self.ctx
-        rr.start_ik(ctx, T_goal)
-        iterate = rr.ik_iteration
-        for _ in range(steps):
-            T, J = kinematics(q)
-            q_next = np.empty(7)
-            code = iterate(q, T, J, ctx, _IK_STALL_STEPS, q_next)
-            if code != rr.CONTINUE:
-                break
-            q = q_next
-            self.iterations += 1
-        return q
+        rr.start_ik(self.ctx, T_goal)
+        chain = self.arm.chain
+        q_out = np.empty(7)
+        self.iterations += rr.ik_solve(
+            q, chain.placements, chain.axes, self.ctx, steps, _IK_STALL_STEPS, q_out
+        )
+        return q_out
 
     def upright_move(
-        self, q: np.ndarray, q_goal: np.ndarray, out_q: list[np.ndarray], out_T: list[np.ndarray]
-    ) -> bool:
+        self, q: np.ndarray, q_goal: np.ndarray
+    ) -> tuple[bool, np.ndarray, np.ndarray]:
         """Move the joints to ``q_goal`` keeping the tool's tilt with respect to gravity.
 
         The joints are pulled (in the task's null space) towards a reference that advances
@@ -332,7 +314,8 @@ class _Tracker:
         tool's rotation that tilt it, so yaw about the vertical and position are free. The
         tool-frame direction held vertical blends from the start's to the goal's. Returns
         whether ``q_goal`` was reached without the tilt leaving the blend by more than
-        :data:`_REROUTE_MAX_TILT_RAD`.
+        :data:`_REROUTE_MAX_TILT_RAD`, and the rows after ``q`` (joints (n, 7), tool poses
+        (n, 4, 4)).
         """
         arm = self.arm
         q_from = q
@@ -343,21 +326,12 @@ class _Tracker:
         constants = (_REROUTE_PULL_GAIN, _REROUTE_PULL_MAX_RAD, _REROUTE_REACH_RAD)
         ctx = self.ctx
         rr.start_upright(ctx, q_from, q_goal, up0, up1, (*constants, _REROUTE_COS_TILT))
-        kinematics, iterate = arm.fk_matrix_and_jacobian, rr.upright_iteration
-        T, J = kinematics(q)
-        for i in range(ramp + _REROUTE_SETTLE_ITERATIONS):
-            q_next = np.empty(7)
-            code = iterate(q, T, J, ctx, min(1.0, i / ramp), q_next)
-            if code == rr.LAG_STALL:
-                return False
-            q = q_next
-            self.iterations += 1
-            T, J = kinematics(q)
-            out_q.append(q)
-            out_T.append(T)
-            if code == rr.CONVERGED:
-                return True
-        return False
+        rows = ramp + _REROUTE_SETTLE_ITERATIONS
+        out_q, out_T = np.empty((rows, 7)), np.empty((rows, 4, 4))
+        chain = arm.chain
+        code, done = rr.upright_run(q, chain.placements, chain.axes, ctx, ramp, out_q, out_T)
+        self.iterations += done
+        return code == rr.CONVERGED, out_q[:done], out_T[:done]
 
 
 def plan_through_poses(
@@ -438,25 +412,28 @@ def _reroute(
         if tried >= _REROUTE_CANDIDATES:
             break
         tried += 1
-        out_q: list[np.ndarray] = [q_start]
-        out_T: list[np.ndarray] = [arm.fk(q_start).copy()]
-        if not tracker.upright_move(q_start, q_goal, out_q, out_T):
+        moved, Q, Ts = tracker.upright_move(q_start, q_goal)
+        if not moved:
             continue
-        rest = _plan_screws(tracker, out_q[-1], goals)
+        rest = _plan_screws(tracker, Q[-1], goals)
         if not rest.converged:
             continue
-        approach = len(out_q) - 1
+        # The approach's rows but its last (the screws' first row), from the start on.
+        Q_approach = np.concatenate([q_start[None], Q[:-1]])
+        T_approach = np.concatenate([arm.fk(q_start)[None], Ts[:-1]])
+        approach = len(Q_approach)
         # The approach as it will be driven: up to the first goal pose, screw included.
         first = rest.goal_rows[0]
-        T_approach = np.concatenate([np.array(out_T[:-1]), rest.T_world_gripper[: first + 1]])
-        refusal = _approach_refusal(opt, T_approach, check)
+        refusal = _approach_refusal(
+            opt, np.concatenate([T_approach, rest.T_world_gripper[: first + 1]]), check
+        )
         if refusal is not None:
             rejected.append(refusal)
             tried -= 1
             continue
         return JointPath(
-            q=np.concatenate([np.array(out_q[:-1]), rest.q]),
-            T_world_gripper=np.concatenate([np.array(out_T[:-1]), rest.T_world_gripper]),
+            q=np.concatenate([Q_approach, rest.q]),
+            T_world_gripper=np.concatenate([T_approach, rest.T_world_gripper]),
             segment=np.concatenate([np.zeros(approach, dtype=int), rest.segment]),
             goals_reached=rest.goals_reached,
             status=rest.status,
@@ -474,21 +451,26 @@ def _reroute(
 
 def _plan_screws(tracker: _Tracker, q: np.ndarray, goals: np.ndarray) -> JointPath:
     """Follow the screws through ``goals`` from ``q``."""
-    arm = tracker.arm
-    out_q: list[np.ndarray] = [q]
-    out_T: list[np.ndarray] = [arm.fk(q).copy()]
-    seg_of: list[int] = [0]
+    # The path in blocks of rows: the start, then each segment's (arrays, joined once).
+    T_last = tracker.arm.fk(q)
+    blocks_q, blocks_T = [q[None]], [T_last[None]]
+    blocks_segment = [np.zeros(1, dtype=np.int64)]
+    rows = 1
     goal_rows: list[int] = []
     status, message, reached = StopReason.CONVERGED, "reached every goal pose", 0
     near: list[str] = []
     near_goals: list[int] = []
     opt = tracker.opt
     for k, T_goal in enumerate(goals):
-        before = len(out_q)
-        q, status, message = tracker.segment(q, T_goal, out_q, out_T)
-        seg_of.extend([k] * (len(out_q) - before))
+        q, status, message, Q, Ts = tracker.segment(q, T_goal)
+        if len(Q):
+            blocks_q.append(Q)
+            blocks_T.append(Ts)
+            blocks_segment.append(np.full(len(Q), k, dtype=np.int64))
+            rows += len(Q)
+            T_last = Ts[-1]
         if status is not StopReason.CONVERGED and k < len(goals) - 1:
-            e = _pose_error(T_goal, out_T[-1])
+            e = _pose_error(T_goal, T_last)
             off_m, off_rad = float(np.linalg.norm(e[:3])), float(np.linalg.norm(e[3:]))
             if off_m <= opt.waypoint_position_tol_m and off_rad <= opt.waypoint_rotation_tol_rad:
                 status = StopReason.CONVERGED
@@ -497,16 +479,16 @@ def _plan_screws(tracker: _Tracker, q: np.ndarray, goals: np.ndarray) -> JointPa
         if status is not StopReason.CONVERGED:
             message = f"goal pose {k}: {message}"
             break
-        goal_rows.append(len(out_q) - 1)
+        goal_rows.append(rows - 1)
         reached = k + 1
     if status is StopReason.CONVERGED:
         message = "reached every goal pose"
         if near:
             message += f" (waypoint tolerance: goal pose {', '.join(near)})"
     return JointPath(
-        q=np.array(out_q),
-        T_world_gripper=np.array(out_T),
-        segment=np.array(seg_of),
+        q=np.concatenate(blocks_q),
+        T_world_gripper=np.concatenate(blocks_T),
+        segment=np.concatenate(blocks_segment),
         goals_reached=reached,
         status=status,
         message=message,

@@ -1,20 +1,24 @@
 """Compiled kernels of the resolved-rate loop of :mod:`planner.motion` (numba).
 
 One resolved-rate iteration is ~40 small-array operations; from Python each costs 0.3–3 µs of
-interpreter and numpy dispatch, 20–50× the work itself, so an iteration took ~15 × the
-pinocchio kinematics it needs. These kernels do everything of an iteration but the kinematics
-in one compiled call: pinocchio stays the source of the forward kinematics and the Jacobian
-(:meth:`planner.robot.BaxterLeftArm.fk_matrix_and_jacobian`, called between kernels), and
-the kernels get the tool pose and Jacobian as arrays. Everything else a kernel reads or
-writes is in one context array per tracker, laid out by :mod:`planner.resolved_rate_context`.
+interpreter and numpy dispatch, 20–50× the work itself. The kernels here do a whole loop of
+iterations in one compiled call (:func:`track_segment`, :func:`ik_solve`,
+:func:`upright_run`), the arm's kinematics included (:func:`fk_jacobian_into`, from the
+constant arrays of :class:`planner.robot.SerialChain`, which the calls take as arguments).
+Pinocchio stays the source of the model and of every other kinematics call; the compiled
+kinematics repeat its operations in its order (so they agree with it to the last bit on
+Baxter, tested). Everything else a kernel reads or writes is in one context array per
+tracker, laid out by :mod:`planner.resolved_rate_context`.
 
-numba cannot call pinocchio, so the two SE(3) maps the loop needs are written out here, each
-tested against pinocchio's (``tests/test_resolved_rate.py``):
+numba cannot call pinocchio, so the maps the loop needs are written out here, each tested
+against pinocchio's (``tests/test_resolved_rate.py``):
 
 - ``log3(R)``: θ = arccos((tr R − 1)/2), ω = θ/(2 sin θ) · vee(R − Rᵀ), with the series
   θ/(2 sin θ) ≈ 1/2 + θ²/12 near 0 and the symmetric part of R near π;
 - ``exp6(ξ)``, ξ = (v, ω): R = I + (sin θ/θ)[ω]× + ((1 − cos θ)/θ²)[ω]×²,
-  p = (I + ((1 − cos θ)/θ²)[ω]× + ((θ − sin θ)/θ³)[ω]×²) v, θ = ‖ω‖ (series near 0).
+  p = (I + ((1 − cos θ)/θ²)[ω]× + ((θ − sin θ)/θ³)[ω]×²) v, θ = ‖ω‖ (series near 0);
+- the forward kinematics ``oMᵢ = oMᵢ₋₁ · Pᵢ · Rot_axis(qᵢ)`` and the LOCAL_WORLD_ALIGNED
+  Jacobian at the tool, column i = (ωᵢ × (p_tool − pᵢ), ωᵢ) with ωᵢ the joint's world axis.
 
 The damped least-squares solve uses a Cholesky factorisation of ``JJᵀ + λ²I`` (m ≤ 6 rows,
 symmetric positive definite for λ > 0).
@@ -124,7 +128,9 @@ __all__ = [
     "context_offsets",
     "dls_step",
     "exp6",
+    "fk_jacobian_into",
     "ik_iteration",
+    "ik_solve",
     "limit_gradient",
     "limits_table",
     "log3",
@@ -135,7 +141,9 @@ __all__ = [
     "start_upright",
     "state_of",
     "track_iteration",
+    "track_segment",
     "upright_iteration",
+    "upright_run",
     "warm_up",
 ]
 
@@ -303,6 +311,79 @@ def _compose_into(out: np.ndarray, A: np.ndarray, B: np.ndarray) -> None:
             out[i, j] = acc + A[i, 3] if j == 3 else acc
     out[3, 0] = out[3, 1] = out[3, 2] = 0.0
     out[3, 3] = 1.0
+
+
+@_kernel
+def fk_jacobian_into(
+    q: np.ndarray, placements: np.ndarray, axes: np.ndarray, T: np.ndarray, J: np.ndarray
+) -> None:
+    """``T`` (4, 4) = the tool pose and ``J`` (6, n) = its LOCAL_WORLD_ALIGNED Jacobian
+    [linear; angular] at joints ``q`` (n,), for the chain ``placements`` (n + 1, 4, 4),
+    ``axes`` (n,) of :class:`planner.robot.SerialChain`.
+
+    The operations and their order are pinocchio's (``computeJointJacobians``, then
+    ``getFrameJacobian``): Pᵢ · Rot(qᵢ) column by column as its revolute joint's
+    ``se3Action``, the third column a cross product; Eigen's 3 × 3 products summing rows 0
+    and 1 left to right and row 2 right to left; the world Jacobian (pᵢ × ωᵢ, ωᵢ), then
+    p_tool × ωᵢ taken off its linear part. ``T`` holds the running joint pose meanwhile.
+    """
+    n = axes.shape[0]
+    r00 = r01 = r02 = r10 = r11 = r12 = r20 = r21 = r22 = p0 = p1 = p2 = 0.0
+    for k in range(n + 1):
+        P = placements[k]
+        if k > 0:  # the parent's pose, read before T is overwritten
+            r00, r01, r02, p0 = T[0, 0], T[0, 1], T[0, 2], T[0, 3]
+            r10, r11, r12, p1 = T[1, 0], T[1, 1], T[1, 2], T[1, 3]
+            r20, r21, r22, p2 = T[2, 0], T[2, 1], T[2, 2], T[2, 3]
+        a = 0
+        if k < n:
+            # Columns of Pᵢ · Rot_a(qᵢ): a as in Pᵢ, b = cos·P_b + sin·P_d, d = a × b.
+            a = axes[k]
+            b, d = (a + 1) % 3, (a + 2) % 3
+            s, c = math.sin(q[k]), math.cos(q[k])
+            xa0, xa1, xa2 = P[0, a], P[1, a], P[2, a]
+            xb0 = c * P[0, b] + s * P[0, d]
+            xb1 = c * P[1, b] + s * P[1, d]
+            xb2 = c * P[2, b] + s * P[2, d]
+            xd0, xd1, xd2 = xa1 * xb2 - xa2 * xb1, xa2 * xb0 - xa0 * xb2, xa0 * xb1 - xa1 * xb0
+        else:  # the tool frame's fixed placement
+            b, d = 1, 2
+            xa0, xa1, xa2 = P[0, 0], P[1, 0], P[2, 0]
+            xb0, xb1, xb2 = P[0, 1], P[1, 1], P[2, 1]
+            xd0, xd1, xd2 = P[0, 2], P[1, 2], P[2, 2]
+        for t in range(4):
+            if t == 0:
+                j, x0, x1, x2 = a, xa0, xa1, xa2
+            elif t == 1:
+                j, x0, x1, x2 = b, xb0, xb1, xb2
+            elif t == 2:
+                j, x0, x1, x2 = d, xd0, xd1, xd2
+            else:
+                j, x0, x1, x2 = 3, P[0, 3], P[1, 3], P[2, 3]
+            if k == 0:
+                T[0, j], T[1, j], T[2, j] = x0, x1, x2
+                continue
+            y0 = (r00 * x0 + r01 * x1) + r02 * x2
+            y1 = (r10 * x0 + r11 * x1) + r12 * x2
+            y2 = r20 * x0 + (r21 * x1 + r22 * x2)
+            if j == 3:
+                y0, y1, y2 = p0 + y0, p1 + y1, p2 + y2
+            T[0, j], T[1, j], T[2, j] = y0, y1, y2
+        if k < n:  # the world Jacobian's column: (p × ω, ω), ω the joint's axis in the world
+            w0, w1, w2 = T[0, a], T[1, a], T[2, a]
+            o0, o1, o2 = T[0, 3], T[1, 3], T[2, 3]
+            J[0, k] = o1 * w2 - o2 * w1
+            J[1, k] = o2 * w0 - o0 * w2
+            J[2, k] = o0 * w1 - o1 * w0
+            J[3, k], J[4, k], J[5, k] = w0, w1, w2
+    f0, f1, f2 = T[0, 3], T[1, 3], T[2, 3]
+    for k in range(n):  # LOCAL_WORLD_ALIGNED at the tool: v − p_tool × ω
+        w0, w1, w2 = J[3, k], J[4, k], J[5, k]
+        J[0, k] = J[0, k] - (f1 * w2 - f2 * w1)
+        J[1, k] = J[1, k] - (f2 * w0 - f0 * w2)
+        J[2, k] = J[2, k] - (f0 * w1 - f1 * w0)
+    T[3, 0] = T[3, 1] = T[3, 2] = 0.0
+    T[3, 3] = 1.0
 
 
 @_kernel
@@ -670,6 +751,101 @@ def upright_iteration(
     return CONTINUE
 
 
+@_kernel
+def track_segment(
+    q: np.ndarray,
+    placements: np.ndarray,
+    axes: np.ndarray,
+    ctx: np.ndarray,
+    out_q: np.ndarray,
+    out_T: np.ndarray,
+) -> tuple[int, int]:
+    """Follow the screw of ``ctx`` (:func:`start_screw`) from joints ``q`` (7,): up to
+    ``len(out_q)`` iterations of :func:`track_iteration`, the kinematics by
+    :func:`fk_jacobian_into` of the chain (``placements``, ``axes``).
+
+    Row i of ``out_q`` (budget, 7) and ``out_T`` (budget, 4, 4) is the joints and the tool
+    pose after step i. Returns the last code (:data:`CONTINUE` when the budget ran out)
+    and the number of steps taken (rows written).
+    """
+    T = np.empty((4, 4))
+    J = np.empty((6, 7))
+    fk_jacobian_into(q, placements, axes, T, J)
+    code = CONTINUE
+    steps = 0
+    for i in range(out_q.shape[0]):
+        code = track_iteration(q, T, J, ctx, out_q[i])
+        if code != CONTINUE:
+            break
+        q = out_q[i]
+        T = out_T[i]
+        fk_jacobian_into(q, placements, axes, T, J)
+        steps += 1
+    return code, steps
+
+
+@_kernel
+def ik_solve(
+    q: np.ndarray,
+    placements: np.ndarray,
+    axes: np.ndarray,
+    ctx: np.ndarray,
+    steps: int,
+    stall_steps: int,
+    q_out: np.ndarray,
+) -> int:
+    """Up to ``steps`` iterations of :func:`ik_iteration` from ``q`` (7,) towards the pose of
+    ``ctx`` (:func:`start_ik`), the kinematics as in :func:`track_segment`. The last joints
+    go to ``q_out`` (7,); returns the number of steps taken."""
+    T = np.empty((4, 4))
+    J = np.empty((6, 7))
+    q_next = np.empty(7)
+    q_out[:] = q
+    done = 0
+    for _ in range(steps):
+        fk_jacobian_into(q_out, placements, axes, T, J)
+        if ik_iteration(q_out, T, J, ctx, stall_steps, q_next) != CONTINUE:
+            break
+        q_out[:] = q_next
+        done += 1
+    return done
+
+
+@_kernel
+def upright_run(
+    q: np.ndarray,
+    placements: np.ndarray,
+    axes: np.ndarray,
+    ctx: np.ndarray,
+    ramp: int,
+    out_q: np.ndarray,
+    out_T: np.ndarray,
+) -> tuple[int, int]:
+    """The upright move of ``ctx`` (:func:`start_upright`) from ``q`` (7,): step i of
+    :func:`upright_iteration` at blend min(1, i / ``ramp``), up to ``len(out_q)`` steps, the
+    kinematics as in :func:`track_segment`, rows into ``out_q``/``out_T`` as there.
+
+    Returns :data:`LAG_STALL` (the tilt left its cone), :data:`CONVERGED` (at the goal) or
+    :data:`CONTINUE` (out of steps), and the number of rows written.
+    """
+    T = np.empty((4, 4))
+    J = np.empty((6, 7))
+    fk_jacobian_into(q, placements, axes, T, J)
+    code = CONTINUE
+    steps = 0
+    for i in range(out_q.shape[0]):
+        code = upright_iteration(q, T, J, ctx, min(1.0, i / ramp), out_q[i])
+        if code == LAG_STALL:
+            break
+        q = out_q[i]
+        T = out_T[i]
+        fk_jacobian_into(q, placements, axes, T, J)
+        steps += 1
+        if code == CONVERGED:
+            break
+    return code, steps
+
+
 def warm_up() -> float:
     """Compile (or load from the on-disk cache) every kernel the planner calls; the seconds
     it took. A fresh install compiles for ~10 s once; call this after installing (an image
@@ -702,4 +878,16 @@ def warm_up() -> float:
     upright_iteration(q, T, J, ctx, 0.5, q_out)
     grad = limit_gradient(q, limits, params)
     dls_step(q, J, np.zeros(6), grad, limits, params)
+    # The compiled loops, with a chain of the planner's types (a placeholder arm).
+    placements, axes = np.tile(np.eye(4), (8, 1, 1)), np.full(7, 2, dtype=np.int64)
+    fk_jacobian_into(q, placements, axes, T.copy(), J.copy())
+    out_q, out_T = np.empty((2, 7)), np.empty((2, 4, 4))
+    start_screw(ctx, T, T, np.zeros(6), 0.5)
+    track_segment(q, placements, axes, ctx, out_q, out_T)
+    start_ik(ctx, T)
+    ik_solve(q, placements, axes, ctx, 2, 10, q_out)
+    start_upright(
+        ctx, q, q, np.array([0.0, 0.0, 1.0]), np.array([0.0, 0.0, 1.0]), (0.5, 0.03, 0.01, 0.99)
+    )
+    upright_run(q, placements, axes, ctx, 1, out_q, out_T)
     return time.perf_counter() - started

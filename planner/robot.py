@@ -27,9 +27,11 @@ __all__ = [
     "TABLE_Z_M",
     "VELOCITY_LIMIT",
     "BaxterLeftArm",
+    "SerialChain",
     "baxter_share_dir",
     "baxter_urdf_path",
     "load_left_arm",
+    "serial_chain",
 ]
 
 JOINT_NAMES: tuple[str, ...] = (
@@ -71,6 +73,54 @@ def baxter_urdf_path() -> Path:
     return baxter_share_dir() / "robots" / "baxter_description" / "urdf" / "baxter.urdf"
 
 
+class SerialChain(NamedTuple):
+    """A serial arm's constant kinematic data as arrays, for the compiled kinematics
+    (:func:`planner.resolved_rate.fk_jacobian_into`), which take them as arguments.
+
+    Attributes:
+        placements: (n + 1, 4, 4) joint k's placement in its parent joint's frame (the
+            first joint's in the world) for k < n, then the tool frame's in the last joint's
+            [m].
+        axes: (n,) int64: the coordinate axis (0 x, 1 y, 2 z) joint k turns about, in its
+            own frame.
+    """
+
+    placements: np.ndarray
+    axes: np.ndarray
+
+
+# pinocchio's revolute joints about a coordinate axis, by type name → that axis.
+_REVOLUTE_AXES = {"JointModelRX": 0, "JointModelRY": 1, "JointModelRZ": 2}
+
+
+def serial_chain(model: pin.Model, frame_id: int) -> SerialChain:
+    """The :class:`SerialChain` of ``model`` up to the frame ``frame_id``.
+
+    Raises:
+        ValueError: The model is not a chain of one-DoF revolute joints about coordinate
+            axes, each the next one's parent and each on the next coordinate of ``q``,
+            ending in the frame's joint.
+    """
+    n = model.njoints - 1
+    placements = np.empty((n + 1, 4, 4))
+    axes = np.empty(n, dtype=np.int64)
+    for k in range(n):
+        jid = k + 1
+        kind = model.joints[jid].shortname()
+        if kind not in _REVOLUTE_AXES:
+            valid = ", ".join(_REVOLUTE_AXES)
+            raise ValueError(f"joint {model.names[jid]} is a {kind}; the chain takes {valid}")
+        if model.parents[jid] != k or model.idx_qs[jid] != k:
+            raise ValueError(f"joint {model.names[jid]} does not follow joint {k} in the chain")
+        axes[k] = _REVOLUTE_AXES[kind]
+        placements[k] = model.jointPlacements[jid].homogeneous
+    frame = model.frames[frame_id]
+    if frame.parentJoint != n:
+        raise ValueError(f"frame {frame.name} is not on the chain's last joint")
+    placements[n] = frame.placement.homogeneous
+    return SerialChain(placements, axes)
+
+
 class _Kinematics(NamedTuple):
     model: pin.Model
     data: pin.Data
@@ -97,6 +147,8 @@ class BaxterLeftArm:
         )
         self.lower = np.asarray(model.lowerPositionLimit, dtype=float).copy()
         self.upper = np.asarray(model.upperPositionLimit, dtype=float).copy()
+        # The same kinematics as arrays, for the planner's compiled loops.
+        self.chain = serial_chain(model, self._kin.tool_id)
 
     @property
     def model(self) -> pin.Model:
