@@ -13,8 +13,8 @@ from scipy.spatial.transform import Rotation
 
 import planner.resolved_rate as rr
 import planner.resolved_rate_context as rrc
-from planner.motion import MotionOptions, _Tracker
-from planner.robot import START_CONFIGURATION, BaxterLeftArm
+from planner.motion import _IK_STALL_STEPS, MotionOptions, _Tracker
+from planner.robot import START_CONFIGURATION, BaxterLeftArm, SerialChain, serial_chain
 
 
 @pytest.fixture(scope="module")
@@ -116,8 +116,147 @@ def test_track_iteration_reaches_a_nearby_goal_with_the_error_shrinking(
 
 def test_warm_up_compiles_every_kernel() -> None:
     assert rr.warm_up() >= 0.0
-    for kernel in (rr.track_iteration, rr.ik_iteration, rr.upright_iteration, rr.dls_step):
+    kernels = (rr.track_iteration, rr.ik_iteration, rr.upright_iteration, rr.dls_step)
+    loops = (rr.fk_jacobian_into, rr.track_segment, rr.ik_solve, rr.upright_run)
+    for kernel in (*kernels, *loops):
         assert kernel.signatures  # compiled (or loaded from the cache) for the planner's types
+
+
+def _compiled_kinematics(
+    q: np.ndarray, chain: SerialChain, joints: int = 7
+) -> tuple[np.ndarray, np.ndarray]:
+    T, J = np.empty((4, 4)), np.empty((6, joints))
+    rr.fk_jacobian_into(q, chain.placements, chain.axes, T, J)
+    return T, J
+
+
+# The compiled kinematics repeat pinocchio's operations in its order (bitwise equal on
+# Baxter with today's wheels); the tolerance leaves room for a build that fuses them.
+KINEMATICS_ATOL = 1e-12
+
+
+def test_compiled_kinematics_match_pinocchio_within_the_limits(arm: BaxterLeftArm) -> None:
+    rng = np.random.default_rng(24)
+    for _ in range(1000):
+        q = rng.uniform(arm.lower, arm.upper)
+        T, J = _compiled_kinematics(q, arm.chain)
+        T_pin, J_pin = arm.fk_matrix_and_jacobian(q)
+        assert_arrays_close(T, T_pin, atol=KINEMATICS_ATOL)
+        assert_arrays_close(J, J_pin, atol=KINEMATICS_ATOL)
+
+
+def _random_chain_model(seed: int) -> tuple[pin.Model, int]:
+    """A serial pinocchio model of revolute joints about x, y and z at random placements,
+    with a tool frame on its last joint."""
+    rng = np.random.default_rng(seed)
+    model = pin.Model()
+    parent = 0
+    for k, joint in enumerate([pin.JointModelRX, pin.JointModelRY, pin.JointModelRZ] * 2):
+        placement = pin.SE3(
+            Rotation.random(random_state=seed + k).as_matrix(), rng.normal(0, 0.2, 3)
+        )
+        parent = model.addJoint(parent, joint(), placement, f"j{k}")
+    tool = pin.SE3(Rotation.random(random_state=seed + 99).as_matrix(), rng.normal(0, 0.1, 3))
+    frame = model.addFrame(pin.Frame("tool", parent, 0, tool, pin.FrameType.OP_FRAME))
+    return model, frame
+
+
+def test_compiled_kinematics_follow_the_chain_they_are_given(arm: BaxterLeftArm) -> None:
+    # Any chain of x/y/z revolute joints, then Baxter's again: nothing of one model is
+    # frozen into the compiled function.
+    rng = np.random.default_rng(25)
+    for seed in range(3):
+        model, frame = _random_chain_model(seed)
+        data = model.createData()
+        chain = serial_chain(model, frame)
+        assert chain.axes.tolist() == [0, 1, 2, 0, 1, 2]
+        for _ in range(50):
+            q = rng.uniform(-math.pi, math.pi, model.nq)
+            T, J = _compiled_kinematics(q, chain, joints=model.nv)
+            pin.computeJointJacobians(model, data, q)
+            T_pin = pin.updateFramePlacement(model, data, frame).homogeneous
+            J_pin = pin.getFrameJacobian(model, data, frame, pin.LOCAL_WORLD_ALIGNED)
+            assert_arrays_close(T, T_pin, atol=KINEMATICS_ATOL)
+            assert_arrays_close(J, J_pin, atol=KINEMATICS_ATOL)
+    T, J = _compiled_kinematics(START_CONFIGURATION, arm.chain)
+    assert_arrays_close(T, arm.fk(START_CONFIGURATION), atol=KINEMATICS_ATOL)
+
+
+def _screw_goal(arm: BaxterLeftArm, q: np.ndarray) -> np.ndarray:
+    """A goal 8 cm away and turned 0.3 rad from the tool pose at ``q``."""
+    T0 = arm.fk(q)
+    return T0 @ pin.exp6(np.array([0.05, -0.04, 0.05, 0.2, -0.1, 0.2])).homogeneous
+
+
+def test_the_compiled_segment_loop_equals_the_step_by_step_loop(
+    arm: BaxterLeftArm, tracker: _Tracker
+) -> None:
+    q0 = START_CONFIGURATION.copy()
+    T_goal = _screw_goal(arm, q0)
+    q_end, status, _, Q, Ts = tracker.segment(q0, T_goal)
+    assert status.value == "converged" and len(Q) > 3
+    # The same screw iterated from Python, pinocchio giving the kinematics.
+    ctx = rr.new_context(tracker.limits, tracker.params)
+    T_a = arm.fk(q0)
+    xi = pin.log6(pin.SE3(T_a).actInv(pin.SE3(T_goal))).vector
+    dtau = float(rr.state_of(tracker.ctx)[rr.DTAU])  # the step in τ the segment chose
+    rr.start_screw(ctx, T_a, T_goal, xi, dtau)
+    q, rows_q, rows_T = q0, [], []
+    T, J = arm.fk_matrix_and_jacobian(q)
+    while True:
+        q_next = np.empty(7)
+        if rr.track_iteration(q, T, J, ctx, q_next) != rr.CONTINUE:
+            break
+        q = q_next
+        T, J = arm.fk_matrix_and_jacobian(q)
+        rows_q.append(q)
+        rows_T.append(T)
+    assert_arrays_close(Q, np.array(rows_q), atol=KINEMATICS_ATOL)
+    assert_arrays_close(Ts, np.array(rows_T), atol=KINEMATICS_ATOL)
+    assert_arrays_close(q_end, Q[-1], atol=0.0)
+
+
+def test_the_compiled_ik_loop_equals_the_step_by_step_loop(
+    arm: BaxterLeftArm, tracker: _Tracker
+) -> None:
+    rng = np.random.default_rng(26)
+    T_goal = _screw_goal(arm, START_CONFIGURATION)
+    for _ in range(5):
+        q0 = rng.uniform(tracker.lo, tracker.hi)
+        before = tracker.iterations
+        q_end = tracker.solve_ik(q0, T_goal, 320)
+        ctx = rr.new_context(tracker.limits, tracker.params)
+        rr.start_ik(ctx, T_goal)
+        q, steps = q0, 0
+        for _ in range(320):
+            T, J = arm.fk_matrix_and_jacobian(q)
+            q_next = np.empty(7)
+            if rr.ik_iteration(q, T, J, ctx, _IK_STALL_STEPS, q_next) != rr.CONTINUE:
+                break
+            q, steps = q_next, steps + 1
+        assert tracker.iterations - before == steps
+        assert_arrays_close(q_end, q, atol=KINEMATICS_ATOL)
+
+
+def test_the_compiled_upright_move_keeps_the_tilt_and_reaches_the_goal(
+    arm: BaxterLeftArm, tracker: _Tracker
+) -> None:
+    q0 = START_CONFIGURATION.copy()
+    q_goal = q0 + np.array([0.15, -0.1, 0.1, 0.1, -0.15, 0.1, 0.2])
+    reached, Q, Ts = tracker.upright_move(q0, q_goal)
+    assert reached
+    assert np.max(np.abs(Q[-1] - q_goal)) < 0.01
+    # Every row's pose is the arm's at its joints, and each row but the last (judged by the
+    # next step, at the next blend) holds the blended up direction within the 5° cone.
+    up0, up1 = arm.fk(q0)[:3, :3].T[:, 2], arm.fk(q_goal)[:3, :3].T[:, 2]
+    ramp = math.ceil(np.max(np.abs(q_goal - q0)) / 0.01)
+    for i, (q, T) in enumerate(zip(Q, Ts, strict=True)):
+        assert_arrays_close(T, arm.fk(q), atol=KINEMATICS_ATOL)
+        if i + 1 < len(Q):
+            s = min(1.0, (i + 1) / ramp)
+            up = (1 - s) * up0 + s * up1
+            up_world = T[:3, :3] @ (up / np.linalg.norm(up))
+            assert math.degrees(math.acos(min(1.0, up_world[2]))) <= 5.0
 
 
 def test_context_constants_follow_the_layout_table() -> None:

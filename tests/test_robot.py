@@ -14,6 +14,7 @@ from planner.robot import (
     JOINT_UPPER,
     START_CONFIGURATION,
     BaxterLeftArm,
+    serial_chain,
 )
 
 
@@ -65,3 +66,32 @@ def test_fk_batch_equals_single_calls(arm: BaxterLeftArm) -> None:
 def test_bad_joint_vectors_are_rejected(arm: BaxterLeftArm, q: np.ndarray) -> None:
     with pytest.raises(InvalidInputError):
         arm.check_q(q)
+
+
+def test_the_chain_of_the_compiled_kinematics_is_the_model_s(arm: BaxterLeftArm) -> None:
+    chain = arm.chain
+    assert chain.axes.tolist() == [2] * 7  # every Baxter arm joint turns about its z
+    for k in range(7):
+        assert_arrays_close(
+            chain.placements[k], arm.model.jointPlacements[k + 1].homogeneous, atol=0
+        )
+    tool = arm.model.frames[arm.model.getFrameId("left_gripper")]
+    assert_arrays_close(chain.placements[7], tool.placement.homogeneous, atol=0)
+
+
+def _one_joint_model(joint: pin.JointModel) -> tuple[pin.Model, int]:
+    model = pin.Model()
+    jid = model.addJoint(0, joint, pin.SE3.Identity(), "j0")
+    return model, model.addFrame(
+        pin.Frame("tool", jid, 0, pin.SE3.Identity(), pin.FrameType.OP_FRAME)
+    )
+
+
+def test_serial_chain_refuses_what_the_compiled_kinematics_cannot_do() -> None:
+    model, frame = _one_joint_model(pin.JointModelPZ())
+    with pytest.raises(ValueError, match="JointModelPZ; the chain takes JointModelRX"):
+        serial_chain(model, frame)
+    model, frame = _one_joint_model(pin.JointModelRZ())
+    model.addJoint(0, pin.JointModelRZ(), pin.SE3.Identity(), "branch")  # a tree, not a chain
+    with pytest.raises(ValueError, match="branch does not follow"):
+        serial_chain(model, frame)
