@@ -24,10 +24,12 @@ must accept it. A candidate that fails either is rejected and the next one is tr
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from enum import StrEnum
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -200,37 +202,63 @@ def _pose_error(T_ref: np.ndarray, T: np.ndarray) -> np.ndarray:
     return e
 
 
+class _Constants(NamedTuple):
+    """What a tracker derives from the arm and the options (shared, never written)."""
+
+    lo: np.ndarray
+    hi: np.ndarray
+    mid: np.ndarray
+    half: np.ndarray
+    limits: np.ndarray
+    params: np.ndarray
+    ctx: np.ndarray  # a fresh context, copied by each tracker
+
+
+@functools.lru_cache(maxsize=16)
+def _constants(arm: BaxterLeftArm, options: MotionOptions) -> _Constants:
+    margin = options.limit_margin_rad
+    lo, hi = arm.lower + margin, arm.upper - margin
+    mid, half = 0.5 * (arm.lower + arm.upper), 0.5 * (arm.upper - arm.lower)
+    limits = rr.limits_table(lo, hi, mid, half)
+    params = rr.parameters(
+        damping=options.damping,
+        gain=options.gain,
+        nullspace_gain=options.nullspace_gain,
+        nullspace_power=options.nullspace_power,
+        nullspace_max_rad=options.nullspace_max_rad,
+        lag_m=options.lag_m,
+        stall_iterations=options.stall_iterations,
+        position_tol_m=options.position_tol_m,
+        rotation_tol_rad=options.rotation_tol_rad,
+        step_m=options.step_m,
+        step_rad=options.step_rad,
+        iterations_per_step=options.iterations_per_step,
+        waypoint_position_tol_m=options.waypoint_position_tol_m,
+        waypoint_rotation_tol_rad=options.waypoint_rotation_tol_rad,
+    )
+    return _Constants(lo, hi, mid, half, limits, params, rr.new_context(limits, params))
+
+
 class _Tracker:
     """The inner resolved-rate loop, one instance per planning call.
 
-    Each loop (a screw, an IK solve, the upright move) is one compiled call of
-    :mod:`planner.resolved_rate`, its kinematics included (from the arm's
-    :attr:`~planner.robot.BaxterLeftArm.chain`); pinocchio sets each loop up.
+    Each loop (the screws through the goal poses, an IK solve, the upright move) is one
+    compiled call of :mod:`planner.resolved_rate`, its kinematics included (from the arm's
+    :attr:`~planner.robot.BaxterLeftArm.chain`).
     """
+
+    _ROWS = 1024  # rows of the path buffers at first; doubled when a plan needs more
 
     def __init__(self, arm: BaxterLeftArm, options: MotionOptions) -> None:
         self.arm = arm
         self.opt = options
-        margin = options.limit_margin_rad
-        self.lo = arm.lower + margin
-        self.hi = arm.upper - margin
-        self.mid = 0.5 * (arm.lower + arm.upper)
-        self.half = 0.5 * (arm.upper - arm.lower)
+        c = _constants(arm, options)
+        self.lo, self.hi, self.mid, self.half = c.lo, c.hi, c.mid, c.half
         self.damp2 = options.damping**2
-        self.limits = rr.limits_table(self.lo, self.hi, self.mid, self.half)
-        self.params = rr.parameters(
-            damping=options.damping,
-            gain=options.gain,
-            nullspace_gain=options.nullspace_gain,
-            nullspace_power=options.nullspace_power,
-            nullspace_max_rad=options.nullspace_max_rad,
-            lag_m=options.lag_m,
-            stall_iterations=options.stall_iterations,
-            position_tol_m=options.position_tol_m,
-            rotation_tol_rad=options.rotation_tol_rad,
-        )
-        self.ctx = rr.new_context(self.limits, self.params)
+        self.limits, self.params = c.limits, c.params
+        self.ctx = c.ctx.copy()
         self.iterations = 0
+        self._rows_q, self._rows_T = np.empty((0, 7)), np.empty((0, 4, 4))  # on first use
 
     def limit_gradient(self, q: np.ndarray) -> np.ndarray:
         """Gradient of the joint-limit potential Σ |(q − mid)/half|^p, bounded in size."""
@@ -249,45 +277,46 @@ class _Tracker:
             grad = rr.limit_gradient(q, self.limits, self.params)
         return rr.dls_step(q, J, e, grad, self.limits, self.params)  # type: ignore[no-any-return]
 
-    def segment(
-        self, q: np.ndarray, T_goal: np.ndarray
-    ) -> tuple[np.ndarray, StopReason, str, np.ndarray, np.ndarray]:
-        """Follow the screw from the current tool pose to ``T_goal``: the last joints, why it
-        stopped, and the rows of the path (joints (n, 7), tool poses (n, 4, 4)) after ``q``."""
-        opt = self.opt
-        T_a = self.arm.fk(q)
-        xi = pin.log6(pin.SE3(T_a).actInv(pin.SE3(T_goal))).vector
-        length_m = math.dist(T_goal[:3, 3].tolist(), T_a[:3, 3].tolist())
-        angle_rad = math.hypot(*xi[3:].tolist())
-        steps = max(length_m / opt.step_m, angle_rad / opt.step_rad, 1.0)
-        budget = int(opt.iterations_per_step * steps) + 10 * opt.stall_iterations
-        ctx = self.ctx
-        rr.start_screw(ctx, T_a, T_goal, xi, 1.0 / steps)
-        out_q, out_T = np.empty((budget, 7)), np.empty((budget, 4, 4))
+    def screws(self, q: np.ndarray, goals: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Follow the screws through ``goals`` (K, 4, 4) from ``q`` (7,)
+        (:func:`planner.resolved_rate.track_screws`): the path's joints (M, 7) and tool
+        poses (M, 4, 4), row 0 the start, and each segment run's record (k, SEGMENT_INFO)."""
         chain = self.arm.chain
-        code, done = rr.track_segment(q, chain.placements, chain.axes, ctx, out_q, out_T)
-        self.iterations += done
-        Q, Ts = out_q[:done], out_T[:done]
-        if done:
-            q = Q[-1]
+        goals = np.ascontiguousarray(goals)
+        if not len(goals):
+            raise InvalidInputError("no goal pose to plan through")
+        info = np.zeros((len(goals), rr.SEGMENT_INFO))
+        if not len(self._rows_q):  # the kernel writes the start row before any check
+            self._rows_q, self._rows_T = np.empty((self._ROWS, 7)), np.empty((self._ROWS, 4, 4))
+        while True:
+            run, rows = rr.track_screws(
+                q, goals, chain.placements, chain.axes, self.ctx, self._rows_q, self._rows_T, info
+            )
+            if info[run - 1, rr.I_CODE] != rr.NO_ROOM:
+                break
+            # Rare: start again with room for the segment's budget (the kernel is pure).
+            need = max(2 * len(self._rows_q), self._ROWS, rows + int(info[run - 1, rr.I_BUDGET]))
+            self._rows_q, self._rows_T = np.empty((need, 7)), np.empty((need, 4, 4))
+        self.iterations += rows - 1
+        return self._rows_q[:rows].copy(), self._rows_T[:rows].copy(), info[:run]
+
+    def stop_reason(self, code: int, budget: int) -> tuple[StopReason, str]:
+        """Why the last segment of :meth:`screws` stopped with ``code`` (not CONVERGED) and
+        the words for it, from the context's state."""
         if code == rr.CONTINUE:
-            message = f"no convergence within {budget} iterations"
-            return q, StopReason.ITERATION_LIMIT, message, Q, Ts
-        state = rr.state_of(ctx)
-        if code == rr.CONVERGED:
-            return q, StopReason.CONVERGED, "reached", Q, Ts
+            return StopReason.ITERATION_LIMIT, f"no convergence within {budget} iterations"
+        state = rr.state_of(self.ctx)
         saturated = bool(state[rr.SATURATED])
         reason = StopReason.JOINT_LIMIT if saturated else StopReason.NO_PROGRESS
         limits_note = " with joints at their limits" if saturated else ""
         if code == rr.LAG_STALL:
             off_mm = math.sqrt(state[rr.LAG]) * 1000
-            message = (
+            return reason, (
                 f"cannot follow the screw {off_mm:.1f} mm off it, "
                 f"{100 * state[rr.TAU]:.0f}% of the way{limits_note}"
             )
-            return q, reason, message, Q, Ts
         where = f"{state[rr.POS_ERR] * 1000:.1f} mm / {math.degrees(state[rr.ROT_ERR]):.1f}°"
-        return q, reason, f"stuck {where} from the goal{limits_note}", Q, Ts
+        return reason, f"stuck {where} from the goal{limits_note}"
 
     def solve_ik(self, q: np.ndarray, T_goal: np.ndarray, steps: int) -> np.ndarray:
         """Resolved-rate steps from ``q`` towards the fixed pose ``T_goal``; the last joints.
@@ -451,49 +480,35 @@ def _reroute(
 
 def _plan_screws(tracker: _Tracker, q: np.ndarray, goals: np.ndarray) -> JointPath:
     """Follow the screws through ``goals`` from ``q``."""
-    # The path in blocks of rows: the start, then each segment's (arrays, joined once).
-    T_last = tracker.arm.fk(q)
-    blocks_q, blocks_T = [q[None]], [T_last[None]]
-    blocks_segment = [np.zeros(1, dtype=np.int64)]
-    rows = 1
-    goal_rows: list[int] = []
-    status, message, reached = StopReason.CONVERGED, "reached every goal pose", 0
-    near: list[str] = []
-    near_goals: list[int] = []
-    opt = tracker.opt
-    for k, T_goal in enumerate(goals):
-        q, status, message, Q, Ts = tracker.segment(q, T_goal)
-        if len(Q):
-            blocks_q.append(Q)
-            blocks_T.append(Ts)
-            blocks_segment.append(np.full(len(Q), k, dtype=np.int64))
-            rows += len(Q)
-            T_last = Ts[-1]
-        if status is not StopReason.CONVERGED and k < len(goals) - 1:
-            e = _pose_error(T_goal, T_last)
-            off_m, off_rad = float(np.linalg.norm(e[:3])), float(np.linalg.norm(e[3:]))
-            if off_m <= opt.waypoint_position_tol_m and off_rad <= opt.waypoint_rotation_tol_rad:
-                status = StopReason.CONVERGED
-                near.append(f"{k} at {off_m * 1000:.1f} mm / {math.degrees(off_rad):.1f}°")
-                near_goals.append(k)
-        if status is not StopReason.CONVERGED:
-            message = f"goal pose {k}: {message}"
-            break
-        goal_rows.append(rows - 1)
-        reached = k + 1
-    if status is StopReason.CONVERGED:
-        message = "reached every goal pose"
-        if near:
-            message += f" (waypoint tolerance: goal pose {', '.join(near)})"
+    Q, Ts, info = tracker.screws(q, goals)
+    steps = info[:, rr.I_STEPS].astype(np.int64)
+    ends = np.cumsum(steps)  # each segment's last row
+    last = len(info) - 1
+    code = int(info[last, rr.I_CODE])
+    failed = code != rr.CONVERGED and not info[last, rr.I_NEAR]
+    reached = last if failed else len(info)
+    near_goals = [k for k in range(reached) if info[k, rr.I_NEAR]]
+    if failed:
+        status, why = tracker.stop_reason(code, int(info[last, rr.I_BUDGET]))
+        message = f"goal pose {last}: {why}"
+    else:
+        status, message = StopReason.CONVERGED, "reached every goal pose"
+        if near_goals:
+            near = ", ".join(
+                f"{k} at {info[k, rr.I_OFF_M] * 1000:.1f} mm / "
+                f"{math.degrees(info[k, rr.I_OFF_RAD]):.1f}°"
+                for k in near_goals
+            )
+            message += f" (waypoint tolerance: goal pose {near})"
     return JointPath(
-        q=np.concatenate(blocks_q),
-        T_world_gripper=np.concatenate(blocks_T),
-        segment=np.concatenate(blocks_segment),
+        q=Q,
+        T_world_gripper=Ts,
+        segment=np.concatenate([[0], np.repeat(np.arange(len(info)), steps)]),
         goals_reached=reached,
         status=status,
         message=message,
         iterations=tracker.iterations,
-        goal_rows=tuple(goal_rows),
+        goal_rows=tuple(int(r) for r in ends[:reached]),
         near_goals=tuple(near_goals),
     )
 

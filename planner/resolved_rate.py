@@ -2,7 +2,7 @@
 
 One resolved-rate iteration is ~40 small-array operations; from Python each costs 0.3–3 µs of
 interpreter and numpy dispatch, 20–50× the work itself. The kernels here do a whole loop of
-iterations in one compiled call (:func:`track_segment`, :func:`ik_solve`,
+iterations in one compiled call (:func:`track_screws`, :func:`ik_solve`,
 :func:`upright_run`), the arm's kinematics included (:func:`fk_jacobian_into`, from the
 constant arrays of :class:`planner.robot.SerialChain`, which the calls take as arguments).
 Pinocchio stays the source of the model and of every other kinematics call; the compiled
@@ -18,7 +18,10 @@ against pinocchio's (``tests/test_resolved_rate.py``):
 - ``exp6(ξ)``, ξ = (v, ω): R = I + (sin θ/θ)[ω]× + ((1 − cos θ)/θ²)[ω]×²,
   p = (I + ((1 − cos θ)/θ²)[ω]× + ((θ − sin θ)/θ³)[ω]×²) v, θ = ‖ω‖ (series near 0);
 - the forward kinematics ``oMᵢ = oMᵢ₋₁ · Pᵢ · Rot_axis(qᵢ)`` and the LOCAL_WORLD_ALIGNED
-  Jacobian at the tool, column i = (ωᵢ × (p_tool − pᵢ), ωᵢ) with ωᵢ the joint's world axis.
+  Jacobian at the tool, column i = (ωᵢ × (p_tool − pᵢ), ωᵢ) with ωᵢ the joint's world axis;
+- a segment's screw ``log6(T_a⁻¹ T_b)`` as pinocchio's, and its length and angle as CPython's
+  ``math.dist``/``math.hypot`` (so that the compiled set-up of a segment matches the Python
+  one it replaced to the bit: tested).
 
 The damped least-squares solve uses a Cholesky factorisation of ``JJᵀ + λ²I`` (m ≤ 6 rows,
 symmetric positive definite for λ > 0).
@@ -67,24 +70,37 @@ from planner.resolved_rate_context import (
     DLS_SIZE,
     DTAU,
     GOAL_STALL,
+    I_BUDGET,
+    I_CODE,
+    I_NEAR,
+    I_OFF_M,
+    I_OFF_RAD,
+    I_STEPS,
     LAG,
     LAG_STALL,
     LAG_STALL_COUNT,
+    NO_ROOM,
     P_DAMP2,
     P_GAIN,
     P_GRAD_SCALE,
     P_LAG2,
     P_NULL_MAX,
+    P_PER_STEP,
     P_POS_TOL,
     P_POWER,
     P_ROT_TOL,
     P_STALL,
+    P_STEP_M,
+    P_STEP_RAD,
+    P_WAYPOINT_POS,
+    P_WAYPOINT_ROT,
     POS_ERR,
     ROT_ERR,
     S_A,
     S_L,
     S_RHS,
     SATURATED,
+    SEGMENT_INFO,
     SOLVE_LAYOUT,
     SOLVE_SIZE,
     STALL,
@@ -121,6 +137,8 @@ __all__ = [
     "DLS_LAYOUT",
     "GOAL_STALL",
     "LAG_STALL",
+    "NO_ROOM",
+    "SEGMENT_INFO",
     "SOLVE_LAYOUT",
     "UPRIGHT_LAYOUT",
     "WORK_LAYOUT",
@@ -136,12 +154,13 @@ __all__ = [
     "log3",
     "new_context",
     "parameters",
+    "screw_twist_into",
     "start_ik",
     "start_screw",
     "start_upright",
     "state_of",
     "track_iteration",
-    "track_segment",
+    "track_screws",
     "upright_iteration",
     "upright_run",
     "warm_up",
@@ -166,7 +185,7 @@ def context_digest() -> str:
 # numba's on-disk cache is keyed by this file, not by the context module whose constants the
 # kernels freeze: a context change must change this file too, or the cache would serve
 # kernels with the old offsets. So the digest of the context is written here and checked.
-CONTEXT_DIGEST = "34882e192c5bf638"
+CONTEXT_DIGEST = "11d8e2210087b3bc"
 if context_digest() != CONTEXT_DIGEST:
     raise AssertionError(
         f"planner/resolved_rate_context.py changed: set CONTEXT_DIGEST = {context_digest()!r} "
@@ -384,6 +403,120 @@ def fk_jacobian_into(
         J[2, k] = J[2, k] - (f0 * w1 - f1 * w0)
     T[3, 0] = T[3, 1] = T[3, 2] = 0.0
     T[3, 3] = 1.0
+
+
+@_kernel
+def _norm3(x0: float, x1: float, x2: float) -> float:
+    """‖(x0, x1, x2)‖ as CPython 3.10–3.11's ``math.hypot`` / ``math.dist`` compute it
+    (``vector_norm``: scaled to [0.5, 1), squares split exactly, compensated sums, one
+    correction step), so that a segment's nominal steps match the Python set-up's to the
+    bit; later CPythons round differently in rare last bits."""
+    v0, v1, v2 = abs(x0), abs(x1), abs(x2)
+    peak = max(v0, max(v1, v2))
+    if peak == 0.0 or math.isinf(peak) or math.isnan(peak):
+        return peak
+    _, max_e = math.frexp(peak)
+    csum, frac1, frac2, frac3 = 1.0, 0.0, 0.0, 0.0
+    if max_e < -1023:  # subnormal: CPython divides by the peak
+        for x in (v0 / peak, v1 / peak, v2 / peak):
+            x = x * x
+            old = csum
+            csum += x
+            frac1 += (old - csum) + x
+        return peak * math.sqrt(csum - 1.0 + frac1)
+    scale = math.ldexp(1.0, -max_e)
+    t27 = 134217729.0  # 2**27 + 1, Veltkamp's split
+    for v in (v0, v1, v2):
+        x = v * scale
+        t = x * t27
+        hi = t - (t - x)
+        lo = x - hi
+        x = hi * hi
+        old = csum
+        csum += x
+        frac1 += (old - csum) + x
+        x = 2.0 * hi * lo
+        old = csum
+        csum += x
+        frac2 += (old - csum) + x
+        frac3 += lo * lo
+    h = math.sqrt(csum - 1.0 + (frac1 + frac2 + frac3))
+    t = h * t27
+    hi = t - (t - h)
+    lo = h - hi
+    x = -hi * hi
+    old = csum
+    csum += x
+    frac1 += (old - csum) + x
+    x = -2.0 * hi * lo
+    old = csum
+    csum += x
+    frac2 += (old - csum) + x
+    x = -lo * lo
+    old = csum
+    csum += x
+    frac3 += (old - csum) + x
+    x = csum - 1.0 + (frac1 + frac2 + frac3)
+    return (h + x / (2.0 * h)) / scale
+
+
+@_kernel
+def screw_twist_into(xi: np.ndarray, T_a: np.ndarray, T_b: np.ndarray) -> None:
+    """``xi`` (6,) = log6(T_a⁻¹ T_b) = (v, ω) for rigid transforms (4, 4), as pinocchio's
+    ``log6(SE3(T_a).actInv(SE3(T_b)))`` computes it, in its order (bitwise equal in nearly
+    every case, tested): ω = log3 of the renormalised rotation,
+    v = α p − ½ ω × p + β (ω · p) ω with α = θ sin θ / (2 (1 − cos θ)),
+    β = 1/θ² − sin θ / (2θ (1 − cos θ)) (series near θ = 0)."""
+    R = np.empty((3, 3))
+    p = np.empty(3)
+    for i in range(3):  # Rᵀ_a R_b and Rᵀ_a (p_b − p_a), Eigen's sums left to right
+        for j in range(3):
+            R[i, j] = (T_a[0, i] * T_b[0, j] + T_a[1, i] * T_b[1, j]) + T_a[2, i] * T_b[2, j]
+    d0, d1, d2 = T_b[0, 3] - T_a[0, 3], T_b[1, 3] - T_a[1, 3], T_b[2, 3] - T_a[2, 3]
+    for i in range(3):
+        p[i] = (T_a[0, i] * d0 + T_a[1, i] * d1) + T_a[2, i] * d2
+    eps = 2.220446049250313e-16
+    prec = eps ** (1.0 / 3.0)  # pinocchio's TaylorSeriesExpansion precision<2>
+    a0, a1, a2 = 0.5 * (R[2, 1] - R[1, 2]), 0.5 * (R[0, 2] - R[2, 0]), 0.5 * (R[1, 0] - R[0, 1])
+    t2 = (a0 * a0 + a1 * a1) + a2 * a2
+    tr = R[0, 0] + (R[1, 1] + R[2, 2])
+    # log3: columns 0 and 1 normalised, 2 = 0 × 1, then 0 = 1 × 2
+    n0 = math.sqrt((R[0, 0] * R[0, 0] + R[1, 0] * R[1, 0]) + R[2, 0] * R[2, 0])
+    n1 = math.sqrt((R[0, 1] * R[0, 1] + R[1, 1] * R[1, 1]) + R[2, 1] * R[2, 1])
+    x0, x1, x2 = R[0, 0] / n0, R[1, 0] / n0, R[2, 0] / n0
+    y0, y1, y2 = R[0, 1] / n1, R[1, 1] / n1, R[2, 1] / n1
+    z0, z1, z2 = x1 * y2 - x2 * y1, x2 * y0 - x0 * y2, x0 * y1 - x1 * y0
+    x0, x1, x2 = y1 * z2 - y2 * z1, y2 * z0 - y0 * z2, y0 * z1 - y1 * z0
+    tr_n = x0 + (y1 + z2)
+    cos_value = (tr_n - 1.0) / 2.0
+    if cos_value >= -1.0 + prec:
+        if tr_n <= 3.0 - prec:
+            theta = math.acos(cos_value)
+        else:
+            theta = math.sqrt(2.0 * (1.0 - cos_value) + eps * eps)
+        b0, b1, b2 = 0.5 * (y2 - z1), 0.5 * (z0 - x2), 0.5 * (x1 - y0)
+        if theta >= prec:
+            k = theta / math.sin(theta)
+        else:
+            nb = (b0 * b0 + b1 * b1) + b2 * b2
+            k = 1.0 + nb / 6.0 + nb * nb * 3.0 / 40.0
+        w0, w1, w2 = k * b0, k * b1, k * b2
+    else:  # within ~3e-3 rad of π: the symmetric part's axis (as log3 here)
+        w0, w1, w2 = _log3(x0, y0, z0, x1, y1, z1, x2, y2, z2)
+        theta = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
+    st, ct = math.sin(theta), math.cos(theta)
+    if tr >= 3.0 - prec:
+        alpha = 1.0 - t2 / 12.0 - t2 * t2 / 720.0
+        beta = 1.0 / 12.0 + t2 / 720.0
+    else:
+        alpha = theta * st / (2.0 * (1.0 - ct))
+        beta = 1.0 / (theta * theta) - st / (2.0 * theta * (1.0 - ct))
+    c0, c1, c2 = w1 * p[2] - w2 * p[1], w2 * p[0] - w0 * p[2], w0 * p[1] - w1 * p[0]
+    bd = beta * ((w0 * p[0] + w1 * p[1]) + w2 * p[2])
+    xi[0] = (alpha * p[0] - 0.5 * c0) + bd * w0
+    xi[1] = (alpha * p[1] - 0.5 * c1) + bd * w1
+    xi[2] = (alpha * p[2] - 0.5 * c2) + bd * w2
+    xi[3], xi[4], xi[5] = w0, w1, w2
 
 
 @_kernel
@@ -752,25 +885,25 @@ def upright_iteration(
 
 
 @_kernel
-def track_segment(
+def _track_segment(
     q: np.ndarray,
+    T: np.ndarray,
+    J: np.ndarray,
     placements: np.ndarray,
     axes: np.ndarray,
     ctx: np.ndarray,
     out_q: np.ndarray,
     out_T: np.ndarray,
 ) -> tuple[int, int]:
-    """Follow the screw of ``ctx`` (:func:`start_screw`) from joints ``q`` (7,): up to
-    ``len(out_q)`` iterations of :func:`track_iteration`, the kinematics by
-    :func:`fk_jacobian_into` of the chain (``placements``, ``axes``).
+    """Follow the screw of ``ctx`` (:func:`start_screw`) from joints ``q`` (7,), tool pose
+    ``T`` (4, 4) and Jacobian ``J`` (6, 7) there: up to ``len(out_q)`` iterations of
+    :func:`track_iteration`, the kinematics by :func:`fk_jacobian_into` of the chain
+    (``placements``, ``axes``).
 
     Row i of ``out_q`` (budget, 7) and ``out_T`` (budget, 4, 4) is the joints and the tool
-    pose after step i. Returns the last code (:data:`CONTINUE` when the budget ran out)
-    and the number of steps taken (rows written).
+    pose after step i; ``J`` ends as the Jacobian of the last row. Returns the last code
+    (:data:`CONTINUE` when the budget ran out) and the number of steps taken (rows written).
     """
-    T = np.empty((4, 4))
-    J = np.empty((6, 7))
-    fk_jacobian_into(q, placements, axes, T, J)
     code = CONTINUE
     steps = 0
     for i in range(out_q.shape[0]):
@@ -785,6 +918,87 @@ def track_segment(
 
 
 @_kernel
+def track_screws(
+    q: np.ndarray,
+    goals: np.ndarray,
+    placements: np.ndarray,
+    axes: np.ndarray,
+    ctx: np.ndarray,
+    out_q: np.ndarray,
+    out_T: np.ndarray,
+    info: np.ndarray,
+) -> tuple[int, int]:
+    """Follow the screws from joints ``q`` (7,) through the tool poses ``goals`` (K, 4, 4),
+    each from the pose the previous one ended at (REFERENCE §1 Step 2).
+
+    Per segment: ξ = log6(T_a⁻¹ T_goal) (:func:`screw_twist_into`), n = max(length /
+    step_m, angle / step_rad, 1) nominal steps, a budget of ⌊per_step · n⌋ + 10 · stall
+    iterations, the reference advancing by 1/n in τ (:func:`_track_segment`). A segment that
+    stops short of a goal before the last counts as reached if within the waypoint
+    tolerances. Row 0 of ``out_q`` (rows ≥ 1, 7) / ``out_T`` (rows, 4, 4) is the start, then
+    every step's joints and tool pose; ``info`` (K, SEGMENT_INFO) gets each segment's record
+    (I_CODE, I_STEPS, …). Stops after the first segment not reached, or with code
+    :data:`NO_ROOM` when the rows left cannot hold a segment's budget. Returns the number
+    of segments run and of rows written.
+    """
+    params = ctx[C_PARAMS:C_UPRIGHT]
+    state = ctx[C_STATE:C_LIMITS]
+    J = np.empty((6, 7))
+    e = np.empty(6)
+    out_q[0] = q
+    fk_jacobian_into(q, placements, axes, out_T[0], J)
+    rows = 1
+    goal_count = goals.shape[0]
+    capacity = out_q.shape[0]
+    for k in range(goal_count):
+        T_a, T_goal = out_T[rows - 1], goals[k]
+        xi = ctx[C_XI:C_STATE]
+        screw_twist_into(xi, T_a, T_goal)
+        length_m = _norm3(
+            T_goal[0, 3] - T_a[0, 3], T_goal[1, 3] - T_a[1, 3], T_goal[2, 3] - T_a[2, 3]
+        )
+        angle_rad = _norm3(xi[3], xi[4], xi[5])
+        steps = max(length_m / params[P_STEP_M], angle_rad / params[P_STEP_RAD], 1.0)
+        budget = int(params[P_PER_STEP] * steps) + 10 * int(params[P_STALL])
+        info[k, I_BUDGET] = budget
+        if rows + budget > capacity:
+            info[k, I_CODE] = NO_ROOM
+            return k + 1, rows
+        # start_screw: the reference at T_a, towards T_goal by 1/n in τ
+        for i in range(4):
+            for j in range(4):
+                ctx[C_REF + 4 * i + j] = ctx[C_START + 4 * i + j] = T_a[i, j]
+                ctx[C_GOAL + 4 * i + j] = T_goal[i, j]
+        state[:] = 0.0
+        state[BEST] = state[BEST_LAG] = math.inf
+        state[DTAU] = 1.0 / steps
+        code, done = _track_segment(
+            out_q[rows - 1],
+            T_a,
+            J,
+            placements,
+            axes,
+            ctx,
+            out_q[rows : rows + budget],
+            out_T[rows : rows + budget],
+        )
+        rows += done
+        info[k, I_CODE], info[k, I_STEPS] = code, done
+        if code == CONVERGED:
+            continue
+        if k < goal_count - 1:  # a waypoint: reached if close enough
+            _errors(T_goal, out_T[rows - 1], e)
+            off_m = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
+            off_rad = math.sqrt(e[3] * e[3] + e[4] * e[4] + e[5] * e[5])
+            info[k, I_OFF_M], info[k, I_OFF_RAD] = off_m, off_rad
+            if off_m <= params[P_WAYPOINT_POS] and off_rad <= params[P_WAYPOINT_ROT]:
+                info[k, I_NEAR] = 1.0
+                continue
+        return k + 1, rows
+    return goal_count, rows
+
+
+@_kernel
 def ik_solve(
     q: np.ndarray,
     placements: np.ndarray,
@@ -795,7 +1009,7 @@ def ik_solve(
     q_out: np.ndarray,
 ) -> int:
     """Up to ``steps`` iterations of :func:`ik_iteration` from ``q`` (7,) towards the pose of
-    ``ctx`` (:func:`start_ik`), the kinematics as in :func:`track_segment`. The last joints
+    ``ctx`` (:func:`start_ik`), the kinematics as in :func:`track_screws`. The last joints
     go to ``q_out`` (7,); returns the number of steps taken."""
     T = np.empty((4, 4))
     J = np.empty((6, 7))
@@ -823,7 +1037,7 @@ def upright_run(
 ) -> tuple[int, int]:
     """The upright move of ``ctx`` (:func:`start_upright`) from ``q`` (7,): step i of
     :func:`upright_iteration` at blend min(1, i / ``ramp``), up to ``len(out_q)`` steps, the
-    kinematics as in :func:`track_segment`, rows into ``out_q``/``out_T`` as there.
+    kinematics as in :func:`track_screws`, rows into ``out_q``/``out_T`` as there.
 
     Returns :data:`LAG_STALL` (the tilt left its cone), :data:`CONVERGED` (at the goal) or
     :data:`CONTINUE` (out of steps), and the number of rows written.
@@ -864,6 +1078,11 @@ def warm_up() -> float:
         stall_iterations=30,
         position_tol_m=5e-4,
         rotation_tol_rad=3e-3,
+        step_m=0.015,
+        step_rad=0.06,
+        iterations_per_step=4.0,
+        waypoint_position_tol_m=0.005,
+        waypoint_rotation_tol_rad=0.05,
     )
     ctx = new_context(limits, params)
     q, T, J = np.zeros(7), np.eye(4), np.ascontiguousarray(np.eye(6, 7))
@@ -881,9 +1100,10 @@ def warm_up() -> float:
     # The compiled loops, with a chain of the planner's types (a placeholder arm).
     placements, axes = np.tile(np.eye(4), (8, 1, 1)), np.full(7, 2, dtype=np.int64)
     fk_jacobian_into(q, placements, axes, T.copy(), J.copy())
-    out_q, out_T = np.empty((2, 7)), np.empty((2, 4, 4))
-    start_screw(ctx, T, T, np.zeros(6), 0.5)
-    track_segment(q, placements, axes, ctx, out_q, out_T)
+    xi = np.empty(6)
+    screw_twist_into(xi, T, T)
+    out_q, out_T = np.empty((400, 7)), np.empty((400, 4, 4))
+    track_screws(q, T[None], placements, axes, ctx, out_q, out_T, np.zeros((1, SEGMENT_INFO)))
     start_ik(ctx, T)
     ik_solve(q, placements, axes, ctx, 2, 10, q_out)
     start_upright(

@@ -22,6 +22,8 @@ __all__ = [
     "DLS_LAYOUT",
     "GOAL_STALL",
     "LAG_STALL",
+    "NO_ROOM",
+    "SEGMENT_INFO",
     "SOLVE_LAYOUT",
     "UPRIGHT_LAYOUT",
     "WORK_LAYOUT",
@@ -35,11 +37,18 @@ __all__ = [
     "state_of",
 ]
 
-# Codes returned by track_iteration and ik_iteration.
+# Codes returned by track_iteration and ik_iteration (and per segment by track_screws).
 CONTINUE = 0  # stepped; the new joints are returned
 CONVERGED = 1  # the goal is reached
 LAG_STALL = 2  # the tool cannot catch up with the reference
 GOAL_STALL = 3  # the error at the goal stopped shrinking
+NO_ROOM = 4  # track_screws: the row arrays cannot hold the segment's budget
+
+# Columns of track_screws' per-segment record: its code, the steps it took, its budget of
+# iterations, whether it counts as reached within the waypoint tolerance (0 or 1) and, for
+# a segment stopped short, its position and rotation error at the end [m, rad].
+I_CODE, I_STEPS, I_BUDGET, I_NEAR, I_OFF_M, I_OFF_RAD = range(6)
+SEGMENT_INFO = 6
 
 # Slots of the tracker state, read and written by the kernels.
 TAU, BEST, STALL, BEST_LAG, LAG_STALL_COUNT, SATURATED, DTAU, LAG, POS_ERR, ROT_ERR = range(10)
@@ -47,7 +56,10 @@ STATE_SIZE = 10
 
 # Slots of the parameter array.
 P_DAMP2, P_GAIN, P_GRAD_SCALE, P_POWER, P_NULL_MAX, P_LAG2, P_STALL, P_POS_TOL, P_ROT_TOL = range(9)
-PARAM_SIZE = 9
+# … and of a segment's set-up and end (track_screws): the nominal steps along the screw
+# [m, rad], iterations per nominal step, the waypoint tolerances [m, rad].
+P_STEP_M, P_STEP_RAD, P_PER_STEP, P_WAYPOINT_POS, P_WAYPOINT_ROT = range(9, 14)
+PARAM_SIZE = 14
 
 
 def context_offsets(layout: tuple[tuple[str, int], ...]) -> dict[str, int]:
@@ -195,6 +207,11 @@ def parameters(
     stall_iterations: int,
     position_tol_m: float,
     rotation_tol_rad: float,
+    step_m: float,
+    step_rad: float,
+    iterations_per_step: float,
+    waypoint_position_tol_m: float,
+    waypoint_rotation_tol_rad: float,
 ) -> np.ndarray:
     """The parameter array (PARAM_SIZE,) of the kernels, from the tracker's options (named as
     in :class:`planner.motion.MotionOptions`)."""
@@ -208,6 +225,11 @@ def parameters(
     params[P_STALL] = float(stall_iterations)
     params[P_POS_TOL] = position_tol_m
     params[P_ROT_TOL] = rotation_tol_rad
+    params[P_STEP_M] = step_m
+    params[P_STEP_RAD] = step_rad
+    params[P_PER_STEP] = iterations_per_step
+    params[P_WAYPOINT_POS] = waypoint_position_tol_m
+    params[P_WAYPOINT_ROT] = waypoint_rotation_tol_rad
     return params
 
 
@@ -222,7 +244,8 @@ def new_context(limits: np.ndarray, params: np.ndarray) -> np.ndarray:
 def start_screw(
     ctx: np.ndarray, T_a: np.ndarray, T_goal: np.ndarray, xi: np.ndarray, dtau: float
 ) -> None:
-    """Reset ``ctx`` to follow ``T_a · exp(τ ξ)`` to ``T_goal`` by steps of ``dtau`` in τ."""
+    """Reset ``ctx`` to follow ``T_a · exp(τ ξ)`` to ``T_goal`` by steps of ``dtau`` in τ
+    (:func:`planner.resolved_rate.track_screws` does the same in its kernel)."""
     ctx[C_REF:C_START] = T_a.ravel()
     ctx[C_START:C_GOAL] = T_a.ravel()
     ctx[C_GOAL:C_XI] = np.asarray(T_goal, dtype=float).ravel()

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import sys
 
 import numpy as np
 import pinocchio as pin
@@ -117,7 +118,8 @@ def test_track_iteration_reaches_a_nearby_goal_with_the_error_shrinking(
 def test_warm_up_compiles_every_kernel() -> None:
     assert rr.warm_up() >= 0.0
     kernels = (rr.track_iteration, rr.ik_iteration, rr.upright_iteration, rr.dls_step)
-    loops = (rr.fk_jacobian_into, rr.track_segment, rr.ik_solve, rr.upright_run)
+    loops = (rr.fk_jacobian_into, rr.screw_twist_into, rr.track_screws, rr.ik_solve)
+    loops += (rr.upright_run,)
     for kernel in (*kernels, *loops):
         assert kernel.signatures  # compiled (or loaded from the cache) for the planner's types
 
@@ -188,32 +190,86 @@ def _screw_goal(arm: BaxterLeftArm, q: np.ndarray) -> np.ndarray:
     return T0 @ pin.exp6(np.array([0.05, -0.04, 0.05, 0.2, -0.1, 0.2])).homogeneous
 
 
-def test_the_compiled_segment_loop_equals_the_step_by_step_loop(
-    arm: BaxterLeftArm, tracker: _Tracker
-) -> None:
-    q0 = START_CONFIGURATION.copy()
-    T_goal = _screw_goal(arm, q0)
-    q_end, status, _, Q, Ts = tracker.segment(q0, T_goal)
-    assert status.value == "converged" and len(Q) > 3
-    # The same screw iterated from Python, pinocchio giving the kinematics.
+def test_screw_twist_matches_pinocchio_s_log6(arm: BaxterLeftArm) -> None:
+    rng = np.random.default_rng(27)
+    xi = np.empty(6)
+    # segment-sized screws, tiny ones (the series) and turns up to ~3 rad
+    scales = [(0.05, 0.3)] * 300 + [(1e-7, 1e-7)] * 50 + [(0.2, 1.8)] * 100
+    for position_m, angle_rad in scales:
+        T_a = arm.fk(rng.uniform(arm.lower, arm.upper))
+        twist = np.r_[rng.normal(0, position_m, 3), rng.normal(0, angle_rad, 3)]
+        T_b = T_a @ pin.exp6(twist).homogeneous
+        rr.screw_twist_into(xi, T_a, T_b)
+        expected = pin.log6(pin.SE3(T_a).actInv(pin.SE3(T_b))).vector
+        assert_arrays_close(xi, expected, atol=1e-14, err_msg=f"twist {twist}")
+
+
+def test_the_compiled_norm_is_python_s(arm: BaxterLeftArm) -> None:
+    # A segment's nominal steps come from math.dist and math.hypot in the Python set-up
+    # this replaced; CPython 3.10–3.11's algorithm is ported, later ones round a rare last
+    # bit otherwise.
+    rng = np.random.default_rng(28)
+    exact = sys.version_info < (3, 12)
+    for scale in (1e-300, 1e-9, 1e-3, 0.3, 1.0, 1e3):
+        for v in rng.normal(0, scale, (300, 3)):
+            expected = math.hypot(*v.tolist())
+            got = rr._norm3(*v.tolist())
+            assert got == expected if exact else abs(got - expected) <= np.spacing(expected)
+    assert rr._norm3(0.0, 0.0, 0.0) == 0.0
+
+
+def _screw_step_by_step(
+    arm: BaxterLeftArm, tracker: _Tracker, q: np.ndarray, T_goal: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """One screw as the Python loop before the compiled one: pinocchio's kinematics and
+    log6, Python's norms, :func:`track_iteration` per step; its rows and last code."""
+    opt = tracker.opt
     ctx = rr.new_context(tracker.limits, tracker.params)
-    T_a = arm.fk(q0)
-    xi = pin.log6(pin.SE3(T_a).actInv(pin.SE3(T_goal))).vector
-    dtau = float(rr.state_of(tracker.ctx)[rr.DTAU])  # the step in τ the segment chose
-    rr.start_screw(ctx, T_a, T_goal, xi, dtau)
-    q, rows_q, rows_T = q0, [], []
     T, J = arm.fk_matrix_and_jacobian(q)
-    while True:
+    xi = pin.log6(pin.SE3(T).actInv(pin.SE3(T_goal))).vector
+    length_m = math.dist(T_goal[:3, 3].tolist(), T[:3, 3].tolist())
+    steps = max(length_m / opt.step_m, math.hypot(*xi[3:].tolist()) / opt.step_rad, 1.0)
+    rr.start_screw(ctx, T, T_goal, xi, 1.0 / steps)
+    rows_q, rows_T = [q], [T]
+    for _ in range(int(opt.iterations_per_step * steps) + 10 * opt.stall_iterations):
         q_next = np.empty(7)
-        if rr.track_iteration(q, T, J, ctx, q_next) != rr.CONTINUE:
+        code = rr.track_iteration(q, T, J, ctx, q_next)
+        if code != rr.CONTINUE:
             break
         q = q_next
         T, J = arm.fk_matrix_and_jacobian(q)
         rows_q.append(q)
         rows_T.append(T)
-    assert_arrays_close(Q, np.array(rows_q), atol=KINEMATICS_ATOL)
-    assert_arrays_close(Ts, np.array(rows_T), atol=KINEMATICS_ATOL)
-    assert_arrays_close(q_end, Q[-1], atol=0.0)
+    return np.array(rows_q), np.array(rows_T), code
+
+
+def test_the_compiled_screws_equal_the_step_by_step_loop(
+    arm: BaxterLeftArm, tracker: _Tracker
+) -> None:
+    q0 = START_CONFIGURATION.copy()
+    T_goal = _screw_goal(arm, q0)
+    Q, Ts, info = tracker.screws(q0, T_goal[None])
+    assert info[0, rrc.I_CODE] == rr.CONVERGED and len(Q) > 4
+    Q_ref, T_ref, code = _screw_step_by_step(arm, tracker, q0, T_goal)
+    assert code == rr.CONVERGED
+    assert info[0, rrc.I_STEPS] == len(Q) - 1 == len(Q_ref) - 1
+    assert_arrays_close(Q, Q_ref, atol=KINEMATICS_ATOL)
+    assert_arrays_close(Ts, T_ref, atol=KINEMATICS_ATOL)
+
+
+def test_a_plan_longer_than_the_row_buffers_is_the_same_plan(
+    arm: BaxterLeftArm, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    q0 = START_CONFIGURATION.copy()
+    goals = np.stack([_screw_goal(arm, q0), arm.fk(q0)])  # there and back
+    roomy = _Tracker(arm, MotionOptions()).screws(q0, goals)
+    monkeypatch.setattr(_Tracker, "_ROWS", 2)  # too few for any segment's budget
+    tight = _Tracker(arm, MotionOptions())
+    Q, Ts, info = tight.screws(q0, goals)
+    assert len(tight._rows_q) > 2  # grown
+    assert list(info[:, rrc.I_CODE]) == [rr.CONVERGED] * 2
+    for a, b in zip((Q, Ts, info), roomy, strict=True):
+        assert_arrays_close(a, b, atol=0.0)
 
 
 def test_the_compiled_ik_loop_equals_the_step_by_step_loop(
