@@ -885,39 +885,6 @@ def upright_iteration(
 
 
 @_kernel
-def _track_segment(
-    q: np.ndarray,
-    T: np.ndarray,
-    J: np.ndarray,
-    placements: np.ndarray,
-    axes: np.ndarray,
-    ctx: np.ndarray,
-    out_q: np.ndarray,
-    out_T: np.ndarray,
-) -> tuple[int, int]:
-    """Follow the screw of ``ctx`` (:func:`start_screw`) from joints ``q`` (7,), tool pose
-    ``T`` (4, 4) and Jacobian ``J`` (6, 7) there: up to ``len(out_q)`` iterations of
-    :func:`track_iteration`, the kinematics by :func:`fk_jacobian_into` of the chain
-    (``placements``, ``axes``).
-
-    Row i of ``out_q`` (budget, 7) and ``out_T`` (budget, 4, 4) is the joints and the tool
-    pose after step i; ``J`` ends as the Jacobian of the last row. Returns the last code
-    (:data:`CONTINUE` when the budget ran out) and the number of steps taken (rows written).
-    """
-    code = CONTINUE
-    steps = 0
-    for i in range(out_q.shape[0]):
-        code = track_iteration(q, T, J, ctx, out_q[i])
-        if code != CONTINUE:
-            break
-        q = out_q[i]
-        T = out_T[i]
-        fk_jacobian_into(q, placements, axes, T, J)
-        steps += 1
-    return code, steps
-
-
-@_kernel
 def track_screws(
     q: np.ndarray,
     goals: np.ndarray,
@@ -933,7 +900,8 @@ def track_screws(
 
     Per segment: ξ = log6(T_a⁻¹ T_goal) (:func:`screw_twist_into`), n = max(length /
     step_m, angle / step_rad, 1) nominal steps, a budget of ⌊per_step · n⌋ + 10 · stall
-    iterations, the reference advancing by 1/n in τ (:func:`_track_segment`). A segment that
+    iterations of :func:`track_iteration`, the reference advancing by 1/n in τ, the kinematics
+    by :func:`fk_jacobian_into` of the chain (``placements``, ``axes``). A segment that
     stops short of a goal before the last counts as reached if within the waypoint
     tolerances. Row 0 of ``out_q`` (rows ≥ 1, 7) / ``out_T`` (rows, 4, 4) is the start, then
     every step's joints and tool pose; ``info`` (K, SEGMENT_INFO) gets each segment's record
@@ -972,16 +940,17 @@ def track_screws(
         state[:] = 0.0
         state[BEST] = state[BEST_LAG] = math.inf
         state[DTAU] = 1.0 / steps
-        code, done = _track_segment(
-            out_q[rows - 1],
-            T_a,
-            J,
-            placements,
-            axes,
-            ctx,
-            out_q[rows : rows + budget],
-            out_T[rows : rows + budget],
-        )
+        # The screw's iterations; each step's joints and tool pose are the next row.
+        code = CONTINUE
+        done = 0
+        q_now, T_now = out_q[rows - 1], T_a
+        while done < budget:
+            code = track_iteration(q_now, T_now, J, ctx, out_q[rows + done])
+            if code != CONTINUE:
+                break
+            q_now, T_now = out_q[rows + done], out_T[rows + done]
+            fk_jacobian_into(q_now, placements, axes, T_now, J)
+            done += 1
         rows += done
         info[k, I_CODE], info[k, I_STEPS] = code, done
         if code == CONVERGED:
