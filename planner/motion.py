@@ -383,7 +383,7 @@ def plan_through_poses(
         raise InvalidInputError("start configuration is outside the joint limits")
     goals = as_poses(goals_T_world_gripper, "goal pose")
     tracker = _Tracker(arm, opt)
-    q = np.clip(q, tracker.lo, tracker.hi)
+    q = np.minimum(np.maximum(q, tracker.lo), tracker.hi)  # np.clip, without its overhead
     direct = _plan_screws(tracker, q, goals)
     # Only a limit (or the iteration cap) is worth re-routing around: over 300 uniform
     # placements of both shipped demonstrations, re-routing rescued 17 of 31 misses at joint
@@ -487,7 +487,7 @@ def _plan_screws(tracker: _Tracker, q: np.ndarray, goals: np.ndarray) -> JointPa
     code = int(info[last, rr.I_CODE])
     failed = code != rr.CONVERGED and not info[last, rr.I_NEAR]
     reached = last if failed else len(info)
-    near_goals = [k for k in range(reached) if info[k, rr.I_NEAR]]
+    near_goals = np.flatnonzero(info[:reached, rr.I_NEAR]).tolist()
     if failed:
         status, why = tracker.stop_reason(code, int(info[last, rr.I_BUDGET]))
         message = f"goal pose {last}: {why}"
@@ -508,7 +508,7 @@ def _plan_screws(tracker: _Tracker, q: np.ndarray, goals: np.ndarray) -> JointPa
         status=status,
         message=message,
         iterations=tracker.iterations,
-        goal_rows=tuple(int(r) for r in ends[:reached]),
+        goal_rows=tuple(ends[:reached].tolist()),
         near_goals=tuple(near_goals),
     )
 

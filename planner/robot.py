@@ -7,6 +7,7 @@ left-arm joints. The world frame is Baxter's ``base`` link (pinocchio's universe
 from __future__ import annotations
 
 import importlib.metadata
+import math
 from functools import cache
 from pathlib import Path
 from typing import NamedTuple
@@ -147,6 +148,7 @@ class BaxterLeftArm:
         )
         self.lower = np.asarray(model.lowerPositionLimit, dtype=float).copy()
         self.upper = np.asarray(model.upperPositionLimit, dtype=float).copy()
+        self._lower, self._upper = self.lower.tolist(), self.upper.tolist()
         # The same kinematics as arrays, for the planner's compiled loops.
         self.chain = serial_chain(model, self._kin.tool_id)
 
@@ -154,16 +156,21 @@ class BaxterLeftArm:
     def model(self) -> pin.Model:
         return self._kin.model
 
+    # Both checks run once per plan on 7 values, where a Python loop over floats costs a
+    # tenth of numpy's dispatch (~1 µs against 5–20 µs).
     def check_q(self, q: np.ndarray) -> np.ndarray:
         q = np.asarray(q, dtype=float)
         if q.shape != (7,):
             raise InvalidInputError(f"joint vector must have shape (7,), got {q.shape}")
-        if not np.all(np.isfinite(q)):
+        if not all(map(math.isfinite, q.tolist())):
             raise InvalidInputError("joint vector contains NaN or infinite values")
         return q
 
     def within_limits(self, q: np.ndarray, tol: float = 1e-9) -> bool:
-        return bool(np.all(q >= self.lower - tol) and np.all(q <= self.upper + tol))
+        return all(
+            lo - tol <= x <= hi + tol
+            for x, lo, hi in zip(np.asarray(q).tolist(), self._lower, self._upper, strict=True)
+        )
 
     def fk(self, q: np.ndarray) -> np.ndarray:
         """``T_world_gripper`` (4, 4) for joints ``q`` (7,)."""
