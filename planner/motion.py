@@ -280,7 +280,8 @@ class _Tracker:
     def screws(self, q: np.ndarray, goals: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Follow the screws through ``goals`` (K, 4, 4) from ``q`` (7,)
         (:func:`planner.resolved_rate.track_screws`): the path's joints (M, 7) and tool
-        poses (M, 4, 4), row 0 the start, and each segment run's record (k, SEGMENT_INFO)."""
+        poses (M, 4, 4), row 0 the start, and the record of each segment run (k ≤ K,
+        SEGMENT_INFO): the kernel stops after the first goal pose not reached."""
         chain = self.arm.chain
         goals = np.ascontiguousarray(goals)
         if not len(goals):
@@ -294,7 +295,8 @@ class _Tracker:
             )
             if info[run - 1, rr.I_CODE] != rr.NO_ROOM:
                 break
-            # Rare: start again with room for the segment's budget (the kernel is pure).
+            # Rare: start again with room for the segment's budget (a run from the start
+            # repeats itself: every segment resets the context's state).
             need = max(2 * len(self._rows_q), self._ROWS, rows + int(info[run - 1, rr.I_BUDGET]))
             self._rows_q, self._rows_T = np.empty((need, 7)), np.empty((need, 4, 4))
         self.iterations += rows - 1
