@@ -393,6 +393,38 @@ def bench_study(workers: int, instances_per_n: int | None = None) -> dict[str, f
     }
 
 
+def bench_kernel_iteration(folders: list[Path], poses: list[tuple[float, float, float]]) -> float:
+    """Thread CPU per resolved-rate iteration inside the compiled screws
+    (:func:`planner.resolved_rate.track_screws`, its kinematics included) over the direct
+    plans of every recording at ``poses`` [µs]: the iteration without the Python around it,
+    to set beside the kinematics it replaced (pinocchio's FK + Jacobian from Python)."""
+    import planner.resolved_rate as rr
+
+    arm, kernel, spent = load_left_arm(), rr.track_screws, [0.0, 0]
+    direct = replace(TransferOptions().motion, reroute_attempts=0)
+
+    def timed(*args: Any) -> Any:
+        started = time.thread_time()
+        run, rows = kernel(*args)
+        spent[0] += time.thread_time() - started
+        spent[1] += rows - 1  # every row after the start is an iteration
+        return run, rows
+
+    rr.track_screws = timed
+    try:
+        for folder in folders:
+            prepared = _prepared(folder)
+            task = prepared.demo.task
+            for x, y, yaw in poses:
+                inst = TaskInstance.on_table(task.primary, task.passive, x, y, yaw)
+                moved = transfer_guiding_poses(prepared, inst, Method.CFRAME)
+                goals = _goals(prepared, moved.T_world_gripper)
+                plan_through_poses(arm, prepared.q_start, goals, direct)
+    finally:
+        rr.track_screws = kernel
+    return 1e6 * spent[0] / max(1, spent[1])
+
+
 def attempt(what: str, fn: Callable[..., Any], *args: Any) -> Any:
     """``fn(*args)``, or ``None`` with a one-line note when it fails: one failed figure must
     not cost the others (the bench is run unattended on an idle machine)."""
@@ -588,7 +620,16 @@ def main() -> None:
     base = attempt(f"the previous figures ({BASELINE.name})", _baseline)
     if base is not None:
         print(f"previous: {base.get('label', BASELINE.name)}")
+    kernel_us = attempt("the compiled iteration", bench_kernel_iteration, folders, poses)
+    if kernel_us is not None:
+        figures["kernel_iteration_us"] = kernel_us
     attempt("the report", report, figures, base)
+    if kernel_us is not None:
+        ratio = kernel_us / now["kinematics_us"]
+        print(
+            f"  compiled resolved-rate iteration, kinematics included: {kernel_us:.2f} µs "
+            f"({ratio:.2f} × pinocchio's FK + Jacobian from Python, same run)"
+        )
     if args.json:
         attempt(f"writing {args.json}", args.json.write_text, json.dumps(figures, indent=1))
     if args.write_baseline:
