@@ -24,10 +24,12 @@ must accept it. A candidate that fails either is rejected and the next one is tr
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from enum import StrEnum
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -200,36 +202,63 @@ def _pose_error(T_ref: np.ndarray, T: np.ndarray) -> np.ndarray:
     return e
 
 
+class _Constants(NamedTuple):
+    """What a tracker derives from the arm and the options (shared, never written)."""
+
+    lo: np.ndarray
+    hi: np.ndarray
+    mid: np.ndarray
+    half: np.ndarray
+    limits: np.ndarray
+    params: np.ndarray
+    ctx: np.ndarray  # a fresh context, copied by each tracker
+
+
+@functools.lru_cache(maxsize=16)
+def _constants(arm: BaxterLeftArm, options: MotionOptions) -> _Constants:
+    margin = options.limit_margin_rad
+    lo, hi = arm.lower + margin, arm.upper - margin
+    mid, half = 0.5 * (arm.lower + arm.upper), 0.5 * (arm.upper - arm.lower)
+    limits = rr.limits_table(lo, hi, mid, half)
+    params = rr.parameters(
+        damping=options.damping,
+        gain=options.gain,
+        nullspace_gain=options.nullspace_gain,
+        nullspace_power=options.nullspace_power,
+        nullspace_max_rad=options.nullspace_max_rad,
+        lag_m=options.lag_m,
+        stall_iterations=options.stall_iterations,
+        position_tol_m=options.position_tol_m,
+        rotation_tol_rad=options.rotation_tol_rad,
+        step_m=options.step_m,
+        step_rad=options.step_rad,
+        iterations_per_step=options.iterations_per_step,
+        waypoint_position_tol_m=options.waypoint_position_tol_m,
+        waypoint_rotation_tol_rad=options.waypoint_rotation_tol_rad,
+    )
+    return _Constants(lo, hi, mid, half, limits, params, rr.new_context(limits, params))
+
+
 class _Tracker:
     """The inner resolved-rate loop, one instance per planning call.
 
-    Each iteration is one pinocchio call for the kinematics and one compiled kernel of
-    :mod:`planner.resolved_rate` for everything else.
+    Each loop (the screws through the goal poses, an IK solve, the upright move) is one
+    compiled call of :mod:`planner.resolved_rate`, its kinematics included (from the arm's
+    :attr:`~planner.robot.BaxterLeftArm.chain`).
     """
+
+    _ROWS = 1024  # rows of the path buffers at first; doubled when a plan needs more
 
     def __init__(self, arm: BaxterLeftArm, options: MotionOptions) -> None:
         self.arm = arm
         self.opt = options
-        margin = options.limit_margin_rad
-        self.lo = arm.lower + margin
-        self.hi = arm.upper - margin
-        self.mid = 0.5 * (arm.lower + arm.upper)
-        self.half = 0.5 * (arm.upper - arm.lower)
+        c = _constants(arm, options)
+        self.lo, self.hi, self.mid, self.half = c.lo, c.hi, c.mid, c.half
         self.damp2 = options.damping**2
-        self.limits = rr.limits_table(self.lo, self.hi, self.mid, self.half)
-        self.params = rr.parameters(
-            damping=options.damping,
-            gain=options.gain,
-            nullspace_gain=options.nullspace_gain,
-            nullspace_power=options.nullspace_power,
-            nullspace_max_rad=options.nullspace_max_rad,
-            lag_m=options.lag_m,
-            stall_iterations=options.stall_iterations,
-            position_tol_m=options.position_tol_m,
-            rotation_tol_rad=options.rotation_tol_rad,
-        )
-        self.ctx = rr.new_context(self.limits, self.params)
+        self.limits, self.params = c.limits, c.params
+        self.ctx = c.ctx.copy()
         self.iterations = 0
+        self._rows_q, self._rows_T = np.empty((0, 7)), np.empty((0, 4, 4))  # on first use
 
     def limit_gradient(self, q: np.ndarray) -> np.ndarray:
         """Gradient of the joint-limit potential Σ |(q − mid)/half|^p, bounded in size."""
@@ -248,58 +277,48 @@ class _Tracker:
             grad = rr.limit_gradient(q, self.limits, self.params)
         return rr.dls_step(q, J, e, grad, self.limits, self.params)  # type: ignore[no-any-return]
 
-    def segment(
-        self, q: np.ndarray, T_goal: np.ndarray, out_q: list[np.ndarray], out_T: list[np.ndarray]
-    ) -> tuple[np.ndarray, StopReason, str]:
-        """Follow the screw from the current tool pose to ``T_goal``."""
-        opt = self.opt
-        kinematics = self.arm.fk_matrix_and_jacobian
-        T, J = kinematics(q)
-        T_a = T
-        xi = pin.log6(pin.SE3(T_a).actInv(pin.SE3(T_goal))).vector
-        length_m = math.dist(T_goal[:3, 3].tolist(), T_a[:3, 3].tolist())
-        angle_rad = math.hypot(*xi[3:].tolist())
-        steps = max(length_m / opt.step_m, angle_rad / opt.step_rad, 1.0)
-        budget = int(opt.iterations_per_step * steps) + 10 * opt.stall_iterations
-        ctx = self.ctx
-        rr.start_screw(ctx, T_a, T_goal, xi, 1.0 / steps)
-        # The hot loop: local names only (each attribute look-up costs ~30 ns of ~6 µs).
-        iterate, continue_code = rr.track_iteration, rr.CONTINUE
-        append_q, append_T = out_q.append, out_T.append
-        empty = np.empty
-        code = continue_code
-        steps_done = 0
-        for _ in range(budget):
-            q_next = empty(7)  # the kernel writes the new joints here (a new row of the path)
-            code = iterate(q, T, J, ctx, q_next)
-            if code != continue_code:
+    def screws(self, q: np.ndarray, goals: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Follow the screws through ``goals`` (K, 4, 4) from ``q`` (7,)
+        (:func:`planner.resolved_rate.track_screws`): the path's joints (M, 7) and tool
+        poses (M, 4, 4), row 0 the start, and the record of each segment run (k ≤ K,
+        SEGMENT_INFO): the kernel stops after the first goal pose not reached."""
+        chain = self.arm.chain
+        goals = np.ascontiguousarray(goals)
+        if not len(goals):
+            raise InvalidInputError("no goal pose to plan through")
+        info = np.zeros((len(goals), rr.SEGMENT_INFO))
+        if not len(self._rows_q):  # the kernel writes the start row before any check
+            self._rows_q, self._rows_T = np.empty((self._ROWS, 7)), np.empty((self._ROWS, 4, 4))
+        while True:
+            run, rows = rr.track_screws(
+                q, goals, chain.placements, chain.axes, self.ctx, self._rows_q, self._rows_T, info
+            )
+            if info[run - 1, rr.I_CODE] != rr.NO_ROOM:
                 break
-            q = q_next
-            steps_done += 1
-            T, J = kinematics(q)
-            append_q(q)
-            append_T(T)
-        self.iterations += steps_done
-        if code == continue_code:
-            return q, StopReason.ITERATION_LIMIT, f"no convergence within {budget} iterations"
-        state = rr.state_of(ctx)
-        if code == rr.CONVERGED:
-            return q, StopReason.CONVERGED, "reached"
+            # Rare: start again with room for the segment's budget (a run from the start
+            # repeats itself: every segment resets the context's state).
+            need = max(2 * len(self._rows_q), self._ROWS, rows + int(info[run - 1, rr.I_BUDGET]))
+            self._rows_q, self._rows_T = np.empty((need, 7)), np.empty((need, 4, 4))
+        self.iterations += rows - 1
+        return self._rows_q[:rows].copy(), self._rows_T[:rows].copy(), info[:run]
+
+    def stop_reason(self, code: int, budget: int) -> tuple[StopReason, str]:
+        """Why the last segment of :meth:`screws` stopped with ``code`` (not CONVERGED) and
+        the words for it, from the context's state."""
+        if code == rr.CONTINUE:
+            return StopReason.ITERATION_LIMIT, f"no convergence within {budget} iterations"
+        state = rr.state_of(self.ctx)
         saturated = bool(state[rr.SATURATED])
         reason = StopReason.JOINT_LIMIT if saturated else StopReason.NO_PROGRESS
         limits_note = " with joints at their limits" if saturated else ""
         if code == rr.LAG_STALL:
             off_mm = math.sqrt(state[rr.LAG]) * 1000
-            return (
-                q,
-                reason,
-                (
-                    f"cannot follow the screw {off_mm:.1f} mm off it, "
-                    f"{100 * state[rr.TAU]:.0f}% of the way{limits_note}"
-                ),
+            return reason, (
+                f"cannot follow the screw {off_mm:.1f} mm off it, "
+                f"{100 * state[rr.TAU]:.0f}% of the way{limits_note}"
             )
         where = f"{state[rr.POS_ERR] * 1000:.1f} mm / {math.degrees(state[rr.ROT_ERR]):.1f}°"
-        return q, reason, f"stuck {where} from the goal{limits_note}"
+        return reason, f"stuck {where} from the goal{limits_note}"
 
     def solve_ik(self, q: np.ndarray, T_goal: np.ndarray, steps: int) -> np.ndarray:
         """Resolved-rate steps from ``q`` towards the fixed pose ``T_goal``; the last joints.
@@ -307,23 +326,17 @@ class _Tracker:
         Stops early at convergence or when the error has not shrunk for
         :data:`_IK_STALL_STEPS` steps (a start stuck against the limits).
         """
-        kinematics = self.arm.fk_matrix_and_jacobian
-        ctx = self.ctx
-        rr.start_ik(ctx, T_goal)
-        iterate = rr.ik_iteration
-        for _ in range(steps):
-            T, J = kinematics(q)
-            q_next = np.empty(7)
-            code = iterate(q, T, J, ctx, _IK_STALL_STEPS, q_next)
-            if code != rr.CONTINUE:
-                break
-            q = q_next
-            self.iterations += 1
-        return q
+        rr.start_ik(self.ctx, T_goal)
+        chain = self.arm.chain
+        q_out = np.empty(7)
+        self.iterations += rr.ik_solve(
+            q, chain.placements, chain.axes, self.ctx, steps, _IK_STALL_STEPS, q_out
+        )
+        return q_out
 
     def upright_move(
-        self, q: np.ndarray, q_goal: np.ndarray, out_q: list[np.ndarray], out_T: list[np.ndarray]
-    ) -> bool:
+        self, q: np.ndarray, q_goal: np.ndarray
+    ) -> tuple[bool, np.ndarray, np.ndarray]:
         """Move the joints to ``q_goal`` keeping the tool's tilt with respect to gravity.
 
         The joints are pulled (in the task's null space) towards a reference that advances
@@ -332,7 +345,8 @@ class _Tracker:
         tool's rotation that tilt it, so yaw about the vertical and position are free. The
         tool-frame direction held vertical blends from the start's to the goal's. Returns
         whether ``q_goal`` was reached without the tilt leaving the blend by more than
-        :data:`_REROUTE_MAX_TILT_RAD`.
+        :data:`_REROUTE_MAX_TILT_RAD`, and the rows after ``q`` (joints (n, 7), tool poses
+        (n, 4, 4)).
         """
         arm = self.arm
         q_from = q
@@ -343,21 +357,12 @@ class _Tracker:
         constants = (_REROUTE_PULL_GAIN, _REROUTE_PULL_MAX_RAD, _REROUTE_REACH_RAD)
         ctx = self.ctx
         rr.start_upright(ctx, q_from, q_goal, up0, up1, (*constants, _REROUTE_COS_TILT))
-        kinematics, iterate = arm.fk_matrix_and_jacobian, rr.upright_iteration
-        T, J = kinematics(q)
-        for i in range(ramp + _REROUTE_SETTLE_ITERATIONS):
-            q_next = np.empty(7)
-            code = iterate(q, T, J, ctx, min(1.0, i / ramp), q_next)
-            if code == rr.LAG_STALL:
-                return False
-            q = q_next
-            self.iterations += 1
-            T, J = kinematics(q)
-            out_q.append(q)
-            out_T.append(T)
-            if code == rr.CONVERGED:
-                return True
-        return False
+        rows = ramp + _REROUTE_SETTLE_ITERATIONS
+        out_q, out_T = np.empty((rows, 7)), np.empty((rows, 4, 4))
+        chain = arm.chain
+        code, done = rr.upright_run(q, chain.placements, chain.axes, ctx, ramp, out_q, out_T)
+        self.iterations += done
+        return code == rr.CONVERGED, out_q[:done], out_T[:done]
 
 
 def plan_through_poses(
@@ -380,7 +385,7 @@ def plan_through_poses(
         raise InvalidInputError("start configuration is outside the joint limits")
     goals = as_poses(goals_T_world_gripper, "goal pose")
     tracker = _Tracker(arm, opt)
-    q = np.clip(q, tracker.lo, tracker.hi)
+    q = np.minimum(np.maximum(q, tracker.lo), tracker.hi)  # np.clip, without its overhead
     direct = _plan_screws(tracker, q, goals)
     # Only a limit (or the iteration cap) is worth re-routing around: over 300 uniform
     # placements of both shipped demonstrations, re-routing rescued 17 of 31 misses at joint
@@ -438,25 +443,28 @@ def _reroute(
         if tried >= _REROUTE_CANDIDATES:
             break
         tried += 1
-        out_q: list[np.ndarray] = [q_start]
-        out_T: list[np.ndarray] = [arm.fk(q_start).copy()]
-        if not tracker.upright_move(q_start, q_goal, out_q, out_T):
+        moved, Q, Ts = tracker.upright_move(q_start, q_goal)
+        if not moved:
             continue
-        rest = _plan_screws(tracker, out_q[-1], goals)
+        rest = _plan_screws(tracker, Q[-1], goals)
         if not rest.converged:
             continue
-        approach = len(out_q) - 1
+        # The approach's rows but its last (the screws' first row), from the start on.
+        Q_approach = np.concatenate([q_start[None], Q[:-1]])
+        T_approach = np.concatenate([arm.fk(q_start)[None], Ts[:-1]])
+        approach = len(Q_approach)
         # The approach as it will be driven: up to the first goal pose, screw included.
         first = rest.goal_rows[0]
-        T_approach = np.concatenate([np.array(out_T[:-1]), rest.T_world_gripper[: first + 1]])
-        refusal = _approach_refusal(opt, T_approach, check)
+        refusal = _approach_refusal(
+            opt, np.concatenate([T_approach, rest.T_world_gripper[: first + 1]]), check
+        )
         if refusal is not None:
             rejected.append(refusal)
             tried -= 1
             continue
         return JointPath(
-            q=np.concatenate([np.array(out_q[:-1]), rest.q]),
-            T_world_gripper=np.concatenate([np.array(out_T[:-1]), rest.T_world_gripper]),
+            q=np.concatenate([Q_approach, rest.q]),
+            T_world_gripper=np.concatenate([T_approach, rest.T_world_gripper]),
             segment=np.concatenate([np.zeros(approach, dtype=int), rest.segment]),
             goals_reached=rest.goals_reached,
             status=rest.status,
@@ -474,44 +482,35 @@ def _reroute(
 
 def _plan_screws(tracker: _Tracker, q: np.ndarray, goals: np.ndarray) -> JointPath:
     """Follow the screws through ``goals`` from ``q``."""
-    arm = tracker.arm
-    out_q: list[np.ndarray] = [q]
-    out_T: list[np.ndarray] = [arm.fk(q).copy()]
-    seg_of: list[int] = [0]
-    goal_rows: list[int] = []
-    status, message, reached = StopReason.CONVERGED, "reached every goal pose", 0
-    near: list[str] = []
-    near_goals: list[int] = []
-    opt = tracker.opt
-    for k, T_goal in enumerate(goals):
-        before = len(out_q)
-        q, status, message = tracker.segment(q, T_goal, out_q, out_T)
-        seg_of.extend([k] * (len(out_q) - before))
-        if status is not StopReason.CONVERGED and k < len(goals) - 1:
-            e = _pose_error(T_goal, out_T[-1])
-            off_m, off_rad = float(np.linalg.norm(e[:3])), float(np.linalg.norm(e[3:]))
-            if off_m <= opt.waypoint_position_tol_m and off_rad <= opt.waypoint_rotation_tol_rad:
-                status = StopReason.CONVERGED
-                near.append(f"{k} at {off_m * 1000:.1f} mm / {math.degrees(off_rad):.1f}°")
-                near_goals.append(k)
-        if status is not StopReason.CONVERGED:
-            message = f"goal pose {k}: {message}"
-            break
-        goal_rows.append(len(out_q) - 1)
-        reached = k + 1
-    if status is StopReason.CONVERGED:
-        message = "reached every goal pose"
-        if near:
-            message += f" (waypoint tolerance: goal pose {', '.join(near)})"
+    Q, Ts, info = tracker.screws(q, goals)
+    steps = info[:, rr.I_STEPS].astype(np.int64)
+    ends = np.cumsum(steps)  # each segment's last row
+    last = len(info) - 1
+    code = int(info[last, rr.I_CODE])
+    failed = code != rr.CONVERGED and not info[last, rr.I_NEAR]
+    reached = last if failed else len(info)
+    near_goals = np.flatnonzero(info[:reached, rr.I_NEAR]).tolist()
+    if failed:
+        status, why = tracker.stop_reason(code, int(info[last, rr.I_BUDGET]))
+        message = f"goal pose {last}: {why}"
+    else:
+        status, message = StopReason.CONVERGED, "reached every goal pose"
+        if near_goals:
+            near = ", ".join(
+                f"{k} at {info[k, rr.I_OFF_M] * 1000:.1f} mm / "
+                f"{math.degrees(info[k, rr.I_OFF_RAD]):.1f}°"
+                for k in near_goals
+            )
+            message += f" (waypoint tolerance: goal pose {near})"
     return JointPath(
-        q=np.array(out_q),
-        T_world_gripper=np.array(out_T),
-        segment=np.array(seg_of),
+        q=Q,
+        T_world_gripper=Ts,
+        segment=np.concatenate([[0], np.repeat(np.arange(len(info)), steps)]),
         goals_reached=reached,
         status=status,
         message=message,
         iterations=tracker.iterations,
-        goal_rows=tuple(goal_rows),
+        goal_rows=tuple(ends[:reached].tolist()),
         near_goals=tuple(near_goals),
     )
 
