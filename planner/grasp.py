@@ -3,12 +3,18 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pinocchio as pin
 
 from planner.containers import Container
 from planner.errors import InvalidInputError
+from planner.lazy import lazy_module
+
+if TYPE_CHECKING:
+    import pinocchio as pin
+else:  # reading a recording needs none of it (planner.lazy)
+    pin = lazy_module("pinocchio")
 
 __all__ = ["REFERENCE_GRASP", "Grasp"]
 

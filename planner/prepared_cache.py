@@ -9,8 +9,9 @@ the result on disk, keyed by what the preparation reads:
 - the recording, the passive's pose and the task (their pickled bytes, so the same recording
   under another folder or name hits, and an edited file misses),
 - the declared task kind and the options,
-- the code: the size and modification time of every file of ``planner/`` and the versions of
-  Python, numpy and pinocchio (a changed planner never reads an old result).
+- the code: the size and modification time of every file of ``planner/`` and of numpy's and
+  pinocchio's installed entry files, and Python's version (a changed planner or library never
+  reads an old result).
 
 Entries live under ``$MOTION_TRANSFER_CACHE_DIR`` if set (empty: no disk cache), else
 ``$XDG_CACHE_HOME/motion-transfer/prepared`` (``~/.cache/…``), as pickles in a folder made
@@ -25,6 +26,7 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
+import importlib.util
 import os
 import pickle
 import sys
@@ -58,6 +60,7 @@ _PLANNER_DIR = Path(__file__).resolve().parent
 _memory: OrderedDict[str, PreparedDemonstration] = OrderedDict()
 _T = TypeVar("_T")
 _code: bytes | None = None
+_last_key: tuple[tuple[object, ...], str] | None = None
 
 
 def cache_dir() -> Path | None:
@@ -74,15 +77,31 @@ def cache_dir() -> Path | None:
     return Path(base) / "motion-transfer" / "prepared"
 
 
+def _installed(package: str) -> str:
+    """Where ``package`` is installed and its entry file's size and mtime, found without
+    importing it (pinocchio's import alone costs ~0.1 s, and a second look needs none): a
+    reinstall or an upgrade rewrites the file."""
+    try:
+        spec = importlib.util.find_spec(package)
+    except (ImportError, ValueError):
+        spec = None
+    origin = None if spec is None else spec.origin
+    if origin is None:
+        return f"{package}: not found"
+    try:
+        st = os.stat(origin)
+    except OSError:
+        return f"{package}: {origin}"
+    return f"{package}: {origin}|{st.st_size}|{st.st_mtime_ns}"
+
+
 def _code_fingerprint() -> bytes:
-    """Size and mtime of every file of ``planner/`` and the versions the results depend on."""
+    """Size and mtime of every file of ``planner/`` and of the installed packages the results
+    depend on (numpy, pinocchio), and Python's version."""
     global _code
     if _code is None:
-        import numpy as np
-        import pinocchio as pin
-
         h = hashlib.sha256(_FORMAT)
-        h.update(f"{sys.version}|{np.__version__}|{pin.__version__}".encode())
+        h.update("|".join((sys.version, *map(_installed, ("numpy", "pinocchio")))).encode())
         for path in sorted(_PLANNER_DIR.rglob("*")):
             if path.suffix in (".py", ".json", ".urdf", ".csv") and "__pycache__" not in path.parts:
                 st = path.stat()
@@ -96,11 +115,22 @@ def cache_key(
     options: TransferOptions | None = None,
     task: TaskKind | str | None = None,
 ) -> str:
-    """Hex digest naming the preparation of ``demo`` with ``options`` and ``task``."""
-    h = hashlib.sha256(_code_fingerprint())
+    """Hex digest naming the preparation of ``demo`` with ``options`` and ``task``.
+
+    The last key is remembered with the objects it was made of (the same objects, compared by
+    identity: a recording's arrays are read-only), so a command that looks up the preparation
+    and its derived values hashes the recording once."""
+    global _last_key
     content = (demo.recording, demo.T_world_passive, demo.task, options, task)
+    if _last_key is not None:
+        seen, key = _last_key
+        if all(a is b for a, b in zip(seen, content, strict=True)):
+            return key
+    h = hashlib.sha256(_code_fingerprint())
     h.update(pickle.dumps(content, protocol=pickle.HIGHEST_PROTOCOL))
-    return h.hexdigest()
+    key = h.hexdigest()
+    _last_key = (content, key)
+    return key
 
 
 def _private(directory: Path) -> bool:

@@ -6,15 +6,19 @@ left-arm joints. The world frame is Baxter's ``base`` link (pinocchio's universe
 
 from __future__ import annotations
 
-import importlib.metadata
 from functools import cache
 from pathlib import Path
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
-import pinocchio as pin
 
 from planner.errors import InvalidInputError
+from planner.lazy import lazy_module
+
+if TYPE_CHECKING:
+    import pinocchio as pin
+else:  # reading a recording needs none of it (planner.lazy)
+    pin = lazy_module("pinocchio")
 
 __all__ = [
     "ACCELERATION_LIMIT",
@@ -63,6 +67,8 @@ HAND_FRAME = "left_hand_link"
 
 def baxter_share_dir() -> Path:
     """Folder that plays the role of ``package://example-robot-data`` for the mesh URIs."""
+    import importlib.metadata  # ~20 ms: only when the model is loaded
+
     dist = importlib.metadata.distribution("example-robot-data")
     return Path(str(dist.locate_file("cmeel.prefix/share"))) / "example-robot-data"
 

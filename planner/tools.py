@@ -27,13 +27,19 @@ import functools
 import math
 from dataclasses import dataclass, field, replace
 from enum import StrEnum
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pinocchio as pin
 
 from planner.containers import Container
 from planner.errors import InvalidInputError, parse_choice
 from planner.grasp import REFERENCE_GRASP
+from planner.lazy import lazy_module
+
+if TYPE_CHECKING:
+    import pinocchio as pin
+else:  # reading a recording needs none of it (planner.lazy)
+    pin = lazy_module("pinocchio")
 
 __all__ = [
     "MAX_HANDLE_M",

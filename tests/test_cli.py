@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import ast
 import json
 import math
 import subprocess
@@ -262,6 +263,52 @@ def test_help_and_the_error_types_load_no_kinematics() -> None:
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
+
+
+SECOND_LOOK = (
+    "import contextlib, io, sys\n"
+    "from app.cli import main\n"
+    "out = io.StringIO()\n"
+    "with contextlib.redirect_stdout(out):\n"
+    "    status = main(sys.argv[1:])\n"
+    "heavy = {'pinocchio', 'fcl', 'coal', 'trimesh', 'numba', 'scipy', 'toppra', 'fastapi',\n"
+    "         'viser'}\n"
+    "print(status, sorted(heavy & set(sys.modules)))\n"
+    "print(out.getvalue(), end='')\n"
+)
+
+
+# A scoop's task.json names a tool preset, whose grip is built with pinocchio on reading.
+@pytest.mark.parametrize(
+    ("name", "allowed"),
+    [("demo1_soup_can_bowl", set()), ("demo5_spoon_bowl_scoop", {"pinocchio", "coal"})],
+)
+def test_a_second_inspect_of_the_same_content_loads_no_kinematics(
+    name: str,
+    allowed: set[str],
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """The values shown are cached by content: a second look (a new process, as the command
+    line runs) prints the same words without importing FCL, numba or scipy (nor pinocchio,
+    unless reading the folder needs it)."""
+    monkeypatch.setenv("MOTION_TRANSFER_CACHE_DIR", str(tmp_path))
+    argv = ["demo", "inspect", name]
+    assert main(argv) == 0
+    first = capsys.readouterr().out
+    assert "quality " in first and "recorded path " in first
+    done = subprocess.run(
+        [sys.executable, "-c", SECOND_LOOK, *argv],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=True,
+    )
+    status, second = done.stdout.split("\n", 1)
+    code, loaded = status.split(" ", 1)
+    assert code == "0" and set(ast.literal_eval(loaded)) <= allowed, done.stderr
+    assert second == first
 
 
 def test_demo_inspect_says_the_task_and_how_it_was_found(

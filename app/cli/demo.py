@@ -6,15 +6,12 @@ import argparse
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
 from app.errors import CliError
 from planner.data import DEMONSTRATIONS_DIR
 
 if TYPE_CHECKING:  # the planner loads pinocchio: import it only when a command runs
+    from planner.inspection import QualitySummary, RecordingSummary
     from planner.tasks import TaskKind
-    from planner.tasks.recognise import TaskRecognition
-    from planner.transfer import PreparedDemonstration
 
 __all__ = ["add_parser", "parse_task", "resolve_demo_dir"]
 
@@ -28,104 +25,81 @@ def resolve_demo_dir(value: str) -> Path:
 
 
 def _cmd_inspect(args: argparse.Namespace) -> int:
-    from planner.cframes import heading_rad
-    from planner.defaults import TILT_THRESHOLD_DEG
     from planner.demonstration import read_demonstration
-    from planner.prepared_cache import prepare_cached
-    from planner.segmentation import SegmentationOptions, guiding_poses
-    from planner.tasks.scoop import ScoopChecks
-    from planner.transfer import ROI_FACTOR
+    from planner.inspection import inspect_cached
 
     demo = read_demonstration(resolve_demo_dir(args.path))
+    # Cached by content: a second look reads the values shown, and loads no kinematics.
+    s, quality = inspect_cached(demo, parse_task(args.task), quality=not args.no_quality)
     rec = demo.recording
-    prepared = prepare_cached(demo, task=parse_task(args.task))
-    T = prepared.T_world_gripper
-    T_passive = np.asarray(demo.T_world_passive)
-    every = guiding_poses(T, T_passive, SegmentationOptions())
-    roi_rows = prepared.guiding.rows
-    checks = prepared.recorded
-    tilt = checks.tilt_deg
-    pouring = np.flatnonzero(prepared.pour_rows)
-    length = float(np.linalg.norm(np.diff(T[:, :3, 3], axis=0), axis=1).sum())
     p, c = demo.task.primary, demo.task.passive
-    x, y, z = T_passive[:3, 3]
+    x, y, z = (float(v) for v in demo.T_world_passive[:3, 3])
 
     def yes(flag: bool) -> str:
         return "yes" if flag else "NO"
 
-    recognition = prepared.recognition
-    assert recognition is not None
     lines = [
         f"demonstration   {demo.name}  ({demo.source_dir})",
-        f"task            {_task_line(recognition)}",
+        f"task            {_task_line(s)}",
         f"rows            {rec.n_rows}",
         f"duration        {rec.duration_s:.2f} s  (t = {rec.time_s[0]:.3f} … {rec.time_s[-1]:.3f})",
         f"rate            {rec.rate_hz:.1f} Hz",
-        f"tool path       {length:.3f} m",
-        f"max tilt        {tilt.max():.1f}° from vertical (row {int(tilt.argmax())})",
-        f"segments        {every.n_segments} constant-screw segments",
-        f"guiding poses   {len(every)} (rows {', '.join(str(r) for r in every.rows)})",
-        f"  transferred   {len(roi_rows)} (rows {', '.join(str(r) for r in roi_rows)}): "
-        f"within {ROI_FACTOR:g}× the closest approach, and the whole {prepared.kind.value}",
+        f"tool path       {s.tool_path_m:.3f} m",
+        f"max tilt        {s.max_tilt_deg:.1f}° from vertical (row {s.max_tilt_row})",
+        f"segments        {s.n_segments} constant-screw segments",
+        f"guiding poses   {len(s.guiding_rows)} (rows {', '.join(map(str, s.guiding_rows))})",
+        f"  transferred   {len(s.transferred_rows)} "
+        f"(rows {', '.join(map(str, s.transferred_rows))}): "
+        f"within {s.roi_factor:g}× the closest approach, and the whole {s.kind}",
     ]
-    if isinstance(checks, ScoopChecks):
-        assert prepared.tool is not None
+    if s.scoop is not None:
+        sc = s.scoop
         lines += [
             "scoop           "
             + (
-                f"rows {pouring[0]}–{pouring[-1]} with the tip over the opening, low enough"
-                if len(pouring)
+                f"rows {s.task_rows[0]}–{s.task_rows[1]} with the tip over the opening, low enough"
+                if s.task_rows
                 else "none (the tip never comes down over the opening)"
             ),
-            f"tool            {prepared.tool.describe()}",
-            f"recorded path   tip enters: {yes(checks.tip_enters)} "
-            f"({checks.tip_depth_m * 100:.1f} cm below the rim), tool clear of the passive: "
-            f"{yes(checks.collision_free)}, table clear: {yes(checks.table_collision_free)}, "
-            f"carried level: {yes(checks.carried_level)} (max {checks.max_carry_tilt_deg:.0f}°, "
-            f"within {checks.level_tolerance_deg:.0f}°)",
+            f"tool            {sc.tool}",
+            f"recorded path   tip enters: {yes(sc.tip_enters)} "
+            f"({sc.tip_depth_m * 100:.1f} cm below the rim), tool clear of the passive: "
+            f"{yes(s.collision_free)}, table clear: {yes(s.table_collision_free)}, "
+            f"carried level: {yes(sc.carried_level)} (max {sc.max_carry_tilt_deg:.0f}°, "
+            f"within {sc.level_tolerance_deg:.0f}°)",
         ]
-    else:
+    elif s.pour is not None:
+        po = s.pour
         lines += [
             "pour            "
             + (
-                f"rows {pouring[0]}–{pouring[-1]} tilted past {TILT_THRESHOLD_DEG:g}° near the "
-                "passive"
-                if len(pouring)
+                f"rows {s.task_rows[0]}–{s.task_rows[1]} tilted past "
+                f"{po.tilt_threshold_deg:g}° near the passive"
+                if s.task_rows
                 else "none (never tilted past the threshold near the passive)"
             ),
-            f"lip             {np.degrees(heading_rad(prepared.cframes.T_primary_cframe)):.0f}° "
+            f"lip             {po.lip_heading_deg:.0f}° "
             "about the primary's axis from the fingers' direction (lowest at row "
-            f"{prepared.cframes.lowest_row} of the replay)",
-            f"recorded path   pours in: {yes(checks.pours_in)}, collision-free: "
-            f"{yes(checks.collision_free)}, table clear: {yes(checks.table_collision_free)}, "
-            f"max tilt outside the rim {checks.max_tilt_outside_deg:.1f}°",
+            f"{po.lowest_row} of the replay)",
+            f"recorded path   pours in: {yes(po.pours_in)}, collision-free: "
+            f"{yes(s.collision_free)}, table clear: {yes(s.table_collision_free)}, "
+            f"max tilt outside the rim {po.max_tilt_outside_deg:.1f}°",
         ]
     lines += [
         f"primary         a={p.a * 100:.2f} b={p.b * 100:.2f} n={p.n:g} h={p.h * 100:.2f} cm",
         f"passive         a={c.a * 100:.2f} b={c.b * 100:.2f} n={c.n:g} h={c.h * 100:.2f} cm"
         f"  at ({x:.3f}, {y:.3f}, {z:.3f}) m",
     ]
-    lines += [f"WARNING         {w}" for w in prepared.warnings]
-    if not args.no_quality:
-        lines += _quality_lines(prepared, task=parse_task(args.task))
+    lines += [f"WARNING         {w}" for w in s.warnings]
+    if quality is not None:
+        lines += _quality_lines(quality)
     print("\n".join(lines))
     return 0
 
 
-def _quality_lines(prepared: PreparedDemonstration, task: TaskKind | None) -> list[str]:
-    """The recording's grade from its probe of transfers, with the reasons (cached by content
-    like the preparation: a second look plans nothing, so the kernels are never loaded)."""
-    from planner.prepared_cache import derived_cached
-    from planner.quality import RecordingQuality, recording_quality
-
-    q = derived_cached(
-        "quality",
-        RecordingQuality,
-        lambda: recording_quality(prepared),
-        prepared.demo,
-        task=task,
-    )
-    head = f"quality         {q.grade.value}"
+def _quality_lines(q: QualitySummary) -> list[str]:
+    """The recording's grade from its probe of transfers, with the reasons."""
+    head = f"quality         {q.grade}"
     if q.probes:
         head += (
             f": {q.passed} of {q.probes} probe transfers pass (probe {q.probe_time_s:.2f} s CPU)"
@@ -133,12 +107,12 @@ def _quality_lines(prepared: PreparedDemonstration, task: TaskKind | None) -> li
     return [head, *(f"  why           {r}" for r in q.reasons)]
 
 
-def _task_line(recognition: TaskRecognition) -> str:
+def _task_line(s: RecordingSummary) -> str:
     """``scoop (detected: …)``, ``pour (declared; …)`` or ``unclear (…); declare it …`` (the
     warning of a contradicted declaration is printed with the others)."""
-    if recognition.ambiguous:
-        return f'unclear ({recognition.evidence}); declare it: --task or "task" in task.json'
-    return recognition.describe(with_warning=False)
+    if s.task_ambiguous:
+        return f'unclear ({s.task_evidence}); declare it: --task or "task" in task.json'
+    return s.task_words
 
 
 def parse_task(value: str | None) -> TaskKind | None:
