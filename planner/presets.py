@@ -1,8 +1,9 @@
 """Container presets for real (YCB) objects, loaded from ``assets/objects.json``.
 
 The JSON file is the single source of truth (sizes in metres, REFERENCE §5); this module only
-reads it (the pydantic model :class:`ObjectsFile`) and turns user strings into
-:class:`~planner.containers.Container` and, for scooping, :class:`~planner.tools.Tool`.
+reads it (the pydantic model :class:`planner.objects_file.ObjectsFile`, imported on the first
+read) and turns user strings into :class:`~planner.containers.Container` and, for scooping,
+:class:`~planner.tools.Tool`.
 """
 
 from __future__ import annotations
@@ -14,20 +15,15 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Literal, TypeVar
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
-
 from planner.containers import Container
 from planner.data import OBJECTS_PATH
-from planner.defaults import WALL_M
 from planner.errors import InvalidInputError, PlannerError, UnknownPresetError
-from planner.jsonfile import Number, Text, problem
 from planner.tools import Tool, ToolShape, cup_tool, spoon_tool
 
 _P = TypeVar("_P")
 
 __all__ = [
     "OBJECTS_PATH",
-    "ObjectsFile",
     "Preset",
     "Role",
     "ToolPreset",
@@ -206,59 +202,12 @@ def parse_container(spec: str) -> Container:
     return Container(a=a, b=b, n=n, h=h)
 
 
-class PresetJson(BaseModel):
-    """One entry of ``objects.json`` (sizes in metres)."""
-
-    model_config = ConfigDict(extra="forbid")
-
-    display_name: Text = Field(description="a string")
-    a: Number = Field(description="a finite number")
-    b: Number = Field(description="a finite number")
-    n: Number = Field(description="a finite number")
-    h: Number = Field(description="a finite number")
-    wall_m: Number = Field(default=WALL_M, description="a finite number")
-    role: Role = Field(description="one of 'primary', 'passive', 'either'")
-    source: Text = Field(description="a string")
-
-
-class BowlJson(BaseModel):
-    """A tool's bowl in ``objects.json`` (sizes in metres)."""
-
-    model_config = ConfigDict(extra="forbid")
-
-    a: Number = Field(description="a finite number")
-    b: Number = Field(description="a finite number")
-    n: Number = Field(description="a finite number")
-    h: Number = Field(description="a finite number")
-    wall_m: Number = Field(default=WALL_M, description="a finite number")
-
-
-class ToolPresetJson(BaseModel):
-    """One tool of ``objects.json`` (sizes in metres)."""
-
-    model_config = ConfigDict(extra="forbid")
-
-    display_name: Text = Field(description="a string")
-    shape: Literal["spoon", "cup"] = Field(description="one of 'spoon', 'cup'")
-    bowl: BowlJson
-    handle_length_m: Number = Field(default=0.0, description="a finite number")
-    handle_width_m: Number = Field(default=0.01, description="a finite number")
-    source: Text = Field(description="a string")
-
-
-class ObjectsFile(BaseModel):
-    """``assets/objects.json``: a description, the units, the containers and the scooping
-    tools by name."""
-
-    model_config = ConfigDict(extra="forbid")
-
-    description: Text = Field(default="", description="a string")
-    units: Literal["m"] = Field(default="m", description="'m'")
-    objects: dict[str, PresetJson] = Field(min_length=1, description="a non-empty object")
-    tools: dict[str, ToolPresetJson] = Field(default_factory=dict, description="an object")
-
-
 def _read_presets(path: Path) -> tuple[dict[str, Preset], dict[str, ToolPreset]]:
+    from pydantic import ValidationError
+
+    from planner.jsonfile import problem
+    from planner.objects_file import ObjectsFile
+
     try:
         raw = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, ValueError) as exc:

@@ -271,29 +271,43 @@ SECOND_LOOK = (
     "out = io.StringIO()\n"
     "with contextlib.redirect_stdout(out):\n"
     "    status = main(sys.argv[1:])\n"
-    "heavy = {'pinocchio', 'fcl', 'coal', 'trimesh', 'numba', 'scipy', 'toppra', 'fastapi',\n"
-    "         'viser'}\n"
+    "heavy = {'pinocchio', 'fcl', 'coal', 'trimesh', 'numba', 'scipy', 'toppra', 'pydantic',\n"
+    "         'fastapi', 'viser'}\n"
     "print(status, sorted(heavy & set(sys.modules)))\n"
     "print(out.getvalue(), end='')\n"
 )
 
 
-# A scoop's task.json names a tool preset, whose grip is built with pinocchio on reading.
+# Reading a task.json needs pydantic; a scoop's names a tool preset, whose grip is built with
+# pinocchio. The lab's recordings come without one.
 @pytest.mark.parametrize(
     ("name", "allowed"),
-    [("demo1_soup_can_bowl", set()), ("demo5_spoon_bowl_scoop", {"pinocchio", "coal"})],
+    [
+        ("demo1_soup_can_bowl", {"pydantic"}),
+        ("demo5_spoon_bowl_scoop", {"pydantic", "pinocchio", "coal"}),
+        (None, set()),  # demo1's two files alone, as the lab records them
+    ],
 )
 def test_a_second_inspect_of_the_same_content_loads_no_kinematics(
-    name: str,
+    name: str | None,
     allowed: set[str],
     tmp_path: Path,
     monkeypatch: pytest.MonkeyPatch,
     capsys: pytest.CaptureFixture[str],
 ) -> None:
     """The values shown are cached by content: a second look (a new process, as the command
-    line runs) prints the same words without importing FCL, numba or scipy (nor pinocchio,
-    unless reading the folder needs it)."""
-    monkeypatch.setenv("MOTION_TRANSFER_CACHE_DIR", str(tmp_path))
+    line runs) prints the same words without importing FCL, numba or scipy (nor pinocchio or
+    pydantic, unless reading the folder needs them)."""
+    from planner.data import DEMONSTRATIONS_DIR
+
+    monkeypatch.setenv("MOTION_TRANSFER_CACHE_DIR", str(tmp_path / "cache"))
+    if name is None:
+        name = str(tmp_path / "recording")
+        Path(name).mkdir()
+        for file in ("joint_angles.csv", "object_poses.csv"):
+            (Path(name) / file).write_bytes(
+                (DEMONSTRATIONS_DIR / "demo1_soup_can_bowl" / file).read_bytes()
+            )
     argv = ["demo", "inspect", name]
     assert main(argv) == 0
     first = capsys.readouterr().out

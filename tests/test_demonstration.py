@@ -127,6 +127,16 @@ def test_tolerates_crlf_bom_whitespace_offset_time_and_constant_grippers() -> No
     assert_arrays_close(rec.q_right[:, 5], np.full(n, 1.26))
 
 
+@pytest.mark.parametrize("n", [11, 12])  # an odd and an even count of intervals
+def test_the_rate_is_numpys_median_of_the_sample_rates(n: int) -> None:
+    rng = np.random.default_rng(n)
+    t = np.cumsum(rng.uniform(0.005, 0.05, n + 1))
+    q = np.zeros((n + 1, 7))
+    grip = np.zeros(n + 1)
+    rec = JointRecording(time_s=t, q_left=q, q_right=q, gripper_left=grip, gripper_right=grip)
+    assert rec.rate_hz == float(np.median(1.0 / np.diff(t)))
+
+
 def test_slightly_out_of_limit_left_values_are_clipped() -> None:
     lines = csv_lines()
     lines = set_cell(lines, 5, "left_s0", repr(float(JOINT_UPPER[0]) + 0.05))

@@ -29,7 +29,8 @@ from app.api.schemas import (
 from app.service import DemonstrationRecord, PlanJob, PlanRecord
 from planner.containers import Container
 from planner.demonstration import container_to_json
-from planner.demonstration.task_file import ToolJson, tool_to_json
+from planner.demonstration.task_file import tool_to_json
+from planner.demonstration.task_json import ToolJson
 from planner.document import pose_to_dict, report_to_dict
 from planner.library import LibraryBudget
 from planner.options import PassivePlacement, PlanningOptions
@@ -69,7 +70,7 @@ def container_from_spec(spec: ContainerSpec) -> Container:
 
 def tool_from_spec(spec: ToolIn | None) -> Tool | None:
     """The tool of a request: the preset with the dimensions given replaced (``task.json``'s
-    ``tool`` rules, :class:`planner.demonstration.task_file.ToolJson`).
+    ``tool`` rules, :class:`planner.demonstration.task_json.ToolJson`).
 
     Raises:
         DemonstrationFormatError: A tool the planner does not accept (named ``tool``).

@@ -22,7 +22,8 @@ from app.storage import PlanRow, Storage
 from app.worker import EncodedPlan
 from planner.containers import Container
 from planner.demonstration import container_to_json
-from planner.demonstration.task_file import ToolJson, tool_to_json
+from planner.demonstration.task_file import tool_to_json
+from planner.demonstration.task_json import ToolJson
 from planner.document import PlanDocument, report_from_dict, report_to_dict
 from planner.errors import InvalidInputError
 from planner.export import export_refusal

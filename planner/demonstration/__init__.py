@@ -52,6 +52,8 @@ file, the 1-based line where there is one, and what is wrong.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any
+
 from planner.demonstration.folder import (
     Demonstration,
     load_demonstration_texts,
@@ -80,9 +82,11 @@ from planner.demonstration.task_file import (
     TASK_FILE,
     DemonstrationTask,
     container_to_json,
-    task_from_json,
     task_to_json,
 )
+
+if TYPE_CHECKING:
+    from planner.demonstration.task_json import task_from_json
 
 __all__ = [
     "DEFAULT_TASK",
@@ -110,3 +114,13 @@ __all__ = [
     "write_demonstration",
     "write_joint_angles",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    """``task_from_json`` on first use: it loads pydantic, which reading a folder without a
+    ``task.json`` never needs (PEP 562)."""
+    if name == "task_from_json":
+        from planner.demonstration.task_json import task_from_json
+
+        return task_from_json
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -24,7 +24,6 @@ from planner.demonstration.task_file import (
     DEFAULT_TASK,
     TASK_FILE,
     DemonstrationTask,
-    decode_task_json,
     task_to_json,
 )
 from planner.errors import DemonstrationFormatError, InvalidInputError
@@ -111,6 +110,8 @@ def read_demonstration(path: str | Path, name: str | None = None) -> Demonstrati
     T_world_passive = parse_object_pose(_read_text(pose_path), str(pose_path))
     task, json_name = DEFAULT_TASK, None
     if task_path.exists():
+        from planner.demonstration.task_json import decode_task_json  # pydantic: only then
+
         task, json_name = decode_task_json(_read_text(task_path), str(task_path))
     return Demonstration(
         name=name or json_name or folder.resolve().name,
@@ -139,6 +140,8 @@ def load_demonstration_texts(
     T_world_passive = parse_object_pose(object_poses, OBJECT_POSES_FILE)
     task = DEFAULT_TASK
     if task_json is not None and task_json.strip():
+        from planner.demonstration.task_json import decode_task_json
+
         task, _ = decode_task_json(task_json, TASK_FILE)
     return Demonstration(name=name, recording=recording, T_world_passive=T_world_passive, task=task)
 

@@ -9,11 +9,10 @@ recorded for that tool uploads here as it is.
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 from typing import Any
-
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from planner.demonstration.task_file import DEFAULT_TASK, task_to_json
 from planner.errors import DemonstrationFormatError
@@ -23,20 +22,27 @@ __all__ = ["GEOMETRY_FILE", "task_json_from_geometry"]
 GEOMETRY_FILE = "geometry.txt"
 
 
-class _Shape(BaseModel):
-    model_config = ConfigDict(extra="forbid", strict=True)
+@functools.cache
+def _geometry_model() -> Any:
+    """The pydantic model of the file, made on first use (pydantic's import is ~0.05 s that
+    reading a folder without a ``geometry.txt`` never needs)."""
+    from pydantic import BaseModel, ConfigDict, Field
 
-    a: float = Field(gt=0.0, description="half-width along x [m]")
-    b: float = Field(gt=0.0, description="half-width along y [m]")
-    n: float = Field(gt=0.0, description="super-ellipse exponent")
-    height: float = Field(gt=0.0, description="rim height [m]")
+    class _Shape(BaseModel):
+        model_config = ConfigDict(extra="forbid", strict=True)
 
+        a: float = Field(gt=0.0, description="half-width along x [m]")
+        b: float = Field(gt=0.0, description="half-width along y [m]")
+        n: float = Field(gt=0.0, description="super-ellipse exponent")
+        height: float = Field(gt=0.0, description="rim height [m]")
 
-class _Geometry(BaseModel):
-    model_config = ConfigDict(extra="forbid", strict=True)
+    class _Geometry(BaseModel):
+        model_config = ConfigDict(extra="forbid", strict=True)
 
-    source: _Shape
-    destination: _Shape
+        source: _Shape
+        destination: _Shape
+
+    return _Geometry
 
 
 def task_json_from_geometry(text: str, source: str = GEOMETRY_FILE) -> str:
@@ -50,8 +56,10 @@ def task_json_from_geometry(text: str, source: str = GEOMETRY_FILE) -> str:
         obj: Any = json.loads(text.removeprefix("\ufeff"), parse_constant=lambda c: math.nan)
     except json.JSONDecodeError as exc:
         raise DemonstrationFormatError(source, f"not valid JSON: {exc.msg}", exc.lineno) from None
+    from pydantic import ValidationError
+
     try:
-        geometry = _Geometry.model_validate(obj)
+        geometry = _geometry_model().model_validate(obj)
     except ValidationError as exc:
         first = exc.errors()[0]
         where = ".".join(str(p) for p in first["loc"]) or "the file"

@@ -110,7 +110,11 @@ class JointRecording:
     @property
     def rate_hz(self) -> float:
         """Median sample rate [Hz] (robust to the odd dropped or doubled sample)."""
-        return float(np.median(1.0 / np.diff(self.time_s)))
+        # np.median's value, sorted by hand: np.median imports numpy.ma (~20 ms), which
+        # nothing else of a second look at a recording needs.
+        rates = np.sort(1.0 / np.diff(self.time_s))
+        mid = len(rates) // 2
+        return float(rates[mid] if len(rates) % 2 else (rates[mid - 1] + rates[mid]) / 2.0)
 
 
 def _check_header(line: str, source: str) -> None:
