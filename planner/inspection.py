@@ -17,6 +17,8 @@ from typing import TYPE_CHECKING
 from planner.prepared_cache import derived_cached, prepare_cached
 
 if TYPE_CHECKING:
+    from collections.abc import Callable
+
     from planner.demonstration import Demonstration
     from planner.quality import RecordingQuality
     from planner.tasks import TaskKind
@@ -202,15 +204,22 @@ def summarise(prepared: PreparedDemonstration) -> RecordingSummary:
 
 
 def inspect_cached(
-    demo: Demonstration, task: TaskKind | None = None, *, quality: bool = True
+    demo: Demonstration,
+    task: TaskKind | None = None,
+    *,
+    quality: bool = True,
+    before_computing: Callable[[], None] | None = None,
 ) -> tuple[RecordingSummary, QualitySummary | None]:
     """The summary of ``demo`` prepared for ``task`` and, with ``quality``, its grade, each
     from the disk cache when the same content was looked at before, else computed (the
-    preparation through :func:`~planner.prepared_cache.prepare_cached`, at most once)."""
+    preparation through :func:`~planner.prepared_cache.prepare_cached`, at most once;
+    ``before_computing`` is called first, e.g. to set up the process for the kernels)."""
     prepared: list[PreparedDemonstration] = []
 
     def prepare() -> PreparedDemonstration:
         if not prepared:
+            if before_computing is not None:
+                before_computing()
             prepared.append(prepare_cached(demo, task=task))
         return prepared[0]
 

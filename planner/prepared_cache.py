@@ -121,6 +121,8 @@ def cache_key(
     identity: a recording's arrays are read-only), so a command that looks up the preparation
     and its derived values hashes the recording once."""
     global _last_key
+    if options is not None and options == type(options)():
+        options = None  # the defaults spelled out (the command line's): the same preparation
     content = (demo.recording, demo.T_world_passive, demo.task, options, task)
     if _last_key is not None:
         seen, key = _last_key

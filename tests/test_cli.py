@@ -5,6 +5,7 @@ from __future__ import annotations
 import ast
 import json
 import math
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -323,6 +324,36 @@ def test_a_second_inspect_of_the_same_content_loads_no_kinematics(
     code, loaded = status.split(" ", 1)
     assert code == "0" and set(ast.literal_eval(loaded)) <= allowed, done.stderr
     assert second == first
+
+
+def test_the_kernels_load_with_scipys_blas_alone_and_scipy_linalg_still_imports(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """app.cli.startup: a plan (no playback timing) loads numba's kernels without importing
+    scipy.linalg, and the same plan is made; scipy.linalg imports and works afterwards."""
+    code = (
+        "import contextlib, io, sys\n"
+        "from app.cli import main\n"
+        "with contextlib.redirect_stdout(io.StringIO()) as out:\n"
+        "    status = main(['plan', 'demo1_soup_can_bowl', '--method', 'both'])\n"
+        "print(status, 'numba' in sys.modules, 'scipy.linalg' in sys.modules)\n"
+        "import numpy as np, scipy.linalg\n"
+        "two = 2 * np.eye(2)\n"
+        "print(np.array_equal(scipy.linalg.blas.dgemm(1.0, np.eye(2), two), two))\n"
+        "print(out.getvalue(), end='')\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True
+    )
+    loaded, blas, table = done.stdout.split("\n", 2)
+    assert loaded == "0 True False", done.stderr
+    assert blas == "True"
+    assert main([*PLAN.split(), "--method", "both"]) == 0  # here scipy.linalg is imported
+
+    def without_times(text: str) -> str:
+        return " ".join(re.sub(r"[0-9.]+ ms", "", text).split())
+
+    assert without_times(table) == without_times(capsys.readouterr().out)
 
 
 def test_demo_inspect_says_the_task_and_how_it_was_found(

@@ -69,6 +69,27 @@ def test_other_content_options_or_task_miss(demo1: Demonstration) -> None:
     assert len(keys) == 4
 
 
+def test_default_options_spelled_out_name_the_same_preparation(demo1: Demonstration) -> None:
+    assert pc.cache_key(demo1, TransferOptions()) == pc.cache_key(demo1)
+    assert pc.cache_key(demo1, TransferOptions(), "pour") == pc.cache_key(demo1, None, "pour")
+    assert pc.cache_key(demo1, TransferOptions(allow_non_pour=True)) != pc.cache_key(demo1)
+
+
+def test_the_key_is_hashed_once_for_the_same_objects(
+    demo1: Demonstration, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    dumps: list[int] = []
+    real = pc.pickle.dumps
+    monkeypatch.setattr(pc.pickle, "dumps", lambda *a, **k: dumps.append(1) or real(*a, **k))
+    options = TransferOptions(roi_keeps_pour=False)
+    first = pc.cache_key(demo1, options, "pour")
+    assert pc.cache_key(demo1, options, "pour") == first and len(dumps) == 1
+    # Other objects of the same content are hashed again, and give the same key.
+    assert pc.cache_key(demo1, TransferOptions(roi_keeps_pour=False), "pour") == first
+    assert pc.cache_key(replace(demo1, name="renamed"), options, "pour") == first
+    assert len(dumps) == 3
+
+
 def test_a_broken_entry_is_a_miss_and_is_replaced(
     demo1: Demonstration, prepared1: PreparedDemonstration, tmp_path: Path
 ) -> None:

@@ -21,6 +21,7 @@ from collections.abc import Sequence
 from typing import NoReturn
 
 from app.cli import demo, experiment, library, plan, serve
+from app.cli.startup import single_threaded_blas
 from planner.errors import PlannerError
 
 __all__ = ["build_parser", "main"]
@@ -46,6 +47,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    single_threaded_blas()  # before numpy is imported (app.cli.startup)
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

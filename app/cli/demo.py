@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from app.cli.startup import preload_numba_blas
 from app.errors import CliError
 from planner.data import DEMONSTRATIONS_DIR
 
@@ -30,7 +31,8 @@ def _cmd_inspect(args: argparse.Namespace) -> int:
 
     demo = read_demonstration(resolve_demo_dir(args.path))
     # Cached by content: a second look reads the values shown, and loads no kinematics.
-    s, quality = inspect_cached(demo, parse_task(args.task), quality=not args.no_quality)
+    task, quality = parse_task(args.task), not args.no_quality
+    s, graded = inspect_cached(demo, task, quality=quality, before_computing=preload_numba_blas)
     rec = demo.recording
     p, c = demo.task.primary, demo.task.passive
     x, y, z = (float(v) for v in demo.T_world_passive[:3, 3])
@@ -91,8 +93,8 @@ def _cmd_inspect(args: argparse.Namespace) -> int:
         f"  at ({x:.3f}, {y:.3f}, {z:.3f}) m",
     ]
     lines += [f"WARNING         {w}" for w in s.warnings]
-    if quality is not None:
-        lines += _quality_lines(quality)
+    if graded is not None:
+        lines += _quality_lines(graded)
     print("\n".join(lines))
     return 0
 

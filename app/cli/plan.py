@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING, Any
 
 from app.cli.demo import parse_task, resolve_demo_dir
 from app.cli.library import add_budget_arguments
+from app.cli.startup import preload_numba_blas
 from app.errors import CliError
 from planner.defaults import PLAYBACK_SPEED_FRACTION, TILT_THRESHOLD_DEG
 from planner.files import write_text_atomic
@@ -184,6 +185,7 @@ def _print_attempts(attempts: Sequence[LibraryAttempt]) -> None:
 
 
 def _cmd_plan(args: argparse.Namespace) -> int:
+    preload_numba_blas()  # before the planner loads the kernels (app.cli.startup)
     from planner.cframes import PassiveHeading
     from planner.demonstration import read_demonstration
     from planner.document import plan_to_dict
