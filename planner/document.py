@@ -491,14 +491,19 @@ def _scoop_rows(plan: Plan) -> tuple[np.ndarray | None, int | None]:
 
 
 def plan_document(
-    plan: Plan, include_path: bool = True, speed_fraction: float = PLAYBACK_SPEED_FRACTION
+    plan: Plan,
+    include_path: bool = True,
+    speed_fraction: float = PLAYBACK_SPEED_FRACTION,
+    timing: Timing | None = None,
 ) -> PlanDocument:
     """The document of a plan, its ``timing`` at ``speed_fraction`` and, with the path, each
-    row's time on the clock of the playback CSV at that speed (``path.time_s`` [s])."""
-    from planner.timing import time_parametrize
-
+    row's time on the clock of the playback CSV at that speed (``path.time_s`` [s]).
+    ``timing`` is the plan's path timed at that speed, if the caller has it already."""
     inst = plan.instance
-    timing = time_parametrize(plan.q, speed_fraction)
+    if timing is None:
+        from planner.timing import time_parametrize
+
+        timing = time_parametrize(plan.q, speed_fraction)
     path = None
     if include_path:
         in_contents, carry_start = _scoop_rows(plan)
@@ -528,7 +533,10 @@ def plan_document(
 
 
 def plan_to_dict(
-    plan: Plan, include_path: bool = True, speed_fraction: float = PLAYBACK_SPEED_FRACTION
+    plan: Plan,
+    include_path: bool = True,
+    speed_fraction: float = PLAYBACK_SPEED_FRACTION,
+    timing: Timing | None = None,
 ) -> dict[str, Any]:
     """:meth:`PlanDocument.to_json_dict` of :func:`plan_document`."""
-    return plan_document(plan, include_path, speed_fraction).to_json_dict()
+    return plan_document(plan, include_path, speed_fraction, timing).to_json_dict()

@@ -51,6 +51,7 @@ __all__ = [
     "cache_key",
     "derived_cached",
     "prepare_cached",
+    "value_cached",
 ]
 
 DISK_ENTRIES = 64
@@ -248,6 +249,30 @@ def derived_cached(
     if folder is None:
         return compute()
     key = hashlib.sha256(f"{cache_key(demo, options, task)}|{name}".encode()).hexdigest()
+    return _cached(folder, key, kind, compute)
+
+
+def value_cached(
+    name: str,
+    kind: type[_T],
+    compute: Callable[[], _T],
+    content: object,
+    *,
+    directory: Path | bool | None = True,
+) -> _T:
+    """A value computed from ``content`` alone (picklable, e.g. a joint path and a speed) by
+    the planner's code, from the disk cache when the same ``name``, content and code made it
+    before, else ``compute()`` (then stored); read only as a ``kind``."""
+    folder = _folder(directory)
+    if folder is None:
+        return compute()
+    h = hashlib.sha256(_code_fingerprint())
+    h.update(name.encode())
+    h.update(pickle.dumps(content, protocol=pickle.HIGHEST_PROTOCOL))
+    return _cached(folder, h.hexdigest(), kind, compute)
+
+
+def _cached(folder: Path, key: str, kind: type[_T], compute: Callable[[], _T]) -> _T:
     path = folder / f"{key}.pickle"
     value = _read(path, kind)
     if value is None:

@@ -25,11 +25,9 @@ the CSV rows, so the JSON, the CSV, the API and the scene share one clock.
 
 from __future__ import annotations
 
-import importlib
 import math
-import sys
-import types
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -37,41 +35,11 @@ from planner.defaults import PLAYBACK_RATE_HZ, PLAYBACK_SPEED_FRACTION
 from planner.errors import InvalidInputError, PlannerError
 from planner.robot import ACCELERATION_LIMIT, JOINT_LOWER, JOINT_UPPER, VELOCITY_LIMIT
 
+if TYPE_CHECKING:  # planner.topp imports toppra and scipy.interpolate (~0.3 s): on first use
+    from pathlib import Path
 
-class _LazyModule(types.ModuleType):
-    """Stands for a module and imports the real one on first attribute access."""
+    from toppra.interpolator import AbstractGeometricPath
 
-    def __getattr__(self, name: str) -> object:
-        if name.startswith("__") or sys.modules.get(self.__name__) is self:
-            raise AttributeError(name)  # the import machinery's probes, while standing in
-        return getattr(importlib.import_module(self.__name__), name)
-
-
-def _import_toppra_without_pyplot() -> None:
-    """Import toppra without matplotlib (~0.4 s): toppra imports ``matplotlib.pyplot`` at
-    import time for plotting methods this module never calls. During the import, stand-ins
-    take the place of ``matplotlib`` and ``matplotlib.pyplot``; toppra keeps its stand-in
-    (which imports the real pyplot if ever used), and later imports get the real modules."""
-    names = ("matplotlib", "matplotlib.pyplot")
-    if "toppra" in sys.modules or any(n in sys.modules for n in names):
-        return
-    for name in names:
-        sys.modules[name] = _LazyModule(name)
-    sys.modules["matplotlib"].pyplot = sys.modules["matplotlib.pyplot"]  # type: ignore[attr-defined]
-    try:
-        import toppra  # noqa: F401
-    finally:
-        for name in names:
-            del sys.modules[name]
-
-
-_import_toppra_without_pyplot()
-
-import toppra  # noqa: E402
-import toppra.algorithm  # noqa: E402
-import toppra.constraint  # noqa: E402
-from scipy.interpolate import PchipInterpolator  # noqa: E402
-from toppra.interpolator import AbstractGeometricPath  # noqa: E402
 
 __all__ = [
     "MIN_SPEED_FRACTION",
@@ -82,6 +50,7 @@ __all__ = [
     "finite_difference_peaks",
     "scaled_limits",
     "time_parametrize",
+    "time_parametrize_cached",
 ]
 
 # Slowest playback: the samples grow as 1 / speed fraction (0.01 plays a 10 s plan in ~17 min,
@@ -164,32 +133,6 @@ def finite_difference_peaks(
     return float(np.max(v, initial=0.0)), float(np.max(a, initial=0.0))
 
 
-class _ShapePreservingPath(AbstractGeometricPath):  # type: ignore[misc]
-    """The joint path for TOPP-RA: a PCHIP interpolant of the rows over ``s``.
-
-    Per joint it is monotone between consecutive rows, so it never goes beyond the rows it
-    joins (a cubic spline overshoots where the planner saturated a joint at its limit, and
-    the playback would leave the joint limits); it is C¹, which is what TOPP-RA needs.
-    """
-
-    def __init__(self, s: np.ndarray, q: np.ndarray) -> None:
-        self._s = s
-        self._q = q
-        self._pieces = [PchipInterpolator(s, q, axis=0)]
-        self._pieces += [self._pieces[0].derivative(k) for k in (1, 2)]
-
-    def __call__(self, path_positions: np.ndarray | float, order: int = 0) -> np.ndarray:
-        return np.asarray(self._pieces[order](path_positions))
-
-    @property
-    def dof(self) -> int:
-        return int(self._q.shape[1])
-
-    @property
-    def path_interval(self) -> np.ndarray:
-        return np.array([self._s[0], self._s[-1]])
-
-
 def _thin(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Rows kept for the spline (always the first and the last) and, for every row, its
     path parameter ``s`` [rad] (the cumulative distance of the kept rows)."""
@@ -229,11 +172,14 @@ def time_parametrize(q: np.ndarray, speed_fraction: float = PLAYBACK_SPEED_FRACT
     # Joint range the playback must keep: the URDF limits (or the rows, if they are outside).
     lo = np.minimum(JOINT_LOWER, q.min(axis=0))
     hi = np.maximum(JOINT_UPPER, q.max(axis=0))
-    rows, t_rows = _sampled(toppra.SplineInterpolator(s_kept, q[kept]), s_rows, v_max, a_max)
+    from planner import topp
+
+    rows, t_rows = _sampled(topp.spline_path(s_kept, q[kept]), s_rows, v_max, a_max)
     if np.any(rows < lo) or np.any(rows > hi):
         # The cubic spline overshoots a corner where the planner saturated a joint at its
         # limit: use the shape-preserving path (slower, but never beyond the rows).
-        rows, t_rows = _sampled(_ShapePreservingPath(s_kept, q[kept]), s_rows, v_max, a_max)
+        shape_preserving = topp.shape_preserving_path(s_kept, q[kept])
+        rows, t_rows = _sampled(shape_preserving, s_rows, v_max, a_max)
     rows[[0, 1]], rows[[-2, -1]] = q[0], q[-1]  # the path's ends exactly
     return Timing(
         time_s=np.arange(len(rows)) / SAMPLE_RATE_HZ,
@@ -242,6 +188,28 @@ def time_parametrize(q: np.ndarray, speed_fraction: float = PLAYBACK_SPEED_FRACT
         speed_fraction=float(speed_fraction),
         velocity_limit=v_max,
         acceleration_limit=a_max,
+    )
+
+
+def time_parametrize_cached(
+    q: np.ndarray,
+    speed_fraction: float = PLAYBACK_SPEED_FRACTION,
+    *,
+    directory: Path | bool | None = True,
+) -> Timing:
+    """:func:`time_parametrize`, from the disk cache of :mod:`planner.prepared_cache` when
+    the same path was timed at the same speed by the same code (a command line planning the
+    same instance again then needs neither TOPP-RA nor its ~0.3 s of imports). For one-off
+    callers: every distinct path is an entry of the cache (~0.1 MB for a 20 s playback)."""
+    from planner.prepared_cache import value_cached
+
+    rows = np.ascontiguousarray(q, dtype=float)
+    return value_cached(
+        "timing",
+        Timing,
+        lambda: time_parametrize(rows, speed_fraction),
+        (rows, speed_fraction),
+        directory=directory,
     )
 
 
@@ -255,23 +223,16 @@ def _sampled(
     Raises:
         TimingError: TOPP-RA failed, or stretching did not bring the samples within limits.
     """
+    from planner import topp
+
     s_end = float(path.path_interval[1])
     grid = np.union1d(np.unique(s_rows), np.linspace(0.0, s_end, _GRID_POINTS))
-    problem = toppra.algorithm.TOPPRA(
-        [
-            toppra.constraint.JointVelocityConstraint(np.column_stack([-v_max, v_max])),
-            toppra.constraint.JointAccelerationConstraint(np.column_stack([-a_max, a_max])),
-        ],
-        path,
-        gridpoints=grid,
-        parametrizer="ParametrizeConstAccel",
-    )
-    trajectory = problem.compute_trajectory(0.0, 0.0)
-    if trajectory is None:
+    solved = topp.rest_to_rest(path, grid, v_max, a_max)
+    if solved is None:
         raise TimingError(f"TOPP-RA found no time parametrisation of a {len(s_rows)}-row path")
+    trajectory, sd = solved
     # Time at each grid point under constant path acceleration between them (the
     # parametrizer's own rule): Δt = 2 Δs / (ṡ_i + ṡ_i+1).
-    sd = np.asarray(problem.problem_data.sd_vec, dtype=float)
     t_grid = np.r_[0.0, np.cumsum(2.0 * np.diff(grid) / (sd[:-1] + sd[1:]))]
     duration = float(trajectory.duration)
     stretch = 1.0

@@ -356,6 +356,39 @@ def test_the_kernels_load_with_scipys_blas_alone_and_scipy_linalg_still_imports(
     assert without_times(table) == without_times(capsys.readouterr().out)
 
 
+def test_the_same_plan_again_is_timed_from_the_cache_and_writes_the_same_files(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A second ``plan … --out --csv`` of the same instance (a new process) plans again but
+    reads the playback timing from the cache: no toppra, scipy.interpolate or scipy.linalg
+    is imported, and the JSON (but its planning times) and the CSV are the same."""
+    monkeypatch.setenv("MOTION_TRANSFER_CACHE_DIR", str(tmp_path / "cache"))
+    files = {}
+    for k in (1, 2):
+        out, csv = tmp_path / f"{k}.json", tmp_path / f"{k}.csv"
+        argv = [*PLAN.split(), "--method", "cframe", "--out", str(out), "--csv", str(csv)]
+        code = (
+            "import contextlib, io, sys\n"
+            "from app.cli import main\n"
+            "with contextlib.redirect_stdout(io.StringIO()):\n"
+            "    status = main(sys.argv[1:])\n"
+            "heavy = {'toppra', 'scipy.interpolate', 'scipy.linalg', 'matplotlib'}\n"
+            "print(status, sorted(heavy & set(sys.modules)))\n"
+        )
+        done = subprocess.run(
+            [sys.executable, "-c", code, *argv], capture_output=True, text=True, timeout=120
+        )
+        assert done.returncode == 0, done.stderr
+        doc = json.loads(out.read_text())
+        doc["report"].pop("planning_time_s")
+        files[k] = (done.stdout.split(" ", 1), doc, csv.read_text())
+    (status1, loaded1), doc1, csv1 = files[1]
+    (status2, loaded2), doc2, csv2 = files[2]
+    assert status1 == status2 == "0"
+    assert "toppra" in loaded1 and loaded2.strip() == "[]"
+    assert doc1 == doc2 and csv1 == csv2
+
+
 def test_demo_inspect_says_the_task_and_how_it_was_found(
     capsys: pytest.CaptureFixture[str],
 ) -> None:

@@ -178,3 +178,21 @@ def test_a_derived_value_is_computed_once_per_content_and_read_as_its_kind(
     assert pc.derived_cached("quality", int, lambda: 8, demo1, directory=tmp_path) == 7
     # No disk cache: always computed.
     assert pc.derived_cached("quality", str, grade, demo1, directory=None) == "grade 4"
+
+
+def test_a_value_of_content_is_computed_once_per_content_name_and_kind(tmp_path: Path) -> None:
+    calls: list[int] = []
+
+    def compute() -> str:
+        calls.append(1)
+        return f"value {len(calls)}"
+
+    def look(name: str = "timing", content: object = (np.arange(3.0), 0.3)) -> str:
+        return pc.value_cached(name, str, compute, content, directory=tmp_path)
+
+    assert look() == "value 1"
+    assert look(content=(np.arange(3.0), 0.3)) == "value 1"  # equal content, from the disk
+    assert look(content=(np.arange(3.0), 0.4)) == "value 2"
+    assert look("other") == "value 3"
+    assert pc.value_cached("timing", int, lambda: 7, (np.arange(3.0), 0.3), directory=tmp_path) == 7
+    assert pc.value_cached("timing", str, compute, (1,), directory=None) == "value 4"

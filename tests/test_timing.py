@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from helpers import PLAYBACK_LIMIT_RTOL, PLAYBACK_STEP_ATOL_S
@@ -113,3 +115,36 @@ def test_a_joint_saturated_at_its_limit_stays_within_it() -> None:
     assert timing.q[:, 1].max() <= top
     peak_v, peak_a = _peaks(timing.q, 0.3)
     assert peak_v <= 1.0 + PLAYBACK_LIMIT_RTOL and peak_a <= 1.0 + PLAYBACK_LIMIT_RTOL
+
+
+def test_a_path_timed_again_at_the_same_speed_is_read_from_the_cache(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import planner.timing as timing
+
+    q = _wandering_path(3)
+    first = timing.time_parametrize_cached(q, 0.5, directory=tmp_path)
+    direct = time_parametrize(q, 0.5)
+    for name in ("time_s", "q", "row_time_s", "velocity_limit", "acceleration_limit"):
+        assert np.array_equal(getattr(first, name), getattr(direct, name))
+    assert len(list(tmp_path.glob("*.pickle"))) == 1
+
+    def fail(*_: object) -> None:
+        raise AssertionError("timed again")
+
+    monkeypatch.setattr(timing, "time_parametrize", fail)
+    again = timing.time_parametrize_cached(q.copy(), 0.5, directory=tmp_path)  # same content
+    assert np.array_equal(again.q, first.q) and again.speed_fraction == 0.5
+    with pytest.raises(AssertionError, match="timed again"):  # another speed, another entry
+        timing.time_parametrize_cached(q, 0.6, directory=tmp_path)
+    with pytest.raises(AssertionError, match="timed again"):  # another path
+        timing.time_parametrize_cached(q + 1e-9, 0.5, directory=tmp_path)
+
+
+def test_importing_the_timing_loads_no_toppra() -> None:
+    import subprocess
+    import sys
+
+    code = "import sys, planner.timing; print(sorted({'toppra', 'scipy'} & set(sys.modules)))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"

@@ -187,11 +187,12 @@ def _print_attempts(attempts: Sequence[LibraryAttempt]) -> None:
 def _cmd_plan(args: argparse.Namespace) -> int:
     preload_numba_blas()  # before the planner loads the kernels (app.cli.startup)
     from planner.cframes import PassiveHeading
-    from planner.demonstration import read_demonstration
+    from planner.demonstration import format_joint_angles, read_demonstration
     from planner.document import plan_to_dict
     from planner.errors import InvalidInputError
-    from planner.export import export_refusal, plan_to_csv
+    from planner.export import export_refusal, recording_from_timing
     from planner.prepared_cache import prepare_cached
+    from planner.timing import time_parametrize_cached
     from planner.transfer import plan_transfer
 
     if (args.demo_dir is None) == (args.library is None):
@@ -268,11 +269,14 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return EXIT_FAILED_CHECKS
+    # Timed once for the JSON and the CSV, and by content: the same plan again needs no
+    # TOPP-RA (planner.timing.time_parametrize_cached).
+    timings = [time_parametrize_cached(p.q, speed) for p in plans] if args.out or args.csv else []
     if args.out:
         if len(plans) == 1:
-            doc: dict[str, object] = plan_to_dict(plans[0], speed_fraction=speed)
+            doc: dict[str, object] = plan_to_dict(plans[0], True, speed, timings[0])
         else:
-            docs = [plan_to_dict(p, speed_fraction=speed) for p in plans]
+            docs = [plan_to_dict(p, True, speed, t) for p, t in zip(plans, timings, strict=True)]
             doc = {"plans": docs}
             doc["report"] = {p.method.value: d["report"] for p, d in zip(plans, docs, strict=True)}
         doc["demonstration"] = demo.name
@@ -282,7 +286,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         print(f"wrote {args.out}")
     if args.csv:
         csv_path = Path(args.csv)
-        _write_output(csv_path, plan_to_csv(plans[0], demo.recording, speed, force=True))
+        playback = recording_from_timing(timings[0], demo.recording)  # plan_to_csv(force=True)
+        _write_output(csv_path, format_joint_angles(playback))
         print(f"wrote {args.csv}")
         # The CSV cannot carry the mark (a comment line breaks Rethink's playback reader).
         marker = unchecked_marker_path(csv_path)
