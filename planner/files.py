@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import contextlib
 import os
-import tempfile
 from pathlib import Path
 
 __all__ = ["write_text_atomic"]
@@ -16,6 +15,8 @@ def write_text_atomic(path: str | Path, text: str) -> None:
     The text goes to a temporary file in the same folder, is flushed to disk, then renamed
     over ``path``.
     """
+    import tempfile  # ~5 ms of imports a command that writes nothing never needs
+
     path = Path(path)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:

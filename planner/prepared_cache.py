@@ -30,7 +30,6 @@ import importlib.util
 import os
 import pickle
 import sys
-import tempfile
 from collections import OrderedDict
 from dataclasses import replace
 from pathlib import Path
@@ -171,6 +170,8 @@ def _folder(directory: Path | bool | None) -> Path | None:
 
 
 def _write(directory: Path, path: Path, prepared: object) -> None:
+    import tempfile  # only when an entry is written: a second look writes none
+
     try:
         directory.mkdir(parents=True, exist_ok=True, mode=0o700)
         fd, tmp = tempfile.mkstemp(dir=directory, prefix=".entry.", suffix=".tmp")

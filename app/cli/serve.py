@@ -14,8 +14,6 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from app.net import browser_host, port_is_free
-
 __all__ = ["add_parser", "serve"]
 
 log = logging.getLogger(__name__)
@@ -52,6 +50,7 @@ def serve(
     from pydantic import ValidationError  # pydantic and the settings: only when serving
 
     from app.api.errors import validation_message  # the web stack: only when serving
+    from app.net import browser_host, port_is_free
     from app.security import is_loopback
     from app.settings import Settings
 
