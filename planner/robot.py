@@ -6,7 +6,6 @@ left-arm joints. The world frame is Baxter's ``base`` link (pinocchio's universe
 
 from __future__ import annotations
 
-import sys
 from functools import cache
 from pathlib import Path
 from typing import TYPE_CHECKING, NamedTuple
@@ -68,14 +67,7 @@ HAND_FRAME = "left_hand_link"
 
 def baxter_share_dir() -> Path:
     """Folder that plays the role of ``package://example-robot-data`` for the mesh URIs."""
-    # The cmeel wheel's data sit under cmeel.prefix/ beside its dist-info, in the first
-    # sys.path entry that has them: looked for directly (importlib.metadata costs ~30 ms of
-    # imports), else asked of the installed distribution.
-    for entry in sys.path:
-        share = Path(entry or ".") / "cmeel.prefix" / "share" / "example-robot-data"
-        if (share / "robots" / "baxter_description").is_dir():
-            return share
-    import importlib.metadata
+    import importlib.metadata  # ~20 ms: only when the model is loaded
 
     dist = importlib.metadata.distribution("example-robot-data")
     return Path(str(dist.locate_file("cmeel.prefix/share"))) / "example-robot-data"

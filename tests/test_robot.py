@@ -65,16 +65,3 @@ def test_fk_batch_equals_single_calls(arm: BaxterLeftArm) -> None:
 def test_bad_joint_vectors_are_rejected(arm: BaxterLeftArm, q: np.ndarray) -> None:
     with pytest.raises(InvalidInputError):
         arm.check_q(q)
-
-
-def test_the_share_dir_is_where_the_installed_distribution_puts_it() -> None:
-    import importlib.metadata
-    from pathlib import Path
-
-    from planner.robot import baxter_share_dir, baxter_urdf_path
-
-    dist = importlib.metadata.distribution("example-robot-data")
-    assert baxter_share_dir() == Path(str(dist.locate_file("cmeel.prefix/share"))) / (
-        "example-robot-data"
-    )
-    assert baxter_urdf_path().is_file()
