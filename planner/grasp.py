@@ -14,7 +14,7 @@ from planner.lazy import lazy_module
 if TYPE_CHECKING:
     import pinocchio as pin
 else:  # reading a recording needs none of it (planner.lazy)
-    pin = lazy_module("pinocchio")
+    pin = lazy_module("pinocchio", globals())
 
 __all__ = ["REFERENCE_GRASP", "Grasp"]
 
