@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import ast
 import json
 import math
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -262,6 +264,129 @@ def test_help_and_the_error_types_load_no_kinematics() -> None:
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
+
+
+SECOND_LOOK = (
+    "import contextlib, io, sys\n"
+    "from app.cli import main\n"
+    "out = io.StringIO()\n"
+    "with contextlib.redirect_stdout(out):\n"
+    "    status = main(sys.argv[1:])\n"
+    "heavy = {'pinocchio', 'fcl', 'coal', 'trimesh', 'numba', 'scipy', 'toppra', 'pydantic',\n"
+    "         'fastapi', 'viser'}\n"
+    "print(status, sorted(heavy & set(sys.modules)))\n"
+    "print(out.getvalue(), end='')\n"
+)
+
+
+# Reading a task.json needs pydantic; a scoop's names a tool preset, whose grip is built with
+# pinocchio. The lab's recordings come without one.
+@pytest.mark.parametrize(
+    ("name", "allowed"),
+    [
+        ("demo1_soup_can_bowl", {"pydantic"}),
+        ("demo5_spoon_bowl_scoop", {"pydantic", "pinocchio", "coal"}),
+        (None, set()),  # demo1's two files alone, as the lab records them
+    ],
+)
+def test_a_second_inspect_of_the_same_content_loads_no_kinematics(
+    name: str | None,
+    allowed: set[str],
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """The values shown are cached by content: a second look (a new process, as the command
+    line runs) prints the same words without importing FCL, numba or scipy (nor pinocchio or
+    pydantic, unless reading the folder needs them)."""
+    from planner.data import DEMONSTRATIONS_DIR
+
+    monkeypatch.setenv("MOTION_TRANSFER_CACHE_DIR", str(tmp_path / "cache"))
+    if name is None:
+        name = str(tmp_path / "recording")
+        Path(name).mkdir()
+        for file in ("joint_angles.csv", "object_poses.csv"):
+            (Path(name) / file).write_bytes(
+                (DEMONSTRATIONS_DIR / "demo1_soup_can_bowl" / file).read_bytes()
+            )
+    argv = ["demo", "inspect", name]
+    assert main(argv) == 0
+    first = capsys.readouterr().out
+    assert "quality " in first and "recorded path " in first
+    done = subprocess.run(
+        [sys.executable, "-c", SECOND_LOOK, *argv],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=True,
+    )
+    status, second = done.stdout.split("\n", 1)
+    code, loaded = status.split(" ", 1)
+    assert code == "0" and set(ast.literal_eval(loaded)) <= allowed, done.stderr
+    assert second == first
+
+
+def test_the_kernels_load_with_scipys_blas_alone_and_scipy_linalg_still_imports(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """app.cli.startup: a plan (no playback timing) loads numba's kernels without importing
+    scipy.linalg, and the same plan is made; scipy.linalg imports and works afterwards."""
+    code = (
+        "import contextlib, io, sys\n"
+        "from app.cli import main\n"
+        "with contextlib.redirect_stdout(io.StringIO()) as out:\n"
+        "    status = main(['plan', 'demo1_soup_can_bowl', '--method', 'both'])\n"
+        "print(status, 'numba' in sys.modules, 'scipy.linalg' in sys.modules)\n"
+        "import numpy as np, scipy.linalg\n"
+        "two = 2 * np.eye(2)\n"
+        "print(np.array_equal(scipy.linalg.blas.dgemm(1.0, np.eye(2), two), two))\n"
+        "print(out.getvalue(), end='')\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True
+    )
+    loaded, blas, table = done.stdout.split("\n", 2)
+    assert loaded == "0 True False", done.stderr
+    assert blas == "True"
+    assert main([*PLAN.split(), "--method", "both"]) == 0  # here scipy.linalg is imported
+
+    def without_times(text: str) -> str:
+        return " ".join(re.sub(r"[0-9.]+ ms", "", text).split())
+
+    assert without_times(table) == without_times(capsys.readouterr().out)
+
+
+def test_the_same_plan_again_is_timed_from_the_cache_and_writes_the_same_files(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A second ``plan … --out --csv`` of the same instance (a new process) plans again but
+    reads the playback timing from the cache: no toppra, scipy.interpolate or scipy.linalg
+    is imported, and the JSON (but its planning times) and the CSV are the same."""
+    monkeypatch.setenv("MOTION_TRANSFER_CACHE_DIR", str(tmp_path / "cache"))
+    files = {}
+    for k in (1, 2):
+        out, csv = tmp_path / f"{k}.json", tmp_path / f"{k}.csv"
+        argv = [*PLAN.split(), "--method", "cframe", "--out", str(out), "--csv", str(csv)]
+        code = (
+            "import contextlib, io, sys\n"
+            "from app.cli import main\n"
+            "with contextlib.redirect_stdout(io.StringIO()):\n"
+            "    status = main(sys.argv[1:])\n"
+            "heavy = {'toppra', 'scipy.interpolate', 'scipy.linalg', 'matplotlib'}\n"
+            "print(status, sorted(heavy & set(sys.modules)))\n"
+        )
+        done = subprocess.run(
+            [sys.executable, "-c", code, *argv], capture_output=True, text=True, timeout=120
+        )
+        assert done.returncode == 0, done.stderr
+        doc = json.loads(out.read_text())
+        doc["report"].pop("planning_time_s")
+        files[k] = (done.stdout.split(" ", 1), doc, csv.read_text())
+    (status1, loaded1), doc1, csv1 = files[1]
+    (status2, loaded2), doc2, csv2 = files[2]
+    assert status1 == status2 == "0"
+    assert "toppra" in loaded1 and loaded2.strip() == "[]"
+    assert doc1 == doc2 and csv1 == csv2
 
 
 def test_demo_inspect_says_the_task_and_how_it_was_found(

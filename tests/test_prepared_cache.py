@@ -69,6 +69,27 @@ def test_other_content_options_or_task_miss(demo1: Demonstration) -> None:
     assert len(keys) == 4
 
 
+def test_default_options_spelled_out_name_the_same_preparation(demo1: Demonstration) -> None:
+    assert pc.cache_key(demo1, TransferOptions()) == pc.cache_key(demo1)
+    assert pc.cache_key(demo1, TransferOptions(), "pour") == pc.cache_key(demo1, None, "pour")
+    assert pc.cache_key(demo1, TransferOptions(allow_non_pour=True)) != pc.cache_key(demo1)
+
+
+def test_the_key_is_hashed_once_for_the_same_objects(
+    demo1: Demonstration, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    dumps: list[int] = []
+    real = pc.pickle.dumps
+    monkeypatch.setattr(pc.pickle, "dumps", lambda *a, **k: dumps.append(1) or real(*a, **k))
+    options = TransferOptions(roi_keeps_pour=False)
+    first = pc.cache_key(demo1, options, "pour")
+    assert pc.cache_key(demo1, options, "pour") == first and len(dumps) == 1
+    # Other objects of the same content are hashed again, and give the same key.
+    assert pc.cache_key(demo1, TransferOptions(roi_keeps_pour=False), "pour") == first
+    assert pc.cache_key(replace(demo1, name="renamed"), options, "pour") == first
+    assert len(dumps) == 3
+
+
 def test_a_broken_entry_is_a_miss_and_is_replaced(
     demo1: Demonstration, prepared1: PreparedDemonstration, tmp_path: Path
 ) -> None:
@@ -157,3 +178,21 @@ def test_a_derived_value_is_computed_once_per_content_and_read_as_its_kind(
     assert pc.derived_cached("quality", int, lambda: 8, demo1, directory=tmp_path) == 7
     # No disk cache: always computed.
     assert pc.derived_cached("quality", str, grade, demo1, directory=None) == "grade 4"
+
+
+def test_a_value_of_content_is_computed_once_per_content_name_and_kind(tmp_path: Path) -> None:
+    calls: list[int] = []
+
+    def compute() -> str:
+        calls.append(1)
+        return f"value {len(calls)}"
+
+    def look(name: str = "timing", content: object = (np.arange(3.0), 0.3)) -> str:
+        return pc.value_cached(name, str, compute, content, directory=tmp_path)
+
+    assert look() == "value 1"
+    assert look(content=(np.arange(3.0), 0.3)) == "value 1"  # equal content, from the disk
+    assert look(content=(np.arange(3.0), 0.4)) == "value 2"
+    assert look("other") == "value 3"
+    assert pc.value_cached("timing", int, lambda: 7, (np.arange(3.0), 0.3), directory=tmp_path) == 7
+    assert pc.value_cached("timing", str, compute, (1,), directory=None) == "value 4"
