@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: serve test lint bench bench-scene bench-detect bench-export bench-feasibility bench-study bench-transfer bench-library library-shipped load demos study study-scoop study-all clean
+.PHONY: serve test lint bench bench-cli bench-scene bench-detect bench-export bench-feasibility bench-study bench-transfer bench-library library-shipped load demos study study-scoop study-all clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -29,6 +29,10 @@ test: lint
 ## bench: planner timings beside bench/baseline.json (per iteration vs kinematics, plans with and without checks, batch plans/s, CLI cold start; BENCH_ARGS=--study adds the paper study, --study-instances N a reduced one with its CPU time)
 bench: $(STAMP)
 	$(BIN)/python bench/bench_planner.py $(BENCH_ARGS)
+
+## bench-cli: the command line's wall and CPU time on a recording beside the targets (demo inspect first and second look, plan --method both --out; BENCH_ARGS=--recording /work/real/pour/d3 --compare <old checkout> --imports)
+bench-cli: $(STAMP)
+	$(BIN)/python bench/cli_bench.py $(BENCH_ARGS)
 
 ## bench-scene: where the 3D scene's time goes: per interaction REST vs a bare websocket client vs chromium (SwiftShader), messages, bytes, CPU (BENCH_ARGS=--grid 20 --trials 5)
 bench-scene: $(STAMP)
