@@ -88,7 +88,8 @@ class PathChecks:
             from ``i0`` on at which it is tilted past the threshold.
         max_tilt_outside_deg: Largest tilt while the C-frame is outside the rim [deg]
             (0 when it never is).
-        collision_checks: Number of poses given to FCL.
+        collision_checks: Sub-sampled poses checked (those of the path's segments near the
+            passive or the table, :func:`swept_hits`); most never reach FCL.
     """
 
     tilt_deg: np.ndarray
@@ -166,16 +167,27 @@ def swept_hits(
 ) -> SweptHits:
     """Collisions of the held body along a path (M, 4, 4) of its frame, sub-sampled so that
     no point within ``radius_m`` of that frame moves more than ``options.max_point_step_m``
-    between two checks, mapped back to path steps (:func:`hit_steps`)."""
+    between two checks, mapped back to path steps (:func:`hit_steps`).
+
+    Only the segments near the passive or the table are sub-sampled
+    (:meth:`~planner.collision.PairChecker.unsure_segments`): the others' samples would all be
+    cleared by the prefilters, so the hits are the same; ``checks`` counts the samples made.
+    """
+    keep = pair.unsure_segments(T_world_held, table_z=options.table_z_m)
+    if not keep.any():
+        return SweptHits((), (), 0)
     dense, step_of = swept_samples(
-        T_world_held, max_point_step_m=options.max_point_step_m, radius_m=radius_m
+        T_world_held, max_point_step_m=options.max_point_step_m, radius_m=radius_m, keep=keep
     )
-    count = len(T_world_held)
     # Only which steps are hit is kept: once a step is hit, its other samples are not asked.
-    steps = _flagged_steps(step_of, count)
+    steps = _flagged_steps(step_of, len(T_world_held))
     hits = np.asarray(pair.first_hits(dense, groups=steps), dtype=bool)
     table = pair.table_hits(dense, table_z=options.table_z_m, groups=steps)
-    return SweptHits(hit_steps(hits, step_of, count), hit_steps(table, step_of, count), len(dense))
+    return SweptHits(_unique_steps(steps[hits]), _unique_steps(steps[table]), len(dense))
+
+
+def _unique_steps(steps: np.ndarray) -> tuple[int, ...]:
+    return tuple(np.unique(steps).tolist())
 
 
 def _flagged_steps(step_of: np.ndarray, count: int) -> np.ndarray:
@@ -191,8 +203,7 @@ def hit_steps(hit: np.ndarray, step_of: np.ndarray, count: int) -> tuple[int, ..
     A hit at a path point flags that step; a hit on the motion from step i towards step
     i + 1 flags step i + 1, the step the motion is heading to.
     """
-    steps = _flagged_steps(step_of, count)[hit]
-    return tuple(int(s) for s in np.unique(steps))
+    return _unique_steps(_flagged_steps(step_of, count)[hit])
 
 
 def pour_rows(

@@ -51,6 +51,13 @@ _ABOVE_RIM_MARGIN_M = 1e-3
 # Bounding spheres are inflated by this much before they may rule out a contact [m].
 _SPHERE_MARGIN_M = 1e-4
 
+# A whole path segment is cleared (:meth:`PairChecker.unsure_segments`) only this far beyond
+# the bound on its motion [m], with the rotation angle (from the trace, whose arccos loses
+# ~1e-8 rad near 0) taken this much larger [rad]: rounding never clears a sample that the
+# prefilters would send to FCL.
+_SLACK_MARGIN_M = 1e-6
+_ANGLE_MARGIN_RAD = 1e-6
+
 
 def _mesh_arrays(body: Container | Tool, sections: int) -> tuple[np.ndarray, np.ndarray]:
     if isinstance(body, Tool):
@@ -100,6 +107,7 @@ class _ColliderBounds(NamedTuple):
     hull_points_m: np.ndarray
     sphere_centre_m: np.ndarray
     sphere_radius_m: float
+    body_radius_m: float
 
 
 @functools.lru_cache(maxsize=256)
@@ -117,7 +125,10 @@ def _collider_bounds(container: Container | Tool, sections: int) -> _ColliderBou
         sphere_centre = np.array([0.0, 0.0, 0.5 * container.h])
         radius = math.hypot(container.rim_radius_m, 0.5 * container.h)
     sphere_centre.setflags(write=False)
-    return _ColliderBounds(hull, sphere_centre, radius)
+    # The farthest of the points the prefilters look at (hull, sphere centre) from the frame's
+    # origin: no point of them moves farther than a body point at this radius.
+    body = max(float(np.max(np.linalg.norm(hull, axis=1))), float(np.linalg.norm(sphere_centre)))
+    return _ColliderBounds(hull, sphere_centre, radius, body)
 
 
 class ContainerCollider:
@@ -135,6 +146,8 @@ class ContainerCollider:
         sphere_radius_m: Its radius [m].
         hull_points_m: Outer-wall vertices of the mesh in the base frame (P, 3) [m]; the
             mesh's extreme point along any direction is one of them.
+        body_radius_m: Largest distance of a hull point or of the sphere centre from the base
+            frame's origin [m].
     """
 
     def __init__(self, container: Container | Tool, sections: int = MESH_SECTIONS) -> None:
@@ -144,6 +157,7 @@ class ContainerCollider:
         self.hull_points_m = bounds.hull_points_m
         self.sphere_centre_m = bounds.sphere_centre_m
         self.sphere_radius_m = bounds.sphere_radius_m
+        self.body_radius_m = bounds.body_radius_m
         self._object: fcl.CollisionObject | None = None
         self._pending_pose: np.ndarray | None = None  # set before the object existed
 
@@ -285,6 +299,40 @@ class PairChecker:
         unsure = np.flatnonzero(lowest <= table_z + _TABLE_MARGIN_M)
         return self._ask(unsure, T_seq, groups, lambda T: self._table_fcl(T, table))
 
+    # ------------------------------------------------------------------ whole segments
+
+    def unsure_segments(
+        self, T_world_primary_seq: np.ndarray, table_z: float = TABLE_Z_M
+    ) -> np.ndarray:
+        """Which segments of a path (M, 4, 4) may hold a sub-sampled pose
+        (:func:`swept_samples`) that a prefilter of :meth:`first_hits` or :meth:`table_hits`
+        cannot clear → bool (M,); segment j runs from pose j towards pose j + 1, the last pose
+        is a segment of its own.
+
+        Along segment j's screw no point of the primary moves farther from where it is at pose
+        j than ``1.1 ‖Δt‖ + θ · body radius`` (θ ≤ 0.5 rad: see :func:`swept_samples`): a
+        segment whose pose j is farther than that from every prefilter's threshold has only
+        samples the prefilters clear, so it need not be sub-sampled at all (the flags of the
+        other samples do not change; most of a path is far from the passive and the table).
+        """
+        T = _pose_stack(T_world_primary_seq, "T_world_primary_seq")
+        slack = np.full(len(T), _SLACK_MARGIN_M)
+        theta, shift = _segment_turns_and_shifts(T)
+        # Beyond 0.5 rad the bound on ‖v‖ does not hold: such a segment is always sampled.
+        slack[:-1] += np.where(
+            theta <= 0.5, 1.1 * shift + (theta + _ANGLE_MARGIN_RAD) * self.primary.body_radius_m, np.inf
+        )
+        hull = self.primary.hull_points_m
+        centres = self.primary.sphere_centres_world(T)
+        near = np.linalg.norm(centres - self._passive_centre, axis=1) <= self._reach_m + slack
+        axis = self.T_world_passive[:3, 2]
+        along = np.einsum("i,kij->kj", axis, T[:, :3, :3])
+        lowest = np.min(along @ hull.T, axis=1) + (T[:, :3, 3] - self.T_world_passive[:3, 3]) @ axis
+        below_rim = lowest <= self._passive_h + _ABOVE_RIM_MARGIN_M + slack
+        lowest_z = np.min(T[:, 2, :3] @ hull.T, axis=1) + T[:, 2, 3]
+        near_table = lowest_z <= table_z + _TABLE_MARGIN_M + slack
+        return np.asarray((near & below_rim) | near_table)
+
     # ------------------------------------------------------------------ internals
 
     @staticmethod
@@ -337,8 +385,21 @@ class PairChecker:
         return contacts > 0
 
 
+def _segment_turns_and_shifts(T_all: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rotation angle [rad] and origin shift [m] from each pose (M, 4, 4) to the next (M − 1,)."""
+    R0, R1 = T_all[:-1, :3, :3], T_all[1:, :3, :3]
+    cos_theta = np.clip((np.einsum("mij,mij->m", R0, R1) - 1.0) / 2.0, -1.0, 1.0)
+    theta = np.arccos(cos_theta)
+    shift = np.linalg.norm(T_all[1:, :3, 3] - T_all[:-1, :3, 3], axis=1)
+    return theta, shift
+
+
 def swept_samples(
-    T_seq: np.ndarray, max_point_step_m: float = 0.005, *, radius_m: float
+    T_seq: np.ndarray,
+    max_point_step_m: float = 0.005,
+    *,
+    radius_m: float,
+    keep: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Dense poses along the SE(3) geodesics between consecutive poses.
 
@@ -352,6 +413,10 @@ def swept_samples(
         T_seq: Poses (M, 4, 4), M ≥ 1.
         max_point_step_m: Largest allowed displacement of a body point between samples [m].
         radius_m: Bounding radius of the body about the frame origin [m].
+        keep: Segments to sample (M,) bool (segment j: pose j towards pose j + 1; the last
+            pose is its own), default all; the samples of a kept segment are those it has
+            when all are kept, to the bit (:meth:`PairChecker.unsure_segments` leaves out the
+            segments no prefilter needs).
 
     Returns:
         ``(dense, segment)``: poses (K, 4, 4) and, for each, the index j of the original pose
@@ -363,17 +428,17 @@ def swept_samples(
     if not (math.isfinite(radius_m) and radius_m >= 0.0):
         raise InvalidInputError(f"radius_m must be ≥ 0, got {radius_m!r}")
     M = len(T_all)
+    kept = np.ones(M, dtype=bool) if keep is None else np.asarray(keep, dtype=bool)
+    if kept.shape != (M,):
+        raise InvalidInputError(f"keep must have shape ({M},), got {kept.shape}")
     # Most consecutive poses of a dense path are closer than one step: decide those without
     # the logarithm. For a rotation angle θ ≤ 0.5 rad the body twist's ‖v‖ ≤ 1.1 ‖Δt‖ (the
     # inverse of the SE(3) left Jacobian differs from the identity by O(θ), < 5 % there), so
     # 1.1 ‖Δt‖ + θ·radius ≤ step proves k = 1 exactly as the bound below would.
-    R0, R1 = T_all[:-1, :3, :3], T_all[1:, :3, :3]
-    cos_theta = np.clip((np.einsum("mij,mij->m", R0, R1) - 1.0) / 2.0, -1.0, 1.0)
-    theta = np.arccos(cos_theta)
-    shift = np.linalg.norm(T_all[1:, :3, 3] - T_all[:-1, :3, 3], axis=1)
+    theta, shift = _segment_turns_and_shifts(T_all)
     single = (theta <= 0.5) & (1.1 * shift + theta * radius_m <= max_point_step_m)
-    split = np.flatnonzero(~single)
-    counts = np.ones(M, dtype=np.intp)  # samples per segment; the last pose is one sample
+    split = np.flatnonzero(~single & kept[:-1])
+    counts = kept.astype(np.intp)  # samples per segment; the last pose is one sample
     xis = np.empty((len(split), 6))
     if len(split):
         # The relative poses of the split segments in one product, their logarithms from
