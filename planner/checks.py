@@ -134,7 +134,7 @@ def check_path(
     max_tilt_outside = float(tilt[outside].max()) if outside.any() else 0.0
 
     pair = checker or PairChecker(primary, passive, T_world_passive)
-    swept = swept_hits(T_world_primary, pair, primary.bounding_radius_m, opt)
+    swept = swept_hits(T_world_primary, pair, None, opt)
     return PathChecks(
         tilt_deg=tilt,
         cframe_xy_passive=xy,
@@ -163,11 +163,13 @@ class SweptHits(NamedTuple):
 
 
 def swept_hits(
-    T_world_held: np.ndarray, pair: PairChecker, radius_m: float, options: CheckOptions
+    T_world_held: np.ndarray, pair: PairChecker, radius_m: float | None, options: CheckOptions
 ) -> SweptHits:
     """Collisions of the held body along a path (M, 4, 4) of its frame, sub-sampled so that
     no point within ``radius_m`` of that frame moves more than ``options.max_point_step_m``
-    between two checks, mapped back to path steps (:func:`hit_steps`).
+    between two checks, mapped back to path steps (:func:`hit_steps`). ``None``: the held
+    body's ``bounding_radius_m``, asked only when some segment is sub-sampled (a container's
+    needs its rim radius).
 
     Only the segments near the passive or the table are sub-sampled
     (:meth:`~planner.collision.PairChecker.unsure_segments`): the others' samples would all be
@@ -176,8 +178,9 @@ def swept_hits(
     keep = pair.unsure_segments(T_world_held, table_z=options.table_z_m)
     if not keep.any():
         return SweptHits((), (), 0)
+    radius = pair.primary.container.bounding_radius_m if radius_m is None else radius_m
     dense, step_of = swept_samples(
-        T_world_held, max_point_step_m=options.max_point_step_m, radius_m=radius_m, keep=keep
+        T_world_held, max_point_step_m=options.max_point_step_m, radius_m=radius, keep=keep
     )
     # Only which steps are hit is kept: once a step is hit, its other samples are not asked.
     steps = _flagged_steps(step_of, len(T_world_held))

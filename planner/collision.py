@@ -101,23 +101,20 @@ def _support_points(container: Container | Tool, sections: int) -> np.ndarray:
     return points
 
 
-class _ColliderBounds(NamedTuple):
-    """What every collider of one (container, sections) shares; see :class:`ContainerCollider`."""
-
-    hull_points_m: np.ndarray
-    sphere_centre_m: np.ndarray
-    sphere_radius_m: float
-    body_radius_m: float
+@functools.lru_cache(maxsize=256)
+def _hull_points(container: Container | Tool, sections: int) -> np.ndarray:
+    """:func:`_support_points`, built once per (container, sections) and shared."""
+    return _support_points(container, sections)
 
 
 @functools.lru_cache(maxsize=256)
-def _collider_bounds(container: Container | Tool, sections: int) -> _ColliderBounds:
-    """The hull points and bounding sphere of a body, built once: a plan's checker then only
-    makes its own fcl objects (the poses), and only when a prefilter cannot decide."""
-    hull = _support_points(container, sections)
+def _sphere(container: Container | Tool, sections: int) -> tuple[np.ndarray, float]:
+    """Centre (3,) [m] in the base frame and radius [m] of a sphere holding the body's mesh,
+    built once (a container's needs its rim radius, not its rim polygon)."""
     if isinstance(container, Tool):
         # A tool's sphere is centred on its axis (the bowl's) like a container's, at the
         # middle of its vertices' height, and holds every vertex.
+        hull = _hull_points(container, sections)
         centre = 0.5 * (hull.min(axis=0) + hull.max(axis=0))
         sphere_centre = np.array([0.0, 0.0, centre[2]])
         radius = float(np.max(np.linalg.norm(hull - sphere_centre, axis=1)))
@@ -125,10 +122,60 @@ def _collider_bounds(container: Container | Tool, sections: int) -> _ColliderBou
         sphere_centre = np.array([0.0, 0.0, 0.5 * container.h])
         radius = math.hypot(container.rim_radius_m, 0.5 * container.h)
     sphere_centre.setflags(write=False)
-    # The farthest of the points the prefilters look at (hull, sphere centre) from the frame's
-    # origin: no point of them moves farther than a body point at this radius.
-    body = max(float(np.max(np.linalg.norm(hull, axis=1))), float(np.linalg.norm(sphere_centre)))
-    return _ColliderBounds(hull, sphere_centre, radius, body)
+    return sphere_centre, radius
+
+
+def _rim_radius_bounds(container: Container) -> tuple[float, float]:
+    """(inner, outer) bounds of :attr:`Container.rim_radius_m` [m] without its search.
+
+    n ≤ 2: the radius itself (max(a, b), no search). n > 2: Hölder's bound, which the rim
+    reaches: with u = |x/a|, v = |y/b|, uⁿ + vⁿ = 1 and p = n / (n − 2),
+    a²u² + b²v² ≤ (a^(2p) + b^(2p))^(1/p) (uⁿ + vⁿ)^(2/n); the search (its r² is unimodal
+    over the quadrant's parameter, and it widens its result by 1e-9) lands within
+    [1 − 1e-9, 1 + 1e-8] of it, capped by hypot(a, b) as the search is; max(a, b) below too.
+    """
+    a, b, n = container.a, container.b, container.n
+    if n <= 2.0:
+        r = container.rim_radius_m
+        return r, r
+    p = n / (n - 2.0)
+    top = max(a, b) * ((min(a, b) / max(a, b)) ** (2.0 * p) + 1.0) ** (0.5 / p)
+    return max(a, b, top * (1.0 - 1e-9)), min(math.hypot(a, b), top * (1.0 + 1e-8))
+
+
+class _CheapBounds(NamedTuple):
+    """Bounds of a body known without its rim polygon or rim radius search (see
+    :class:`ContainerCollider`): the corners of a box holding its hull, the bounding
+    sphere's centre and radius within [inner, outer], and the largest distance from the
+    frame's origin of any point the prefilters look at."""
+
+    box_points_m: np.ndarray
+    sphere_centre_m: np.ndarray
+    sphere_radius_bounds_m: tuple[float, float]
+    body_radius_m: float
+
+
+@functools.lru_cache(maxsize=256)
+def _cheap_bounds(container: Container | Tool, sections: int) -> _CheapBounds:
+    if isinstance(container, Tool):
+        box = _hull_points(container, sections)
+        centre, radius = _sphere(container, sections)
+        radii = (radius, radius)
+    else:
+        # The rim |x/a|^n + |y/b|^n = 1 lies in [−a, a] × [−b, b] (its polygon's vertices too).
+        a, b, h = container.a, container.b, container.h
+        box = np.array([[x, y, z] for z in (0.0, h) for x in (-a, a) for y in (-b, b)])
+        box.setflags(write=False)
+        centre = np.array([0.0, 0.0, 0.5 * h])
+        centre.setflags(write=False)
+        inner, outer = _rim_radius_bounds(container)
+        # A hair wider than the rounding of hypot, so that inner ≤ exact ≤ outer.
+        radii = (
+            math.hypot(inner, 0.5 * h) * (1.0 - 1e-12),
+            math.hypot(outer, 0.5 * h) * (1.0 + 1e-12),
+        )
+    body = max(float(np.max(np.linalg.norm(box, axis=1))), float(np.linalg.norm(centre)))
+    return _CheapBounds(box, centre, radii, body)
 
 
 class ContainerCollider:
@@ -138,28 +185,43 @@ class ContainerCollider:
     outline and the BVH are most of a new container's cost, and the sphere, rim and table
     prefilters decide most plans without FCL); every collider owns its own
     :class:`fcl.CollisionObject` (which carries the pose), so two colliders of equal
-    containers never disturb each other.
+    containers never disturb each other. The prefilters ask a box holding the hull and
+    bounds of the sphere first: the hull (the rim polygon) and the sphere's exact radius
+    (the rim radius) are made only for the poses those cannot decide, which for a container
+    never seen before (every draw of the study) is often none.
 
     Attributes:
         container: The container.
         sphere_centre_m: Centre of a bounding sphere in the base frame (3,) [m].
-        sphere_radius_m: Its radius [m].
-        hull_points_m: Outer-wall vertices of the mesh in the base frame (P, 3) [m]; the
-            mesh's extreme point along any direction is one of them.
-        body_radius_m: Largest distance of a hull point or of the sphere centre from the base
-            frame's origin [m].
+        box_points_m: Corners of a box in the base frame holding the hull (8, 3) [m] (a
+            tool's: its hull).
+        sphere_radius_bounds_m: (inner, outer) bounds of :attr:`sphere_radius_m` [m].
+        body_radius_m: Largest distance of a box corner or of the sphere centre from the
+            base frame's origin [m]: no point of the hull is farther.
     """
 
     def __init__(self, container: Container | Tool, sections: int = MESH_SECTIONS) -> None:
         self.container = container
         self._sections = sections
-        bounds = _collider_bounds(container, sections)
-        self.hull_points_m = bounds.hull_points_m
-        self.sphere_centre_m = bounds.sphere_centre_m
-        self.sphere_radius_m = bounds.sphere_radius_m
-        self.body_radius_m = bounds.body_radius_m
+        cheap = _cheap_bounds(container, sections)
+        self.box_points_m = cheap.box_points_m
+        self.sphere_centre_m = cheap.sphere_centre_m
+        self.sphere_radius_bounds_m = cheap.sphere_radius_bounds_m
+        self.body_radius_m = cheap.body_radius_m
         self._object: fcl.CollisionObject | None = None
         self._pending_pose: np.ndarray | None = None  # set before the object existed
+
+    @property
+    def hull_points_m(self) -> np.ndarray:
+        """Outer-wall vertices of the mesh in the base frame (P, 3) [m], made on first use;
+        the mesh's extreme point along any direction is one of them."""
+        return _hull_points(self.container, self._sections)
+
+    @property
+    def sphere_radius_m(self) -> float:
+        """Radius of a sphere about :attr:`sphere_centre_m` holding the mesh [m], made on
+        first use."""
+        return _sphere(self.container, self._sections)[1]
 
     @property
     def geometry(self) -> fcl.BVHModel:
@@ -217,9 +279,13 @@ class PairChecker:
         self.passive.set_pose(self.T_world_passive)
         self._passive_h = passive.h
         self._passive_centre = self.passive.sphere_centres_world(self.T_world_passive)
-        self._reach_m = (
-            self.primary.sphere_radius_m + self.passive.sphere_radius_m + _SPHERE_MARGIN_M
+        # Bounds of the spheres' reach first; the exact one (:attr:`_reach_m`) when they
+        # cannot decide.
+        (p_in, p_out), (s_in, s_out) = (
+            self.primary.sphere_radius_bounds_m,
+            self.passive.sphere_radius_bounds_m,
         )
+        self._reach_bounds_m = (p_in + s_in + _SPHERE_MARGIN_M, p_out + s_out + _SPHERE_MARGIN_M)
         # One contact is enough to decide; no contact points needed.
         self._request = fcl.CollisionRequest(num_max_contacts=1, enable_contact=False)
         self._distance_request = fcl.DistanceRequest()
@@ -245,20 +311,11 @@ class PairChecker:
         FCL calls (a colliding stretch of a path is many poses of few groups).
         """
         T_seq = _pose_stack(T_world_primary_seq, "T_world_primary_seq")
-        centres = self.primary.sphere_centres_world(T_seq)
-        near = np.flatnonzero(
-            np.linalg.norm(centres - self._passive_centre, axis=1) <= self._reach_m
-        )
+        near = np.flatnonzero(self._within_reach(T_seq, 0.0))
         # A primary whose lowest hull vertex (along the passive's axis) is above the passive's
         # rim plane cannot touch it: the passive's mesh lies between its base and rim planes.
-        axis = self.T_world_passive[:3, 2]
-        T_near = T_seq[near]
-        along = np.einsum("i,kij->kj", axis, T_near[:, :3, :3])
-        lowest = np.min(along @ self.primary.hull_points_m.T, axis=1)
-        lowest += (T_near[:, :3, 3] - self.T_world_passive[:3, 3]) @ axis
-        return self._ask(
-            near[lowest <= self._passive_h + _ABOVE_RIM_MARGIN_M], T_seq, groups, self._fcl_collides
-        )
+        low = self._below_rim(T_seq[near], 0.0)
+        return self._ask(near[low], T_seq, groups, self._fcl_collides)
 
     def distance(self, T_world_primary: np.ndarray) -> float:
         """Minimum distance between the primary's and the passive's meshes [m], 0 if touching."""
@@ -295,8 +352,9 @@ class PairChecker:
         """
         T_seq = _pose_stack(T_world_primary_seq, "T_world_primary_seq")
         table = self._table(table_z)
-        lowest = np.min(T_seq[:, 2, :3] @ self.primary.hull_points_m.T, axis=1) + T_seq[:, 2, 3]
-        unsure = np.flatnonzero(lowest <= table_z + _TABLE_MARGIN_M)
+        unsure = np.flatnonzero(
+            self._lowest_at_most(T_seq[:, 2, :3], T_seq[:, 2, 3], table_z + _TABLE_MARGIN_M)
+        )
         return self._ask(unsure, T_seq, groups, lambda T: self._table_fcl(T, table))
 
     # ------------------------------------------------------------------ whole segments
@@ -320,18 +378,15 @@ class PairChecker:
         theta, shift = _segment_turns_and_shifts(T)
         # Beyond 0.5 rad the bound on ‖v‖ does not hold: such a segment is always sampled.
         slack[:-1] += np.where(
-            theta <= 0.5, 1.1 * shift + (theta + _ANGLE_MARGIN_RAD) * self.primary.body_radius_m, np.inf
+            theta <= 0.5,
+            1.1 * shift + (theta + _ANGLE_MARGIN_RAD) * self.primary.body_radius_m,
+            np.inf,
         )
-        hull = self.primary.hull_points_m
-        centres = self.primary.sphere_centres_world(T)
-        near = np.linalg.norm(centres - self._passive_centre, axis=1) <= self._reach_m + slack
-        axis = self.T_world_passive[:3, 2]
-        along = np.einsum("i,kij->kj", axis, T[:, :3, :3])
-        lowest = np.min(along @ hull.T, axis=1) + (T[:, :3, 3] - self.T_world_passive[:3, 3]) @ axis
-        below_rim = lowest <= self._passive_h + _ABOVE_RIM_MARGIN_M + slack
-        lowest_z = np.min(T[:, 2, :3] @ hull.T, axis=1) + T[:, 2, 3]
-        near_table = lowest_z <= table_z + _TABLE_MARGIN_M + slack
-        return np.asarray((near & below_rim) | near_table)
+        near = np.flatnonzero(self._within_reach(T, slack))
+        passive = np.zeros(len(T), dtype=bool)
+        passive[near] = self._below_rim(T[near], slack[near])
+        table = self._lowest_at_most(T[:, 2, :3], T[:, 2, 3], table_z + _TABLE_MARGIN_M, slack)
+        return passive | table
 
     # ------------------------------------------------------------------ internals
 
@@ -355,6 +410,51 @@ class PairChecker:
                 hits[i] = True
                 hit_groups.add(group)
         return hits
+
+    @functools.cached_property
+    def _reach_m(self) -> float:
+        """Centre distance beyond which the bounding spheres are apart [m] (the rim radii)."""
+        return self.primary.sphere_radius_m + self.passive.sphere_radius_m + _SPHERE_MARGIN_M
+
+    def _within_reach(self, T_seq: np.ndarray, slack: float | np.ndarray) -> np.ndarray:
+        """Bounding-sphere centres of the primary at poses (M, 4, 4) within the reach +
+        ``slack`` [m] of the passive's → bool (M,); the exact reach is made only for poses
+        between its bounds."""
+        d = np.linalg.norm(self.primary.sphere_centres_world(T_seq) - self._passive_centre, axis=1)
+        inner, outer = self._reach_bounds_m
+        sure, maybe = d <= inner + slack, d <= outer + slack
+        if np.array_equal(sure, maybe):
+            return np.asarray(sure)
+        return np.asarray(d <= self._reach_m + slack)
+
+    def _below_rim(self, T_seq: np.ndarray, slack: float | np.ndarray) -> np.ndarray:
+        """The primary's lowest hull vertex along the passive's axis at most ``slack`` [m]
+        above the passive's rim plane + :data:`_ABOVE_RIM_MARGIN_M`, at poses (M, 4, 4) →
+        bool (M,)."""
+        axis = self.T_world_passive[:3, 2]
+        along = np.einsum("i,kij->kj", axis, T_seq[:, :3, :3])
+        offset = (T_seq[:, :3, 3] - self.T_world_passive[:3, 3]) @ axis
+        return self._lowest_at_most(along, offset, self._passive_h + _ABOVE_RIM_MARGIN_M, slack)
+
+    def _lowest_at_most(
+        self,
+        along: np.ndarray,
+        offset: np.ndarray,
+        limit: float,
+        slack: float | np.ndarray = 0.0,
+    ) -> np.ndarray:
+        """Per pose, whether ``min over the hull of (along · p) + offset ≤ limit + slack``,
+        with ``along`` (M, 3) a direction in the primary's frame and ``offset`` (M,) [m] →
+        bool (M,). The box holding the hull (whose lowest corner is never above the hull's
+        lowest point) clears most poses; the hull is made and asked only for the others."""
+        bound = np.broadcast_to(limit + slack, offset.shape)
+        box_low = np.min(along @ self.primary.box_points_m.T, axis=1) + offset
+        maybe = np.flatnonzero(box_low <= bound)
+        out = np.zeros(len(along), dtype=bool)
+        if len(maybe):
+            lowest = np.min(along[maybe] @ self.primary.hull_points_m.T, axis=1) + offset[maybe]
+            out[maybe] = lowest <= bound[maybe]
+        return out
 
     def _spheres_apart(self, T: np.ndarray) -> bool:
         centre = self.primary.sphere_centres_world(T)
