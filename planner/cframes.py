@@ -25,7 +25,7 @@ from enum import StrEnum
 
 import numpy as np
 
-from planner.containers import SHAPE_RTOL, Container
+from planner.containers import SHAPE_RTOL, Container, RimPoint
 from planner.errors import InvalidInputError
 from planner.se3 import invert
 
@@ -277,10 +277,65 @@ def lip_candidates(
         a circular rim: the demonstrated heading, its mirror about the fingers' axis (the
         other side) and the paper's lip.
     """
-    paper = primary.corner_point(np.asarray(passive_in_primary_xy, dtype=float))
-    circle, candidates, extras = _fixed_lips(primary, float(demo_heading), bool(beyond_paper))
+    rule = LipRule(rule)
+    demo_heading, beyond_paper = float(demo_heading), bool(beyond_paper)
+    if _is_circle(primary):
+        paper = primary.corner_point(np.asarray(passive_in_primary_xy, dtype=float))
+        return list(_ordered_lips(primary, demo_heading, paper, rule, beyond_paper))
+    # Elsewhere the paper's lip is one of a finite set: the order, built once per choice.
+    k = _paper_lip_index(primary, passive_in_primary_xy)
+    return list(_ordered_lips_of_choice(primary, demo_heading, k, rule, beyond_paper))
+
+
+def _is_circle(primary: Container) -> bool:
+    round_exponent = abs(primary.n - 2.0) <= SHAPE_RTOL * 2.0
+    return round_exponent and abs(primary.a - primary.b) <= SHAPE_RTOL * max(primary.a, primary.b)
+
+
+@functools.lru_cache(maxsize=1024)
+def _paper_lips(primary: Container) -> tuple[RimPoint, ...]:
+    """:meth:`Container.paper_lips` of a rim that is not a circle, built once (read-only)."""
+    lips = tuple(lip for _, lip in primary.paper_lips())
+    for lip in lips:
+        lip.point.flags.writeable = False
+        lip.normal.flags.writeable = False
+    return lips
+
+
+@functools.lru_cache(maxsize=1024)
+def _paper_points(primary: Container) -> np.ndarray:
+    points = np.array([lip.point for lip in _paper_lips(primary)])
+    points.flags.writeable = False
+    return points
+
+
+def _paper_lip_index(primary: Container, towards_xy: np.ndarray) -> int:
+    """Which of :func:`_paper_lips` :meth:`Container.corner_point` picks for a rim that is
+    not a circle (the same test, on the same points)."""
+    p = np.asarray(towards_xy, dtype=float)
+    if p.shape != (2,) or not np.all(np.isfinite(p)):
+        raise InvalidInputError(f"towards_xy must be a finite (2,) vector, got {p!r}")
+    return int(np.argmin(np.linalg.norm(_paper_points(primary) - p, axis=1)))
+
+
+@functools.lru_cache(maxsize=4096)
+def _ordered_lips_of_choice(
+    primary: Container, demo_heading: float, k: int, rule: LipRule, beyond_paper: bool
+) -> tuple[LipCandidate, ...]:
+    """:func:`_ordered_lips` with the paper's lip the k-th of :func:`_paper_lips`, built once
+    per container, heading, choice and rule: every plan of the same containers asks for it."""
+    lip = _paper_lips(primary)[k]
+    return _ordered_lips(primary, demo_heading, RimPoint(lip.point, lip.normal), rule, beyond_paper)
+
+
+def _ordered_lips(
+    primary: Container, demo_heading: float, paper: RimPoint, rule: LipRule, beyond_paper: bool
+) -> tuple[LipCandidate, ...]:
+    """The lips of :func:`lip_candidates` in order, the paper's lip at ``paper``."""
+    circle, candidates, extras = _fixed_lips(primary, demo_heading, beyond_paper)
     paper_label = "towards the passive (paper)"
     paper_lip = _lip(paper.point, paper.normal, primary, paper_label, demo_heading)
+    paper_lip.T_primary_cframe.flags.writeable = False
     if rule is LipRule.PAPER:
         ordered = [paper_lip, *sorted([*candidates, *extras], key=lambda c: abs(c.turn_deg))]
     elif circle:
@@ -297,7 +352,7 @@ def lip_candidates(
     for i in range(len(ordered)):
         if not close[i, kept].any():
             kept.append(i)
-    return [ordered[i] for i in kept]
+    return tuple(ordered[i] for i in kept)
 
 
 def frames_close(A: np.ndarray, B: np.ndarray | None = None, atol: float = 1e-8) -> np.ndarray:
