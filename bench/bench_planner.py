@@ -169,8 +169,9 @@ class Profile:
     """Thread CPU time of a full plan's parts, summed over plans: the kinematic planning
     (resolved-rate iterations and re-routing, :func:`planner.motion.plan_through_poses`),
     the checks (:func:`planner.checks.check_path`) and, within them, the collision geometry
-    (:class:`planner.collision.PairChecker`'s colliders, and the BVHs with their cavity
-    outlines, built on the first FCL query of a container not seen before); the transfer
+    (:class:`planner.collision.PairChecker`'s colliders, their hulls and spheres built when a
+    prefilter first needs them, and the BVHs with their cavity outlines, built on the first
+    FCL query of a container not seen before); the transfer
     set-up (C-frames, lips, transferred poses, candidates) is the rest."""
 
     PARTS = ("total", "planning", "checks", "geometry")
@@ -196,6 +197,9 @@ class Profile:
             (planner.tasks.pour, "check_path", "checks"),
             (planner.checks, "PairChecker", "geometry"),
             (planner.collision, "_bvh_model", "geometry"),
+            # the hull (rim polygon) and sphere (rim radius), built when a prefilter needs them
+            (planner.collision, "_hull_points", "geometry"),
+            (planner.collision, "_sphere", "geometry"),
         )
         saved = [(module, name, getattr(module, name)) for module, name, _ in patches]
         for module, name, part in patches:

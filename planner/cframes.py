@@ -89,7 +89,8 @@ _HEADING_WORDS: dict[PassiveHeading, str | None] = {
 
 
 def frame_from_x(origin: np.ndarray, x_dir: np.ndarray) -> np.ndarray:
-    """Upright frame (4, 4) at ``origin`` (3,) with x along the horizontal part of ``x_dir``."""
+    """Upright frame (4, 4) at ``origin`` (3,) with x along the horizontal part of ``x_dir``
+    ((3,), or its horizontal part (2,))."""
     x = np.array([x_dir[0], x_dir[1], 0.0], dtype=float)
     norm = float(np.linalg.norm(x))
     if norm < 1e-12:
@@ -132,7 +133,7 @@ class DemoCFrames:
 def _rim_frame(container: Container, s: float) -> np.ndarray:
     point = np.asarray(container.rim_point(s), dtype=float)
     normal = np.asarray(container.rim_normal(s), dtype=float)
-    return frame_from_x(np.array([point[0], point[1], container.h]), np.r_[normal, 0.0])
+    return frame_from_x(np.array([point[0], point[1], container.h]), normal)
 
 
 def _lowest_rim_sample(T_world_primary: np.ndarray, rim_local: np.ndarray) -> tuple[int, int]:
@@ -189,7 +190,7 @@ def primary_cframe(
     """``Cr^n`` in the primary's base frame, from the start pose of the primary (4, 4)."""
     passive_in_primary = invert(T_world_primary) @ T_world_passive[:, 3]
     point, normal = primary.corner_point(np.asarray(passive_in_primary[:2], dtype=float))
-    return frame_from_x(np.array([point[0], point[1], primary.h]), np.r_[normal, 0.0])
+    return frame_from_x(np.array([point[0], point[1], primary.h]), normal)
 
 
 def passive_cframe(
@@ -202,7 +203,7 @@ def passive_cframe(
     the rim plane, x towards the primary's C-frame at ``cr_world`` (3,)."""
     xy = np.zeros(2) if origin_xy is None else np.asarray(origin_xy, dtype=float)
     origin = np.array([xy[0], xy[1], passive.h])
-    cr_local = invert(T_world_passive) @ np.r_[cr_world, 1.0]
+    cr_local = invert(T_world_passive) @ np.array([cr_world[0], cr_world[1], cr_world[2], 1.0])
     return frame_from_x(origin, cr_local[:3] - origin)
 
 
@@ -371,7 +372,7 @@ def _lip(
     """The lip at rim ``point`` (2,) with outward ``normal`` (2,), its turn from the
     demonstrated heading [rad]."""
     return LipCandidate(
-        frame_from_x(np.array([point[0], point[1], primary.h]), np.r_[normal, 0.0]),
+        frame_from_x(np.array([point[0], point[1], primary.h]), normal),
         label,
         math.degrees(_wrap(math.atan2(normal[1], normal[0]) - demo_heading)),
     )

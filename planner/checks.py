@@ -196,7 +196,8 @@ def _unique_steps(steps: np.ndarray) -> tuple[int, ...]:
 def _flagged_steps(step_of: np.ndarray, count: int) -> np.ndarray:
     """The path step a hit on each sample flags (:func:`hit_steps`) (K,)."""
     step_of = np.asarray(step_of)
-    at_point = np.r_[True, step_of[1:] != step_of[:-1]]  # first sample of a segment is its point
+    # the first sample of a segment is its point
+    at_point = np.concatenate(([True], step_of[1:] != step_of[:-1]))
     return np.where(at_point, step_of, np.minimum(step_of + 1, count - 1))
 
 

@@ -21,6 +21,7 @@ from planner.cframes import (
     primary_cframe,
 )
 from planner.containers import Container
+from planner.errors import InvalidInputError
 from planner.se3 import pose_from_xyz_yaw
 
 CORNER_8 = 2.0 ** (-1.0 / 8.0)  # |x/a|^8 + |y/b|^8 = 1 on the diagonal x/a = y/b
@@ -286,3 +287,22 @@ def test_lip_candidates_share_read_only_frames_across_calls() -> None:
     assert shared, "the lips that do not depend on the passive are built once"
     for c in shared:
         assert not c.T_primary_cframe.flags.writeable
+
+
+def test_paper_lip_is_corner_points_for_any_passive_position() -> None:
+    # The ordered lips are built once per paper's choice: that choice must be the one
+    # corner_point makes from the passive's position, to the bit, whatever the rim.
+    rng = np.random.default_rng(8)
+    for n in (0.5, 1.0, 2.0, 2.5, 8.0):
+        primary = Container(float(rng.uniform(0.02, 0.05)), float(rng.uniform(0.02, 0.05)), n, 0.1)
+        for towards in rng.normal(0.0, 0.3, (40, 2)):
+            first = lip_candidates(primary, 0.3, towards, LipRule.PAPER)[0]
+            paper = primary.corner_point(towards)
+            assert (
+                first.T_primary_cframe.tobytes()
+                == (
+                    frame_from_x(np.array([*paper.point, primary.h]), np.r_[paper.normal, 0.0])
+                ).tobytes()
+            )
+    with pytest.raises(InvalidInputError):
+        lip_candidates(Container(0.04, 0.03, 8.0, 0.1), 0.3, np.array([np.nan, 0.0]))

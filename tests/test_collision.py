@@ -314,3 +314,65 @@ def test_grouped_hits_flag_each_hit_group_once_with_fewer_fcl_calls(checker: Pai
     assert calls < int(np.sum(every))  # the hits after a group's first were not asked
     table = checker.table_hits(T_seq, groups=groups)
     assert set(groups[table]) == set(groups[table_every]) and table_every.any()
+
+
+def _prefilter_unsure(pair: PairChecker, T: np.ndarray, table_z: float) -> np.ndarray:
+    """Poses (K, 4, 4) that the prefilters of first_hits or table_hits send to FCL, by
+    their own definition (exact hull and sphere), independently of the box and bounds."""
+    centres = T[:, :3, 2] * pair.primary.sphere_centre_m[2] + T[:, :3, 3]
+    near = np.linalg.norm(centres - pair._passive_centre, axis=1) <= pair._reach_m
+    axis = pair.T_world_passive[:3, 2]
+    hull_world = (
+        np.einsum("kij,pj->kpi", T[:, :3, :3], pair.primary.hull_points_m) + T[:, None, :3, 3]
+    )
+    lowest = np.min((hull_world - pair.T_world_passive[:3, 3]) @ axis, axis=1)
+    below = lowest <= pair.passive.container.h + 1e-3
+    table = np.min(hull_world[..., 2], axis=1) <= table_z + 1e-3
+    return (near & below) | table
+
+
+@pytest.mark.parametrize("n", [0.5, 2.0, 5.0])
+def test_unsure_segments_keep_every_sample_a_prefilter_would_send_to_fcl(n: float) -> None:
+    # Paths through, over and beside the passive and down to the table: every sub-sampled
+    # pose the prefilters cannot clear lies on a kept segment, and the kept segments'
+    # samples are those of the whole path to the bit, so the hits are the same.
+    primary = Container(0.03, 0.045, n, 0.09)
+    passive = Container(0.07, 0.05, n, 0.06)
+    pair = PairChecker(primary, passive, T_WORLD_PASSIVE)
+    rng = np.random.default_rng(int(10 * n))
+    cleared = asked = 0
+    for _ in range(6):
+        T = [above_passive(*rng.uniform(-0.3, 0.3, 2), rng.uniform(0.0, 0.25))]
+        for _ in range(80):
+            twist = np.r_[rng.normal(0.0, 0.012, 3), rng.normal(0.0, 0.06, 3)]
+            T.append(T[-1] @ exp6(twist))
+        path = np.array(T)
+        dense, segment = swept_samples(path, 0.005, radius_m=primary.bounding_radius_m)
+        keep = pair.unsure_segments(path, table_z=TABLE_Z_M)
+        unsure = _prefilter_unsure(pair, dense, TABLE_Z_M)
+        assert np.all(keep[segment[unsure]])
+        cleared += int(np.count_nonzero(~keep))
+        asked += int(np.count_nonzero(unsure))
+        kept, kept_segment = swept_samples(
+            path, 0.005, radius_m=primary.bounding_radius_m, keep=keep
+        )
+        assert kept.tobytes() == dense[keep[segment]].tobytes()
+        assert np.array_equal(kept_segment, segment[keep[segment]])
+    assert cleared > 0, "the bound clears segments far from both"
+    assert asked > 0, "and some samples are near enough to ask FCL"
+
+
+def test_cheap_bounds_hold_the_exact_ones() -> None:
+    # The box holds the hull, the sphere radius lies within its bounds (closed forms around
+    # the rim radius's search), the body radius bounds every hull point: rims of every kind.
+    rng = np.random.default_rng(4)
+    for n in (0.5, 1.0, 1.5, 2.0, 2.0000001, 2.5, 4.0, 8.0, 30.0):
+        c = Container(float(rng.uniform(0.01, 0.2)), float(rng.uniform(0.01, 0.2)), n, 0.08)
+        collider = PairChecker(c, PASSIVE, T_WORLD_PASSIVE).primary
+        hull, box = collider.hull_points_m, collider.box_points_m
+        assert np.all(hull.min(axis=0) >= box.min(axis=0))
+        assert np.all(hull.max(axis=0) <= box.max(axis=0))
+        inner, outer = collider.sphere_radius_bounds_m
+        assert inner <= collider.sphere_radius_m <= outer
+        assert outer - inner <= 1e-7 * outer  # tight: the exact radius is rarely needed
+        assert np.max(np.linalg.norm(hull, axis=1)) <= collider.body_radius_m
