@@ -127,12 +127,18 @@ class StudyWorker:
             tool = in_default_grip(tool)
             scoop = {"tool_shape": tool.shape.value, "tool_handle_m": tool.handle_length_m}
         rows = []
+        # One instance for every method (it is validated once); a draw it refuses is each
+        # method's error.
+        task: TaskInstance | PlannerError
+        try:
+            task = TaskInstance.on_table(s.primary, s.passive, s.x_m, s.y_m, s.yaw_rad, tool=tool)
+        except PlannerError as exc:
+            task = exc
         for method in self.config.methods:
             started = time.perf_counter()
             try:
-                task = TaskInstance.on_table(
-                    s.primary, s.passive, s.x_m, s.y_m, s.yaw_rad, tool=tool
-                )
+                if isinstance(task, PlannerError):
+                    raise task
                 report = plan_transfer(prepared, task, method, options, self.arm).report
                 outcome = report_outcome(report, kind)
             except PlannerError as exc:

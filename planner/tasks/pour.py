@@ -41,6 +41,7 @@ from planner.checks import (
 from planner.containers import SHAPE_RTOL, Container
 from planner.demonstration import Demonstration
 from planner.errors import NotAPourError, PlannerError, UnclearTaskError
+from planner.grasp import Grasp
 from planner.pour_check import pour_warnings
 from planner.robot import BaxterLeftArm, load_left_arm
 from planner.se3 import axis_tilt_rad, invert
@@ -161,8 +162,7 @@ class PourRules:
     # ------------------------------------------------------------------ the new instance
 
     def instance_held(self, prepared: PreparedDemonstration, instance: TaskInstance) -> Held:
-        grasp = instance.grasp or prepared.demo.task.grasp
-        return Held(instance.primary, grasp.T_gripper_base(instance.primary))
+        return held_in(instance.grasp or prepared.demo.task.grasp, instance.primary)
 
     def held_cframes(
         self,
@@ -328,7 +328,9 @@ def lip_options(
     demo = prepared.demo
     grasp = instance.grasp or demo.task.grasp
     q_start = prepared.q_start if instance.q_start is None else instance.q_start
-    T_world_primary0 = arm.fk(arm.check_q(q_start)) @ grasp.T_gripper_base(instance.primary)
+    T_world_primary0 = (
+        arm.fk(arm.check_q(q_start)) @ held_in(grasp, instance.primary).T_gripper_held
+    )
     passive_in_primary = invert(T_world_primary0) @ np.asarray(instance.T_world_passive)[:, 3]
     demo_heading = heading_rad(prepared.cframes.T_primary_cframe)
     lips = lip_candidates(instance.primary, demo_heading, passive_in_primary[:2], LipRule(rule))
@@ -340,6 +342,22 @@ def lip_options(
         same = frames_close(Ts, own.T_primary_cframe[None])[:, 0]
         lips = [own, *(c for c, s in zip(lips, same, strict=True) if not s)]
     return lips
+
+
+def held_in(grasp: Grasp, primary: Container) -> Held:
+    """The primary held in ``grasp``; its frame is built once per (grasp, container) and
+    shared read-only (a plan asks for it at every candidate, transfer and check)."""
+    try:
+        return _held_in(grasp, primary)
+    except TypeError:  # a grasp given lists instead of tuples is not hashable
+        return Held(primary, grasp.T_gripper_base(primary))
+
+
+@functools.lru_cache(maxsize=1024)
+def _held_in(grasp: Grasp, primary: Container) -> Held:
+    T = grasp.T_gripper_base(primary)
+    T.flags.writeable = False
+    return Held(primary, T)
 
 
 def _turn(lip: LipCandidate) -> float:
