@@ -294,10 +294,10 @@ def _is_circle(primary: Container) -> bool:
 
 
 @functools.lru_cache(maxsize=1024)
-def _paper_lips(primary: Container) -> tuple[RimPoint, ...]:
+def _paper_lips(primary: Container) -> tuple[tuple[str, RimPoint], ...]:
     """:meth:`Container.paper_lips` of a rim that is not a circle, built once (read-only)."""
-    lips = tuple(lip for _, lip in primary.paper_lips())
-    for lip in lips:
+    lips = tuple(primary.paper_lips())
+    for _, lip in lips:
         lip.point.flags.writeable = False
         lip.normal.flags.writeable = False
     return lips
@@ -305,7 +305,7 @@ def _paper_lips(primary: Container) -> tuple[RimPoint, ...]:
 
 @functools.lru_cache(maxsize=1024)
 def _paper_points(primary: Container) -> np.ndarray:
-    points = np.array([lip.point for lip in _paper_lips(primary)])
+    points = np.array([lip.point for _, lip in _paper_lips(primary)])
     points.flags.writeable = False
     return points
 
@@ -325,7 +325,7 @@ def _ordered_lips_of_choice(
 ) -> tuple[LipCandidate, ...]:
     """:func:`_ordered_lips` with the paper's lip the k-th of :func:`_paper_lips`, built once
     per container, heading, choice and rule: every plan of the same containers asks for it."""
-    lip = _paper_lips(primary)[k]
+    lip = _paper_lips(primary)[k][1]
     return _ordered_lips(primary, demo_heading, RimPoint(lip.point, lip.normal), rule, beyond_paper)
 
 
@@ -395,7 +395,7 @@ def _fixed_lips(
             u = np.array([np.cos(heading), np.sin(heading)])
             raw.append((label, primary.a * u, u))
     else:
-        raw = [(label, lip.point, lip.normal) for label, lip in primary.paper_lips()]
+        raw = [(label, lip.point, lip.normal) for label, lip in _paper_lips(primary)]
     extras = _shorter_axis_vertices(primary) if beyond_paper else []
     candidates = tuple(_lip(p, n, primary, label, demo_heading) for label, p, n in raw)
     shorter = tuple(_lip(p, n, primary, label, demo_heading) for label, p, n in extras)
