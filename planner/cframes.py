@@ -25,7 +25,7 @@ from enum import StrEnum
 
 import numpy as np
 
-from planner.containers import SHAPE_RTOL, Container
+from planner.containers import SHAPE_RTOL, Container, RimPoint
 from planner.errors import InvalidInputError
 from planner.se3 import invert
 
@@ -89,7 +89,8 @@ _HEADING_WORDS: dict[PassiveHeading, str | None] = {
 
 
 def frame_from_x(origin: np.ndarray, x_dir: np.ndarray) -> np.ndarray:
-    """Upright frame (4, 4) at ``origin`` (3,) with x along the horizontal part of ``x_dir``."""
+    """Upright frame (4, 4) at ``origin`` (3,) with x along the horizontal part of ``x_dir``
+    ((3,), or its horizontal part (2,))."""
     x = np.array([x_dir[0], x_dir[1], 0.0], dtype=float)
     norm = float(np.linalg.norm(x))
     if norm < 1e-12:
@@ -132,7 +133,7 @@ class DemoCFrames:
 def _rim_frame(container: Container, s: float) -> np.ndarray:
     point = np.asarray(container.rim_point(s), dtype=float)
     normal = np.asarray(container.rim_normal(s), dtype=float)
-    return frame_from_x(np.array([point[0], point[1], container.h]), np.r_[normal, 0.0])
+    return frame_from_x(np.array([point[0], point[1], container.h]), normal)
 
 
 def _lowest_rim_sample(T_world_primary: np.ndarray, rim_local: np.ndarray) -> tuple[int, int]:
@@ -189,7 +190,7 @@ def primary_cframe(
     """``Cr^n`` in the primary's base frame, from the start pose of the primary (4, 4)."""
     passive_in_primary = invert(T_world_primary) @ T_world_passive[:, 3]
     point, normal = primary.corner_point(np.asarray(passive_in_primary[:2], dtype=float))
-    return frame_from_x(np.array([point[0], point[1], primary.h]), np.r_[normal, 0.0])
+    return frame_from_x(np.array([point[0], point[1], primary.h]), normal)
 
 
 def passive_cframe(
@@ -202,7 +203,7 @@ def passive_cframe(
     the rim plane, x towards the primary's C-frame at ``cr_world`` (3,)."""
     xy = np.zeros(2) if origin_xy is None else np.asarray(origin_xy, dtype=float)
     origin = np.array([xy[0], xy[1], passive.h])
-    cr_local = invert(T_world_passive) @ np.r_[cr_world, 1.0]
+    cr_local = invert(T_world_passive) @ np.array([cr_world[0], cr_world[1], cr_world[2], 1.0])
     return frame_from_x(origin, cr_local[:3] - origin)
 
 
@@ -277,10 +278,65 @@ def lip_candidates(
         a circular rim: the demonstrated heading, its mirror about the fingers' axis (the
         other side) and the paper's lip.
     """
-    paper = primary.corner_point(np.asarray(passive_in_primary_xy, dtype=float))
-    circle, candidates, extras = _fixed_lips(primary, float(demo_heading), bool(beyond_paper))
+    rule = LipRule(rule)
+    demo_heading, beyond_paper = float(demo_heading), bool(beyond_paper)
+    if _is_circle(primary):
+        paper = primary.corner_point(np.asarray(passive_in_primary_xy, dtype=float))
+        return list(_ordered_lips(primary, demo_heading, paper, rule, beyond_paper))
+    # Elsewhere the paper's lip is one of a finite set: the order, built once per choice.
+    k = _paper_lip_index(primary, passive_in_primary_xy)
+    return list(_ordered_lips_of_choice(primary, demo_heading, k, rule, beyond_paper))
+
+
+def _is_circle(primary: Container) -> bool:
+    round_exponent = abs(primary.n - 2.0) <= SHAPE_RTOL * 2.0
+    return round_exponent and abs(primary.a - primary.b) <= SHAPE_RTOL * max(primary.a, primary.b)
+
+
+@functools.lru_cache(maxsize=1024)
+def _paper_lips(primary: Container) -> tuple[tuple[str, RimPoint], ...]:
+    """:meth:`Container.paper_lips` of a rim that is not a circle, built once (read-only)."""
+    lips = tuple(primary.paper_lips())
+    for _, lip in lips:
+        lip.point.flags.writeable = False
+        lip.normal.flags.writeable = False
+    return lips
+
+
+@functools.lru_cache(maxsize=1024)
+def _paper_points(primary: Container) -> np.ndarray:
+    points = np.array([lip.point for _, lip in _paper_lips(primary)])
+    points.flags.writeable = False
+    return points
+
+
+def _paper_lip_index(primary: Container, towards_xy: np.ndarray) -> int:
+    """Which of :func:`_paper_lips` :meth:`Container.corner_point` picks for a rim that is
+    not a circle (the same test, on the same points)."""
+    p = np.asarray(towards_xy, dtype=float)
+    if p.shape != (2,) or not np.all(np.isfinite(p)):
+        raise InvalidInputError(f"towards_xy must be a finite (2,) vector, got {p!r}")
+    return int(np.argmin(np.linalg.norm(_paper_points(primary) - p, axis=1)))
+
+
+@functools.lru_cache(maxsize=4096)
+def _ordered_lips_of_choice(
+    primary: Container, demo_heading: float, k: int, rule: LipRule, beyond_paper: bool
+) -> tuple[LipCandidate, ...]:
+    """:func:`_ordered_lips` with the paper's lip the k-th of :func:`_paper_lips`, built once
+    per container, heading, choice and rule: every plan of the same containers asks for it."""
+    lip = _paper_lips(primary)[k][1]
+    return _ordered_lips(primary, demo_heading, RimPoint(lip.point, lip.normal), rule, beyond_paper)
+
+
+def _ordered_lips(
+    primary: Container, demo_heading: float, paper: RimPoint, rule: LipRule, beyond_paper: bool
+) -> tuple[LipCandidate, ...]:
+    """The lips of :func:`lip_candidates` in order, the paper's lip at ``paper``."""
+    circle, candidates, extras = _fixed_lips(primary, demo_heading, beyond_paper)
     paper_label = "towards the passive (paper)"
     paper_lip = _lip(paper.point, paper.normal, primary, paper_label, demo_heading)
+    paper_lip.T_primary_cframe.flags.writeable = False
     if rule is LipRule.PAPER:
         ordered = [paper_lip, *sorted([*candidates, *extras], key=lambda c: abs(c.turn_deg))]
     elif circle:
@@ -297,7 +353,7 @@ def lip_candidates(
     for i in range(len(ordered)):
         if not close[i, kept].any():
             kept.append(i)
-    return [ordered[i] for i in kept]
+    return tuple(ordered[i] for i in kept)
 
 
 def frames_close(A: np.ndarray, B: np.ndarray | None = None, atol: float = 1e-8) -> np.ndarray:
@@ -316,7 +372,7 @@ def _lip(
     """The lip at rim ``point`` (2,) with outward ``normal`` (2,), its turn from the
     demonstrated heading [rad]."""
     return LipCandidate(
-        frame_from_x(np.array([point[0], point[1], primary.h]), np.r_[normal, 0.0]),
+        frame_from_x(np.array([point[0], point[1], primary.h]), normal),
         label,
         math.degrees(_wrap(math.atan2(normal[1], normal[0]) - demo_heading)),
     )
@@ -339,7 +395,7 @@ def _fixed_lips(
             u = np.array([np.cos(heading), np.sin(heading)])
             raw.append((label, primary.a * u, u))
     else:
-        raw = [(label, lip.point, lip.normal) for label, lip in primary.paper_lips()]
+        raw = [(label, lip.point, lip.normal) for label, lip in _paper_lips(primary)]
     extras = _shorter_axis_vertices(primary) if beyond_paper else []
     candidates = tuple(_lip(p, n, primary, label, demo_heading) for label, p, n in raw)
     shorter = tuple(_lip(p, n, primary, label, demo_heading) for label, p, n in extras)
