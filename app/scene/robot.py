@@ -1,9 +1,8 @@
 """The Baxter the 3D scene draws: example-robot-data's URDF with its DAE meshes, via yourdfpy.
 
 The URDF (and its meshes) is loaded once per process and its meshes slimmed for the browser
-(:func:`slim_mesh`: half the triangles; the robot's share of a tab's first load goes from
-7.8 MB on the wire to 3.0 MB); every browser tab gets its own :class:`RobotDrawing` — its own
-scene nodes — driven by left-arm joints in :data:`planner.robot.JOINT_NAMES` order. yourdfpy's
+(:func:`slim_mesh`: a quarter of the triangles, 413k → 109k); every browser tab gets its own
+:class:`RobotDrawing` — its own scene nodes — driven by left-arm joints in :data:`planner.robot.JOINT_NAMES` order. yourdfpy's
 ``update_cfg`` uses the URDF's actuated-joint order (head, right arm, left arm, fingers;
 mimic joints omitted), so joints are mapped by name.
 """
@@ -23,7 +22,7 @@ from app.scene.handles import wxyz
 from planner.robot import JOINT_NAMES, baxter_share_dir, baxter_urdf_path
 
 __all__ = [
-    "MESH_CELL_M",
+    "MESH_KEEP",
     "PACKAGE_PREFIX",
     "RobotDrawing",
     "load_baxter_urdf",
@@ -36,9 +35,10 @@ RIGHT_ARM_NAMES = tuple(name.replace("left_", "right_") for name in JOINT_NAMES)
 LEFT_FINGER = "l_gripper_l_finger_joint"
 RIGHT_FINGER = "r_gripper_l_finger_joint"
 
-# Vertices of the drawn meshes cluster in cubes this wide [m]: 3 mm is about 2 px at the
-# default view's 2 m, and halves the triangles sent to every tab (413k → 206k).
-MESH_CELL_M = 0.003
+# The share of each mesh's triangles drawn (413k → 109k for the robot; see slim_mesh).
+MESH_KEEP = 0.25
+MESH_MIN_FACES = 100  # a small part keeps this many triangles (or all it has)
+CREASE_DEG = 60.0  # edges sharper than this stay sharp; the rest is shaded smooth
 
 # yourdfpy keeps the configuration inside the URDF object (its scene graph), which every
 # tab's drawing shares: one update at a time.
@@ -75,18 +75,21 @@ def _load_baxter_urdf() -> yourdfpy.URDF:
     return urdf
 
 
-def slim_mesh(mesh: trimesh.Trimesh, cell_m: float = MESH_CELL_M) -> trimesh.Trimesh:
-    """The mesh drawn lighter by vertex clustering: the vertices in one ``cell_m`` cube [m]
-    become one, at their mean position with their mean normal; collapsed and repeated
-    triangles dropped; its one colour kept.
+def slim_mesh(
+    mesh: trimesh.Trimesh, keep: float = MESH_KEEP, crease_deg: float = CREASE_DEG
+) -> trimesh.Trimesh:
+    """The mesh drawn lighter: its triangles cut to about ``keep`` of them (at least
+    :data:`MESH_MIN_FACES`) by quadric edge collapse (trimesh's ``fast_simplification``
+    binding), then shaded smooth except across edges sharper than ``crease_deg`` [deg]; its
+    one colour kept.
 
     The Baxter's DAE meshes come unindexed (every triangle its own three vertices), with
-    smooth normals, texture coordinates but no texture image, and one colour each: as GLB
-    they are 18 MB a tab (7.8 MB compressed on the wire); slimmed 3.8 MB (1.3 MB). The
-    mean position and the recording's own normals keep curved parts smooth: snapped to the
-    grid's corners with normals recomputed from the clustered triangles, they looked
-    crumpled and stepped. Only the scene's drawing is slimmed: the planner never reads
-    these meshes. A mesh of several colours is kept.
+    smooth normals, texture coordinates but no texture image, and one colour each. In a
+    software-rendered browser (SwiftShader, 1400 × 900, no multisampling) a frame of the
+    scene cost 0.40 core-s with the robot at 206k triangles (vertex clustering in 3 mm
+    cubes), 0.26 at 109k (this), 0.21 at 32k, 0.10 without the robot (2026-12-20, load 2–3);
+    below ~100k the robot looked faceted. Only the scene's drawing is slimmed: the planner
+    never reads these meshes. A mesh of several colours is kept.
     """
     visual = mesh.visual
     if isinstance(visual, trimesh.visual.ColorVisuals):
@@ -99,38 +102,21 @@ def slim_mesh(mesh: trimesh.Trimesh, cell_m: float = MESH_CELL_M) -> trimesh.Tri
         slim_visual = trimesh.visual.TextureVisuals(material=visual.material)
     else:
         return mesh
-    vertices = np.asarray(mesh.vertices, dtype=float)
-    normals = np.asarray(mesh.vertex_normals, dtype=float)
-    _, cluster, counts = np.unique(
-        np.round(vertices / cell_m).astype(np.int64),
-        axis=0,
-        return_inverse=True,
-        return_counts=True,
-    )
-    cluster = cluster.reshape(-1)
-    n = len(counts)
-    mean = np.zeros((n, 3))
-    np.add.at(mean, cluster, vertices)
-    mean /= counts[:, None]
-    normal = np.zeros((n, 3))
-    np.add.at(normal, cluster, normals)
-    length = np.linalg.norm(normal, axis=1, keepdims=True)
-    normal = np.divide(normal, length, out=np.zeros_like(normal), where=length > 1e-12)
-    faces = cluster[np.asarray(mesh.faces)]
-    keep = (
-        (faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 0] != faces[:, 2])
-    )
-    faces = faces[keep]
-    if len(faces) == 0:  # a part smaller than the grid: kept as it is
+    # One vertex per position (the DAE's triangles share none), so edges can collapse.
+    indexed = trimesh.Trimesh(np.asarray(mesh.vertices), np.asarray(mesh.faces), process=True)
+    target = max(int(np.ceil(keep * len(indexed.faces))), min(len(indexed.faces), MESH_MIN_FACES))
+    if target >= len(indexed.faces):
         return mesh
-    # The same triangle from several originals (either winding kept once).
-    _, first = np.unique(np.sort(faces, axis=1), axis=0, return_index=True)
-    faces = faces[np.sort(first)]
-    used = np.unique(faces)
-    index = np.full(n, -1)
-    index[used] = np.arange(len(used))
+    collapsed = indexed.simplify_quadric_decimation(face_count=target)
+    if len(collapsed.faces) == 0:  # nothing left of a part: kept as it is
+        return mesh
+    shaded = trimesh.graph.smooth_shade(collapsed, angle=np.radians(crease_deg))
     out = trimesh.Trimesh(
-        mean[used], index[faces], vertex_normals=normal[used], process=False, validate=False
+        shaded.vertices,
+        shaded.faces,
+        vertex_normals=shaded.vertex_normals,  # sent to the browser with the mesh
+        process=False,
+        validate=False,
     )
     if slim_visual is None:
         slim_visual = trimesh.visual.ColorVisuals(

@@ -26,8 +26,10 @@ from app.errors import ScenePortInUseError
 from app.net import port_is_free
 from app.scene.robot import load_baxter_urdf
 from app.scene.session import SceneSession
+from app.scene.software_gl import PAGE_SCRIPT
 from app.scene.state import ClientState
 from app.scene.table import add_shared_geometry
+from app.scene.viser_private import page_head_script
 from app.security import guard_viser_handshake
 from app.service import PlanningService
 from app.settings import Settings
@@ -223,7 +225,8 @@ def start_scene(service: PlanningService, settings: Settings) -> SceneHandle:
         )
     # The Baxter meshes take ~1.5 s to load: start now so the first tab does not wait.
     threading.Thread(target=load_baxter_urdf, name="scene-urdf-load", daemon=True).start()
-    with guard_viser_handshake(settings):  # Host and Origin checks of app.security
+    # Host and Origin checks of app.security; the page's software-WebGL settings.
+    with guard_viser_handshake(settings), page_head_script(PAGE_SCRIPT):
         server = viser.ViserServer(host=host, port=port, label="motion-transfer", verbose=False)
     if port != 0 and server.get_port() != port:  # lost a race for the port
         server.stop()

@@ -8,15 +8,24 @@ itself, so the scene reaches past its public API here:
 - :func:`camera_message` encodes viser's internal ``ViewerCameraMessage``, the first message a
   browser tab sends, for clients without a browser (the token test, ``make load``'s soak);
 - :data:`LOCAL_STORAGE_PREFIX` is the prefix viser's browser client puts before every key of
-  ``client.local_storage`` (a script that writes there directly must use it).
+  ``client.local_storage`` (a script that writes there directly must use it);
+- :func:`page_head_script` puts a script at the top of the page viser serves (its
+  ``index.html``, answered from the ``process_request`` hook viser passes to
+  ``websockets.asyncio.server.serve``), to run before viser's client starts.
 
-Both are internals of viser :data:`TESTED_VISER_VERSION`, the version pinned in
+All are internals of viser :data:`TESTED_VISER_VERSION`, the version pinned in
 ``pyproject.toml``. Importing this module under any other viser raises
 an :class:`UntestedViserError` that says what to do; ``tests/scene/test_viser_private.py`` checks
 that the internals still behave as relied on.
 """
 
 from __future__ import annotations
+
+import contextlib
+import gzip
+import threading
+from collections.abc import Iterator
+from typing import Any
 
 import viser
 
@@ -26,6 +35,7 @@ __all__ = [
     "UntestedViserError",
     "camera_message",
     "check_viser_version",
+    "page_head_script",
     "run_javascript",
 ]
 
@@ -78,3 +88,62 @@ def camera_message() -> bytes:
         up_direction=(0.0, 0.0, 1.0),
     )
     return msgspec.msgpack.encode(message.as_serializable_dict())
+
+
+_SERVE_LOCK = threading.Lock()
+
+
+@contextlib.contextmanager
+def page_head_script(source: str) -> Iterator[None]:
+    """While a ``viser.ViserServer`` is built inside this block, its page (``/``,
+    ``/index.html``) gets ``<script>source</script>`` first in its ``<head>``: it runs before
+    viser's client creates its WebGL canvas. Other files and websockets are left alone.
+
+    viser 1.1.1 starts ``websockets.asyncio.server.serve`` in its own thread, with its page
+    server as ``process_request``, and returns once it listens (as
+    :func:`app.security.guard_viser_handshake` relies on too; either may be entered first).
+    """
+    import websockets.asyncio.server as ws_server
+    from websockets.datastructures import Headers
+    from websockets.http11 import Response
+
+    tag = f"<script>{source}</script>".encode()
+    original_serve = ws_server.serve
+    pages: dict[bytes, bytes] = {}  # viser's payload (plain or gzip) → with the script
+
+    def with_script(payload: bytes, gzipped: bool) -> bytes:
+        if payload not in pages:
+            html = gzip.decompress(payload) if gzipped else payload
+            head = html.find(b"<head>")
+            at = head + len(b"<head>") if head >= 0 else 0
+            html = html[:at] + tag + html[at:]
+            pages[payload] = gzip.compress(html) if gzipped else html
+        return pages[payload]
+
+    def serve(*args: Any, **kwargs: Any) -> Any:
+        inner = kwargs.get("process_request")
+        if inner is None:
+            return original_serve(*args, **kwargs)
+
+        def process_request(connection: Any, request: Any) -> Any:
+            response = inner(connection, request)
+            path = request.path.partition("?")[0]
+            if response is None or response.status_code != 200 or path not in ("/", "/index.html"):
+                return response
+            gzipped = response.headers.get("Content-Encoding") == "gzip"
+            body = with_script(bytes(response.body), gzipped)
+            headers = Headers(
+                [(k, v) for k, v in response.headers.raw_items() if k.lower() != "content-length"]
+            )
+            headers["Content-Length"] = str(len(body))
+            return Response(response.status_code, response.reason_phrase, headers, body)
+
+        kwargs["process_request"] = process_request
+        return original_serve(*args, **kwargs)
+
+    with _SERVE_LOCK:
+        ws_server.serve = serve  # type: ignore[misc, assignment]
+        try:
+            yield
+        finally:
+            ws_server.serve = original_serve  # type: ignore[misc, assignment]

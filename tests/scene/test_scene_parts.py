@@ -318,11 +318,11 @@ def test_every_panel_folder_has_one_controller() -> None:
 
 
 def test_slimmed_meshes_keep_their_shape_and_colour() -> None:
-    """Vertex clustering: a dense sphere loses most triangles, stays within one grid cell of
-    its surface, keeps smooth outward normals and its one colour."""
+    """Quadric collapse: a dense unindexed sphere keeps about the share of triangles asked
+    for, stays on its surface, keeps smooth outward normals and its one colour."""
     import trimesh
 
-    from app.scene.robot import slim_mesh
+    from app.scene.robot import MESH_MIN_FACES, slim_mesh
 
     sphere = trimesh.creation.icosphere(subdivisions=5, radius=0.05)  # 20480 faces
     unindexed = trimesh.Trimesh(
@@ -333,17 +333,38 @@ def test_slimmed_meshes_keep_their_shape_and_colour() -> None:
     unindexed.visual = trimesh.visual.ColorVisuals(
         unindexed, face_colors=np.tile([200, 30, 30, 255], (len(unindexed.faces), 1))
     )
-    slim = slim_mesh(unindexed, cell_m=0.004)
-    assert len(slim.faces) < len(unindexed.faces) / 4
+    slim = slim_mesh(unindexed, keep=0.1)
+    assert 0.05 * len(unindexed.faces) < len(slim.faces) <= 0.11 * len(unindexed.faces)
     radii = np.linalg.norm(slim.vertices, axis=1)
-    assert np.all(np.abs(radii - 0.05) < 0.004 * np.sqrt(3))
-    # Smooth: each vertex keeps the mean of its originals' normals (outward here).
+    assert np.all(np.abs(radii - 0.05) < 0.002)
+    # Smooth (no edge of a sphere is a crease): the faces share their vertices, whose
+    # normals point outward.
+    assert len(slim.vertices) < len(slim.faces)
     outward = np.sum(slim.vertex_normals * slim.vertices / radii[:, None], axis=1)
-    assert np.all(outward > 0.99), outward.min()
+    assert np.all(outward > 0.95), outward.min()
     assert np.all(slim.visual.vertex_colors == [200, 30, 30, 255])
-    # A part smaller than the grid is kept as it was, not dropped.
+    # A box keeps its sharp edges: every vertex normal is one of its faces' normals.
+    box = trimesh.creation.box(extents=(0.1, 0.1, 0.1)).subdivide().subdivide().subdivide()
+    slim_box = slim_mesh(box, keep=0.2)
+    axes = np.abs(slim_box.vertex_normals).max(axis=1)
+    assert np.all(axes > 0.999), axes.min()
+    # A part with fewer triangles than the floor is kept as it was, not dropped.
     tiny = trimesh.creation.box(extents=(0.001, 0.001, 0.001))
-    assert slim_mesh(tiny, cell_m=0.004) is tiny
+    assert len(tiny.faces) < MESH_MIN_FACES
+    assert slim_mesh(tiny, keep=0.1) is tiny
+
+
+def test_the_floor_grid_is_a_line_every_cell_with_darker_sections() -> None:
+    from app.scene.table import FLOOR_Z_M, floor_grid_segments
+
+    points, colours = floor_grid_segments(half_width_m=1.0, cell_m=0.5)
+    assert points.shape == colours.shape == (10, 2, 3)  # 5 lines each way
+    assert np.all(points[..., 2] == FLOOR_Z_M)
+    assert np.allclose(np.unique(points[..., :2]), [-1.0, -0.5, 0.0, 0.5, 1.0])
+    darker = colours[:, 0, 0] < colours.max()
+    # Lines at whole metres (two cells) are the sections.
+    offsets = np.where(points[:, 0, 1] == points[:, 1, 1], points[:, 0, 1], points[:, 0, 0])
+    assert np.array_equal(darker, np.isclose(offsets % 1.0, 0.0))
 
 
 def test_a_cancelled_map_is_watched_until_its_job_ends() -> None:

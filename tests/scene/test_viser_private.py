@@ -1,6 +1,7 @@
 """The scene's one use of viser's private API (app.scene.viser_private) still holds: the pinned
 version is the installed one, another version fails at import with what to do, a queued script
-reaches a tab's websocket, and the localStorage prefix is the browser client's."""
+reaches a tab's websocket, the localStorage prefix is the browser client's, and a script put in
+the page's head is served (plain and gzip) and runs before viser's canvas is made."""
 
 from __future__ import annotations
 
@@ -21,6 +22,7 @@ from app.scene.viser_private import (
     TESTED_VISER_VERSION,
     UntestedViserError,
     check_viser_version,
+    page_head_script,
     run_javascript,
 )
 
@@ -91,6 +93,57 @@ def test_a_script_runs_in_its_tab_and_writes_where_viser_reads(browser: Any) -> 
             client, f"localStorage.setItem({json.dumps(LOCAL_STORAGE_PREFIX + key)}, 'v');"
         )
         assert client.local_storage.get_item(key, timeout=30.0) == "v"
+    finally:
+        context.close()
+        server.stop()
+
+
+def test_the_page_gets_the_head_script_plain_and_gzipped() -> None:
+    import httpx
+
+    script = "window.__headScriptTest = 7;"
+    with page_head_script(script):
+        server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    plain_server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        base = f"http://127.0.0.1:{server.get_port()}"
+        for encoding in ("identity", "gzip"):  # httpx checks Content-Length and un-gzips
+            for path in ("/", "/index.html", "/?fixedDpr=1"):
+                page = httpx.get(base + path, headers={"Accept-Encoding": encoding})
+                assert page.status_code == 200
+                assert page.text.count(f"<script>{script}</script>") == 1, (encoding, path)
+                assert page.text.index("<script>") == page.text.index("<head>") + len("<head>")
+        assert httpx.get(base + "/no-such-file.js").status_code == 404
+        # A server built outside the block is left as viser serves it.
+        other = httpx.get(f"http://127.0.0.1:{plain_server.get_port()}/")
+        assert other.status_code == 200 and script not in other.text
+    finally:
+        server.stop()
+        plain_server.stop()
+
+
+@pytest.mark.browser
+def test_software_webgl_pages_draw_without_multisampling(browser: Any) -> None:
+    """The scene's page script, before viser's canvas is made: SwiftShader (the test
+    browser) is recognised and the scene's WebGL context has no multisampling."""
+    from app.scene.software_gl import PAGE_SCRIPT
+
+    with page_head_script(PAGE_SCRIPT):
+        server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    context = browser.new_context()
+    try:
+        page = context.new_page()
+        page.goto(f"http://127.0.0.1:{server.get_port()}/")
+        found = page.evaluate("window.motionTransferWebGL")
+        assert found["software"] is True and "SwiftShader" in found["renderer"]
+        page.wait_for_selector("canvas", timeout=CONNECT_TIMEOUT_S * 1000)
+        attributes = page.evaluate(
+            """() => [...document.querySelectorAll("canvas")]
+                .map((c) => c.getContext("webgl2"))
+                .filter((gl) => gl !== null)
+                .map((gl) => gl.getContextAttributes().antialias)"""
+        )
+        assert attributes and not any(attributes), attributes
     finally:
         context.close()
         server.stop()
