@@ -125,6 +125,9 @@ class Figure:
     messages: list[int] = field(default_factory=list)
     nbytes: list[int] = field(default_factory=list)
     cpu_share: list[float] = field(default_factory=list)  # browser: renderer + GPU
+    renderer_share: list[float] = field(default_factory=list)  # browser: renderer alone
+    frames: list[int] = field(default_factory=list)  # browser: WebGL frames drawn
+    core_s_per_frame: list[float] = field(default_factory=list)  # browser: CPU / frames
     note: str = ""
 
 
@@ -166,17 +169,20 @@ def _med(values: list[float] | list[int], fmt: str) -> str:
 def print_figures(figures: list[Figure], flush: bool = False) -> None:
     head = (
         f"{'action':<28} {'way':<8} {'answer [s]':>20} {'first change [s]':>18} "
-        f"{'messages':>10} {'kB':>14} {'CPU share':>16}"
+        f"{'messages':>10} {'kB':>14} {'CPU share':>16} {'renderer':>6} {'frames':>8} "
+        f"{'core-s/frame':>18}"
     )
     print(head)
     print("-" * len(head))
     for f in figures:
         kb = [b / 1000 for b in f.nbytes]
         note = f"  {f.note}" if f.note else ""
+        renderer = format(statistics.median(f.renderer_share), ".2f") if f.renderer_share else "—"
         print(
             f"{f.action:<28} {f.way:<8} {_med(f.seconds, '.3f'):>20} "
             f"{_med(f.first_s, '.3f'):>18} {_med(f.messages, '.0f'):>10} "
-            f"{_med(kb, '.1f'):>14} {_med(f.cpu_share, '.2f'):>16}{note}",
+            f"{_med(kb, '.1f'):>14} {_med(f.cpu_share, '.2f'):>16} {renderer:>6} "
+            f"{_med(f.frames, '.0f'):>8} {_med(f.core_s_per_frame, '.3f'):>18}{note}",
             flush=flush,
         )
 
@@ -698,19 +704,133 @@ def browser_cpu_s() -> dict[str, float]:
 
 
 @contextmanager
-def cpu_window(figure: Figure) -> Iterator[None]:
+def cpu_window(figure: Figure, frames: Callable[[], int] | None = None) -> Iterator[None]:
+    """The renderer + GPU processes' CPU share over the block into ``figure`` (and the
+    renderer's alone); with ``frames`` (the page's WebGL frames so far), the frames drawn
+    meanwhile and the CPU per frame."""
+    n0 = frames() if frames is not None else 0
     c0, t0 = browser_cpu_s(), time.perf_counter()
     yield
     c1, t1 = browser_cpu_s(), time.perf_counter()
+    wall = max(t1 - t0, 1e-6)
     used = sum(c1.values()) - sum(c0.values())
-    figure.cpu_share.append(used / max(t1 - t0, 1e-6))
+    figure.cpu_share.append(used / wall)
+    figure.renderer_share.append((c1["renderer"] - c0["renderer"]) / wall)
+    if frames is not None:
+        drawn = frames() - n0
+        figure.frames.append(drawn)
+        if drawn > 0:
+            figure.core_s_per_frame.append(used / drawn)
 
 
-RAF_COUNTER = """
+# Before the page's own scripts: three.js announces every WebGLRenderer and Scene it makes to
+# window.__THREE_DEVTOOLS__ (the devtools extension's hook), which gives the frame count
+# (renderer.info.render.frame: one per render() call) and the scene for --ways frames.
+THREE_HOOK = """
 (() => {
-  window.__rafCount = 0;
-  const raf = window.requestAnimationFrame.bind(window);
-  window.requestAnimationFrame = (cb) => raf((t) => { window.__rafCount++; cb(t); });
+  const seen = { renderers: [], scenes: [] };
+  const hook = new EventTarget();
+  hook.addEventListener("observe", (event) => {
+    const o = event.detail;
+    if (o && o.isWebGLRenderer) seen.renderers.push(o);
+    else if (o && o.isScene) seen.scenes.push(o);
+  });
+  window.__THREE_DEVTOOLS__ = hook;
+  window.__benchThree = seen;
+  window.__benchFrames = () =>
+    seen.renderers.reduce((n, r) => n + r.info.render.frame, 0);
+})();
+"""
+# What drawing the page's scene costs, the same way for every variant: frames rendered
+# back to back by the page's own renderer, each read back (readPixels waits for the GPU
+# process to finish it).
+FORCED_FRAMES_JS = """
+([n, pixelRatio]) => {
+  const r = window.__benchThree.renderers[0];
+  const scene = window.__benchLast && window.__benchLast.scene;
+  if (!r || !scene) return null;
+  const gl = r.getContext();
+  const before = r.getPixelRatio();
+  if (pixelRatio !== null) r.setPixelRatio(pixelRatio);
+  const px = new Uint8Array(4);
+  const t0 = performance.now();
+  for (let i = 0; i < n; i++) {
+    r.render(scene, window.__benchLast.camera);
+    gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, px);
+  }
+  const ms = (performance.now() - t0) / n;
+  r.setPixelRatio(before);
+  return { ms: ms, triangles: r.info.render.triangles, calls: r.info.render.calls,
+           width: gl.drawingBufferWidth, height: gl.drawingBufferHeight,
+           antialias: gl.getContextAttributes().antialias };
+}
+"""
+CAPTURE_SCENE_JS = """
+() => {
+  const r = window.__benchThree.renderers[0];
+  if (!r) return false;
+  if (!r.__benchWrapped) {
+    const render = r.render.bind(r);
+    r.render = (scene, camera) => {
+      window.__benchLast = { scene: scene, camera: camera };
+      return render(scene, camera);
+    };
+    r.__benchWrapped = true;
+  }
+  return true;
+}
+"""
+# Variants of the scene for --ways frames: each returns a function that undoes it.
+VARIANTS_JS = {
+    "robot hidden": """() => { const hidden = [];
+        for (const s of window.__benchThree.scenes) s.traverse((o) => {
+          if (o.isMesh && o.visible && o.name === "geometry_0") {
+            o.visible = false; hidden.push(o); } });
+        window.__benchUndo = () => hidden.forEach((o) => { o.visible = true; });
+        return hidden.length; }""",
+    "unlit (basic material)": """() => { let Basic = null; const swapped = [];
+        for (const s of window.__benchThree.scenes) s.traverse((o) => {
+          if (o.material && o.material.isMeshBasicMaterial) Basic = o.material.constructor; });
+        if (Basic === null) return 0;
+        for (const s of window.__benchThree.scenes) s.traverse((o) => {
+          if (o.isMesh && o.material && o.material.isMeshStandardMaterial) {
+            const m = o.material; swapped.push([o, m]);
+            o.material = new Basic({ color: m.color, transparent: m.transparent,
+              opacity: m.opacity, vertexColors: m.vertexColors, side: m.side }); } });
+        window.__benchUndo = () => swapped.forEach(([o, m]) => { o.material = m; });
+        return swapped.length; }""",
+    "shadow maps off": """() => { const r = window.__benchThree.renderers[0];
+        const was = r.shadowMap.enabled; r.shadowMap.enabled = false; const flags = [];
+        for (const s of window.__benchThree.scenes) s.traverse((o) => { if (o.isMesh) {
+          flags.push([o, o.castShadow, o.receiveShadow]); o.castShadow = o.receiveShadow = false;
+          if (o.material) o.material.needsUpdate = true; } });
+        window.__benchUndo = () => { r.shadowMap.enabled = was;
+          flags.forEach(([o, c, rc]) => { o.castShadow = c; o.receiveShadow = rc;
+            if (o.material) o.material.needsUpdate = true; }); };
+        return flags.length; }""",
+    "nothing drawn": """() => { const hidden = [];
+        for (const s of window.__benchThree.scenes) for (const c of s.children) {
+          if (c.visible && !c.isLight && !c.isCamera) { c.visible = false; hidden.push(c); } }
+        window.__benchUndo = () => hidden.forEach((o) => { o.visible = true; });
+        return hidden.length; }""",
+}
+# For the multisampled page (what the scene served before its page script): every WebGL
+# context asked with antialias, and getContext made read-only so that the page script's own
+# patch (for software renderers) does not take (outside strict mode the assignment is
+# ignored).
+MULTISAMPLED_JS = """
+(() => {
+  const getContext = HTMLCanvasElement.prototype.getContext;
+  Object.defineProperty(HTMLCanvasElement.prototype, "getContext", {
+    configurable: false,
+    writable: false,
+    value: function (type, attributes) {
+      if (type === "webgl2" || type === "webgl") {
+        attributes = Object.assign({}, attributes, { antialias: true });
+      }
+      return getContext.call(this, type, attributes);
+    },
+  });
 })();
 """
 
@@ -718,13 +838,17 @@ RAF_COUNTER = """
 class BrowserTab:
     """A chromium tab on the scene, with the websocket frames it received."""
 
-    def __init__(self, context: Any, url: str) -> None:
+    def __init__(self, context: Any, url: str, init_script: str = "") -> None:
         self.page = context.new_page()
         self.lock = threading.Lock()
         self.frames: list[tuple[float, int]] = []
         self.page.on("websocket", self._on_websocket)
-        self.page.add_init_script(RAF_COUNTER)
+        self.page.add_init_script(THREE_HOOK + init_script)
         self.url = url
+
+    def drawn(self) -> int:
+        """WebGL frames the page has drawn so far (0 before its renderer exists)."""
+        return int(self.page.evaluate("() => window.__benchFrames ? window.__benchFrames() : 0"))
 
     def _on_websocket(self, ws: Any) -> None:
         def received(payload: str | bytes) -> None:
@@ -780,7 +904,7 @@ class BrowserTab:
         if settle:
             self.settle()
         start = self.mark()
-        with cpu_window(figure):
+        with cpu_window(figure, self.drawn):
             t0 = time.perf_counter()
             act()
             if first is not None:
@@ -795,14 +919,19 @@ class BrowserTab:
         figure.nbytes.append(b)
 
     def idle(self, extra: dict[str, float], when: str, seconds: float = 5.0) -> None:
-        """Frames/s and the renderer + GPU processes' CPU share while nothing happens, into
-        ``extra`` (keys ``idle frames/s{when}``, ``idle CPU share{when}``)."""
+        """Frames/s, the renderer's and the GPU process's CPU share and the CPU per frame
+        while nothing happens, into ``extra`` (keys ``idle …{when}``)."""
         self.settle()
-        n0, c0, t0 = self.page.evaluate("() => window.__rafCount"), browser_cpu_s(), time.time()
+        n0, c0, t0 = self.drawn(), browser_cpu_s(), time.perf_counter()
         time.sleep(seconds)
-        n1, c1, t1 = self.page.evaluate("() => window.__rafCount"), browser_cpu_s(), time.time()
-        extra[f"idle frames/s{when}"] = float(n1 - n0) / (t1 - t0)
-        extra[f"idle CPU share{when}"] = (sum(c1.values()) - sum(c0.values())) / (t1 - t0)
+        n1, c1, t1 = self.drawn(), browser_cpu_s(), time.perf_counter()
+        wall = t1 - t0
+        extra[f"idle frames/s{when}"] = (n1 - n0) / wall
+        extra[f"idle renderer CPU share{when}"] = (c1["renderer"] - c0["renderer"]) / wall
+        extra[f"idle GPU process CPU share{when}"] = (c1["gpu"] - c0["gpu"]) / wall
+        if n1 > n0:
+            used = sum(c1.values()) - sum(c0.values())
+            extra[f"idle core-s per frame{when}"] = used / (n1 - n0)
 
 
 def browser_figures(
@@ -823,7 +952,7 @@ def browser_figures(
             for _ in range(trials):
                 tab = BrowserTab(context, url)
                 try:
-                    with cpu_window(f):
+                    with cpu_window(f, tab.drawn):
                         t0 = time.perf_counter()
                         tab.page.goto(url)
                         tab.button("Plan").wait_for()
@@ -968,6 +1097,120 @@ def browser_figures(
         browser.close()
 
 
+# ----------------------------------------------------------------------------- frame cost
+
+
+def profile_summary(profile: dict[str, Any], top: int = 6) -> str:
+    """A CDP ``Profiler.stop`` profile in one line: the sampled time, the main thread's idle
+    share, then the functions with the most self time (ms)."""
+    nodes = {n["id"]: n for n in profile.get("nodes", [])}
+    deltas = profile.get("timeDeltas", [])
+    self_ms: dict[str, float] = {}
+    for node_id, delta in zip(profile.get("samples", []), deltas, strict=False):
+        frame = nodes[node_id]["callFrame"]
+        where = frame.get("url", "").rsplit("/", 1)[-1][:24]
+        name = f"{frame.get('functionName') or '(anonymous)'}@{where}:{frame.get('lineNumber', 0)}"
+        if frame.get("functionName", "").startswith("("):
+            name = frame["functionName"]
+        self_ms[name] = self_ms.get(name, 0.0) + delta / 1000
+    total = sum(self_ms.values())
+    if total <= 0:
+        return "no samples"
+    busy = sorted(((v, k) for k, v in self_ms.items() if k != "(idle)"), reverse=True)
+    parts = ", ".join(f"{k} {v:.0f}" for v, k in busy[:top])
+    return (
+        f"{total / 1000:.1f} s sampled, idle {100 * self_ms.get('(idle)', 0.0) / total:.0f} %, "
+        f"busy {sum(v for v, _ in busy):.0f} ms: {parts}"
+    )
+
+
+def frame_cost_figures(url: str, frames_n: int, extra: dict[str, float]) -> None:
+    """What one frame of the scene costs (--ways frames): on the page as served and on a
+    multisampled one (as before the page script), frames rendered back to back by the page's
+    renderer under each variant (robot hidden, unlit, shadow maps off, nothing drawn, pixel
+    ratio 0.5 and 1); then a JS profile of the renderer's main thread, 10 s idle and during a
+    plan. Prints its own table; a variant that fails is a note and the rest goes on."""
+    from playwright.sync_api import sync_playwright
+
+    head = (
+        f"{'page':<24} {'variant':<24} {'ms/frame':>9} {'renderer':>9} {'GPU proc':>9} "
+        f"{'triangles':>10} {'calls':>6} {'buffer':>10} {'MSAA':>5}"
+    )
+    with sync_playwright() as pw:
+        browser = launch(pw)
+        context = browser.new_context(viewport=VIEWPORT)
+        context.set_default_timeout(TIMEOUT_S * 1000)
+        rows: list[str] = []
+        for kind, init in (("as served", ""), ("multisampled (before)", MULTISAMPLED_JS)):
+            tab = BrowserTab(context, url, init)
+            try:
+                tab.page.goto(url)
+                tab.button("Plan").wait_for()
+                tab.settle()
+                tab.page.evaluate(CAPTURE_SCENE_JS)
+                tab.page.wait_for_function("() => window.__benchLast !== undefined")
+                tab.idle(extra, f" ({kind})")
+            except Exception as exc:
+                rows.append(f"{kind:<24} note: {type(exc).__name__}: {str(exc).splitlines()[0]}")
+                tab.page.close()
+                continue
+            variants: list[tuple[str, str | None, float | None]] = [("—", None, None)]
+            variants += [(name, js, None) for name, js in VARIANTS_JS.items()]
+            variants += [("pixel ratio 0.5", None, 0.5), ("pixel ratio 1", None, 1.0)]
+            for name, js, ratio in variants:
+                try:
+                    if js is not None:
+                        tab.page.evaluate(js)
+                    tab.page.evaluate(FORCED_FRAMES_JS, [1, ratio])  # shaders compiled
+                    c0 = browser_cpu_s()
+                    info = tab.page.evaluate(FORCED_FRAMES_JS, [frames_n, ratio])
+                    c1 = browser_cpu_s()
+                    if js is not None:
+                        tab.page.evaluate("() => window.__benchUndo()")
+                    if info is None:
+                        raise NoAnswerError("the page's renderer or scene was not found")
+                    renderer = (c1["renderer"] - c0["renderer"]) / frames_n
+                    gpu = (c1["gpu"] - c0["gpu"]) / frames_n
+                    buffer = f"{info['width']}×{info['height']}"
+                    rows.append(
+                        f"{kind:<24} {name:<24} {info['ms']:>9.0f} {renderer:>9.3f} "
+                        f"{gpu:>9.3f} {info['triangles']:>10} {info['calls']:>6} "
+                        f"{buffer:>10} {'on' if info['antialias'] else 'off':>5}"
+                    )
+                except Exception as exc:
+                    line = str(exc).splitlines()[0] if str(exc) else ""
+                    rows.append(f"{kind:<24} {name:<24} note: {type(exc).__name__}: {line}")
+                print(rows[-1], flush=True)
+            if kind == "as served":
+                try:
+                    cdp = context.new_cdp_session(tab.page)
+                    cdp.send("Profiler.enable")
+                    cdp.send("Profiler.start")
+                    time.sleep(10.0)
+                    idle = cdp.send("Profiler.stop")["profile"]
+                    rows.append(f"JS profile, renderer main thread, idle: {profile_summary(idle)}")
+                    cdp.send("Profiler.start")
+                    tab.button("Plan").click()
+                    tab.page.locator("text=/Planned\\. /").first.wait_for()
+                    tab.settle()
+                    plan = cdp.send("Profiler.stop")["profile"]
+                    rows.append(f"JS profile, renderer main thread, plan: {profile_summary(plan)}")
+                except Exception as exc:
+                    rows.append(f"JS profile: note: {type(exc).__name__}: {exc}")
+                print(rows[-1], flush=True)
+            tab.page.close()
+        browser.close()
+    print()
+    print(
+        f"Frame cost ({frames_n} frames back to back per row; renderer and GPU process: "
+        "CPU seconds per frame)"
+    )
+    print(head)
+    print("-" * len(head))
+    for row in rows:
+        print(row)
+
+
 # ----------------------------------------------------------------------------- main
 
 
@@ -989,12 +1232,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-browser", action="store_true", help="REST and bare client only")
     parser.add_argument(
         "--ways",
-        default="REST,bare,browser",
-        help="which ways to measure, comma-separated (default: all three)",
+        default="REST,bare,browser,frames",
+        help="which ways to measure, comma-separated: REST, bare, browser, frames (the cost "
+        "of one frame of the page under variants, and a JS profile; default: all four)",
+    )
+    parser.add_argument(
+        "--frames", type=int, default=8, help="frames rendered per row of --ways frames"
     )
     args = parser.parse_args(argv)
     ways = {w.strip().lower() for w in args.ways.split(",")} - (
-        {"browser"} if args.no_browser else set()
+        {"browser", "frames"} if args.no_browser else set()
     )
 
     port, viser_port = free_port(), free_port()
@@ -1020,16 +1267,19 @@ def main(argv: list[str] | None = None) -> int:
                 section(
                     "bare", figures, lambda: bare_figures(url, api, args.trials, args.grid, figures)
                 )
-            if "browser" not in ways:
+            if not ways & {"browser", "frames"}:
                 pass
             elif not CHROMIUM.exists():
                 print(f"{CHROMIUM} is missing: browser figures skipped")
             else:
-                section(
-                    "browser",
-                    figures,
-                    lambda: browser_figures(url, api, args.trials, args.grid, figures, extra),
-                )
+                if "browser" in ways:
+                    section(
+                        "browser",
+                        figures,
+                        lambda: browser_figures(url, api, args.trials, args.grid, figures, extra),
+                    )
+                if "frames" in ways:
+                    section("frames", figures, lambda: frame_cost_figures(url, args.frames, extra))
         except KeyboardInterrupt:
             print("interrupted: the figures so far", flush=True)
         finally:
@@ -1040,15 +1290,16 @@ def main(argv: list[str] | None = None) -> int:
             except subprocess.TimeoutExpired:
                 server.kill()
     # Rows in the order the interactions ran (the bare client's first: it has every one).
-    ways_order = ("bare", "browser", "REST")
+    ways_order = ("bare", "browser", "REST", "frames")
     ranked = sorted(figures, key=lambda f: ways_order.index(f.way))
     order = list(dict.fromkeys(f.action for f in ranked))
-    figures.sort(key=lambda f: (order.index(f.action), ("REST", "bare", "browser").index(f.way)))
+    within = ("REST", "bare", "browser", "frames")
+    figures.sort(key=lambda f: (order.index(f.action), within.index(f.way)))
     print()
     print_figures(figures)
     print()
     for key, value in extra.items():
-        print(f"{key}: {value:.1f}")
+        print(f"{key}: {value:.2f}")
     print(
         f"load average after: {load_after[0]:.2f} {load_after[1]:.2f} {load_after[2]:.2f}; "
         "median (min–max) of the trials; answer: REST the response, bare the last message "

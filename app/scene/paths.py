@@ -5,6 +5,11 @@ where the held primary collides. Guiding poses are batched axes with a dot at ea
 ``/guiding/<method>`` for the transferred ones, ``/guiding/demo`` for the recorded ones. A
 scoop's plan has a second line, its tool tip's path (``/path/<method>_tip``, the scooping
 C-frame's origin, paler and thinner): where the tip goes into the contents and out.
+
+A node drawn again is moved in place (its points set), not removed and added: the page then
+keeps its material, where a new node makes it compile the shader again once the old one is
+gone (0.2–0.9 s of the page's main thread a plan in software WebGL; bench/scene_bench.py's
+JS profile) and costs a removal and a creation message.
 """
 
 from __future__ import annotations
@@ -42,7 +47,8 @@ class PathDrawing:
         self._scene = scene
         self._guiding_visible = guiding_visible
         self._paths: dict[str, viser.LineSegmentsHandle] = {}
-        self._guiding: dict[str, viser.SceneNodeHandle] = {}
+        self._guiding: dict[str, viser.BatchedAxesHandle] = {}
+        self._origins: dict[str, viser.PointCloudHandle] = {}
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -52,9 +58,7 @@ class PathDrawing:
     def draw_tool_paths(self, views: Mapping[str, PlanView], visible: bool) -> None:
         """One line per plan of ``views`` (empty: none), collisions in red; a scoop's tip
         path beside its tool path."""
-        for node in self._paths.values():
-            node.remove()
-        self._paths = {}
+        shown, self._paths = self._paths, {}
         for method, view in views.items():
             hits = (*view.colliding_steps, *view.table_steps)
             self._line(
@@ -64,6 +68,7 @@ class PathDrawing:
                 hits,
                 4.0,
                 visible,
+                shown,
             )
             if view.task == "scoop":
                 self._line(
@@ -73,7 +78,11 @@ class PathDrawing:
                     hits,
                     2.5,
                     visible,
+                    shown,
                 )
+        for name, node in shown.items():
+            if name not in self._paths:
+                node.remove()
 
     def _line(
         self,
@@ -83,15 +92,25 @@ class PathDrawing:
         hit_steps: tuple[int, ...],
         thickness: float,
         visible: bool,
+        shown: Mapping[str, viser.LineSegmentsHandle],
     ) -> None:
-        """The polyline through ``p`` (M, 3) [m], red on the segments ending at ``hit_steps``."""
+        """The polyline through ``p`` (M, 3) [m], red on the segments ending at ``hit_steps``
+        (the node of ``shown`` of that name moved in place)."""
         if len(p) < 2:
             return
         colors = np.tile(np.array(rgb, dtype=np.uint8), (len(p) - 1, 2, 1))
         colors[[s - 1 for s in hit_steps if 1 <= s < len(p)]] = COLLISION_RGB
+        points = np.stack([p[:-1], p[1:]], axis=1)
+        old = shown.get(name)
+        if old is not None:
+            old.points = points.astype(np.float32)
+            old.colors = colors
+            old.visible = visible
+            self._paths[name] = old
+            return
         self._paths[name] = self._scene.add_line_segments(
             name,
-            points=np.stack([p[:-1], p[1:]], axis=1),
+            points=points,
             colors=colors,
             thickness=thickness,
             thickness_units="screen",
@@ -102,9 +121,24 @@ class PathDrawing:
         self, name: str, T: np.ndarray, rgb: tuple[int, int, int], length_m: float
     ) -> None:
         """Guiding poses ``T`` (K, 4, 4) at node ``name`` (K = 0: none)."""
-        old = self._guiding.pop(name, None)
-        if old is not None:
-            old.remove()
+        axes, origins = self._guiding.get(name), self._origins.get(name)
+        same = (
+            axes is not None
+            and origins is not None
+            and len(axes.batched_positions) == len(T)
+            and axes.axes_length == length_m
+            and tuple(origins.colors.reshape(-1)[:3]) == tuple(rgb)
+        )
+        if axes is not None and origins is not None and same:
+            axes.batched_wxyzs = np.array([wxyz(t) for t in T], dtype=np.float32)
+            axes.batched_positions = T[:, :3, 3].astype(np.float32)
+            origins.points = T[:, :3, 3].astype(np.float32)  # viser casts to its precision
+            axes.visible = self._guiding_visible(name)
+            return
+        if axes is not None:
+            axes.remove()  # its origins and label with it
+            del self._guiding[name]
+            self._origins.pop(name, None)
         if len(T) == 0:
             return
         self._guiding[name] = self._scene.add_batched_axes(
@@ -115,7 +149,7 @@ class PathDrawing:
             axes_radius=length_m * 0.06,
             visible=self._guiding_visible(name),
         )
-        self._scene.add_point_cloud(
+        self._origins[name] = self._scene.add_point_cloud(
             f"{name}/origins",
             points=T[:, :3, 3],
             colors=rgb,

@@ -2,9 +2,10 @@
 
 The URDF (and its meshes) is loaded once per process and its meshes slimmed for the browser
 (:func:`slim_mesh`: a quarter of the triangles, 413k → 109k); every browser tab gets its own
-:class:`RobotDrawing` — its own scene nodes — driven by left-arm joints in :data:`planner.robot.JOINT_NAMES` order. yourdfpy's
-``update_cfg`` uses the URDF's actuated-joint order (head, right arm, left arm, fingers;
-mimic joints omitted), so joints are mapped by name.
+:class:`RobotDrawing` — its own scene nodes — driven by left-arm joints in
+:data:`planner.robot.JOINT_NAMES` order. yourdfpy's ``update_cfg`` uses the URDF's
+actuated-joint order (head, right arm, left arm, fingers; mimic joints omitted), so joints
+are mapped by name.
 """
 
 from __future__ import annotations

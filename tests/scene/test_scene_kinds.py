@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Iterator
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -125,6 +126,45 @@ def test_the_tip_path_is_drawn_beside_the_tool_path(
     document = scoop_view.document
     assert document is not None and document.path is not None
     assert_arrays_close(scoop_view.cframe_path, document.path.cframe_position)
+
+
+def test_paths_and_guiding_poses_drawn_again_move_in_place(
+    scoop_view: PlanView, server: viser.ViserServer
+) -> None:
+    """A path or guiding poses drawn again keep their scene nodes (the page keeps their
+    materials) with the new points; a path no longer shown is removed."""
+    paths = PathDrawing(server.scene, lambda name: True)
+    paths.draw_tool_paths({"cframe": scoop_view}, visible=True)
+    line = paths._paths["/path/cframe"]
+    moved = replace(scoop_view, T_world_gripper=scoop_view.T_world_gripper + _shift(0.1))
+    paths.draw_tool_paths({"cframe": moved}, visible=True)
+    assert paths._paths["/path/cframe"] is line
+    assert_arrays_close(line.points[0, 0], moved.T_world_gripper[0, :3, 3], atol=1e-6)
+    paths.draw_tool_paths({}, visible=True)
+    assert paths.names == ()
+
+    T = np.tile(np.eye(4), (5, 1, 1))
+    paths.draw_guiding("/guiding/cframe", T, (10, 20, 30), 0.03)
+    axes, origins = paths._guiding["/guiding/cframe"], paths._origins["/guiding/cframe"]
+    T2 = T + _shift(0.2)
+    paths.draw_guiding("/guiding/cframe", T2, (10, 20, 30), 0.03)
+    assert paths._guiding["/guiding/cframe"] is axes
+    assert paths._origins["/guiding/cframe"] is origins
+    assert_arrays_close(origins.points, T2[:, :3, 3], atol=1e-3)
+    assert_arrays_close(axes.batched_positions, T2[:, :3, 3], atol=1e-6)
+    # Another number of poses: drawn anew; none: gone.
+    paths.draw_guiding("/guiding/cframe", T[:3], (10, 20, 30), 0.03)
+    assert paths._guiding["/guiding/cframe"] is not axes
+    assert len(paths._guiding["/guiding/cframe"].batched_positions) == 3
+    paths.draw_guiding("/guiding/cframe", T[:0], (10, 20, 30), 0.03)
+    assert "/guiding/cframe" not in paths._guiding and "/guiding/cframe" not in paths._origins
+
+
+def _shift(dx: float) -> np.ndarray:
+    """A (4, 4) that adds ``dx`` [m] to a pose's x when added to it."""
+    shift = np.zeros((4, 4))
+    shift[0, 3] = dx
+    return shift
 
 
 def test_the_tilt_plot_of_a_scoop_is_against_its_level_tolerance(scoop_view: PlanView) -> None:
