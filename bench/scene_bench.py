@@ -846,6 +846,20 @@ class BrowserTab:
         self.page.add_init_script(THREE_HOOK + init_script)
         self.url = url
 
+    def wait_message(self, start: int) -> None:
+        """Until a websocket frame past the first ``start`` arrived."""
+        deadline = time.monotonic() + TIMEOUT_S
+        while self.mark() <= start:
+            if time.monotonic() > deadline:
+                raise NoAnswerError(f"no message within {TIMEOUT_S:g} s")
+            time.sleep(0.005)
+
+    def wait_drawn(self) -> None:
+        """Until the page drew a WebGL frame from now on."""
+        self.page.wait_for_function(
+            "(n) => window.__benchFrames() > n", arg=self.drawn(), polling="raf"
+        )
+
     def drawn(self) -> int:
         """WebGL frames the page has drawn so far (0 before its renderer exists)."""
         return int(self.page.evaluate("() => window.__benchFrames ? window.__benchFrames() : 0"))
@@ -994,9 +1008,17 @@ def browser_figures(
             tab.idle(extra, " after a plan")
 
         def scrub(f: Figure) -> None:
+            # First change: the step's message arrived; answer: a WebGL frame drawn after it
+            # (the robot moved on screen). Not "quiet for QUIET_S": that would add 0.6 s.
             for i in range(trials):
+                tab.settle()
+                start = tab.mark()
                 tab.measure(
-                    f, lambda s=20 + 15 * i: tab.set_number("Replay step", s), None, tab.settle
+                    f,
+                    lambda s=20 + 15 * i: tab.set_number("Replay step", s),
+                    lambda m=start: tab.wait_message(m),
+                    tab.wait_drawn,
+                    settle=False,
                 )
 
         def csv(f: Figure) -> None:

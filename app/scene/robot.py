@@ -27,6 +27,7 @@ __all__ = [
     "PACKAGE_PREFIX",
     "RobotDrawing",
     "load_baxter_urdf",
+    "recorded_normals",
     "resolve_package_uri",
     "slim_mesh",
 ]
@@ -57,7 +58,8 @@ _LOAD_LOCK = threading.Lock()
 
 
 def load_baxter_urdf() -> yourdfpy.URDF:
-    """The Baxter URDF with visual meshes (≈1.5 s the first time, then shared)."""
+    """The Baxter URDF with visual meshes (≈5 s CPU the first time, 3.5 s of it slimming;
+    then shared)."""
     with _LOAD_LOCK:  # a start-up warm-up thread and the first tab may ask at once
         return _load_baxter_urdf()
 
@@ -81,8 +83,8 @@ def slim_mesh(
 ) -> trimesh.Trimesh:
     """The mesh drawn lighter: its triangles cut to about ``keep`` of them (at least
     :data:`MESH_MIN_FACES`) by quadric edge collapse (trimesh's ``fast_simplification``
-    binding), then shaded smooth except across edges sharper than ``crease_deg`` [deg]; its
-    one colour kept.
+    binding), shaded smooth except across edges sharper than ``crease_deg`` [deg] with the
+    recorded mesh's normals (:func:`recorded_normals`); its one colour kept.
 
     The Baxter's DAE meshes come unindexed (every triangle its own three vertices), with
     smooth normals, texture coordinates but no texture image, and one colour each. In a
@@ -115,7 +117,7 @@ def slim_mesh(
     out = trimesh.Trimesh(
         shaded.vertices,
         shaded.faces,
-        vertex_normals=shaded.vertex_normals,  # sent to the browser with the mesh
+        vertex_normals=recorded_normals(mesh, shaded),  # sent to the browser with the mesh
         process=False,
         validate=False,
     )
@@ -125,6 +127,27 @@ def slim_mesh(
         )
     out.visual = slim_visual
     return out
+
+
+def recorded_normals(full: trimesh.Trimesh, slim: trimesh.Trimesh, k: int = 8) -> np.ndarray:
+    """Normals (V, 3) for the vertices of ``slim`` taken from the recorded mesh ``full``: of
+    the ``k`` recorded vertices nearest to each, the normal closest to the one ``slim``'s
+    own faces give it (so a vertex on a crease keeps its side). The collapsed faces alone
+    shade a curved cover in visible facets; the recording's normals come from the fine mesh.
+    """
+    from scipy.spatial import cKDTree
+
+    own = np.asarray(slim.vertex_normals, dtype=float)
+    recorded = np.asarray(full.vertex_normals, dtype=float)
+    points = np.asarray(full.vertices, dtype=float)
+    _, near = cKDTree(points).query(np.asarray(slim.vertices), k=min(k, len(points)))
+    near = near.reshape(len(own), -1)
+    candidates = recorded[near]  # (V, k, 3)
+    best = np.argmax(np.einsum("vkj,vj->vk", candidates, own), axis=1)
+    chosen = candidates[np.arange(len(own)), best]
+    # A recorded normal far from the face's (the vertex moved off its part): keep the own.
+    agree = np.einsum("vj,vj->v", chosen, own) > np.cos(np.radians(CREASE_DEG))
+    return np.where(agree[:, None], chosen, own)
 
 
 class RobotDrawing:

@@ -223,7 +223,7 @@ def start_scene(service: PlanningService, settings: Settings) -> SceneHandle:
             f"the 3D scene cannot listen on {host}:{port}: the port is in use "
             "(choose another with --viser-port)",
         )
-    # The Baxter meshes take ~1.5 s to load: start now so the first tab does not wait.
+    # The Baxter meshes take ~5 s CPU to load and slim: start now so the first tab does not wait.
     threading.Thread(target=load_baxter_urdf, name="scene-urdf-load", daemon=True).start()
     # Host and Origin checks of app.security; the page's software-WebGL settings.
     with guard_viser_handshake(settings), page_head_script(PAGE_SCRIPT):

@@ -72,6 +72,7 @@ def main() -> int:
                 )
                 tab.set_number("Replay step", step)
                 tab.wait_state(lambda s: s.replay_step == step and s.colliding, "the collision")
+                page.get_by_text("Tilt of the held object").first.scroll_into_view_if_needed()
                 _settle(tab)
                 page.screenshot(path=str(out / "scene.png"))
 
