@@ -20,6 +20,8 @@
   library's coverage map; :mod:`~app.scene.upload` — uploads
 - :mod:`~app.scene.page_query` — the tab's ``?plan=`` query
 - :mod:`~app.scene.viser_private` — the one use of viser's private API (version-pinned)
+- :mod:`~app.scene.software_gl` — the page's script for software-rendered WebGL (no
+  multisampling there)
 - :mod:`~app.scene.camera` — camera presets; :mod:`~app.scene.style` — the colours;
   :mod:`~app.scene.handles` — viser handle helpers
 
