@@ -852,7 +852,8 @@ class BrowserTab:
         while self.mark() <= start:
             if time.monotonic() > deadline:
                 raise NoAnswerError(f"no message within {TIMEOUT_S:g} s")
-            time.sleep(0.005)
+            # Playwright's sync API delivers the websocket events only inside its own calls.
+            self.page.wait_for_timeout(5)
 
     def wait_drawn(self) -> None:
         """Until the page drew a WebGL frame from now on."""
