@@ -9,9 +9,16 @@ directory, the 3D scene on), then runs the same interactions three ways in one r
   zstd-compressed msgpack frames out) and presses the scene's own buttons: the server side
   (click sent → last message of the answer received, loopback), its messages and bytes;
 - **browser** — Debian chromium (Playwright, SwiftShader WebGL, 1400 × 900, as the browser
-  tests): click → the page shows the answer, websocket frames and bytes received, and the CPU
+  tests): click → the page shows the answer, websocket frames and bytes received, the CPU
   the browser's renderer and GPU processes used during the interaction (a share of one core:
-  1.0 = one core busy all along).
+  1.0 = one core busy all along; the renderer's alone beside it), the WebGL frames the page
+  drew meanwhile (three.js's own counter, reached through its devtools hook) and the CPU
+  per frame;
+- **frames** — what one frame costs: frames drawn back to back by the page's own renderer
+  (each read back), the renderer's and the GPU process's CPU per frame, on the page as
+  served and on one forced to multisample (as before its software-WebGL script), under
+  variants (robot hidden, unlit, shadow maps off, nothing drawn, pixel ratio 0.5 and 1);
+  then a JS profile (CDP) of the renderer's main thread, 10 s idle and during a plan.
 
 The interactions: the first load, **Plan** (a placement that passes, one out of reach), a
 replay step, the CSV download, the 10 × 10 map (``--grid``), **Cancel** of a 20 × 20 map
@@ -21,14 +28,14 @@ interaction that fails (a timeout, a control missing) is a printed note beside i
 the run goes on; the figures measured before it are kept.
 
 Also printed: the first load (websocket bytes and messages, time to the **Plan** button), the
-frames the page draws per second while nothing moves (``requestAnimationFrame`` callbacks),
-the machine's load average before and after. The machine may be shared: compare figures
-from one run only, and read them with the load average printed beside them.
+frames the page draws per second while nothing moves with each process's CPU share and the
+CPU per frame, the machine's load average before and after. The machine may be shared:
+compare figures from one run only, and read them with the load average printed beside them.
 
 Usage::
 
     .venv/bin/python bench/scene_bench.py [--grid 10] [--trials 3] [--no-browser]
-        [--ways REST,bare,browser]
+        [--ways REST,bare,browser,frames] [--frames 8]
 """
 
 from __future__ import annotations
