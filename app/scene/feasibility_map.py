@@ -8,6 +8,7 @@ grey for cells not planned yet. A click on a cell calls ``on_pick(x, y)``.
 
 from __future__ import annotations
 
+import contextlib
 import threading
 from collections.abc import Callable, Sequence
 
@@ -32,9 +33,12 @@ def watch(
     update: Callable[[], None],
     closed: threading.Event,
     name: str,
+    wait_over: Callable[[float], object] | None = None,
 ) -> threading.Thread:
     """A daemon thread that calls ``update()`` :data:`REDRAW_HZ` times a second until a job
-    is ``over()`` (and once after) or the tab is ``closed``."""
+    is ``over()`` (and once after) or the tab is ``closed``. With ``wait_over(timeout_s)``
+    (returns once the job is over or the time is up), the last update follows the job's end
+    at once instead of at the next tick (up to a third of a second later)."""
 
     def loop() -> None:
         while not closed.is_set():
@@ -42,11 +46,20 @@ def watch(
             update()
             if finished:
                 return
-            closed.wait(1.0 / REDRAW_HZ)
+            if wait_over is None:
+                closed.wait(1.0 / REDRAW_HZ)
+            else:
+                wait_over(1.0 / REDRAW_HZ)
 
     thread = threading.Thread(target=loop, name=name, daemon=True)
     thread.start()
     return thread
+
+
+def _ended(job: FeasibilityJob, timeout_s: float) -> None:
+    """Return once ``job`` is done or after ``timeout_s`` [s]."""
+    with contextlib.suppress(Exception):  # not done yet, or what it raised: update() says
+        job.wait(timeout_s)
 
 
 class CellGrid:
@@ -182,7 +195,9 @@ class MapDrawing:
         self.job = job
         # Until done, not until cancelled: a cancelled job ends a moment later (its running
         # chunks are dropped), and only the update after that says "cancelled".
-        self._watcher = watch(lambda: job.done, lambda: update(job), closed, "scene-map")
+        self._watcher = watch(
+            lambda: job.done, lambda: update(job), closed, "scene-map", lambda t: _ended(job, t)
+        )
 
     def cancel(self) -> None:
         if self.job is not None:

@@ -379,6 +379,12 @@ def test_a_cancelled_map_is_watched_until_its_job_ends() -> None:
         cancelled = True
         done = False
 
+        def wait(self, timeout_s: float) -> list[object]:
+            time.sleep(timeout_s)
+            if not self.done:
+                raise TimeoutError
+            return []
+
     job = Job()
     seen: list[bool] = []
     drawing = MapDrawing(typing.cast(typing.Any, None), lambda x, y: None)
