@@ -20,6 +20,7 @@ import yourdfpy
 from viser.extras import ViserUrdf
 
 from app.scene.handles import wxyz
+from app.scene.viser_private import urdf_joint_frames, urdf_meshes
 from planner.robot import JOINT_NAMES, baxter_share_dir, baxter_urdf_path
 
 __all__ = [
@@ -185,12 +186,10 @@ class RobotDrawing:
             )
         # viser 1.1.1 internals: the joint frames in URDF joint order, to send only the
         # frames that moved (update_cfg sends every frame of the robot on every call).
-        self._joints = list(
-            zip(self._drawing._joint_map_values, self._drawing._joint_frames, strict=True)
-        )
+        self._joints = urdf_joint_frames(self._drawing)
         self._sent: dict[int, np.ndarray] = {}
         if left_arm_only:  # mesh nodes are named by their chain of links from the base
-            for mesh in self._drawing._meshes:
+            for mesh in urdf_meshes(self._drawing):
                 if "left_" not in mesh.name and "l_gripper" not in mesh.name:
                     mesh.visible = False
         self.q_left = np.zeros(7)

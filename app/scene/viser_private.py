@@ -11,7 +11,10 @@ itself, so the scene reaches past its public API here:
   ``client.local_storage`` (a script that writes there directly must use it);
 - :func:`page_head_script` puts a script at the top of the page viser serves (its
   ``index.html``, answered from the ``process_request`` hook viser passes to
-  ``websockets.asyncio.server.serve``), to run before viser's client starts.
+  ``websockets.asyncio.server.serve``), to run before viser's client starts;
+- :func:`urdf_joint_frames` and :func:`urdf_meshes` read a ``ViserUrdf``'s joint frames and
+  mesh handles (its ``_joint_map_values``, ``_joint_frames``, ``_meshes``), to send only the
+  frames that moved and to hide links.
 
 All are internals of viser :data:`TESTED_VISER_VERSION`, the version pinned in
 ``pyproject.toml``. Importing this module under any other viser raises
@@ -37,6 +40,8 @@ __all__ = [
     "check_viser_version",
     "page_head_script",
     "run_javascript",
+    "urdf_joint_frames",
+    "urdf_meshes",
 ]
 
 TESTED_VISER_VERSION = "1.1.1"
@@ -63,6 +68,17 @@ check_viser_version(viser.__version__)
 
 # Imported after the check: under another viser the message may be gone or renamed.
 from viser._messages import RunJavascriptMessage  # noqa: E402
+from viser.extras import ViserUrdf  # noqa: E402
+
+
+def urdf_joint_frames(drawing: ViserUrdf) -> list[tuple[Any, viser.SceneNodeHandle]]:
+    """The (URDF joint, its frame handle) pairs of ``drawing``, in URDF joint order."""
+    return list(zip(drawing._joint_map_values, drawing._joint_frames, strict=True))
+
+
+def urdf_meshes(drawing: ViserUrdf) -> list[viser.SceneNodeHandle]:
+    """The mesh handles of ``drawing``, named by their chain of links from the base."""
+    return list(drawing._meshes)
 
 
 def run_javascript(client: viser.ClientHandle, source: str) -> None:

@@ -147,3 +147,31 @@ def test_software_webgl_pages_draw_without_multisampling(browser: Any) -> None:
     finally:
         context.close()
         server.stop()
+
+
+def test_a_urdf_drawings_joint_frames_and_meshes_are_read(tmp_path: Path) -> None:
+    import yourdfpy
+    from viser.extras import ViserUrdf
+
+    from app.scene.viser_private import urdf_joint_frames, urdf_meshes
+
+    box = '<visual><geometry><box size="0.1 0.1 0.1"/></geometry></visual>'
+    (tmp_path / "two.urdf").write_text(
+        f"""<robot name="two">
+          <link name="base">{box}</link><link name="left_arm">{box}</link>
+          <joint name="left_j" type="revolute"><parent link="base"/><child link="left_arm"/>
+            <axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+        </robot>""",
+        encoding="utf-8",
+    )
+    urdf = yourdfpy.URDF.load(str(tmp_path / "two.urdf"))
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        drawing = ViserUrdf(server, urdf, root_node_name="/two")
+        ((joint, frame),) = urdf_joint_frames(drawing)
+        assert joint.name == "left_j" and joint.child == "left_arm"
+        frame.position = (0.0, 0.0, 0.5)  # a frame handle: what RobotDrawing.show sets
+        meshes = urdf_meshes(drawing)
+        assert len(meshes) == 2 and any("left_arm" in m.name for m in meshes)
+    finally:
+        server.stop()
