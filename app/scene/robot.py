@@ -11,6 +11,8 @@ are mapped by name.
 from __future__ import annotations
 
 import functools
+import importlib.metadata
+import inspect
 import threading
 
 import numpy as np
@@ -21,6 +23,7 @@ from viser.extras import ViserUrdf
 
 from app.scene.handles import wxyz
 from app.scene.viser_private import urdf_joint_frames, urdf_meshes
+from planner.prepared_cache import value_cached
 from planner.robot import JOINT_NAMES, baxter_share_dir, baxter_urdf_path
 
 __all__ = [
@@ -59,8 +62,8 @@ _LOAD_LOCK = threading.Lock()
 
 
 def load_baxter_urdf() -> yourdfpy.URDF:
-    """The Baxter URDF with visual meshes (≈5 s CPU the first time, 3.5 s of it slimming;
-    then shared)."""
+    """The Baxter URDF with visual meshes (≈5 s CPU the first time, 3.5 s of it slimming,
+    which the disk cache saves from the second start on; then shared)."""
     with _LOAD_LOCK:  # a start-up warm-up thread and the first tab may ask at once
         return _load_baxter_urdf()
 
@@ -74,9 +77,40 @@ def _load_baxter_urdf() -> yourdfpy.URDF:
         load_collision_meshes=False,
     )
     geometry = urdf.scene.geometry
-    for name in list(geometry):
-        geometry[name] = slim_mesh(geometry[name])
+    geometry.update(_slimmed(dict(geometry)))
     return urdf
+
+
+def _slimmed(geometry: dict[str, trimesh.Trimesh]) -> dict[str, trimesh.Trimesh]:
+    """Every mesh of ``geometry`` slimmed (:func:`slim_mesh`), from the planner's disk cache
+    when the same robot files, slimming code and libraries made them before (a 6 MB entry)."""
+    robot_dir = baxter_urdf_path().parent.parent
+    files = sorted(
+        (str(f.relative_to(robot_dir)), f.stat().st_size, f.stat().st_mtime_ns)
+        for f in robot_dir.rglob("*")
+        if f.is_file()
+    )
+    content = (
+        inspect.getsource(slim_mesh),
+        inspect.getsource(recorded_normals),
+        (MESH_KEEP, MESH_MIN_FACES, CREASE_DEG),
+        tuple(_version(p) for p in ("trimesh", "fast-simplification", "scipy", "yourdfpy")),
+        files,
+        sorted(geometry),
+    )
+    return value_cached(
+        "scene-slim-meshes",
+        dict,
+        lambda: {name: slim_mesh(mesh) for name, mesh in geometry.items()},
+        content,
+    )
+
+
+def _version(package: str) -> str:
+    try:
+        return f"{package} {importlib.metadata.version(package)}"
+    except importlib.metadata.PackageNotFoundError:
+        return f"{package}: not installed"
 
 
 def slim_mesh(

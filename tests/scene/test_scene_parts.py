@@ -354,6 +354,34 @@ def test_slimmed_meshes_keep_their_shape_and_colour() -> None:
     assert slim_mesh(tiny, keep=0.1) is tiny
 
 
+def test_slimmed_meshes_are_read_back_from_the_disk_cache(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A second start reads the slimmed meshes from the cache (no collapse run again), the
+    same to the bit; other slimming settings are slimmed anew."""
+    import trimesh
+
+    from app.scene import robot
+
+    monkeypatch.setenv("MOTION_TRANSFER_CACHE_DIR", str(tmp_path))
+    sphere = trimesh.creation.icosphere(subdivisions=4, radius=0.05)
+    first = robot._slimmed({"part": sphere})["part"]
+    assert len(first.faces) < len(sphere.faces)
+    assert len(list(tmp_path.glob("*.pickle"))) == 1
+
+    def no_collapse(*args: object, **kwargs: object) -> typing.NoReturn:
+        raise AssertionError("slimmed again although the cache holds it")
+
+    monkeypatch.setattr(trimesh.Trimesh, "simplify_quadric_decimation", no_collapse)
+    again = robot._slimmed({"part": sphere})["part"]
+    assert np.array_equal(again.vertices, first.vertices)
+    assert np.array_equal(again.faces, first.faces)
+    assert np.array_equal(again.vertex_normals, first.vertex_normals)
+    monkeypatch.setattr(robot, "MESH_KEEP", 0.5)
+    with pytest.raises(AssertionError, match="slimmed again"):
+        robot._slimmed({"part": sphere})
+
+
 def test_the_floor_grid_is_a_line_every_cell_with_darker_sections() -> None:
     from app.scene.table import FLOOR_Z_M, floor_grid_segments
 
