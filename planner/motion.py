@@ -282,6 +282,16 @@ class _Tracker:
         (:func:`planner.resolved_rate.track_screws`): the path's joints (M, 7) and tool
         poses (M, 4, 4), row 0 the start, and the record of each segment run (k ≤ K,
         SEGMENT_INFO): the kernel stops after the first goal pose not reached."""
+        rows, info = self._run_screws(q, goals)
+        return self._rows_q[:rows].copy(), self._rows_T[:rows].copy(), info
+
+    def screws_reach(self, q: np.ndarray, goals: np.ndarray) -> bool:
+        """Whether the screws through ``goals`` (K, 4, 4) from ``q`` (7,) reach every goal
+        pose, as :func:`_plan_screws` would find (the rows are not kept)."""
+        return _reached_all(self._run_screws(q, goals)[1])
+
+    def _run_screws(self, q: np.ndarray, goals: np.ndarray) -> tuple[int, np.ndarray]:
+        """:meth:`screws` into the tracker's row buffers: the rows written, the records."""
         chain = self.arm.chain
         goals = np.ascontiguousarray(goals)
         if not len(goals):
@@ -300,7 +310,7 @@ class _Tracker:
             need = max(2 * len(self._rows_q), self._ROWS, rows + int(info[run - 1, rr.I_BUDGET]))
             self._rows_q, self._rows_T = np.empty((need, 7)), np.empty((need, 4, 4))
         self.iterations += rows - 1
-        return self._rows_q[:rows].copy(), self._rows_T[:rows].copy(), info[:run]
+        return rows, info[:run]
 
     def stop_reason(self, code: int, budget: int) -> tuple[StopReason, str]:
         """Why the last segment of :meth:`screws` stopped with ``code`` (not CONVERGED) and
@@ -333,6 +343,18 @@ class _Tracker:
             q, chain.placements, chain.axes, self.ctx, steps, _IK_STALL_STEPS, q_out
         )
         return q_out
+
+    def solve_ik_from(
+        self, starts: np.ndarray, T_goal: np.ndarray, steps: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`solve_ik` from each row of ``starts`` (A, 7) in one compiled call: the last
+        joints (A, 7) and the tool position there (A, 3) [m], pinocchio's FK to the bit."""
+        Q, P = np.empty((len(starts), 7)), np.empty((len(starts), 3))
+        chain = self.arm.chain
+        self.iterations += rr.ik_starts(
+            starts, T_goal, chain.placements, chain.axes, self.ctx, steps, _IK_STALL_STEPS, Q, P
+        )
+        return Q, P
 
     def upright_move(
         self, q: np.ndarray, q_goal: np.ndarray
@@ -425,17 +447,7 @@ def _reroute(
     approaches rejected on the way.
     """
     arm, opt = tracker.arm, tracker.opt
-    rng = np.random.default_rng(0)
-    destinations: list[np.ndarray] = []
-    for _ in range(opt.reroute_attempts):
-        q = tracker.solve_ik(rng.uniform(tracker.lo, tracker.hi), goals[0], _IK_STEPS)
-        if np.linalg.norm(arm.fk(q)[:3, 3] - goals[0][:3, 3]) >= opt.position_tol_m:
-            continue
-        if any(np.max(np.abs(q - d)) < 0.05 for d in destinations):
-            continue
-        if len(goals) > 1 and not _plan_screws(tracker, q, goals[1:]).converged:
-            continue
-        destinations.append(q)
+    destinations = _destinations(tracker, goals)
     destinations.sort(key=lambda d: float(np.max(np.abs(d - q_start))))
     rejected: list[str] = []
     tried = 0  # candidates whose approach was not rejected (those do not use up the budget)
@@ -480,6 +492,47 @@ def _reroute(
     return None, rejected
 
 
+@functools.lru_cache(maxsize=16)
+def _ik_starts(arm: BaxterLeftArm, options: MotionOptions) -> np.ndarray:
+    """The re-route's IK starts (reroute_attempts, 7): uniform in the margin-shrunk limits,
+    from a fixed seed, so the same for every plan (drawn once; never written)."""
+    c = _constants(arm, options)
+    rng = np.random.default_rng(0)
+    starts = [rng.uniform(c.lo, c.hi) for _ in range(options.reroute_attempts)]
+    return np.array(starts).reshape(-1, 7)
+
+
+def _destinations(tracker: _Tracker, goals: np.ndarray) -> list[np.ndarray]:
+    """IK solutions (7,) of the first goal pose from :func:`_ik_starts` that reach it within
+    ``position_tol_m``, each 0.05 rad (largest joint) from those before it, from which the
+    remaining screws reach every goal pose; in the order of their starts."""
+    opt = tracker.opt
+    T_first = np.ascontiguousarray(goals[0])
+    Q, P = tracker.solve_ik_from(_ik_starts(tracker.arm, opt), T_first, _IK_STEPS)
+    # The test as np.linalg.norm(fk(q)[:3, 3] − p) < tol, which sums in BLAS's order: the
+    # vectorised norm decides every row but those within a hair of the tolerance.
+    off = P - T_first[:3, 3]
+    norm = np.sqrt(np.sum(off * off, axis=1))
+    tol = opt.position_tol_m
+    destinations: list[np.ndarray] = []
+    for i in np.flatnonzero(norm < tol + 1e-12).tolist():
+        if abs(norm[i] - tol) <= 1e-12 and not np.linalg.norm(off[i]) < tol:
+            continue
+        q = Q[i]
+        if any(np.max(np.abs(q - d)) < 0.05 for d in destinations):
+            continue
+        if len(goals) > 1 and not tracker.screws_reach(q, goals[1:]):
+            continue
+        destinations.append(q)
+    return destinations
+
+
+def _reached_all(info: np.ndarray) -> bool:
+    """Whether the segment records of :meth:`_Tracker.screws` (k, SEGMENT_INFO) reached
+    every goal pose: the last one run converged or stopped within the waypoint tolerance."""
+    return bool(info[-1, rr.I_CODE] == rr.CONVERGED or info[-1, rr.I_NEAR])
+
+
 def _plan_screws(tracker: _Tracker, q: np.ndarray, goals: np.ndarray) -> JointPath:
     """Follow the screws through ``goals`` from ``q``."""
     Q, Ts, info = tracker.screws(q, goals)
@@ -487,7 +540,7 @@ def _plan_screws(tracker: _Tracker, q: np.ndarray, goals: np.ndarray) -> JointPa
     ends = np.cumsum(steps)  # each segment's last row
     last = len(info) - 1
     code = int(info[last, rr.I_CODE])
-    failed = code != rr.CONVERGED and not info[last, rr.I_NEAR]
+    failed = not _reached_all(info)
     reached = last if failed else len(info)
     near_goals = np.flatnonzero(info[:reached, rr.I_NEAR]).tolist()
     if failed:

@@ -2,7 +2,7 @@
 
 One resolved-rate iteration is ~40 small-array operations; from Python each costs 0.3–3 µs of
 interpreter and numpy dispatch, 20–50× the work itself. The kernels here do a whole loop of
-iterations in one compiled call (:func:`track_screws`, :func:`ik_solve`,
+iterations in one compiled call (:func:`track_screws`, :func:`ik_solve`, :func:`ik_starts`,
 :func:`upright_run`), the arm's kinematics included (:func:`fk_jacobian_into`, from the
 constant arrays of :class:`planner.robot.SerialChain`, which the calls take as arguments).
 Pinocchio stays the source of the model and of every other kinematics call; the compiled
@@ -149,6 +149,7 @@ __all__ = [
     "fk_jacobian_into",
     "ik_iteration",
     "ik_solve",
+    "ik_starts",
     "limit_gradient",
     "limits_table",
     "log3",
@@ -995,6 +996,38 @@ def ik_solve(
 
 
 @_kernel
+def ik_starts(
+    starts: np.ndarray,
+    T_goal: np.ndarray,
+    placements: np.ndarray,
+    axes: np.ndarray,
+    ctx: np.ndarray,
+    steps: int,
+    stall_steps: int,
+    out_q: np.ndarray,
+    out_p: np.ndarray,
+) -> int:
+    """:func:`ik_solve` towards ``T_goal`` (4, 4) from each row of ``starts`` (A, 7), the
+    context reset as by :func:`start_ik` before each: the last joints into ``out_q``
+    (A, 7), the tool position [m] there into ``out_p`` (A, 3) (the kinematics are
+    pinocchio's to the bit). Returns the steps taken in all."""
+    T = np.empty((4, 4))
+    J = np.empty((6, 7))
+    state = ctx[C_STATE:C_LIMITS]
+    total = 0
+    for a in range(starts.shape[0]):
+        for i in range(4):
+            for j in range(4):
+                ctx[C_GOAL + 4 * i + j] = T_goal[i, j]
+        state[:] = 0.0
+        state[BEST] = math.inf
+        total += ik_solve(starts[a], placements, axes, ctx, steps, stall_steps, out_q[a])
+        fk_jacobian_into(out_q[a], placements, axes, T, J)
+        out_p[a, 0], out_p[a, 1], out_p[a, 2] = T[0, 3], T[1, 3], T[2, 3]
+    return total
+
+
+@_kernel
 def upright_run(
     q: np.ndarray,
     placements: np.ndarray,
@@ -1075,6 +1108,7 @@ def warm_up() -> float:
     track_screws(q, T[None], placements, axes, ctx, out_q, out_T, np.zeros((1, SEGMENT_INFO)))
     start_ik(ctx, T)
     ik_solve(q, placements, axes, ctx, 2, 10, q_out)
+    ik_starts(q[None], T, placements, axes, ctx, 2, 10, out_q[:1], np.empty((1, 3)))
     start_upright(
         ctx, q, q, np.array([0.0, 0.0, 1.0]), np.array([0.0, 0.0, 1.0]), (0.5, 0.03, 0.01, 0.99)
     )

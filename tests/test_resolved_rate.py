@@ -119,7 +119,7 @@ def test_warm_up_compiles_every_kernel() -> None:
     assert rr.warm_up() >= 0.0
     kernels = (rr.track_iteration, rr.ik_iteration, rr.upright_iteration, rr.dls_step)
     loops = (rr.fk_jacobian_into, rr.screw_twist_into, rr.track_screws, rr.ik_solve)
-    loops += (rr.upright_run,)
+    loops += (rr.upright_run, rr.ik_starts)
     for kernel in (*kernels, *loops):
         assert kernel.signatures  # compiled (or loaded from the cache) for the planner's types
 
@@ -292,6 +292,21 @@ def test_the_compiled_ik_loop_equals_the_step_by_step_loop(
             q, steps = q_next, steps + 1
         assert tracker.iterations - before == steps
         assert_arrays_close(q_end, q, atol=KINEMATICS_ATOL)
+
+
+def test_the_multistart_ik_equals_one_solve_per_start_and_pinocchios_fk(
+    arm: BaxterLeftArm, tracker: _Tracker
+) -> None:
+    rng = np.random.default_rng(27)
+    T_goal = _screw_goal(arm, START_CONFIGURATION)
+    starts = rng.uniform(tracker.lo, tracker.hi, (8, 7))
+    before = tracker.iterations
+    Q, P = tracker.solve_ik_from(starts, T_goal, 320)
+    together = tracker.iterations - before
+    one_by_one = [tracker.solve_ik(q0, T_goal, 320) for q0 in starts]
+    assert tracker.iterations - before == 2 * together > 0
+    assert_arrays_close(Q, np.array(one_by_one), atol=0.0)
+    assert_arrays_close(P, arm.fk_batch(Q)[:, :3, 3], atol=KINEMATICS_ATOL)
 
 
 def test_the_compiled_upright_move_keeps_the_tilt_and_reaches_the_goal(
