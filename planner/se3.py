@@ -37,7 +37,8 @@ def as_pose(T: object, name: str = "pose") -> np.ndarray:
     A = np.asarray(T, dtype=float)
     if A.shape != (4, 4):
         raise InvalidInputError(f"{name} must have shape (4, 4), got {A.shape}")
-    _check_rigid(A[None], name)
+    if not _plainly_rigid(A):
+        _check_rigid(A[None], name)
     return A
 
 
@@ -57,8 +58,36 @@ _ORTHO_ATOL = 1e-6
 _RTOL = 1e-5
 
 
+def _plainly_rigid(A: np.ndarray) -> bool:
+    """Whether the pose ``A`` (4, 4) passes :func:`_check_rigid` by a wide margin (half its
+    tolerances, far beyond any difference of rounding), in Python floats: a third of the
+    numpy test's cost for the one pose it is called with per collision object. ``False``
+    leaves the decision to that test."""
+    (r00, r01, r02, p0), (r10, r11, r12, p1), (r20, r21, r22, p2), bottom = A.tolist()
+    if bottom != [0.0, 0.0, 0.0, 1.0] or not math.isfinite(p0 + p1 + p2):
+        return False
+    tol = 0.5 * _ORTHO_ATOL  # NaN or infinite entries fail every comparison below
+    return (
+        abs(r00 * r00 + r10 * r10 + r20 * r20 - 1.0) <= tol
+        and abs(r01 * r01 + r11 * r11 + r21 * r21 - 1.0) <= tol
+        and abs(r02 * r02 + r12 * r12 + r22 * r22 - 1.0) <= tol
+        and abs(r00 * r01 + r10 * r11 + r20 * r21) <= tol
+        and abs(r00 * r02 + r10 * r12 + r20 * r22) <= tol
+        and abs(r01 * r02 + r11 * r12 + r21 * r22) <= tol
+    )
+
+
 def _check_rigid(A: np.ndarray, name: str, stacked: bool = False) -> None:
     """Raise for the first pose of ``A`` (K, 4, 4) that is not finite or not rigid."""
+    # One pass over the whole stack with the tightest tolerances (atol alone) passes every
+    # stack that passes below (called per plan: half the numpy calls); anything else gets
+    # the pose-by-pose test, which decides and names the bad pose.
+    if np.isfinite(A).all():
+        R = A[:, :3, :3]
+        gram = np.swapaxes(R, 1, 2) @ R
+        gram -= _EYE3
+        if np.abs(gram).max() <= _ORTHO_ATOL and np.abs(A[:, 3] - _BOTTOM).max() <= _BOTTOM_ATOL:
+            return
     finite = np.isfinite(A).all(axis=(1, 2))
     R = A[:, :3, :3]
     bottom = (np.abs(A[:, 3] - _BOTTOM) <= _BOTTOM_ATOL + _RTOL * _BOTTOM).all(axis=1)

@@ -125,6 +125,38 @@ def test_as_poses_checks_a_stack_and_names_the_bad_pose() -> None:
         as_poses(nearly[None])
 
 
+def _rigid_by_allclose(T: np.ndarray) -> bool:
+    """The rigidity test as numpy.allclose states it (the reference of the fast paths)."""
+    R = T[:3, :3]
+    return bool(
+        np.isfinite(T).all()
+        and np.allclose(T[3], [0.0, 0.0, 0.0, 1.0], rtol=1e-5, atol=1e-9)
+        and np.allclose(R.T @ R, np.eye(3), rtol=1e-5, atol=1e-6)
+    )
+
+
+@pytest.mark.filterwarnings("ignore:invalid value encountered:RuntimeWarning")  # NaN poses
+def test_as_pose_and_as_poses_refuse_what_allclose_refuses_near_the_tolerances() -> None:
+    rng = np.random.default_rng(12)
+    steps = [np.nan, np.inf, 1e-3, 2e-6, 1e-6, 5e-7, 2e-7, 3e-9, 1e-9, 5e-10, 1e-5, 1.2e-5]
+    verdicts = set()
+    for _ in range(600):
+        stack = np.stack([pose_from_xyz_yaw(*rng.uniform(-1, 1, 3), rng.uniform(-3, 3))] * 3)
+        k, i, j = rng.integers(3), rng.integers(4), rng.integers(4)
+        stack[k, i, j] += rng.choice(steps) * rng.choice([-1.0, 1.0])
+        expected = _rigid_by_allclose(stack[k])
+        verdicts.add(expected)
+        if expected:
+            as_pose(stack[k])
+            as_poses(stack, "goal")
+            continue
+        with pytest.raises(InvalidInputError, match=r"^pose "):
+            as_pose(stack[k])
+        with pytest.raises(InvalidInputError, match=rf"^goal {k} "):
+            as_poses(stack, "goal")
+    assert verdicts == {True, False}
+
+
 def test_exp6_batch_matches_exp6() -> None:
     rng = np.random.default_rng(9)
     xis = np.r_[rng.normal(0, 1, (20, 6)), rng.normal(0, 1e-9, (3, 6))]
