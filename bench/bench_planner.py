@@ -46,6 +46,7 @@ import pinocchio as pin
 
 import planner.checks
 import planner.collision
+import planner.motion
 import planner.tasks.pour
 import planner.transfer.search
 from planner.batch import BatchPlanner
@@ -167,14 +168,15 @@ def _goals(prepared: PreparedDemonstration, T_world_gripper: np.ndarray) -> np.n
 
 class Profile:
     """Thread CPU time of a full plan's parts, summed over plans: the kinematic planning
-    (resolved-rate iterations and re-routing, :func:`planner.motion.plan_through_poses`),
+    (resolved-rate iterations and re-routing, :func:`planner.motion.plan_through_poses`;
+    the re-routing, its approach checks included, apart too),
     the checks (:func:`planner.checks.check_path`) and, within them, the collision geometry
     (:class:`planner.collision.PairChecker`'s colliders, their hulls and spheres built when a
     prefilter first needs them, and the BVHs with their cavity outlines, built on the first
     FCL query of a container not seen before); the transfer
     set-up (C-frames, lips, transferred poses, candidates) is the rest."""
 
-    PARTS = ("total", "planning", "checks", "geometry")
+    PARTS = ("total", "planning", "rerouting", "checks", "geometry")
 
     def __init__(self) -> None:
         self.seconds = dict.fromkeys(self.PARTS, 0.0)
@@ -194,6 +196,7 @@ class Profile:
         """Time the parts while inside (the planner's module names patched, then restored)."""
         patches = (
             (planner.transfer.search, "plan_through_poses", "planning"),
+            (planner.motion, "_reroute", "rerouting"),  # within planning, approach checks too
             (planner.tasks.pour, "check_path", "checks"),
             (planner.checks, "PairChecker", "geometry"),
             (planner.collision, "_bvh_model", "geometry"),
@@ -523,6 +526,7 @@ def report(figures: dict[str, Any], base: dict[str, Any] | None) -> None:
         ("total", "full plan (plan_transfer)"),
         ("setup", "  transfer set-up (C-frames, lips, poses, candidates)"),
         ("planning", "  kinematic planning (resolved-rate iterations, re-routing)"),
+        ("rerouting", "    of which re-routing (approach checks included)"),
         ("checks", "  checks (swept collisions, tilt, pour)"),
         ("geometry", "    of which collision geometry set-up"),
     ):

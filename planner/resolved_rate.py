@@ -629,7 +629,11 @@ def _dls_step(
     limits: np.ndarray,
     params: np.ndarray,
     work: np.ndarray,
-) -> tuple[np.ndarray, bool]:
+    out: np.ndarray,
+) -> bool:
+    """:func:`dls_step` into ``out`` (7,), which must not share memory with ``q``, ``work``
+    its scratch; whether some joint was saturated (no array returned: one allocation less
+    per iteration)."""
     m = J.shape[0]
     gain = params[P_GAIN]
     damp2 = params[P_DAMP2]
@@ -641,14 +645,13 @@ def _dls_step(
         ge[r] = e[r] * gain
     free[:] = 1.0
     _solve_free(dq, J, ge, grad, free, damp2, solve)
-    out = np.empty(7)
     any_over = False
     for j in range(7):
         out[j] = q[j] + dq[j]
         if out[j] < limits[0, j] or out[j] > limits[1, j]:
             any_over = True
     if not any_over:
-        return out, False
+        return False
     # Pin the offending joints at their limits and re-solve the rest, the pinned joints'
     # motion taken off the task; until no free joint leaves its limits.
     over = work[D_OVER:D_PINNED]
@@ -682,7 +685,7 @@ def _dls_step(
             any_over = any_over or over[j] > 0.0
     for j in range(7):
         out[j] = min(max(q[j] + pinned[j], limits[0, j]), limits[1, j])
-    return out, True
+    return True
 
 
 @_kernel
@@ -702,7 +705,9 @@ def dls_step(
     joint was saturated.
     """
     work = np.empty(DLS_SIZE)
-    return _dls_step(q, J, e, grad, limits, params, work)
+    out = np.empty(7)
+    saturated = _dls_step(q, J, e, grad, limits, params, work, out)
+    return out, saturated
 
 
 @_kernel
@@ -710,11 +715,17 @@ def _errors(T_ref: np.ndarray, T: np.ndarray, e: np.ndarray) -> None:
     """``e`` (6,) = (p_ref − p, log3(R_ref Rᵀ)): the world-aligned error from T to T_ref."""
     for i in range(3):
         e[i] = T_ref[i, 3] - T[i, 3]
-    m = np.empty(9)
-    for i in range(3):
-        for j in range(3):
-            m[3 * i + j] = T_ref[i, 0] * T[j, 0] + T_ref[i, 1] * T[j, 1] + T_ref[i, 2] * T[j, 2]
-    e[3], e[4], e[5] = _log3(m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7], m[8])
+    # R_ref Rᵀ entry by entry, in scalars (no array per call: this runs every iteration)
+    m00 = T_ref[0, 0] * T[0, 0] + T_ref[0, 1] * T[0, 1] + T_ref[0, 2] * T[0, 2]
+    m01 = T_ref[0, 0] * T[1, 0] + T_ref[0, 1] * T[1, 1] + T_ref[0, 2] * T[1, 2]
+    m02 = T_ref[0, 0] * T[2, 0] + T_ref[0, 1] * T[2, 1] + T_ref[0, 2] * T[2, 2]
+    m10 = T_ref[1, 0] * T[0, 0] + T_ref[1, 1] * T[0, 1] + T_ref[1, 2] * T[0, 2]
+    m11 = T_ref[1, 0] * T[1, 0] + T_ref[1, 1] * T[1, 1] + T_ref[1, 2] * T[1, 2]
+    m12 = T_ref[1, 0] * T[2, 0] + T_ref[1, 1] * T[2, 1] + T_ref[1, 2] * T[2, 2]
+    m20 = T_ref[2, 0] * T[0, 0] + T_ref[2, 1] * T[0, 1] + T_ref[2, 2] * T[0, 2]
+    m21 = T_ref[2, 0] * T[1, 0] + T_ref[2, 1] * T[1, 1] + T_ref[2, 2] * T[1, 2]
+    m22 = T_ref[2, 0] * T[2, 0] + T_ref[2, 1] * T[2, 1] + T_ref[2, 2] * T[2, 2]
+    e[3], e[4], e[5] = _log3(m00, m01, m02, m10, m11, m12, m20, m21, m22)
 
 
 @_kernel
@@ -722,16 +733,15 @@ def _limited_step(
     q: np.ndarray, J: np.ndarray, e: np.ndarray, ctx: np.ndarray, q_out: np.ndarray
 ) -> None:
     """The step of :func:`dls_step` with the joint-limit gradient in the null space, using
-    the context's limits, parameters and scratch, into ``q_out`` (7,); records whether a
+    the context's limits, parameters and scratch, into ``q_out`` (7,), not ``q``; records whether a
     joint saturated."""
     limits = ctx[C_LIMITS:C_PARAMS].reshape(4, 7)
     params = ctx[C_PARAMS:C_UPRIGHT]
     work = ctx[C_WORK:]
     grad = work[W_GRADIENT:W_STEP]
     _limit_gradient_into(grad, q, limits, params)
-    q_new, saturated = _dls_step(q, J, e, grad, limits, params, work[W_STEP:])
+    saturated = _dls_step(q, J, e, grad, limits, params, work[W_STEP:], q_out)
     ctx[C_STATE + SATURATED] = 1.0 if saturated else 0.0
-    q_out[:] = q_new
 
 
 @_kernel
@@ -850,17 +860,16 @@ def upright_iteration(
     params = ctx[C_PARAMS:C_UPRIGHT]
     work = ctx[C_WORK:]
     gain, cap, reach, cos_max = u[U_GAIN], u[U_CAP], u[U_REACH], u[U_COS_MAX]
-    up = np.empty(3)
-    for i in range(3):
-        up[i] = (1.0 - s) * u[U_UP0 + i] + s * u[U_UP1 + i]
-    norm = math.sqrt(up[0] * up[0] + up[1] * up[1] + up[2] * up[2])
+    up0 = (1.0 - s) * u[U_UP0] + s * u[U_UP1]
+    up1 = (1.0 - s) * u[U_UP0 + 1] + s * u[U_UP1 + 1]
+    up2 = (1.0 - s) * u[U_UP0 + 2] + s * u[U_UP1 + 2]
+    norm = math.sqrt(up0 * up0 + up1 * up1 + up2 * up2)
     if norm < 1e-3:  # start and goal hold opposite directions up: nothing to keep
         return LAG_STALL
-    for i in range(3):
-        up[i] /= norm
-    uw0 = T[0, 0] * up[0] + T[0, 1] * up[1] + T[0, 2] * up[2]
-    uw1 = T[1, 0] * up[0] + T[1, 1] * up[1] + T[1, 2] * up[2]
-    uw2 = T[2, 0] * up[0] + T[2, 1] * up[1] + T[2, 2] * up[2]
+    up0, up1, up2 = up0 / norm, up1 / norm, up2 / norm
+    uw0 = T[0, 0] * up0 + T[0, 1] * up1 + T[0, 2] * up2
+    uw1 = T[1, 0] * up0 + T[1, 1] * up1 + T[1, 2] * up2
+    uw2 = T[2, 0] * up0 + T[2, 1] * up1 + T[2, 2] * up2
     if uw2 < cos_max:
         return LAG_STALL
     e = work[W_ERROR : W_ERROR + 2]
@@ -874,12 +883,11 @@ def upright_iteration(
     if peak > cap:
         for j in range(7):
             pull[j] *= cap / peak
-    q_new, _ = _dls_step(q, J[3:5], e, pull, limits, params, work[W_STEP:])
-    q_out[:] = q_new
+    _dls_step(q, J[3:5], e, pull, limits, params, work[W_STEP:], q_out)
     if s >= 1.0:
         far = 0.0
         for j in range(7):
-            far = max(far, abs(q_new[j] - u[U_Q_GOAL + j]))
+            far = max(far, abs(q_out[j] - u[U_Q_GOAL + j]))
         if far < reach:
             return CONVERGED
     return CONTINUE
