@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import functools
 import math
+import threading
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from enum import StrEnum
@@ -239,6 +240,26 @@ def _constants(arm: BaxterLeftArm, options: MotionOptions) -> _Constants:
     return _Constants(lo, hi, mid, half, limits, params, rr.new_context(limits, params))
 
 
+class _RowBuffers(threading.local):
+    """Scratch rows of :meth:`_Tracker.screws`, one pair per thread and shared by its
+    trackers (the rows kept are copied out before the next run), so that a plan neither
+    allocates nor faults in fresh pages (~10 µs a tracker)."""
+
+    ROWS = 1024  # rows at first; doubled (at least) when a plan needs more
+
+    def __init__(self) -> None:
+        # The kernel writes the start row before any check of room: never empty.
+        self.q, self.T = np.empty((self.ROWS, 7)), np.empty((self.ROWS, 4, 4))
+
+    def grow(self, need: int) -> None:
+        """Room for at least ``need`` rows (and twice the rows there were)."""
+        need = max(2 * len(self.q), need)
+        self.q, self.T = np.empty((need, 7)), np.empty((need, 4, 4))
+
+
+_rows = _RowBuffers()
+
+
 class _Tracker:
     """The inner resolved-rate loop, one instance per planning call.
 
@@ -246,8 +267,6 @@ class _Tracker:
     compiled call of :mod:`planner.resolved_rate`, its kinematics included (from the arm's
     :attr:`~planner.robot.BaxterLeftArm.chain`).
     """
-
-    _ROWS = 1024  # rows of the path buffers at first; doubled when a plan needs more
 
     def __init__(self, arm: BaxterLeftArm, options: MotionOptions) -> None:
         self.arm = arm
@@ -258,7 +277,6 @@ class _Tracker:
         self.limits, self.params = c.limits, c.params
         self.ctx = c.ctx.copy()
         self.iterations = 0
-        self._rows_q, self._rows_T = np.empty((0, 7)), np.empty((0, 4, 4))  # on first use
 
     def limit_gradient(self, q: np.ndarray) -> np.ndarray:
         """Gradient of the joint-limit potential Σ |(q − mid)/half|^p, bounded in size."""
@@ -283,7 +301,7 @@ class _Tracker:
         poses (M, 4, 4), row 0 the start, and the record of each segment run (k ≤ K,
         SEGMENT_INFO): the kernel stops after the first goal pose not reached."""
         rows, info = self._run_screws(q, goals)
-        return self._rows_q[:rows].copy(), self._rows_T[:rows].copy(), info
+        return _rows.q[:rows].copy(), _rows.T[:rows].copy(), info
 
     def screws_reach(self, q: np.ndarray, goals: np.ndarray) -> bool:
         """Whether the screws through ``goals`` (K, 4, 4) from ``q`` (7,) reach every goal
@@ -291,24 +309,23 @@ class _Tracker:
         return _reached_all(self._run_screws(q, goals)[1])
 
     def _run_screws(self, q: np.ndarray, goals: np.ndarray) -> tuple[int, np.ndarray]:
-        """:meth:`screws` into the tracker's row buffers: the rows written, the records."""
+        """:meth:`screws` into the thread's row buffers (:data:`_rows`): the rows written, the
+        records."""
         chain = self.arm.chain
         goals = np.ascontiguousarray(goals)
         if not len(goals):
             raise InvalidInputError("no goal pose to plan through")
         info = np.zeros((len(goals), rr.SEGMENT_INFO))
-        if not len(self._rows_q):  # the kernel writes the start row before any check
-            self._rows_q, self._rows_T = np.empty((self._ROWS, 7)), np.empty((self._ROWS, 4, 4))
+        buffers = _rows
         while True:
             run, rows = rr.track_screws(
-                q, goals, chain.placements, chain.axes, self.ctx, self._rows_q, self._rows_T, info
+                q, goals, chain.placements, chain.axes, self.ctx, buffers.q, buffers.T, info
             )
             if info[run - 1, rr.I_CODE] != rr.NO_ROOM:
                 break
             # Rare: start again with room for the segment's budget (a run from the start
             # repeats itself: every segment resets the context's state).
-            need = max(2 * len(self._rows_q), self._ROWS, rows + int(info[run - 1, rr.I_BUDGET]))
-            self._rows_q, self._rows_T = np.empty((need, 7)), np.empty((need, 4, 4))
+            buffers.grow(rows + int(info[run - 1, rr.I_BUDGET]))
         self.iterations += rows - 1
         return rows, info[:run]
 

@@ -14,7 +14,7 @@ from scipy.spatial.transform import Rotation
 
 import planner.resolved_rate as rr
 import planner.resolved_rate_context as rrc
-from planner.motion import _IK_STALL_STEPS, MotionOptions, _Tracker
+from planner.motion import _IK_STALL_STEPS, MotionOptions, _rows, _Tracker
 from planner.robot import START_CONFIGURATION, BaxterLeftArm, SerialChain, serial_chain
 
 
@@ -263,10 +263,11 @@ def test_a_plan_longer_than_the_row_buffers_is_the_same_plan(
     q0 = START_CONFIGURATION.copy()
     goals = np.stack([_screw_goal(arm, q0), arm.fk(q0)])  # there and back
     roomy = _Tracker(arm, MotionOptions()).screws(q0, goals)
-    monkeypatch.setattr(_Tracker, "_ROWS", 2)  # too few for any segment's budget
-    tight = _Tracker(arm, MotionOptions())
-    Q, Ts, info = tight.screws(q0, goals)
-    assert len(tight._rows_q) > 2  # grown
+    # the thread's buffers too few rows for any segment's budget
+    monkeypatch.setattr(_rows, "q", np.empty((2, 7)))
+    monkeypatch.setattr(_rows, "T", np.empty((2, 4, 4)))
+    Q, Ts, info = _Tracker(arm, MotionOptions()).screws(q0, goals)
+    assert len(_rows.q) == len(_rows.T) > 2  # grown
     assert list(info[:, rrc.I_CODE]) == [rr.CONVERGED] * 2
     for a, b in zip((Q, Ts, info), roomy, strict=True):
         assert_arrays_close(a, b, atol=0.0)
