@@ -14,7 +14,7 @@ from scipy.spatial.transform import Rotation
 
 import planner.resolved_rate as rr
 import planner.resolved_rate_context as rrc
-from planner.motion import _IK_STALL_STEPS, MotionOptions, _Tracker
+from planner.motion import _IK_STALL_STEPS, MotionOptions, _rows, _Tracker
 from planner.robot import START_CONFIGURATION, BaxterLeftArm, SerialChain, serial_chain
 
 
@@ -119,7 +119,7 @@ def test_warm_up_compiles_every_kernel() -> None:
     assert rr.warm_up() >= 0.0
     kernels = (rr.track_iteration, rr.ik_iteration, rr.upright_iteration, rr.dls_step)
     loops = (rr.fk_jacobian_into, rr.screw_twist_into, rr.track_screws, rr.ik_solve)
-    loops += (rr.upright_run,)
+    loops += (rr.upright_run, rr.ik_starts)
     for kernel in (*kernels, *loops):
         assert kernel.signatures  # compiled (or loaded from the cache) for the planner's types
 
@@ -263,10 +263,11 @@ def test_a_plan_longer_than_the_row_buffers_is_the_same_plan(
     q0 = START_CONFIGURATION.copy()
     goals = np.stack([_screw_goal(arm, q0), arm.fk(q0)])  # there and back
     roomy = _Tracker(arm, MotionOptions()).screws(q0, goals)
-    monkeypatch.setattr(_Tracker, "_ROWS", 2)  # too few for any segment's budget
-    tight = _Tracker(arm, MotionOptions())
-    Q, Ts, info = tight.screws(q0, goals)
-    assert len(tight._rows_q) > 2  # grown
+    # the thread's buffers too few rows for any segment's budget
+    monkeypatch.setattr(_rows, "q", np.empty((2, 7)))
+    monkeypatch.setattr(_rows, "T", np.empty((2, 4, 4)))
+    Q, Ts, info = _Tracker(arm, MotionOptions()).screws(q0, goals)
+    assert len(_rows.q) == len(_rows.T) > 2  # grown
     assert list(info[:, rrc.I_CODE]) == [rr.CONVERGED] * 2
     for a, b in zip((Q, Ts, info), roomy, strict=True):
         assert_arrays_close(a, b, atol=0.0)
@@ -292,6 +293,21 @@ def test_the_compiled_ik_loop_equals_the_step_by_step_loop(
             q, steps = q_next, steps + 1
         assert tracker.iterations - before == steps
         assert_arrays_close(q_end, q, atol=KINEMATICS_ATOL)
+
+
+def test_the_multistart_ik_equals_one_solve_per_start_and_pinocchios_fk(
+    arm: BaxterLeftArm, tracker: _Tracker
+) -> None:
+    rng = np.random.default_rng(27)
+    T_goal = _screw_goal(arm, START_CONFIGURATION)
+    starts = rng.uniform(tracker.lo, tracker.hi, (8, 7))
+    before = tracker.iterations
+    Q, P = tracker.solve_ik_from(starts, T_goal, 320)
+    together = tracker.iterations - before
+    one_by_one = [tracker.solve_ik(q0, T_goal, 320) for q0 in starts]
+    assert tracker.iterations - before == 2 * together > 0
+    assert_arrays_close(Q, np.array(one_by_one), atol=0.0)
+    assert_arrays_close(P, arm.fk_batch(Q)[:, :3, 3], atol=KINEMATICS_ATOL)
 
 
 def test_the_compiled_upright_move_keeps_the_tilt_and_reaches_the_goal(
