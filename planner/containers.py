@@ -381,49 +381,18 @@ def _rim_radius(container: Container) -> float:
 
 @functools.lru_cache(maxsize=256)
 def _cavity_polyline(container: Container, count: int) -> np.ndarray:
-    from scipy.spatial import cKDTree  # ~0.3 s of imports: only when a cavity is needed
+    from planner.cavity import cavity_radii  # numba: only when a cavity is needed
 
     outer = _rim_polyline(container, count)
-    # Dense rim samples stand in for the curve in the distance queries; a vertex spacing of
+    # Dense rim samples stand in for the curve in the distance tests; a vertex spacing of
     # wall/4 overestimates a distance by < spacing²/(8·wall) ≈ wall/128.
     perimeter = float(np.sum(np.linalg.norm(np.diff(outer, axis=0, append=outer[:1]), axis=1)))
     dense_count = int(np.clip(4 * math.ceil(perimeter / (container.wall_m / 4.0) / 4), 2048, 65536))
-    tree = cKDTree(_rim_polyline(container, dense_count))
-    centre_gap = float(tree.query(np.zeros(2))[0])
+    dense = _rim_polyline(container, dense_count)
+    centre_gap = float(np.sqrt(np.min(dense[:, 0] * dense[:, 0] + dense[:, 1] * dense[:, 1])))
     erosion_m = min(container.wall_m, 0.5 * centre_gap)
-
-    r_outer = np.linalg.norm(outer, axis=1)
-    u = outer / r_outer[:, None]
-    fractions = np.linspace(0.0, 1.0, 65)
-    samples = fractions[None, :, None] * outer[:, None, :]
-
-    def is_clear(points: np.ndarray) -> np.ndarray:
-        # Only "is any rim sample nearer than erosion_m" matters; the bound also keeps the
-        # k-d tree fast near the centre, where a circle's samples are all equally near.
-        return np.isinf(tree.query(points, distance_upper_bound=erosion_m)[0])
-
-    # Samples nearer the centre than centre_gap − erosion_m are clear by the triangle
-    # inequality (every rim sample is ≥ centre_gap from the centre): only the others are
-    # queried, ~⅓ of them for a convex rim (the margin keeps rounding on the safe side).
-    flat = samples.reshape(-1, 2)
-    clear_flat = np.ones(len(flat), dtype=bool)
-    unsure = np.flatnonzero(
-        np.linalg.norm(flat, axis=1) >= centre_gap - erosion_m - 1e-9 * centre_gap
-    )
-    clear_flat[unsure] = is_clear(flat[unsure])
-    clear = clear_flat.reshape(len(outer), -1)
-    clear[:, 0] = True  # the centre is clear by the choice of erosion_m
-    clear[:, -1] = False  # the rim itself never is
-    # First sample along each ray that is too close to the rim; sample 0 (centre) is clear.
-    first_bad = np.argmin(clear, axis=1)
-    lo = fractions[first_bad - 1] * r_outer
-    hi = fractions[first_bad] * r_outer
-    for _ in range(30):
-        mid = 0.5 * (lo + hi)
-        ok = is_clear(mid[:, None] * u)
-        lo = np.where(ok, mid, lo)
-        hi = np.where(ok, hi, mid)
-    inner = lo[:, None] * u
+    radii = cavity_radii(outer, dense, centre_gap, erosion_m)
+    inner = radii[:, None] * (outer / np.linalg.norm(outer, axis=1)[:, None])
     inner.setflags(write=False)
     return inner
 

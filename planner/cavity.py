@@ -1,0 +1,156 @@
+"""The cavity outline of a cup mesh, compiled (numba): see :meth:`Container.cavity_polyline`.
+
+The cavity is the opening eroded by the wall: along the ray from the centre through each rim
+vertex, it ends at the first point closer than the erosion radius to a dense sample of the rim
+(found on 64 even steps along the ray, then bisected 30 times). In numpy with a k-d tree this
+was ~8 ms per container (a new one for every draw of the paper's study, once its collision
+geometry is needed): thousands of small queries. Here one compiled loop does the same tests in
+the same order on the same numbers, so the outline is the same to the bit (tested against the
+k-d tree): a rim sample is "nearer than the erosion radius" when ``dx·dx + dy·dy < e·e``.
+
+Per ray only the rim samples nearer than e to the ray's line can be nearer than e to a point
+on it; they are gathered first, so each test scans a few dozen samples, not thousands.
+
+Compiled on first use and cached on disk (numba ``cache=True``), as :mod:`planner.resolved_rate`.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+__all__ = ["cavity_radii"]
+
+BISECTIONS = 30  # halvings of the step where a ray first comes too near the rim
+
+
+def cavity_radii(
+    outer: np.ndarray, dense: np.ndarray, centre_gap: float, erosion_m: float
+) -> np.ndarray:
+    """Distance [m] along each ray (R,) from the centre through ``outer`` (R, 2) [m] to where
+    the cavity ends, against the rim samples ``dense`` (M, 2) [m].
+
+    ``centre_gap`` is the distance from the centre to the nearest rim sample [m] and
+    ``erosion_m`` (≤ centre_gap / 2) the erosion radius [m]. Steps along a ray nearer the
+    centre than ``centre_gap − erosion_m`` are clear by the triangle inequality and not tested
+    (with a margin that keeps rounding on the safe side), as the k-d tree version did."""
+    outer = np.ascontiguousarray(outer, dtype=float)
+    r_outer = np.linalg.norm(outer, axis=1)
+    u = outer / r_outer[:, None]
+    fractions = np.linspace(0.0, 1.0, 65)
+    sure_below = centre_gap - erosion_m - 1e-9 * centre_gap
+    out = np.empty(len(outer))
+    kernel = _compiled()
+    kernel(
+        outer,
+        r_outer,
+        u,
+        np.ascontiguousarray(dense, dtype=float),
+        fractions,
+        erosion_m,
+        sure_below,
+        out,
+    )
+    return out
+
+
+@functools.cache
+def _compiled() -> Callable[..., Any]:
+    """The kernel compiled (or loaded from numba's cache); its helper first, which the
+    kernel then finds as a global when it is compiled."""
+    from numba import njit  # ~0.35 s of imports: only when a cavity is built
+
+    global _clear
+    _clear = njit(cache=True)(PYTHON_CLEAR)
+    return njit(cache=True)(_cavity_radii_kernel)  # type: ignore[no-any-return]
+
+
+def _cavity_radii_kernel(
+    outer: np.ndarray,
+    r_outer: np.ndarray,
+    u: np.ndarray,
+    dense: np.ndarray,
+    fractions: np.ndarray,
+    erosion_m: float,
+    sure_below: float,
+    out: np.ndarray,
+) -> None:
+    """Fill ``out`` (R,) with each ray's cavity radius [m] (see :func:`cavity_radii`); the
+    rays' directions ``u`` (R, 2) and the rim vertices' distances ``r_outer`` (R,) [m]."""
+    e2 = erosion_m * erosion_m
+    wide = erosion_m * (1.0 + 1e-6)  # rounding never drops a sample that could be nearer
+    M = dense.shape[0]
+    S = fractions.shape[0]
+    near_x = np.empty(M)
+    near_y = np.empty(M)
+    near_t = np.empty(M)
+    for k in range(outer.shape[0]):
+        ox = outer[k, 0]
+        oy = outer[k, 1]
+        r = r_outer[k]
+        ux = u[k, 0]
+        uy = u[k, 1]
+        # The samples nearer than e to the ray's line, in order of their distance along it:
+        # a point at t along the ray can only be nearer than e to those within e of t.
+        K = 0
+        for i in range(M):
+            px = dense[i, 0]
+            py = dense[i, 1]
+            if abs(py * ux - px * uy) < wide:
+                near_x[K] = px
+                near_y[K] = py
+                near_t[K] = px * ux + py * uy
+                K += 1
+        order = np.argsort(near_t[:K])
+        xs = near_x[:K][order]
+        ys = near_y[:K][order]
+        ts = near_t[:K][order]
+        # The first of the 65 steps from the centre (clear by the choice of erosion_m) to the
+        # rim (never clear) that is not clear.
+        first_bad = S - 1
+        for j in range(1, S - 1):
+            sx = fractions[j] * ox
+            sy = fractions[j] * oy
+            if math.sqrt(sx * sx + sy * sy) < sure_below:
+                continue
+            if not _clear(sx, sy, fractions[j] * r, xs, ys, ts, wide, e2):
+                first_bad = j
+                break
+        lo = fractions[first_bad - 1] * r
+        hi = fractions[first_bad] * r
+        for _ in range(BISECTIONS):
+            mid = 0.5 * (lo + hi)
+            if _clear(mid * ux, mid * uy, mid, xs, ys, ts, wide, e2):
+                lo = mid
+            else:
+                hi = mid
+        out[k] = lo
+
+
+def _clear(
+    qx: float,
+    qy: float,
+    t: float,
+    xs: np.ndarray,
+    ys: np.ndarray,
+    ts: np.ndarray,
+    wide: float,
+    e2: float,
+) -> bool:
+    """No sample of ``xs``, ``ys`` at a distance² < ``e2`` of q, a point ``t`` along the ray;
+    only the samples with ``ts`` (ascending) within ``wide`` of t can be."""
+    i = np.searchsorted(ts, t - wide)
+    while i < ts.shape[0] and ts[i] < t + wide:
+        dx = qx - xs[i]
+        dy = qy - ys[i]
+        if dx * dx + dy * dy < e2:
+            return False
+        i += 1
+    return True
+
+
+PYTHON_CLEAR = _clear  # the helper's source, before :func:`_compiled` compiles it (tests)
