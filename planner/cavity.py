@@ -39,23 +39,38 @@ def cavity_radii(
     centre than ``centre_gap − erosion_m`` are clear by the triangle inequality and not tested
     (with a margin that keeps rounding on the safe side), as the k-d tree version did."""
     outer = np.ascontiguousarray(outer, dtype=float)
+    dense = np.ascontiguousarray(dense, dtype=float)
     r_outer = np.linalg.norm(outer, axis=1)
     u = outer / r_outer[:, None]
     fractions = np.linspace(0.0, 1.0, 65)
     sure_below = centre_gap - erosion_m - 1e-9 * centre_gap
+    start, stop = _windows(dense, u, centre_gap, erosion_m)
     out = np.empty(len(outer))
     kernel = _compiled()
-    kernel(
-        outer,
-        r_outer,
-        u,
-        np.ascontiguousarray(dense, dtype=float),
-        fractions,
-        erosion_m,
-        sure_below,
-        out,
-    )
+    kernel(outer, r_outer, u, dense, start, stop, fractions, erosion_m, sure_below, out)
     return out
+
+
+def _windows(
+    dense: np.ndarray, u: np.ndarray, centre_gap: float, erosion_m: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per ray, the range [start, stop) of rim samples (indices modulo M) that can be nearer
+    than ``erosion_m`` to the ray: (R,) ints each.
+
+    A sample p at angle ψ from the ray is ``|p| sin ψ`` from its line (if ψ ≤ 90°; else at
+    least |p| from it), and ``|p| ≥ centre_gap ≥ 2·erosion_m``: only samples with
+    ``sin ψ < erosion_m / centre_gap ≤ ½`` can be, a range of the rim samples, which go round
+    counter-clockwise (angles increasing; all of them where that would not hold)."""
+    M = len(dense)
+    phi = np.mod(np.arctan2(dense[:, 1], dense[:, 0]), 2.0 * np.pi)
+    if not np.all(np.diff(phi) > 0.0):
+        return np.zeros(len(u), dtype=np.intp), np.full(len(u), M, dtype=np.intp)
+    theta = np.mod(np.arctan2(u[:, 1], u[:, 0]), 2.0 * np.pi)
+    alpha = math.asin(min(1.0, erosion_m / centre_gap)) + 1e-6  # + rounding of the angles
+    phi3 = np.concatenate([phi - 2.0 * np.pi, phi, phi + 2.0 * np.pi])
+    start = np.searchsorted(phi3, theta - alpha, side="left")
+    stop = np.minimum(np.searchsorted(phi3, theta + alpha, side="right"), start + M)
+    return start.astype(np.intp), stop.astype(np.intp)
 
 
 @functools.cache
@@ -65,7 +80,7 @@ def _compiled() -> Callable[..., Any]:
     from numba import njit  # ~0.35 s of imports: only when a cavity is built
 
     global _clear
-    _clear = njit(cache=True)(PYTHON_CLEAR)
+    _clear = njit(cache=True, inline="always")(PYTHON_CLEAR)
     return njit(cache=True)(_cavity_radii_kernel)  # type: ignore[no-any-return]
 
 
@@ -74,13 +89,16 @@ def _cavity_radii_kernel(
     r_outer: np.ndarray,
     u: np.ndarray,
     dense: np.ndarray,
+    start: np.ndarray,
+    stop: np.ndarray,
     fractions: np.ndarray,
     erosion_m: float,
     sure_below: float,
     out: np.ndarray,
 ) -> None:
     """Fill ``out`` (R,) with each ray's cavity radius [m] (see :func:`cavity_radii`); the
-    rays' directions ``u`` (R, 2) and the rim vertices' distances ``r_outer`` (R,) [m]."""
+    rays' directions ``u`` (R, 2), the rim vertices' distances ``r_outer`` (R,) [m] and the
+    ranges of rim samples to look at (:func:`_windows`)."""
     e2 = erosion_m * erosion_m
     wide = erosion_m * (1.0 + 1e-6)  # rounding never drops a sample that could be nearer
     M = dense.shape[0]
@@ -96,14 +114,17 @@ def _cavity_radii_kernel(
         uy = u[k, 1]
         # The samples nearer than e to the ray's line, in order of their distance along it:
         # a point at t along the ray can only be nearer than e to those within e of t.
+        # (Those behind the centre, along < 0, are ≥ centre_gap > e from every point of it.)
         K = 0
-        for i in range(M):
+        for w in range(start[k], stop[k]):
+            i = w % M
             px = dense[i, 0]
             py = dense[i, 1]
-            if abs(py * ux - px * uy) < wide:
+            along = px * ux + py * uy
+            if along > 0.0 and abs(py * ux - px * uy) < wide:
                 near_x[K] = px
                 near_y[K] = py
-                near_t[K] = px * ux + py * uy
+                near_t[K] = along
                 K += 1
         order = np.argsort(near_t[:K])
         xs = near_x[:K][order]
@@ -143,7 +164,16 @@ def _clear(
 ) -> bool:
     """No sample of ``xs``, ``ys`` at a distance² < ``e2`` of q, a point ``t`` along the ray;
     only the samples with ``ts`` (ascending) within ``wide`` of t can be."""
-    i = np.searchsorted(ts, t - wide)
+    # The first with ts ≥ t − wide, by bisection.
+    lo_t = t - wide
+    i = 0
+    j = ts.shape[0]
+    while i < j:
+        m = (i + j) // 2
+        if ts[m] < lo_t:
+            i = m + 1
+        else:
+            j = m
     while i < ts.shape[0] and ts[i] < t + wide:
         dx = qx - xs[i]
         dy = qy - ys[i]

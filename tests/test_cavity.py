@@ -89,11 +89,14 @@ def test_interpreted_kernel_equals_the_compiled_one(monkeypatch: pytest.MonkeyPa
     u = outer / r_outer[:, None]
     interpreted = np.empty(len(outer))
     monkeypatch.setattr(cavity, "_clear", cavity.PYTHON_CLEAR)
+    start, stop = cavity._windows(dense, u, gap, erosion)
     cavity._cavity_radii_kernel(
         outer,
         r_outer,
         u,
         dense,
+        start,
+        stop,
         np.linspace(0.0, 1.0, 65),
         erosion,
         gap - erosion - 1e-9 * gap,
