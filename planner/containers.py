@@ -367,8 +367,18 @@ def _rim_radius(container: Container) -> float:
         return max(container.a, container.b)
     from scipy.optimize import minimize_scalar  # ~0.5 s of imports: only for a squarish rim
 
+    a, b, e = container.a, container.b, 2.0 / container.n
+
     def neg_r2(s: float) -> float:
-        return -float(np.sum(container.rim_point(s) ** 2))
+        # −|rim_point(s)|², the same operations on one parameter without the arrays (~10×
+        # faster, the same bits: numpy's cos and sin, libm's pow as numpy's scalars use it).
+        tol = _AXIS_SNAP * max(1.0, abs(s))
+        c, sn = float(np.cos(s)), float(np.sin(s))
+        c = 0.0 if abs(c) <= tol else c
+        sn = 0.0 if abs(sn) <= tol else sn
+        x = a * math.copysign(1.0, c) * abs(c) ** e if c else 0.0
+        y = b * math.copysign(1.0, sn) * abs(sn) ** e if sn else 0.0
+        return -(x * x + y * y)
 
     grid = np.linspace(0.0, np.pi / 2.0, 513)
     r2 = np.sum(container.rim_point(grid) ** 2, axis=-1)

@@ -165,6 +165,28 @@ def test_bounding_radius_contains_the_mesh_and_is_tight(n: float) -> None:
     assert radius > 0.995 * c.bounding_radius_m
 
 
+def test_rim_radius_search_equals_one_over_rim_points_to_the_bit() -> None:
+    """The search's scalar |rim point|² is the rim polygon's own (rim_point), bit for bit:
+    the radius feeds the swept-sample counts, so a last-bit change could move a sample."""
+    from scipy.optimize import minimize_scalar
+
+    rng = np.random.default_rng(7)
+    for _ in range(40):
+        n = float(rng.choice([2.5, 4.0, 5.0, 8.0, 50.0]))
+        c = Container(float(rng.uniform(0.01, 0.3)), float(rng.uniform(0.01, 0.3)), n, 0.1)
+        grid = np.linspace(0.0, np.pi / 2.0, 513)
+        r2 = np.sum(c.rim_point(grid) ** 2, axis=-1)
+        k = int(np.argmax(r2))
+        best = minimize_scalar(
+            lambda s, c=c: -float(np.sum(c.rim_point(s) ** 2)),
+            bounds=(grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]),
+            method="bounded",
+            options={"xatol": 1e-12},
+        )
+        r = math.sqrt(max(float(r2[k]), -float(best.fun)))
+        assert c.rim_radius_m == min(r * (1.0 + 1e-9), math.hypot(c.a, c.b))
+
+
 def test_rim_radius_of_a_squircle() -> None:
     c = Container(0.04, 0.04, 8.0, 0.1)
     assert math.isclose(c.rim_radius_m, 0.04 * 2.0 ** (0.5 - 1.0 / 8.0), rel_tol=1e-8)
