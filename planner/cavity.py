@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import functools
 import math
+import threading
 from collections.abc import Callable
 from typing import Any
 
@@ -73,15 +74,32 @@ def _windows(
     return start.astype(np.intp), stop.astype(np.intp)
 
 
+_compile_lock = threading.Lock()
+
+
 @functools.cache
 def _compiled() -> Callable[..., Any]:
     """The kernel compiled (or loaded from numba's cache); its helper first, which the
-    kernel then finds as a global when it is compiled."""
-    from numba import njit  # ~0.35 s of imports: only when a cavity is built
+    kernel then finds as a global when it is compiled (under a lock: server threads)."""
+    with _compile_lock:
+        from numba import njit  # ~0.35 s of imports: only when a cavity is built
 
-    global _clear
-    _clear = njit(cache=True, inline="always")(PYTHON_CLEAR)
-    return njit(cache=True)(_cavity_radii_kernel)  # type: ignore[no-any-return]
+        global _clear
+        _clear = njit(cache=True, inline="always")(PYTHON_CLEAR)
+        kernel = njit(cache=True)(_cavity_radii_kernel)
+        kernel(  # compiled (or loaded) here, inside the lock, on a tiny ring
+            np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]]),
+            np.ones(4),
+            np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]]),
+            np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]]),
+            np.zeros(4, dtype=np.intp),
+            np.full(4, 4, dtype=np.intp),
+            np.linspace(0.0, 1.0, 65),
+            0.1,
+            0.0,
+            np.empty(4),
+        )
+        return kernel  # type: ignore[no-any-return]
 
 
 def _cavity_radii_kernel(
