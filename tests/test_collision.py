@@ -87,12 +87,20 @@ def test_tilted_lip_dipping_into_the_opening_is_free(checker: PairChecker) -> No
     assert checker.collides(lowered)
 
 
-def test_first_hits_agree_with_fcl_without_the_sphere_prefilter(checker: PairChecker) -> None:
-    rng = np.random.default_rng(7)
-    M = 400
+def poses_near_passive(
+    rng: np.random.Generator, M: int, rotation_seed: int, low: list[float], high: list[float]
+) -> np.ndarray:
+    """M poses (M, 4, 4) of random orientation, placed uniformly in the box [low, high) [m]
+    around the passive's base."""
     T_seq = np.tile(np.eye(4), (M, 1, 1))
-    T_seq[:, :3, :3] = Rotation.random(M, random_state=8).as_matrix()
-    T_seq[:, :3, 3] = PASSIVE_XYZ + rng.uniform([-0.2, -0.2, -0.05], [0.2, 0.2, 0.2], (M, 3))
+    T_seq[:, :3, :3] = Rotation.random(M, random_state=rotation_seed).as_matrix()
+    T_seq[:, :3, 3] = PASSIVE_XYZ + rng.uniform(low, high, (M, 3))
+    return T_seq
+
+
+def test_first_hits_agree_with_fcl_without_the_sphere_prefilter(checker: PairChecker) -> None:
+    M = 400
+    T_seq = poses_near_passive(np.random.default_rng(7), M, 8, [-0.2, -0.2, -0.05], [0.2] * 3)
     hits = checker.first_hits(T_seq)
     assert hits.shape == (M,) and hits.dtype == bool
     assert 0.1 < hits.mean() < 0.9  # the sample exercises both answers
@@ -287,9 +295,7 @@ def test_collision_geometry_is_built_only_when_fcl_is_asked() -> None:
 def test_grouped_hits_flag_each_hit_group_once_with_fewer_fcl_calls(checker: PairChecker) -> None:
     rng = np.random.default_rng(11)
     M = 300
-    T_seq = np.tile(np.eye(4), (M, 1, 1))
-    T_seq[:, :3, :3] = Rotation.random(M, random_state=12).as_matrix()
-    T_seq[:, :3, 3] = PASSIVE_XYZ + rng.uniform([-0.15, -0.15, -0.06], [0.15, 0.15, 0.15], (M, 3))
+    T_seq = poses_near_passive(rng, M, 12, [-0.15, -0.15, -0.06], [0.15] * 3)
     groups = np.sort(rng.integers(0, 40, M))
     every = checker.first_hits(T_seq)
     table_every = checker.table_hits(T_seq)
