@@ -101,7 +101,7 @@ def _slimmed(geometry: dict[str, trimesh.Trimesh]) -> dict[str, trimesh.Trimesh]
     return value_cached(
         "scene-slim-meshes",
         dict,
-        lambda: {name: slim_mesh(mesh) for name, mesh in geometry.items()},
+        lambda: {name: slim_mesh(mesh, MESH_KEEP, CREASE_DEG) for name, mesh in geometry.items()},
         content,
     )
 
@@ -152,7 +152,7 @@ def slim_mesh(
     out = trimesh.Trimesh(
         shaded.vertices,
         shaded.faces,
-        vertex_normals=recorded_normals(mesh, shaded),  # sent to the browser with the mesh
+        vertex_normals=recorded_normals(mesh, shaded, crease_deg=crease_deg),  # sent with it
         process=False,
         validate=False,
     )
@@ -164,7 +164,9 @@ def slim_mesh(
     return out
 
 
-def recorded_normals(full: trimesh.Trimesh, slim: trimesh.Trimesh, k: int = 8) -> np.ndarray:
+def recorded_normals(
+    full: trimesh.Trimesh, slim: trimesh.Trimesh, k: int = 8, crease_deg: float = CREASE_DEG
+) -> np.ndarray:
     """Normals (V, 3) for the vertices of ``slim`` taken from the recorded mesh ``full``: of
     the ``k`` recorded vertices nearest to each, the normal closest to the one ``slim``'s
     own faces give it (so a vertex on a crease keeps its side). The collapsed faces alone
@@ -181,7 +183,7 @@ def recorded_normals(full: trimesh.Trimesh, slim: trimesh.Trimesh, k: int = 8) -
     best = np.argmax(np.einsum("vkj,vj->vk", candidates, own), axis=1)
     chosen = candidates[np.arange(len(own)), best]
     # A recorded normal far from the face's (the vertex moved off its part): keep the own.
-    agree = np.einsum("vj,vj->v", chosen, own) > np.cos(np.radians(CREASE_DEG))
+    agree = np.einsum("vj,vj->v", chosen, own) > np.cos(np.radians(crease_deg))
     return np.where(agree[:, None], chosen, own)
 
 

@@ -380,6 +380,12 @@ def test_slimmed_meshes_are_read_back_from_the_disk_cache(
     monkeypatch.setattr(robot, "MESH_KEEP", 0.5)
     with pytest.raises(AssertionError, match="slimmed again"):
         robot._slimmed({"part": sphere})
+    monkeypatch.undo()
+    monkeypatch.setenv("MOTION_TRANSFER_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(robot, "MESH_KEEP", 0.5)
+    # ... and slimmed with those settings, not the defaults the cached entry had.
+    half = robot._slimmed({"part": sphere})["part"]
+    assert len(half.faces) > 1.5 * len(first.faces)
 
 
 def test_the_floor_grid_is_a_line_every_cell_with_darker_sections() -> None:
