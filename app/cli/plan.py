@@ -271,7 +271,9 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         return EXIT_FAILED_CHECKS
     # Timed once for the JSON and the CSV, and by content: the same plan again needs no
     # TOPP-RA (planner.timing.time_parametrize_cached).
-    timings = [time_parametrize_cached(p.q, speed) for p in plans] if args.out or args.csv else []
+    # The CSV is the first plan's only: with --csv alone the others need no timing.
+    timed = plans if args.out else plans[:1] if args.csv else []
+    timings = [time_parametrize_cached(p.q, speed) for p in timed]
     if args.out:
         if len(plans) == 1:
             doc: dict[str, object] = plan_to_dict(plans[0], True, speed, timings[0])
