@@ -16,7 +16,6 @@ Compiled on first use and cached on disk (numba ``cache=True``), as :mod:`planne
 
 from __future__ import annotations
 
-import functools
 import math
 import threading
 from collections.abc import Callable
@@ -75,13 +74,19 @@ def _windows(
 
 
 _compile_lock = threading.Lock()
+_kernel: Callable[..., Any] | None = None
 
 
-@functools.cache
 def _compiled() -> Callable[..., Any]:
-    """The kernel compiled (or loaded from numba's cache); its helper first, which the
-    kernel then finds as a global when it is compiled (under a lock: server threads)."""
+    """The kernel compiled (or loaded from numba's cache) once per process; its helper
+    first, which the kernel then finds as a global when it is compiled (under a lock:
+    server threads, and a second first caller finds it made)."""
+    global _kernel
+    if _kernel is not None:
+        return _kernel
     with _compile_lock:
+        if _kernel is not None:
+            return _kernel
         from numba import njit  # ~0.35 s of imports: only when a cavity is built
 
         global _clear
@@ -99,6 +104,7 @@ def _compiled() -> Callable[..., Any]:
             0.0,
             np.empty(4),
         )
+        _kernel = kernel
         return kernel  # type: ignore[no-any-return]
 
 
