@@ -386,10 +386,9 @@ def _fixed_lips(
     candidates that do not depend on where the passive is, built once per container and
     demonstrated heading (the candidate search asks for them every plan). Their frames are
     read-only: every plan shares them."""
-    round_exponent = abs(primary.n - 2.0) <= SHAPE_RTOL * 2.0
-    equal_axes = abs(primary.a - primary.b) <= SHAPE_RTOL * max(primary.a, primary.b)
+    circle = _is_circle(primary)
     raw: list[tuple[str, np.ndarray, np.ndarray]]
-    if round_exponent and equal_axes:
+    if circle:
         raw = []
         for label, heading in (("demonstration side", demo_heading), ("other side", -demo_heading)):
             u = np.array([np.cos(heading), np.sin(heading)])
@@ -401,4 +400,4 @@ def _fixed_lips(
     shorter = tuple(_lip(p, n, primary, label, demo_heading) for label, p, n in extras)
     for lip in (*candidates, *shorter):
         lip.T_primary_cframe.flags.writeable = False
-    return round_exponent and equal_axes, candidates, shorter
+    return circle, candidates, shorter

@@ -30,7 +30,6 @@ __all__ = [
     "approach_figures",
     "approach_summary",
     "check_path",
-    "hit_steps",
     "lowest_point_z",
     "pour_rows",
     "swept_hits",
@@ -167,7 +166,7 @@ def swept_hits(
 ) -> SweptHits:
     """Collisions of the held body along a path (M, 4, 4) of its frame, sub-sampled so that
     no point within ``radius_m`` of that frame moves more than ``options.max_point_step_m``
-    between two checks, mapped back to path steps (:func:`hit_steps`). ``None``: the held
+    between two checks, mapped back to path steps (:func:`_flagged_steps`). ``None``: the held
     body's ``bounding_radius_m``, asked only when some segment is sub-sampled (a container's
     needs its rim radius).
 
@@ -194,20 +193,13 @@ def _unique_steps(steps: np.ndarray) -> tuple[int, ...]:
 
 
 def _flagged_steps(step_of: np.ndarray, count: int) -> np.ndarray:
-    """The path step a hit on each sample flags (:func:`hit_steps`) (K,)."""
+    """The path step a hit on each sample flags (K,): a hit at a path point flags that
+    step; a hit on the motion from step i towards step i + 1 flags step i + 1, the step the
+    motion is heading to."""
     step_of = np.asarray(step_of)
     # the first sample of a segment is its point
     at_point = np.concatenate(([True], step_of[1:] != step_of[:-1]))
     return np.where(at_point, step_of, np.minimum(step_of + 1, count - 1))
-
-
-def hit_steps(hit: np.ndarray, step_of: np.ndarray, count: int) -> tuple[int, ...]:
-    """Map hits on the sub-sampled poses back to path steps.
-
-    A hit at a path point flags that step; a hit on the motion from step i towards step
-    i + 1 flags step i + 1, the step the motion is heading to.
-    """
-    return _unique_steps(_flagged_steps(step_of, count)[hit])
 
 
 def pour_rows(
