@@ -92,20 +92,20 @@ class AppendOnlyStore:
         self.started = time.perf_counter()
         self.last_meta = 0.0
         self.file = self.path.open("a", encoding="utf-8", newline=newline)
-        self.last_sync = time.perf_counter()
-        self.write_meta()
+        self.write_meta()  # sets last_sync too
 
     def _write_record(self, text: str, plans: int) -> None:
         """Append one instance's ``text`` with a single write, flushed (fsync'd at most once a
         second)."""
         self.file.write(text)
         self.file.flush()
-        if time.perf_counter() - self.last_sync >= FSYNC_EVERY_S:
-            self.sync()
         self.session["instances"] += 1
         self.session["plans"] += plans
-        if time.perf_counter() - self.last_meta > META_REFRESH_S:
-            self.write_meta()
+        now = time.perf_counter()
+        if now - self.last_meta > META_REFRESH_S:
+            self.write_meta()  # fsyncs first
+        elif now - self.last_sync >= FSYNC_EVERY_S:
+            self.sync()
 
     def write_meta(self, state: str | None = None) -> None:
         """Rewrite the sidecar (atomically) with this session's wall time and ``state``, after
