@@ -26,6 +26,8 @@ from app.settings import Settings
 
 REPO = Path(__file__).resolve().parents[2]
 ARTIFACTS = REPO / "test-artifacts"
+# Failure bounds, not speed checks: generous because CI machines are shared and a scene's
+# first page load or plan can take tens of seconds on a busy one.
 CONNECT_TIMEOUT_S = 120.0
 STEP_TIMEOUT_S = 60.0
 

@@ -19,7 +19,7 @@ import app.scene.server as scene_server
 from app.scene import SceneHandle, start_scene
 from app.scene.viser_private import camera_message
 from app.service import PlanningService
-from scene.conftest import scene_settings, wait_until
+from scene.conftest import CONNECT_TIMEOUT_S, STEP_TIMEOUT_S, scene_settings, wait_until
 
 
 class _SlowPage:
@@ -80,7 +80,7 @@ def _bare_tab(scene: SceneHandle) -> Any:
     ws = connect(
         f"ws://127.0.0.1:{scene.port}/",
         subprotocols=[f"viser-v{viser.__version__}"],  # type: ignore[list-item]
-        open_timeout=10,
+        open_timeout=CONNECT_TIMEOUT_S,
         max_size=None,
     )
     ws.send(camera_message())
@@ -111,7 +111,7 @@ def test_a_tab_gone_while_its_session_is_built_leaves_none(
         def __init__(self, *args: Any, **kwargs: Any) -> None:
             super().__init__(*args, **kwargs)
             built.set()
-            release.wait(timeout=60)  # the tab closes meanwhile
+            release.wait(timeout=STEP_TIMEOUT_S)  # the tab closes meanwhile
 
         def close(self) -> None:
             super().close()
@@ -119,9 +119,9 @@ def test_a_tab_gone_while_its_session_is_built_leaves_none(
 
     monkeypatch.setattr(scene_server, "SceneSession", HeldSession)
     ws = _bare_tab(scene)
-    assert built.wait(timeout=60)
+    assert built.wait(timeout=STEP_TIMEOUT_S)
     ws.close()
     wait_until(lambda: not scene.server.get_clients(), what="viser to drop the tab")
     release.set()
-    assert closed.wait(timeout=60), "the session of the closed tab was not closed"
+    assert closed.wait(timeout=STEP_TIMEOUT_S), "the session of the closed tab was not closed"
     assert scene.clients == {}
