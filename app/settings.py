@@ -61,7 +61,8 @@ class Settings(BaseSettings):
         memory; the least recently used is dropped (and prepared again when asked for).
     demonstration_cache: Parsed demonstrations (and as many task identities) the server
         keeps in memory; the least recently used is dropped (and parsed again from the
-        stored texts when asked for: a list of more recordings than this parses the rest).
+        stored texts when asked for: a list of more recordings than this, read in order,
+        parses every one of them each time).
     evaluation_max_instances: Instances one library evaluation may plan (regions ×
         instances per region); more are refused with 422.
     """
