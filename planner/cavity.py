@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["cavity_radii"]
+__all__ = ["cavity_radii", "warm_up"]
 
 BISECTIONS = 30  # halvings of the step where a ray first comes too near the rim
 
@@ -106,6 +106,12 @@ def _compiled() -> Callable[..., Any]:
         )
         _kernel = kernel
         return kernel  # type: ignore[no-any-return]
+
+
+def warm_up() -> None:
+    """Compile (or load) the kernel now, e.g. at a server's start, before anything else
+    takes numba's compiler lock for long."""
+    _compiled()
 
 
 def _cavity_radii_kernel(

@@ -187,8 +187,14 @@ class PlanningService:
         ids = self.catalogue.builtin_ids()
 
         def work() -> None:
+            from planner import cavity
             from planner.resolved_rate import warm_up
 
+            # The cavity kernel first: listing a recording recognises its task, which builds
+            # a tool's cavity, and numba's compiler lock is then held for tens of seconds by
+            # the resolved-rate kernels' first compile (a fresh install) — a listing must not
+            # wait for that.
+            cavity.warm_up()
             warm_up()  # the compiled kernels, for plans run in this process (the scene's)
             for demo_id in ids:
                 if self._closed:
