@@ -14,7 +14,7 @@ import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 import pinocchio as pin
@@ -40,13 +40,13 @@ from planner.checks import (
 )
 from planner.containers import SHAPE_RTOL, Container
 from planner.demonstration import Demonstration
-from planner.errors import NotAPourError, PlannerError, UnclearTaskError
+from planner.errors import NotAPourError, WrongTaskError
 from planner.grasp import Grasp
 from planner.pour_check import pour_warnings
 from planner.robot import BaxterLeftArm, load_left_arm
 from planner.se3 import axis_tilt_rad, invert
 from planner.tasks import TaskKind
-from planner.tasks.base import Held
+from planner.tasks.base import Held, TaskRules, wander_scale
 
 if TYPE_CHECKING:  # planner.transfer asks these rules; only its types are named here
     from planner.transfer.types import (
@@ -86,10 +86,13 @@ def _primary(held: Held) -> Container:
 
 
 @dataclass(frozen=True)
-class PourRules:
-    """The rules of pouring (:class:`~planner.tasks.base.TaskRules`)."""
+class PourRules(TaskRules):
+    """The rules of pouring (no pose lifts, instance variants nor report fields of its own)."""
 
     kind: TaskKind = TaskKind.POUR
+    wrong_task: ClassVar[type[WrongTaskError]] = NotAPourError
+    held_words: ClassVar[str] = "the held container"
+    hit_words: ClassVar[str] = "the passive"
 
     # ------------------------------------------------------------------ the demonstration
 
@@ -154,11 +157,6 @@ class PourRules:
             options.tilt_threshold_deg,
         )
 
-    def refusal_error(self, prepared: PreparedDemonstration) -> PlannerError:
-        if prepared.recognition is not None and prepared.recognition.ambiguous:
-            return UnclearTaskError(prepared.demo.name, prepared.warnings)
-        return NotAPourError(prepared.demo.name, prepared.warnings)
-
     # ------------------------------------------------------------------ the new instance
 
     def instance_held(self, prepared: PreparedDemonstration, instance: TaskInstance) -> Held:
@@ -183,14 +181,6 @@ class PourRules:
         cs_xy = prepared.cframes.T_passive_cframe[:2, 3] if same_passive else None
         T_W_Bs = np.asarray(instance.T_world_passive)
         return passive_cframe(instance.passive, T_W_Bs, held_cframe_world0, cs_xy)
-
-    def pose_lifts(self, prepared: PreparedDemonstration, instance: TaskInstance) -> np.ndarray:
-        return np.zeros(len(prepared.guiding.T_world_gripper))
-
-    def instance_variants(
-        self, prepared: PreparedDemonstration, instance: TaskInstance
-    ) -> list[TaskInstance]:
-        return [instance]
 
     def narrowing_weights(
         self, prepared: PreparedDemonstration, options: CheckOptions
@@ -271,42 +261,20 @@ class PourRules:
         )
         return np.empty((0, 4, 4)) if pose is None else pose[None]
 
-    def fill_report(
-        self, report: PlanReport, checks: PathChecks, held: Held, options: CheckOptions
-    ) -> PlanReport:
-        return report
-
     # ------------------------------------------------------------------ words
 
-    def refusal(self, report: PlanReport) -> list[str]:
-        reasons = []
-        if not report.collision_free:
-            steps = report.colliding_steps
-            where = f" from step {steps[0]}" if steps else ""
-            reasons.append(f"the held container hits the passive at {len(steps)} steps{where}")
-        if not report.table_collision_free:
-            reasons.append("the held container goes into the table")
-        if not report.pours_in:
-            reasons.append("it does not pour into the passive")
-        return reasons
+    def task_refusal(self, report: PlanReport) -> list[str]:
+        return [] if report.pours_in else ["it does not pour into the passive"]
 
-    def failure_reasons(self, report: PlanReport) -> list[str]:
-        reasons = []
-        if not report.collision_free:
-            n = len(report.colliding_steps)
-            reasons.append(
-                f"the held container hits the passive ({n} of {report.path_steps} steps)"
-            )
-        if not report.table_collision_free:
-            reasons.append("the held container goes into the table")
-        if not report.pours_in:
-            reasons.append(
-                f"it would spill: tilted {report.max_tilt_outside_deg:.0f}° outside the rim "
-                f"(pours from {report.tilt_threshold_deg:.0f}°)"
-                if report.max_tilt_outside_deg >= report.tilt_threshold_deg
-                else f"it never tilts past {report.tilt_threshold_deg:.0f}° over the opening"
-            )
-        return reasons
+    def task_failures(self, report: PlanReport) -> list[str]:
+        if report.pours_in:
+            return []
+        return [
+            f"it would spill: tilted {report.max_tilt_outside_deg:.0f}° outside the rim "
+            f"(pours from {report.tilt_threshold_deg:.0f}°)"
+            if report.max_tilt_outside_deg >= report.tilt_threshold_deg
+            else f"it never tilts past {report.tilt_threshold_deg:.0f}° over the opening"
+        ]
 
 
 POUR = PourRules()
@@ -406,14 +374,7 @@ def pour_scale(prepared: PreparedDemonstration, passive: Container) -> float:
     over unchanged into a narrow can it spills. Narrowing the wander around the C-frame keeps
     the demonstrated tilt and timing and only draws the lip closer to the opening's centre.
     """
-    rec = prepared.recorded
-    pouring = np.asarray(prepared.pour_rows, dtype=bool)
-    if not pouring.any():
-        return 1.0
-    offsets = rec.cframe_xy_passive[pouring] - prepared.cframes.T_passive_cframe[:2, 3]
-    wander = float(np.max(np.hypot(offsets[:, 0], offsets[:, 1])))
-    inscribed = float(np.min(np.hypot(*passive.rim_polyline(256).T)))
-    return min(1.0, POUR_FIT_FRACTION * inscribed / max(wander, 1e-9))
+    return wander_scale(prepared, passive.rim_polyline, POUR_FIT_FRACTION)
 
 
 def _clearance_over_rim(

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 import pinocchio as pin
@@ -30,11 +30,11 @@ from planner.collision import PairChecker, swept_samples
 from planner.containers import Container
 from planner.defaults import CONTENTS_FRACTION
 from planner.demonstration import Demonstration
-from planner.errors import NotAScoopError, PlannerError, UnclearTaskError
+from planner.errors import NotAScoopError, WrongTaskError
 from planner.robot import BaxterLeftArm
 from planner.se3 import invert
 from planner.tasks import TaskKind
-from planner.tasks.base import Held
+from planner.tasks.base import Held, TaskRules, wander_scale
 from planner.tasks.scoop_checks import CARRY_MARGIN_M, ScoopChecks, check_scoop, inside_cavity
 from planner.tasks.scoop_tool import ESTIMATE_BOWL_PRESET, TIP_FLOOR_CLEARANCE_M, estimate_tool
 from planner.tools import Tool, held_like
@@ -85,10 +85,15 @@ def cavity_cframe(passive: Container, towards_local: np.ndarray) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class ScoopRules:
-    """The rules of scooping (:class:`~planner.tasks.base.TaskRules`)."""
+class ScoopRules(TaskRules):
+    """The rules of scooping. No approach poses: the first guiding pose is where the tool
+    starts down into the passive; its approach is vetted by :meth:`approach_check`
+    (re-routed) and the checks (clearances)."""
 
     kind: TaskKind = TaskKind.SCOOP
+    wrong_task: ClassVar[type[WrongTaskError]] = NotAScoopError
+    held_words: ClassVar[str] = "the tool"
+    hit_words: ClassVar[str] = "the passive's wall or bottom"
 
     # ------------------------------------------------------------------ the demonstration
 
@@ -149,11 +154,6 @@ class ScoopRules:
                 f"{100 * recorded.tip_depth_m:.1f} cm below its rim), so nothing is scooped.",
             )
         return ()
-
-    def refusal_error(self, prepared: PreparedDemonstration) -> PlannerError:
-        if prepared.recognition is not None and prepared.recognition.ambiguous:
-            return UnclearTaskError(prepared.demo.name, prepared.warnings)
-        return NotAScoopError(prepared.demo.name, prepared.warnings)
 
     # ------------------------------------------------------------------ the new instance
 
@@ -380,15 +380,7 @@ class ScoopRules:
         return np.asarray(np.clip((passive.h + ramp - tip[:, 2]) / ramp, 0.0, 1.0))
 
     def narrowing_scale(self, prepared: PreparedDemonstration, passive: Container) -> float:
-        rows = np.asarray(prepared.pour_rows, dtype=bool)
-        if not rows.any():
-            return 1.0
-        offsets = (
-            prepared.recorded.cframe_xy_passive[rows] - prepared.cframes.T_passive_cframe[:2, 3]
-        )
-        wander = float(np.max(np.hypot(offsets[:, 0], offsets[:, 1])))
-        inscribed = float(np.min(np.hypot(*passive.cavity_polyline(256).T)))
-        return min(1.0, SCOOP_FIT_FRACTION * inscribed / max(wander, 1e-9))
+        return wander_scale(prepared, passive.cavity_polyline, SCOOP_FIT_FRACTION)
 
     def clearance_lift(
         self, prepared: PreparedDemonstration, instance: TaskInstance, moved: TransferredPoses
@@ -497,18 +489,6 @@ class ScoopRules:
 
         return check
 
-    def approach_poses(
-        self,
-        instance: TaskInstance,
-        held: Held,
-        T_held_cframe: np.ndarray,
-        T_world_first: np.ndarray,
-        options: CheckOptions,
-    ) -> np.ndarray:
-        # The scoop's first guiding pose is where the tool starts down into the passive;
-        # its approach is vetted by approach_check (re-routed) and the checks (clearances).
-        return np.empty((0, 4, 4))
-
     def fill_report(
         self, report: PlanReport, checks: PathChecks, held: Held, options: CheckOptions
     ) -> PlanReport:
@@ -528,31 +508,16 @@ class ScoopRules:
 
     # ------------------------------------------------------------------ words
 
-    def refusal(self, report: PlanReport) -> list[str]:
+    def task_refusal(self, report: PlanReport) -> list[str]:
         reasons = []
-        if not report.collision_free:
-            steps = report.colliding_steps
-            where = f" from step {steps[0]}" if steps else ""
-            reasons.append(
-                f"the tool hits the passive's wall or bottom at {len(steps)} steps{where}"
-            )
-        if not report.table_collision_free:
-            reasons.append("the tool goes into the table")
         if not report.tip_enters:
             reasons.append("its tip does not reach the contents through the opening")
         if not report.carried_level:
             reasons.append(_level_words(report))
         return reasons
 
-    def failure_reasons(self, report: PlanReport) -> list[str]:
+    def task_failures(self, report: PlanReport) -> list[str]:
         reasons = []
-        if not report.collision_free:
-            n = len(report.colliding_steps)
-            reasons.append(
-                f"the tool hits the passive's wall or bottom ({n} of {report.path_steps} steps)"
-            )
-        if not report.table_collision_free:
-            reasons.append("the tool goes into the table")
         if not report.tip_enters:
             reasons.append(
                 "the tip never reaches the contents through the opening"
