@@ -16,7 +16,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, NamedTuple
+from typing import TYPE_CHECKING, Literal, NamedTuple
 
 import numpy as np
 
@@ -26,13 +26,24 @@ from planner.errors import ContainerError, InvalidInputError
 if TYPE_CHECKING:  # trimesh takes ~0.5 s to import: only cup_mesh needs it
     import trimesh
 
-__all__ = ["MAX_EXPONENT", "MAX_SIZE_M", "MIN_EXPONENT", "MIN_SIZE_M", "Container", "RimPoint"]
+__all__ = [
+    "MAX_EXPONENT",
+    "MAX_SIZE_M",
+    "MIN_EXPONENT",
+    "MIN_SIZE_M",
+    "Container",
+    "RimPoint",
+    "Role",
+]
 
 # Physical bounds accepted for a container [m]; n is unitless.
 MIN_SIZE_M = 0.01  # leaves room for the default 3 mm wall on both sides
 MAX_SIZE_M = 0.6
 MIN_EXPONENT = 0.2
 MAX_EXPONENT = 50.0
+
+# Which side of a pour a container usually plays (a preset's role in ``objects.json``).
+Role = Literal["primary", "passive", "either"]
 
 # Relative tolerance for the "n == 2" and "a == b" branches of the C-frame corner rule.
 SHAPE_RTOL = 1e-9

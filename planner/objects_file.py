@@ -7,14 +7,20 @@ names one).
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Annotated, Literal, get_args
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from planner.containers import Role
 from planner.defaults import WALL_M
 from planner.jsonfile import Number, Text
 
 __all__ = ["BowlJson", "ObjectsFile", "PresetJson", "ToolPresetJson"]
+
+# The keys' types with what a person must write (:func:`planner.jsonfile.problem` says it).
+_Number = Annotated[Number, Field(description="a finite number")]
+_Text = Annotated[Text, Field(description="a string")]
+_ROLES = ", ".join(repr(role) for role in get_args(Role))
 
 
 class PresetJson(BaseModel):
@@ -22,17 +28,14 @@ class PresetJson(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    display_name: Text = Field(description="a string")
-    a: Number = Field(description="a finite number")
-    b: Number = Field(description="a finite number")
-    n: Number = Field(description="a finite number")
-    h: Number = Field(description="a finite number")
-    wall_m: Number = Field(default=WALL_M, description="a finite number")
-    # planner.presets.Role (not imported: planner.presets imports this module)
-    role: Literal["primary", "passive", "either"] = Field(
-        description="one of 'primary', 'passive', 'either'"
-    )
-    source: Text = Field(description="a string")
+    display_name: _Text
+    a: _Number
+    b: _Number
+    n: _Number
+    h: _Number
+    wall_m: _Number = WALL_M
+    role: Role = Field(description=f"one of {_ROLES}")
+    source: _Text
 
 
 class BowlJson(BaseModel):
@@ -40,11 +43,11 @@ class BowlJson(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    a: Number = Field(description="a finite number")
-    b: Number = Field(description="a finite number")
-    n: Number = Field(description="a finite number")
-    h: Number = Field(description="a finite number")
-    wall_m: Number = Field(default=WALL_M, description="a finite number")
+    a: _Number
+    b: _Number
+    n: _Number
+    h: _Number
+    wall_m: _Number = WALL_M
 
 
 class ToolPresetJson(BaseModel):
@@ -52,12 +55,12 @@ class ToolPresetJson(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    display_name: Text = Field(description="a string")
+    display_name: _Text
     shape: Literal["spoon", "cup"] = Field(description="one of 'spoon', 'cup'")
     bowl: BowlJson
-    handle_length_m: Number = Field(default=0.0, description="a finite number")
-    handle_width_m: Number = Field(default=0.01, description="a finite number")
-    source: Text = Field(description="a string")
+    handle_length_m: _Number = 0.0
+    handle_width_m: _Number = 0.01
+    source: _Text
 
 
 class ObjectsFile(BaseModel):
@@ -66,7 +69,7 @@ class ObjectsFile(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    description: Text = Field(default="", description="a string")
+    description: _Text = ""
     units: Literal["m"] = Field(default="m", description="'m'")
     objects: dict[str, PresetJson] = Field(min_length=1, description="a non-empty object")
     tools: dict[str, ToolPresetJson] = Field(default_factory=dict, description="an object")

@@ -10,12 +10,12 @@ from __future__ import annotations
 
 import functools
 import json
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Literal, TypeVar
+from typing import TypeVar
 
-from planner.containers import Container
+from planner.containers import Container, Role
 from planner.data import OBJECTS_PATH
 from planner.errors import InvalidInputError, PlannerError, UnknownPresetError
 from planner.tools import Tool, ToolShape, cup_tool, spoon_tool
@@ -35,8 +35,6 @@ __all__ = [
     "parse_container",
     "parse_tool",
 ]
-
-Role = Literal["primary", "passive", "either"]
 
 
 @dataclass(frozen=True)
@@ -136,9 +134,7 @@ def parse_tool(spec: str) -> Tool:
         InvalidInputError: Wrong count of values, an unknown shape or a value not a number.
         ContainerError: The bowl is outside the supported container range.
     """
-    if not isinstance(spec, str):
-        raise InvalidInputError(f"tool spec must be a string, got {type(spec).__name__}")
-    text = spec.strip()
+    text = _spec_text(spec, "tool")
     if "," not in text:
         return get_tool_preset(text).tool
     shape, *parts = (part.strip() for part in text.split(","))
@@ -147,14 +143,7 @@ def parse_tool(spec: str) -> Tool:
             f"tool spec {spec!r} has {len(parts)} numbers; expected 'shape,a,b,n,h' or "
             "'shape,a,b,n,h,handle_length' in metres, or a tool preset name"
         )
-    values: list[float] = []
-    for label, part in zip(("a", "b", "n", "h", "handle_length"), parts, strict=False):
-        try:
-            values.append(float(part))
-        except ValueError:
-            raise InvalidInputError(
-                f"tool spec {spec!r}: {label} = {part!r} is not a number"
-            ) from None
+    values = _spec_numbers(spec, "tool", ("a", "b", "n", "h", "handle_length"), parts)
     a, b, n, h = values[:4]
     handle = values[4] if len(values) == 5 else 0.0
     return make_tool(shape, Container(a=a, b=b, n=n, h=h), handle)
@@ -179,9 +168,7 @@ def parse_container(spec: str) -> Container:
         InvalidInputError: Not exactly four comma-separated values, or one is not a number.
         ContainerError: The numbers are outside the supported container range.
     """
-    if not isinstance(spec, str):
-        raise InvalidInputError(f"container spec must be a string, got {type(spec).__name__}")
-    text = spec.strip()
+    text = _spec_text(spec, "container")
     if "," not in text:
         return get_preset(text).container
     parts = [part.strip() for part in text.split(",")]
@@ -190,16 +177,28 @@ def parse_container(spec: str) -> Container:
             f"container spec {spec!r} has {len(parts)} values; expected 4 numbers 'a,b,n,h' "
             "in metres, or a preset name"
         )
+    a, b, n, h = _spec_numbers(spec, "container", "abnh", parts)
+    return Container(a=a, b=b, n=n, h=h)
+
+
+def _spec_text(spec: object, what: str) -> str:
+    """``spec`` stripped; a ``what`` spec that is not a string is refused."""
+    if not isinstance(spec, str):
+        raise InvalidInputError(f"{what} spec must be a string, got {type(spec).__name__}")
+    return spec.strip()
+
+
+def _spec_numbers(spec: str, what: str, labels: Sequence[str], parts: Sequence[str]) -> list[float]:
+    """``parts`` of a ``what`` spec as numbers, one per label; the first that is not a number
+    is refused by its label."""
     values: list[float] = []
-    for label, part in zip("abnh", parts, strict=True):
+    for label, part in zip(labels, parts, strict=False):
         try:
             values.append(float(part))
         except ValueError:
-            raise InvalidInputError(
-                f"container spec {spec!r}: {label} = {part!r} is not a number"
-            ) from None
-    a, b, n, h = values
-    return Container(a=a, b=b, n=n, h=h)
+            message = f"{what} spec {spec!r}: {label} = {part!r} is not a number"
+            raise InvalidInputError(message) from None
+    return values
 
 
 def _read_presets(path: Path) -> tuple[dict[str, Preset], dict[str, ToolPreset]]:

@@ -10,6 +10,7 @@ from typing import Literal
 from pydantic import Field
 
 from app.api.schemas.base import Matrix4, TaskName, Vector3, Vector4, _Response
+from planner.containers import Role
 
 __all__ = [
     "CFramesOut",
@@ -37,7 +38,7 @@ class ContainerOut(_Response):
 class ObjectOut(_Response):
     name: str
     display_name: str
-    role: Literal["primary", "passive", "either"]
+    role: Role
     source: str
     container: ContainerOut
 
