@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 import pytest
 
 from planner.data import DEMONSTRATIONS_DIR as DEMOS
@@ -13,7 +15,6 @@ from planner.transfer import PreparedDemonstration, prepare_demonstration
 def pytest_sessionstart(session: pytest.Session) -> None:
     """Compile the planner's kernels before the first test (once after a fresh install, ~10 s;
     later sessions load numba's cache), so that no test with a deadline pays for it."""
-    import os
     import tempfile
 
     from planner.resolved_rate import warm_up
@@ -21,6 +22,22 @@ def pytest_sessionstart(session: pytest.Session) -> None:
     # The CLI caches prepared recordings on disk: not in the user's cache during tests.
     os.environ["MOTION_TRANSFER_CACHE_DIR"] = tempfile.mkdtemp(prefix="mt-prepared-cache-")
     warm_up()
+
+
+_BLAS_THREADS = "OPENBLAS_NUM_THREADS"
+
+
+@pytest.fixture(autouse=True)
+def _blas_threads_restored(monkeypatch: pytest.MonkeyPatch) -> None:
+    """``app.cli.main`` asks for one BLAS thread in ``os.environ`` (:mod:`app.cli.startup`);
+    a test that runs it in-process must not leave that to the tests after it (their
+    subprocesses would inherit it or not depending on the order the tests run in)."""
+    original = os.environ.get(_BLAS_THREADS)
+    # setenv records the original for monkeypatch's undo after the test; an unset variable
+    # is unset again at once, so the test itself starts with the environment as it was.
+    monkeypatch.setenv(_BLAS_THREADS, "1" if original is None else original)
+    if original is None:
+        monkeypatch.delenv(_BLAS_THREADS)
 
 
 @pytest.fixture(scope="session")

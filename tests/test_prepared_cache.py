@@ -5,6 +5,7 @@ from __future__ import annotations
 import pickle
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -78,16 +79,25 @@ def test_default_options_spelled_out_name_the_same_preparation(demo1: Demonstrat
 def test_the_key_is_hashed_once_for_the_same_objects(
     demo1: Demonstration, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    dumps: list[int] = []
-    real = pc.pickle.dumps
-    monkeypatch.setattr(pc.pickle, "dumps", lambda *a, **k: dumps.append(1) or real(*a, **k))
+    # pickle.dumps is the whole process's: only the pickles of this recording's key content
+    # (the cache's own hashing) are counted, not another module's or thread's pickling.
+    hashed: list[object] = []
+    real = pickle.dumps
+
+    def counted(obj: object, *args: Any, **kwargs: Any) -> bytes:
+        if isinstance(obj, tuple) and obj and obj[0] is demo1.recording:
+            hashed.append(obj)
+        return real(obj, *args, **kwargs)
+
+    monkeypatch.setattr(pc, "_last_key", None)  # no key left from an earlier test
+    monkeypatch.setattr(pc.pickle, "dumps", counted)
     options = TransferOptions(roi_keeps_pour=False)
     first = pc.cache_key(demo1, options, "pour")
-    assert pc.cache_key(demo1, options, "pour") == first and len(dumps) == 1
+    assert pc.cache_key(demo1, options, "pour") == first and len(hashed) == 1
     # Other objects of the same content are hashed again, and give the same key.
     assert pc.cache_key(demo1, TransferOptions(roi_keeps_pour=False), "pour") == first
     assert pc.cache_key(replace(demo1, name="renamed"), options, "pour") == first
-    assert len(dumps) == 3
+    assert len(hashed) == 3
 
 
 def test_a_broken_entry_is_a_miss_and_is_replaced(
