@@ -18,7 +18,7 @@ roll the bowl up through the contents, lift it out level and carry it back level
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -109,67 +109,68 @@ class SyntheticSpec:
             raise PlannerError("a scoop needs a tool, and only a scoop has one")
 
 
+# The containers of most shipped demonstrations: a tomato soup can poured into a bowl [m].
+SOUP_CAN = Container(0.0325, 0.0325, 2.0, 0.10)
+BOWL = Container(0.08, 0.08, 2.0, 0.055)
+
+
+def _shipped(
+    number: int, slug: str, passive_xy_yaw: tuple[float, float, float], what: str
+) -> SyntheticSpec:
+    """Shipped demonstration ``demo<number>_<slug>``: the soup can and the bowl, seeded with
+    its number, described as "Synthetic demonstration #<number>: <what>"."""
+    return SyntheticSpec(
+        name=f"demo{number}_{slug}",
+        primary=SOUP_CAN,
+        passive=BOWL,
+        passive_xy_yaw=passive_xy_yaw,
+        seed=number,
+        description=f"Synthetic demonstration #{number}: {what}",
+    )
+
+
+def _poured_sideways(
+    number: int, side: int, passive_xy_yaw: tuple[float, float, float]
+) -> SyntheticSpec:
+    """The soup can into a bowl ahead of the hand, the wrist rolled left (``side`` +1) or
+    right (−1)."""
+    roll = "left" if side == 1 else "right"
+    what = (
+        "soup can into a bowl ahead of the hand, poured sideways "
+        f"(wrist rolled {roll}) after a quick approach"
+    )
+    spec = _shipped(number, f"soup_can_bowl_side_{roll}", passive_xy_yaw, what)
+    return replace(spec, lip_clearance_m=(0.025, 0.06), pour_side=side)
+
+
 SHIPPED_SPECS: dict[str, SyntheticSpec] = {
-    "demo1_soup_can_bowl": SyntheticSpec(
-        name="demo1_soup_can_bowl",
-        primary=Container(0.0325, 0.0325, 2.0, 0.10),
-        passive=Container(0.08, 0.08, 2.0, 0.055),
-        passive_xy_yaw=(0.82, 0.32, 0.0),
-        seed=1,
-        description="Synthetic demonstration #1: tomato soup can poured into a bowl",
-    ),
-    "demo2_cracker_box_plate": SyntheticSpec(
-        name="demo2_cracker_box_plate",
-        primary=Container(0.036, 0.082, 8.0, 0.214),
-        passive=Container(0.129, 0.129, 2.0, 0.024),
-        passive_xy_yaw=(0.86, 0.22, 0.3),
-        seed=2,
-        description="Synthetic demonstration #2: cracker box poured onto a plate",
-        lip_clearance_m=(0.05, 0.08),
-        lip_offset_m=(0.02, 0.06),
-    ),
-    "demo3_soup_can_bowl_side_left": SyntheticSpec(
-        name="demo3_soup_can_bowl_side_left",
-        primary=Container(0.0325, 0.0325, 2.0, 0.10),
-        passive=Container(0.08, 0.08, 2.0, 0.055),
-        passive_xy_yaw=(1.02, 0.08, 0.0),
-        seed=3,
-        description=(
-            "Synthetic demonstration #3: soup can into a bowl ahead of the hand, poured "
-            "sideways (wrist rolled left) after a quick approach"
+    spec.name: spec
+    for spec in (
+        _shipped(1, "soup_can_bowl", (0.82, 0.32, 0.0), "tomato soup can poured into a bowl"),
+        replace(
+            _shipped(2, "cracker_box_plate", (0.86, 0.22, 0.3), "cracker box poured onto a plate"),
+            primary=Container(0.036, 0.082, 8.0, 0.214),
+            passive=Container(0.129, 0.129, 2.0, 0.024),
+            lip_clearance_m=(0.05, 0.08),
+            lip_offset_m=(0.02, 0.06),
         ),
-        lip_clearance_m=(0.025, 0.06),
-        pour_side=1,
-    ),
-    "demo4_soup_can_bowl_side_right": SyntheticSpec(
-        name="demo4_soup_can_bowl_side_right",
-        primary=Container(0.0325, 0.0325, 2.0, 0.10),
-        passive=Container(0.08, 0.08, 2.0, 0.055),
-        passive_xy_yaw=(0.96, 0.3, 0.4),
-        seed=4,
-        description=(
-            "Synthetic demonstration #4: soup can into a bowl ahead of the hand, poured "
-            "sideways (wrist rolled right) after a quick approach"
+        _poured_sideways(3, 1, (1.02, 0.08, 0.0)),
+        _poured_sideways(4, -1, (0.96, 0.3, 0.4)),
+        replace(
+            _shipped(
+                5,
+                "spoon_bowl_scoop",
+                (0.92, 0.28, 0.0),
+                "a spoon scooped through a bowl (dip to the bottom, roll the bowl up through "
+                "the contents, lift it out and carry it away level)",
+            ),
+            q_start=tuple(SCOOP_START_CONFIGURATION),
+            task=TaskKind.SCOOP,
+            tool=SCOOP_SPOON,
+            gripper_left=10.0,  # nearly closed on the spoon's 1.2 cm handle
+            wobble_deg=2.0,
         ),
-        lip_clearance_m=(0.025, 0.06),
-        pour_side=-1,
-    ),
-    "demo5_spoon_bowl_scoop": SyntheticSpec(
-        name="demo5_spoon_bowl_scoop",
-        primary=Container(0.0325, 0.0325, 2.0, 0.10),
-        passive=Container(0.08, 0.08, 2.0, 0.055),
-        passive_xy_yaw=(0.92, 0.28, 0.0),
-        seed=5,
-        description=(
-            "Synthetic demonstration #5: a spoon scooped through a bowl (dip to the bottom, "
-            "roll the bowl up through the contents, lift it out and carry it away level)"
-        ),
-        q_start=tuple(SCOOP_START_CONFIGURATION),
-        task=TaskKind.SCOOP,
-        tool=SCOOP_SPOON,
-        gripper_left=10.0,  # nearly closed on the spoon's 1.2 cm handle
-        wobble_deg=2.0,
-    ),
+    )
 }
 
 
