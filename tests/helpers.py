@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import ast
+import subprocess
+import sys
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -22,7 +26,10 @@ __all__ = [
     "RTOL",
     "TRACK_ATOL_M",
     "assert_arrays_close",
+    "assert_imports_point_down",
     "jumping_arm_texts",
+    "package_imports",
+    "python_output",
 ]
 
 ATOL = 1e-9  # absolute tolerance for values of order 1 [m, rad]
@@ -79,3 +86,30 @@ def jumping_arm_texts(
 # Joint paths planned before and after the speed-ups of issue 14 (same algorithm, reordered
 # floating-point operations) [rad].
 PLAN_REGRESSION_ATOL_RAD = 1e-6
+
+
+def python_output(code: str) -> str:
+    """What a fresh interpreter running ``code`` prints, stripped (it must exit 0)."""
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    return done.stdout.strip()
+
+
+def package_imports(path: Path, package: str) -> set[str]:
+    """The modules of ``package`` (dotted: ``planner.study``) that the source file at
+    ``path`` imports from (``from planner.study.config import …`` → ``config``)."""
+    prefix = f"{package}."
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.ImportFrom) and (node.module or "").startswith(prefix):
+            found.add((node.module or "").removeprefix(prefix).split(".")[0])
+    return found
+
+
+def assert_imports_point_down(folder: Path, package: str, order: Sequence[str]) -> None:
+    """Every module of the package ``package`` in ``folder`` is placed in ``order`` (lowest
+    first) and imports only modules before it."""
+    modules = {p.stem for p in folder.glob("*.py")} - {"__init__"}
+    assert modules == set(order)
+    for name in order:
+        lower = set(order[: order.index(name)])
+        assert package_imports(folder / f"{name}.py", package) <= lower, name

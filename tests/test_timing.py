@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import PLAYBACK_LIMIT_RTOL, PLAYBACK_STEP_ATOL_S
+from helpers import PLAYBACK_LIMIT_RTOL, PLAYBACK_STEP_ATOL_S, python_output
 from scipy.interpolate import CubicSpline
 
 from planner.errors import InvalidInputError
@@ -142,9 +142,5 @@ def test_a_path_timed_again_at_the_same_speed_is_read_from_the_cache(
 
 
 def test_importing_the_timing_loads_no_toppra() -> None:
-    import subprocess
-    import sys
-
     code = "import sys, planner.timing; print(sorted({'toppra', 'scipy'} & set(sys.modules)))"
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stdout.strip() == "[]"
+    assert python_output(code) == "[]"

@@ -9,6 +9,7 @@ import sys
 import textwrap
 import time
 from collections.abc import Iterator
+from contextlib import closing
 
 import pytest
 
@@ -82,8 +83,7 @@ def test_admission_is_bounded(pool: WorkerPool) -> None:
 
 
 def test_a_waiting_task_times_out_at_its_deadline_too() -> None:
-    pool = WorkerPool(1, 4, timeout_s=1.0, retry_after_s=1, executor="thread")
-    try:
+    with closing(WorkerPool(1, 4, timeout_s=1.0, retry_after_s=1, executor="thread")) as pool:
         blocker = pool.submit(time.sleep, 2.5)
         waiting = pool.submit(abs, -1)
         started = time.monotonic()
@@ -92,8 +92,6 @@ def test_a_waiting_task_times_out_at_its_deadline_too() -> None:
         assert time.monotonic() - started < 1.0 + 0.5  # not after the blocker finished
         with pytest.raises(PlanTimeout):
             blocker.result(timeout=30)
-    finally:
-        pool.close()
 
 
 def test_workers_exit_when_their_server_is_killed(tmp_path) -> None:  # type: ignore[no-untyped-def]
@@ -127,31 +125,28 @@ def test_workers_exit_when_their_server_is_killed(tmp_path) -> None:  # type: ig
 def test_a_slow_worker_start_up_is_not_on_the_first_task_clock() -> None:
     # A worker whose initializer takes longer than the deadline (a fresh install compiling
     # the planner's kernels): a task submitted at once waits for it and then succeeds.
-    pool = WorkerPool(1, 1, timeout_s=1.0, retry_after_s=1, initializer=time.sleep, initargs=(3.0,))
-    try:
+    with closing(
+        WorkerPool(1, 1, timeout_s=1.0, retry_after_s=1, initializer=time.sleep, initargs=(3.0,))
+    ) as pool:
         first = pool.submit(divmod, 17, 5)
         assert pool.ready == 0
         assert first.result(timeout=60) == (3, 2)
         assert pool.ready == 1 and pool.replaced == 0  # not killed while it started
         with pytest.raises(PlanTimeout):  # the work itself still has its deadline
             pool.run_blocking(time.sleep, 30)
-    finally:
-        pool.close()
 
 
 def test_a_worker_that_cannot_start_fails_its_tasks_at_the_deadline() -> None:
-    pool = WorkerPool(1, 1, timeout_s=1.0, retry_after_s=1, initializer=os._exit, initargs=(3,))
-    try:
+    with closing(
+        WorkerPool(1, 1, timeout_s=1.0, retry_after_s=1, initializer=os._exit, initargs=(3,))
+    ) as pool:
         with pytest.raises(PlanTimeout):
             pool.submit(abs, -1).result(timeout=60)
         assert pool.ready == 0
-    finally:
-        pool.close()
 
 
 def test_background_tasks_wait_for_plans_and_have_their_own_admission() -> None:
-    pool = WorkerPool(1, 1, timeout_s=30.0, retry_after_s=1, executor="thread")
-    try:
+    with closing(WorkerPool(1, 1, timeout_s=30.0, retry_after_s=1, executor="thread")) as pool:
         order: list[str] = []
         blocker = pool.submit(time.sleep, 0.5)
         chunks = [pool.submit(order.append, "map", background="client a")]
@@ -163,13 +158,10 @@ def test_background_tasks_wait_for_plans_and_have_their_own_admission() -> None:
             future.result(timeout=30)
         assert order == ["plan", "map", "other map"]  # the plan did not wait for the maps
         assert pool.submit(abs, -1, background="client a").result(timeout=30) == 1
-    finally:
-        pool.close()
 
 
 def test_a_cancelled_waiting_task_gives_its_place_back() -> None:
-    pool = WorkerPool(1, 0, timeout_s=30.0, retry_after_s=1, executor="thread")
-    try:
+    with closing(WorkerPool(1, 0, timeout_s=30.0, retry_after_s=1, executor="thread")) as pool:
         blocker = pool.submit(time.sleep, 1.0)
         chunk = pool.submit(abs, -1, background="a")
         assert chunk.cancel()
@@ -183,18 +175,13 @@ def test_a_cancelled_waiting_task_gives_its_place_back() -> None:
         else:
             raise AssertionError("the cancelled task kept its owner's place")
         assert later.result(timeout=30) == 2 and blocker.result(timeout=30) is None
-    finally:
-        pool.close()
 
 
 def test_time_spent_waiting_does_not_shorten_the_work() -> None:
     # The second task waits 1.2 s of its 2 s, then works 1.2 s: it has its own 2 s to work
     # (a worker process is never killed for the time its task spent in the queue).
-    pool = WorkerPool(1, 1, timeout_s=2.0, retry_after_s=1, executor="thread")
-    try:
+    with closing(WorkerPool(1, 1, timeout_s=2.0, retry_after_s=1, executor="thread")) as pool:
         first = pool.submit(time.sleep, 1.2)
         second = pool.submit(time.sleep, 1.2)
         assert first.result(timeout=30) is None
         assert second.result(timeout=30) is None
-    finally:
-        pool.close()

@@ -6,11 +6,10 @@ import argparse
 import dataclasses
 import json
 import math
-import subprocess
-import sys
 from typing import get_args
 
 import pytest
+from helpers import python_output
 from pydantic import BaseModel, ValidationError
 
 from app.api import convert
@@ -171,8 +170,7 @@ def test_importing_the_schemas_reads_no_preset_file() -> None:
         "import app.api.schemas, planner.presets\n"
         "print(planner.presets._cached_presets.cache_info().currsize)\n"
     )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stdout.strip() == "0"
+    assert python_output(code) == "0"
 
 
 def _bounds(model: type[BaseModel], name: str) -> dict[str, float]:

@@ -8,6 +8,8 @@ from collections import Counter
 from pathlib import Path
 from typing import Any
 
+from planner.study import Study, load_study, run_experiment
+
 REPO = Path(__file__).resolve().parents[2]
 PAPER_CONFIG = REPO / "assets" / "experiments" / "paper.json"
 DEMO1 = REPO / "assets" / "demonstrations" / "demo1_soup_can_bowl"
@@ -46,6 +48,20 @@ def write_config(folder: Path, data: dict[str, Any], name: str = "config.json") 
     path = folder / name
     path.write_text(json.dumps(data), encoding="utf-8")
     return path
+
+
+def run_study(
+    folder: Path, data: dict[str, Any], name: str, workers: int, instances: int
+) -> tuple[Study, Path]:
+    """The study of config ``data`` (written to ``folder/name``) run into
+    ``folder/results.csv`` with ``workers`` processes, uninterrupted, all of its
+    ``instances`` written."""
+    study = load_study(write_config(folder, data, name))
+    results = folder / "results.csv"
+    summary = run_experiment(study, results, workers=workers, progress=False)
+    assert summary.complete and not summary.interrupted
+    assert summary.written == study.instance_count == instances
+    return study, results
 
 
 def csv_rows(path: Path) -> list[dict[str, str]]:

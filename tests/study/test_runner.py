@@ -136,7 +136,11 @@ def test_resume_after_stop_and_torn_tail_matches_uninterrupted_run(
     assert len(read_results(results)) == len(keys)
 
 
-def _interrupt_on_second_append(monkeypatch: pytest.MonkeyPatch) -> Any:
+def _run_interrupted(
+    study: Study, results: Path, monkeypatch: pytest.MonkeyPatch, backend: str = "local"
+) -> None:
+    """``study`` run into ``results`` with 2 workers on ``backend``, interrupted (Ctrl-C)
+    when its second instance is to be written; the store writes as ever afterwards."""
     original = results_module.ResultsStore.append
     calls = {"n": 0}
 
@@ -147,7 +151,17 @@ def _interrupt_on_second_append(monkeypatch: pytest.MonkeyPatch) -> Any:
         original(self, rows)
 
     monkeypatch.setattr(results_module.ResultsStore, "append", append_then_interrupt)
-    return original
+    summary = run_experiment(study, results, workers=2, backend=backend, progress=False)
+    monkeypatch.setattr(results_module.ResultsStore, "append", original)
+    assert summary.interrupted and summary.written == 1
+
+
+def _resume_matches(study: Study, results: Path, reference: Path) -> None:
+    """Resuming the interrupted ``results`` (1 worker, the local pool) finishes it with the
+    rows of the uninterrupted ``reference``."""
+    summary = run_experiment(study, results, workers=1, progress=False)
+    assert summary.complete and summary.already_done == 1
+    assert comparable(csv_rows(results)) == comparable(csv_rows(reference))
 
 
 def test_keyboard_interrupt_keeps_whole_instances(
@@ -158,17 +172,12 @@ def test_keyboard_interrupt_keeps_whole_instances(
 ) -> None:
     study, reference = tiny
     results = tmp_path / "results.csv"
-    original = _interrupt_on_second_append(monkeypatch)
-    summary = run_experiment(study, results, workers=2, progress=False)
-    assert summary.interrupted and summary.written == 1
+    _run_interrupted(study, results, monkeypatch)
     err = capsys.readouterr().err
     assert "Interrupted" in err and "Resume with" in err and str(results) in err
     meta = read_meta(results)
     assert meta is not None and meta["sessions"][-1]["state"] == "interrupted"
-    monkeypatch.setattr(results_module.ResultsStore, "append", original)
-    summary = run_experiment(study, results, workers=1, progress=False)
-    assert summary.complete and summary.already_done == 1
-    assert comparable(csv_rows(results)) == comparable(csv_rows(reference))
+    _resume_matches(study, results, reference)
 
 
 def test_resuming_with_another_config_is_refused(tiny: tuple[Study, Path], tmp_path: Path) -> None:
@@ -284,9 +293,7 @@ def test_ray_interrupt_and_resume_behave_like_the_pool(
 ) -> None:
     study, reference = many
     results = tmp_path / "results.csv"
-    original = _interrupt_on_second_append(monkeypatch)
-    summary = run_experiment(study, results, workers=2, backend="ray", progress=False)
-    assert summary.interrupted and summary.written == 1
+    _run_interrupted(study, results, monkeypatch, backend="ray")
     assert "--backend ray" in capsys.readouterr().err
     # The actors are gone: their CPUs come back (ray.kill is asynchronous).
     for _ in range(200):
@@ -294,8 +301,5 @@ def test_ray_interrupt_and_resume_behave_like_the_pool(
             break
         time.sleep(0.05)
     assert local_ray.available_resources().get("CPU", 0.0) == 2.0
-    monkeypatch.setattr(results_module.ResultsStore, "append", original)
     # Resume on the other backend: the file does not care which one wrote it.
-    summary = run_experiment(study, results, workers=1, progress=False)
-    assert summary.complete and summary.already_done == 1
-    assert comparable(csv_rows(results)) == comparable(csv_rows(reference))
+    _resume_matches(study, results, reference)

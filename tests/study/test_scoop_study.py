@@ -12,7 +12,7 @@ import pytest
 
 from planner.containers import Container
 from planner.errors import InvalidInputError
-from planner.study import load_study, run_experiment, study_from_dict
+from planner.study import load_study, study_from_dict
 from planner.study.config import config_hash, config_to_dict, hashed_view, parse_config
 from planner.study.errors import ExperimentConfigError
 from planner.study.report import write_report
@@ -20,7 +20,13 @@ from planner.study.results import COLUMNS, SCOOP_COLUMNS, read_results
 from planner.study.sampling import held_like, sample_instance
 from planner.study.tasks import SCOOP_STUDY
 from planner.tools import Tool, ToolShape, spoon_tool
-from study.support import REPO, SCOOP_CONFIG, tiny_config_dict, tiny_scoop_config_dict, write_config
+from study.support import (
+    REPO,
+    SCOOP_CONFIG,
+    run_study,
+    tiny_config_dict,
+    tiny_scoop_config_dict,
+)
 
 SCOOP_CHECK_COLUMNS = ("tip_enters", "collision_free", "carried_level", "table_collision_free")
 
@@ -125,11 +131,7 @@ def test_held_like_keeps_the_demonstrated_rotation_and_handle_end() -> None:
 @pytest.fixture(scope="module")
 def tiny_scoop(tmp_path_factory: pytest.TempPathFactory) -> tuple[Any, Path]:
     folder = tmp_path_factory.mktemp("scoop")
-    study = load_study(write_config(folder, tiny_scoop_config_dict(), "scoop.json"))
-    results = folder / "results.csv"
-    summary = run_experiment(study, results, workers=1, progress=False)
-    assert summary.complete and summary.written == study.instance_count == 2
-    return study, results
+    return run_study(folder, tiny_scoop_config_dict(), "scoop.json", 1, 2)
 
 
 def test_tiny_scoop_study_writes_the_scoop_check_columns(tiny_scoop: tuple[Any, Path]) -> None:
