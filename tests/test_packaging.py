@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import os
 import shutil
-import signal
-import socket
 import subprocess
 import sys
 import threading
@@ -16,7 +14,7 @@ from pathlib import Path
 
 import httpx
 import pytest
-from api.support import demo_files, plan_body
+from api.support import demo_files, free_port, plan_body, stop_process
 
 from planner.data import ASSETS_DIR, DATA_ROOT, DEMONSTRATIONS_DIR, STATIC_DIR
 
@@ -43,12 +41,6 @@ def test_every_shipped_folder_is_in_the_data_files() -> None:
         key = f"{SHARE}/{folder.relative_to(ROOT).as_posix()}"
         assert listed.get(key) == [f"{folder.relative_to(ROOT).as_posix()}/*"], key
     assert listed[f"{SHARE}/assets"] == ["assets/objects.json"]
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 @pytest.fixture(scope="module")
@@ -81,7 +73,7 @@ def installed(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def served(installed: Path, tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
     """``motion-transfer serve`` of the installed copy, run outside the checkout."""
     home = tmp_path_factory.mktemp("served")
-    port, viser_port = _free_port(), _free_port()
+    port, viser_port = free_port(), free_port()
     env = {
         k: v
         for k, v in os.environ.items()
@@ -105,12 +97,7 @@ def served(installed: Path, tmp_path_factory: pytest.TempPathFactory) -> Iterato
             time.sleep(0.5)
         yield base
     finally:
-        server.send_signal(signal.SIGINT)
-        try:
-            server.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            server.kill()
-            server.wait()
+        stop_process(server)
         log.close()
 
 
