@@ -289,21 +289,22 @@ def _keyframes(
     T_untilt = pose_with_lip_at(0.5 * tilt, lip + max(0.4 * z_above, lift_needed(0.5 * tilt)) * up)
     T_away = pose_with_lip_at(0.0, lip + 1.2 * z_above * up + 0.05 * toward_robot)
     T_back = _near(T_start, rng)
-    frames = [T_start, T_lift, T_above, *T_tilting, T_hold, T_untilt, T_away, T_back, T_back]
-    durations = [
-        rng.uniform(0.6, 1.2),  # hold at the start
-        rng.uniform(1.4, 2.0),  # lift and accelerate
-        rng.uniform(1.4, 2.0),  # slow down above the passive
-        rng.uniform(0.7, 1.0),  # lower, start tilting
-        rng.uniform(0.8, 1.2),  # tilt
-        rng.uniform(0.8, 1.2),  # tilt further, slowing
-        rng.uniform(0.8, 1.2),  # reach the pour angle
-        rng.uniform(1.8, 3.0),  # pause while pouring
-        rng.uniform(1.2, 1.8),  # tilt back
-        rng.uniform(1.0, 1.4),  # lift away upright
-        rng.uniform(2.0, 3.0),  # return
-        rng.uniform(0.5, 1.0),  # settle
+    # Each keyframe with the duration of the move into it [s].
+    moves = [
+        (T_start, rng.uniform(0.6, 1.2)),  # hold at the start
+        (T_lift, rng.uniform(1.4, 2.0)),  # lift and accelerate
+        (T_above, rng.uniform(1.4, 2.0)),  # slow down above the passive
+        (T_tilting[0], rng.uniform(0.7, 1.0)),  # lower, start tilting
+        (T_tilting[1], rng.uniform(0.8, 1.2)),  # tilt
+        (T_tilting[2], rng.uniform(0.8, 1.2)),  # tilt further, slowing
+        (T_tilting[3], rng.uniform(0.8, 1.2)),  # reach the pour angle
+        (T_hold, rng.uniform(1.8, 3.0)),  # pause while pouring
+        (T_untilt, rng.uniform(1.2, 1.8)),  # tilt back
+        (T_away, rng.uniform(1.0, 1.4)),  # lift away upright
+        (T_back, rng.uniform(2.0, 3.0)),  # return
+        (T_back, rng.uniform(0.5, 1.0)),  # settle
     ]
+    frames, durations = (list(column) for column in zip(*moves, strict=True))
     return frames, durations, [False] * len(frames)
 
 
@@ -381,32 +382,21 @@ def _sideways_keyframes(
     T_untilt = pose(0.3 * tilt, lip_pour + lip_height(0.3 * tilt, clear + 0.04) * up)
     T_away = pose(0.0, lip_pour + rng.uniform(0.12, 0.18) * up + 0.08 * w)
     T_back = _near(T_start, rng)
-    frames = [
-        T_start,
-        T_approach,
-        T_above,
-        T_begin,
-        T_over,
-        T_pour,
-        T_hold,
-        T_untilt,
-        T_away,
-        T_back,
-        T_back,
+    # Each keyframe with the duration of the move into it [s].
+    moves = [
+        (T_start, rng.uniform(0.3, 0.8)),  # hold at the start
+        (T_approach, rng.uniform(0.8, 1.2)),  # quick move towards the passive
+        (T_above, rng.uniform(0.8, 1.2)),  # slowing down beside it
+        (T_begin, rng.uniform(0.5, 0.8)),  # lower, tilting on the way in
+        (T_over, rng.uniform(0.4, 0.7)),  # over the opening
+        (T_pour, rng.uniform(0.4, 0.7)),  # pour angle
+        (T_hold, rng.uniform(1.0, 3.0)),  # pause while pouring
+        (T_untilt, rng.uniform(0.8, 1.2)),  # tilt back
+        (T_away, rng.uniform(0.8, 1.2)),  # lift away upright
+        (T_back, rng.uniform(1.4, 2.2)),  # return
+        (T_back, rng.uniform(0.3, 0.6)),  # settle
     ]
-    durations = [
-        rng.uniform(0.3, 0.8),  # hold at the start
-        rng.uniform(0.8, 1.2),  # quick move towards the passive
-        rng.uniform(0.8, 1.2),  # slowing down beside it
-        rng.uniform(0.5, 0.8),  # lower, tilting on the way in
-        rng.uniform(0.4, 0.7),  # over the opening
-        rng.uniform(0.4, 0.7),  # pour angle
-        rng.uniform(1.0, 3.0),  # pause while pouring
-        rng.uniform(0.8, 1.2),  # tilt back
-        rng.uniform(0.8, 1.2),  # lift away upright
-        rng.uniform(1.4, 2.2),  # return
-        rng.uniform(0.3, 0.6),  # settle
-    ]
+    frames, durations = (list(column) for column in zip(*moves, strict=True))
     return frames, durations
 
 

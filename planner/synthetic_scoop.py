@@ -184,33 +184,22 @@ def scoop_keyframes(
     T_carry = _pose(R_carry, p_carry)
     T_back = T_start.copy()
     T_back[:3, 3] += rng.normal(0.0, 0.01, size=3)
-    frames = [
-        T_start,
-        T_approach,
-        T_above,
-        T_tipped,
-        T_dip,
-        T_mid,
-        T_end,
-        T_out,
-        T_carry,
-        T_back,
-        T_back,
+    # Each keyframe with the duration of the move into it [s] and whether that move is
+    # straight (inside or just above the passive).
+    moves = [
+        (T_start, rng.uniform(0.6, 1.2), False),  # hold at the start
+        (T_approach, rng.uniform(1.4, 2.0), False),  # carry the spoon towards the passive
+        (T_above, rng.uniform(1.2, 1.8), False),  # slow down above it
+        (T_tipped, rng.uniform(0.9, 1.3), True),  # bowl on its side, handle pitched down
+        (T_dip, rng.uniform(1.0, 1.4), True),  # dip to the bottom
+        (T_mid, rng.uniform(0.7, 1.0), True),  # scoop: roll the bowl up through the contents
+        (T_end, rng.uniform(0.7, 1.0), True),  # level, at the contents' surface
+        (T_out, rng.uniform(0.9, 1.3), True),  # lift out level
+        (T_carry, rng.uniform(1.4, 2.0), False),  # carry away level
+        (T_back, rng.uniform(1.2, 1.8), False),  # back near the start
+        (T_back, rng.uniform(0.5, 1.0), False),  # settle
     ]
-    durations = [
-        rng.uniform(0.6, 1.2),  # hold at the start
-        rng.uniform(1.4, 2.0),  # carry the spoon towards the passive
-        rng.uniform(1.2, 1.8),  # slow down above it
-        rng.uniform(0.9, 1.3),  # turn the bowl on its side, pitch the handle down
-        rng.uniform(1.0, 1.4),  # dip to the bottom
-        rng.uniform(0.7, 1.0),  # scoop: roll the bowl up through the contents
-        rng.uniform(0.7, 1.0),  # level, at the contents' surface
-        rng.uniform(0.9, 1.3),  # lift out level
-        rng.uniform(1.4, 2.0),  # carry away level
-        rng.uniform(1.2, 1.8),  # back near the start
-        rng.uniform(0.5, 1.0),  # settle
-    ]
-    straight = [False, False, False, True, True, True, True, True, False, False, False]
+    frames, durations, straight = (list(column) for column in zip(*moves, strict=True))
     return frames, durations, straight
 
 
