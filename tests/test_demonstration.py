@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -203,6 +204,19 @@ def test_parse_2200_rows_of_recorder_precision() -> None:
 # joint_angles.csv: bad input, each with its line number and message
 
 
+def _named_cases(names: tuple[str, ...], cases: Sequence[tuple[Any, ...]]) -> pytest.MarkDecorator:
+    """``pytest.mark.parametrize`` over ``cases``, each a name (its test id) and then its
+    arguments."""
+    return pytest.mark.parametrize(names, [c[1:] for c in cases], ids=[c[0] for c in cases])
+
+
+def _says(err: DemonstrationFormatError, path: str, substrings: list[str]) -> None:
+    """``err`` names the file ``path`` and its problem says each of ``substrings``."""
+    assert err.path == path
+    for s in substrings:
+        assert s in err.problem, f"{s!r} not in {err.problem!r}"
+
+
 Mutation = Callable[[list[str]], list[str]]
 
 
@@ -291,11 +305,7 @@ BAD_JOINT_FILES: list[tuple[str, Mutation, int | None, list[str]]] = [
 ]
 
 
-@pytest.mark.parametrize(
-    ("mutate", "line", "substrings"),
-    [case[1:] for case in BAD_JOINT_FILES],
-    ids=[case[0] for case in BAD_JOINT_FILES],
-)
+@_named_cases(("mutate", "line", "substrings"), BAD_JOINT_FILES)
 def test_malformed_joint_angles_name_line_and_problem(
     mutate: Mutation, line: int | None, substrings: list[str]
 ) -> None:
@@ -304,9 +314,7 @@ def test_malformed_joint_angles_name_line_and_problem(
         parse_joint_angles(text, source="demo/joint_angles.csv")
     err = info.value
     assert err.line == line, str(err)
-    assert err.path == "demo/joint_angles.csv"
-    for s in substrings:
-        assert s in err.problem, f"{s!r} not in {err.problem!r}"
+    _says(err, "demo/joint_angles.csv", substrings)
     assert "np." not in err.problem  # plain numbers, not numpy reprs
     assert str(err).startswith("demo/joint_angles.csv" + (f":{line}" if line else ""))
 
@@ -399,21 +407,14 @@ BAD_POSES: list[tuple[str, str, int | None, list[str]]] = [
 ]
 
 
-@pytest.mark.parametrize(
-    ("text", "line", "substrings"),
-    [case[1:] for case in BAD_POSES],
-    ids=[case[0] for case in BAD_POSES],
-)
+@_named_cases(("text", "line", "substrings"), BAD_POSES)
 def test_malformed_pose_names_line_and_problem(
     text: str, line: int | None, substrings: list[str]
 ) -> None:
     with pytest.raises(DemonstrationFormatError) as info:
         parse_object_pose(text)
-    err = info.value
-    assert err.path == "object_poses.csv"
-    assert err.line == line, str(err)
-    for s in substrings:
-        assert s in err.problem, f"{s!r} not in {err.problem!r}"
+    assert info.value.line == line, str(info.value)
+    _says(info.value, "object_poses.csv", substrings)
 
 
 # --------------------------------------------------------------------------------------------
@@ -461,17 +462,11 @@ BAD_TASKS: list[tuple[str, object, list[str]]] = [
 ]
 
 
-@pytest.mark.parametrize(
-    ("obj", "substrings"),
-    [case[1:] for case in BAD_TASKS],
-    ids=[case[0] for case in BAD_TASKS],
-)
+@_named_cases(("obj", "substrings"), BAD_TASKS)
 def test_bad_task_json_names_file_and_key(obj: object, substrings: list[str]) -> None:
     with pytest.raises(DemonstrationFormatError) as info:
         task_from_json(obj, "demo/task.json")
-    assert info.value.path == "demo/task.json"
-    for s in substrings:
-        assert s in info.value.problem, f"{s!r} not in {info.value.problem!r}"
+    _says(info.value, "demo/task.json", substrings)
 
 
 def test_task_json_syntax_error_gives_line() -> None:
