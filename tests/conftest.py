@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import os
+import shutil
+import tempfile
+from pathlib import Path
 
 import pytest
 
@@ -11,17 +14,22 @@ from planner.demonstration import Demonstration, read_demonstration
 from planner.robot import BaxterLeftArm, load_left_arm
 from planner.transfer import PreparedDemonstration, prepare_demonstration
 
+# The CLI caches prepared recordings on disk: during the tests in a folder of their own, not
+# in the user's cache (made at the session's start, removed at its end).
+_PREPARED_CACHE = Path(tempfile.mkdtemp(prefix="mt-prepared-cache-"))
+
 
 def pytest_sessionstart(session: pytest.Session) -> None:
     """Compile the planner's kernels before the first test (once after a fresh install, ~10 s;
     later sessions load numba's cache), so that no test with a deadline pays for it."""
-    import tempfile
-
     from planner.resolved_rate import warm_up
 
-    # The CLI caches prepared recordings on disk: not in the user's cache during tests.
-    os.environ["MOTION_TRANSFER_CACHE_DIR"] = tempfile.mkdtemp(prefix="mt-prepared-cache-")
+    os.environ["MOTION_TRANSFER_CACHE_DIR"] = str(_PREPARED_CACHE)
     warm_up()
+
+
+def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
+    shutil.rmtree(_PREPARED_CACHE, ignore_errors=True)
 
 
 _BLAS_THREADS = "OPENBLAS_NUM_THREADS"
