@@ -18,7 +18,7 @@ roll the bowl up through the contents, lift it out level and carry it back level
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -109,67 +109,68 @@ class SyntheticSpec:
             raise PlannerError("a scoop needs a tool, and only a scoop has one")
 
 
+# The containers of most shipped demonstrations: a tomato soup can poured into a bowl [m].
+SOUP_CAN = Container(0.0325, 0.0325, 2.0, 0.10)
+BOWL = Container(0.08, 0.08, 2.0, 0.055)
+
+
+def _shipped(
+    number: int, slug: str, passive_xy_yaw: tuple[float, float, float], what: str
+) -> SyntheticSpec:
+    """Shipped demonstration ``demo<number>_<slug>``: the soup can and the bowl, seeded with
+    its number, described as "Synthetic demonstration #<number>: <what>"."""
+    return SyntheticSpec(
+        name=f"demo{number}_{slug}",
+        primary=SOUP_CAN,
+        passive=BOWL,
+        passive_xy_yaw=passive_xy_yaw,
+        seed=number,
+        description=f"Synthetic demonstration #{number}: {what}",
+    )
+
+
+def _poured_sideways(
+    number: int, side: int, passive_xy_yaw: tuple[float, float, float]
+) -> SyntheticSpec:
+    """The soup can into a bowl ahead of the hand, the wrist rolled left (``side`` +1) or
+    right (−1)."""
+    roll = "left" if side == 1 else "right"
+    what = (
+        "soup can into a bowl ahead of the hand, poured sideways "
+        f"(wrist rolled {roll}) after a quick approach"
+    )
+    spec = _shipped(number, f"soup_can_bowl_side_{roll}", passive_xy_yaw, what)
+    return replace(spec, lip_clearance_m=(0.025, 0.06), pour_side=side)
+
+
 SHIPPED_SPECS: dict[str, SyntheticSpec] = {
-    "demo1_soup_can_bowl": SyntheticSpec(
-        name="demo1_soup_can_bowl",
-        primary=Container(0.0325, 0.0325, 2.0, 0.10),
-        passive=Container(0.08, 0.08, 2.0, 0.055),
-        passive_xy_yaw=(0.82, 0.32, 0.0),
-        seed=1,
-        description="Synthetic demonstration #1: tomato soup can poured into a bowl",
-    ),
-    "demo2_cracker_box_plate": SyntheticSpec(
-        name="demo2_cracker_box_plate",
-        primary=Container(0.036, 0.082, 8.0, 0.214),
-        passive=Container(0.129, 0.129, 2.0, 0.024),
-        passive_xy_yaw=(0.86, 0.22, 0.3),
-        seed=2,
-        description="Synthetic demonstration #2: cracker box poured onto a plate",
-        lip_clearance_m=(0.05, 0.08),
-        lip_offset_m=(0.02, 0.06),
-    ),
-    "demo3_soup_can_bowl_side_left": SyntheticSpec(
-        name="demo3_soup_can_bowl_side_left",
-        primary=Container(0.0325, 0.0325, 2.0, 0.10),
-        passive=Container(0.08, 0.08, 2.0, 0.055),
-        passive_xy_yaw=(1.02, 0.08, 0.0),
-        seed=3,
-        description=(
-            "Synthetic demonstration #3: soup can into a bowl ahead of the hand, poured "
-            "sideways (wrist rolled left) after a quick approach"
+    spec.name: spec
+    for spec in (
+        _shipped(1, "soup_can_bowl", (0.82, 0.32, 0.0), "tomato soup can poured into a bowl"),
+        replace(
+            _shipped(2, "cracker_box_plate", (0.86, 0.22, 0.3), "cracker box poured onto a plate"),
+            primary=Container(0.036, 0.082, 8.0, 0.214),
+            passive=Container(0.129, 0.129, 2.0, 0.024),
+            lip_clearance_m=(0.05, 0.08),
+            lip_offset_m=(0.02, 0.06),
         ),
-        lip_clearance_m=(0.025, 0.06),
-        pour_side=1,
-    ),
-    "demo4_soup_can_bowl_side_right": SyntheticSpec(
-        name="demo4_soup_can_bowl_side_right",
-        primary=Container(0.0325, 0.0325, 2.0, 0.10),
-        passive=Container(0.08, 0.08, 2.0, 0.055),
-        passive_xy_yaw=(0.96, 0.3, 0.4),
-        seed=4,
-        description=(
-            "Synthetic demonstration #4: soup can into a bowl ahead of the hand, poured "
-            "sideways (wrist rolled right) after a quick approach"
+        _poured_sideways(3, 1, (1.02, 0.08, 0.0)),
+        _poured_sideways(4, -1, (0.96, 0.3, 0.4)),
+        replace(
+            _shipped(
+                5,
+                "spoon_bowl_scoop",
+                (0.92, 0.28, 0.0),
+                "a spoon scooped through a bowl (dip to the bottom, roll the bowl up through "
+                "the contents, lift it out and carry it away level)",
+            ),
+            q_start=tuple(SCOOP_START_CONFIGURATION),
+            task=TaskKind.SCOOP,
+            tool=SCOOP_SPOON,
+            gripper_left=10.0,  # nearly closed on the spoon's 1.2 cm handle
+            wobble_deg=2.0,
         ),
-        lip_clearance_m=(0.025, 0.06),
-        pour_side=-1,
-    ),
-    "demo5_spoon_bowl_scoop": SyntheticSpec(
-        name="demo5_spoon_bowl_scoop",
-        primary=Container(0.0325, 0.0325, 2.0, 0.10),
-        passive=Container(0.08, 0.08, 2.0, 0.055),
-        passive_xy_yaw=(0.92, 0.28, 0.0),
-        seed=5,
-        description=(
-            "Synthetic demonstration #5: a spoon scooped through a bowl (dip to the bottom, "
-            "roll the bowl up through the contents, lift it out and carry it away level)"
-        ),
-        q_start=tuple(SCOOP_START_CONFIGURATION),
-        task=TaskKind.SCOOP,
-        tool=SCOOP_SPOON,
-        gripper_left=10.0,  # nearly closed on the spoon's 1.2 cm handle
-        wobble_deg=2.0,
-    ),
+    )
 }
 
 
@@ -288,21 +289,22 @@ def _keyframes(
     T_untilt = pose_with_lip_at(0.5 * tilt, lip + max(0.4 * z_above, lift_needed(0.5 * tilt)) * up)
     T_away = pose_with_lip_at(0.0, lip + 1.2 * z_above * up + 0.05 * toward_robot)
     T_back = _near(T_start, rng)
-    frames = [T_start, T_lift, T_above, *T_tilting, T_hold, T_untilt, T_away, T_back, T_back]
-    durations = [
-        rng.uniform(0.6, 1.2),  # hold at the start
-        rng.uniform(1.4, 2.0),  # lift and accelerate
-        rng.uniform(1.4, 2.0),  # slow down above the passive
-        rng.uniform(0.7, 1.0),  # lower, start tilting
-        rng.uniform(0.8, 1.2),  # tilt
-        rng.uniform(0.8, 1.2),  # tilt further, slowing
-        rng.uniform(0.8, 1.2),  # reach the pour angle
-        rng.uniform(1.8, 3.0),  # pause while pouring
-        rng.uniform(1.2, 1.8),  # tilt back
-        rng.uniform(1.0, 1.4),  # lift away upright
-        rng.uniform(2.0, 3.0),  # return
-        rng.uniform(0.5, 1.0),  # settle
+    # Each keyframe with the duration of the move into it [s].
+    moves = [
+        (T_start, rng.uniform(0.6, 1.2)),  # hold at the start
+        (T_lift, rng.uniform(1.4, 2.0)),  # lift and accelerate
+        (T_above, rng.uniform(1.4, 2.0)),  # slow down above the passive
+        (T_tilting[0], rng.uniform(0.7, 1.0)),  # lower, start tilting
+        (T_tilting[1], rng.uniform(0.8, 1.2)),  # tilt
+        (T_tilting[2], rng.uniform(0.8, 1.2)),  # tilt further, slowing
+        (T_tilting[3], rng.uniform(0.8, 1.2)),  # reach the pour angle
+        (T_hold, rng.uniform(1.8, 3.0)),  # pause while pouring
+        (T_untilt, rng.uniform(1.2, 1.8)),  # tilt back
+        (T_away, rng.uniform(1.0, 1.4)),  # lift away upright
+        (T_back, rng.uniform(2.0, 3.0)),  # return
+        (T_back, rng.uniform(0.5, 1.0)),  # settle
     ]
+    frames, durations = (list(column) for column in zip(*moves, strict=True))
     return frames, durations, [False] * len(frames)
 
 
@@ -380,32 +382,21 @@ def _sideways_keyframes(
     T_untilt = pose(0.3 * tilt, lip_pour + lip_height(0.3 * tilt, clear + 0.04) * up)
     T_away = pose(0.0, lip_pour + rng.uniform(0.12, 0.18) * up + 0.08 * w)
     T_back = _near(T_start, rng)
-    frames = [
-        T_start,
-        T_approach,
-        T_above,
-        T_begin,
-        T_over,
-        T_pour,
-        T_hold,
-        T_untilt,
-        T_away,
-        T_back,
-        T_back,
+    # Each keyframe with the duration of the move into it [s].
+    moves = [
+        (T_start, rng.uniform(0.3, 0.8)),  # hold at the start
+        (T_approach, rng.uniform(0.8, 1.2)),  # quick move towards the passive
+        (T_above, rng.uniform(0.8, 1.2)),  # slowing down beside it
+        (T_begin, rng.uniform(0.5, 0.8)),  # lower, tilting on the way in
+        (T_over, rng.uniform(0.4, 0.7)),  # over the opening
+        (T_pour, rng.uniform(0.4, 0.7)),  # pour angle
+        (T_hold, rng.uniform(1.0, 3.0)),  # pause while pouring
+        (T_untilt, rng.uniform(0.8, 1.2)),  # tilt back
+        (T_away, rng.uniform(0.8, 1.2)),  # lift away upright
+        (T_back, rng.uniform(1.4, 2.2)),  # return
+        (T_back, rng.uniform(0.3, 0.6)),  # settle
     ]
-    durations = [
-        rng.uniform(0.3, 0.8),  # hold at the start
-        rng.uniform(0.8, 1.2),  # quick move towards the passive
-        rng.uniform(0.8, 1.2),  # slowing down beside it
-        rng.uniform(0.5, 0.8),  # lower, tilting on the way in
-        rng.uniform(0.4, 0.7),  # over the opening
-        rng.uniform(0.4, 0.7),  # pour angle
-        rng.uniform(1.0, 3.0),  # pause while pouring
-        rng.uniform(0.8, 1.2),  # tilt back
-        rng.uniform(0.8, 1.2),  # lift away upright
-        rng.uniform(1.4, 2.2),  # return
-        rng.uniform(0.3, 0.6),  # settle
-    ]
+    frames, durations = (list(column) for column in zip(*moves, strict=True))
     return frames, durations
 
 
