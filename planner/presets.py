@@ -85,9 +85,14 @@ def load_presets() -> dict[str, Preset]:
     return dict(_cached_presets())
 
 
-@functools.cache
 def _cached_presets() -> dict[str, Preset]:
-    return _read_presets(OBJECTS_PATH)[0]
+    return _objects_file()[0]
+
+
+@functools.cache
+def _objects_file() -> tuple[dict[str, Preset], dict[str, ToolPreset]]:
+    """The containers and the tools of ``assets/objects.json``, read once for both."""
+    return _read_presets(OBJECTS_PATH)
 
 
 def load_tool_presets() -> dict[str, ToolPreset]:
@@ -95,9 +100,8 @@ def load_tool_presets() -> dict[str, ToolPreset]:
     return dict(_cached_tools())
 
 
-@functools.cache
 def _cached_tools() -> dict[str, ToolPreset]:
-    return _read_presets(OBJECTS_PATH)[1]
+    return _objects_file()[1]
 
 
 def _named(table: Mapping[str, _P], name: str) -> _P:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import ast
 import json
 import math
+import os
 import re
 import subprocess
 import sys
@@ -342,8 +343,15 @@ def test_the_kernels_load_with_scipys_blas_alone_and_scipy_linalg_still_imports(
         "print(np.array_equal(scipy.linalg.blas.dgemm(1.0, np.eye(2), two), two))\n"
         "print(out.getvalue(), end='')\n"
     )
+    # No disk cache: the same plan answered from it would load no kernels at all.
+    env = {**os.environ, "MOTION_TRANSFER_CACHE_DIR": ""}
     done = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=True,
+        env=env,
     )
     loaded, blas, table = done.stdout.split("\n", 2)
     assert loaded == "0 True False", done.stderr
@@ -356,37 +364,92 @@ def test_the_kernels_load_with_scipys_blas_alone_and_scipy_linalg_still_imports(
     assert without_times(table) == without_times(capsys.readouterr().out)
 
 
-def test_the_same_plan_again_is_timed_from_the_cache_and_writes_the_same_files(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+def _plan_in_a_new_process(argv: list[str], cache: str) -> tuple[int, list[str], str, str]:
+    """``motion-transfer <argv>`` in a new process with the disk cache at ``cache`` (empty:
+    none): its exit status, the heavy modules it imported, its stdout and its stderr."""
+    code = (
+        "import contextlib, io, sys\n"
+        "from app.cli import main\n"
+        "with contextlib.redirect_stdout(io.StringIO()) as out:\n"
+        "    status = main(sys.argv[1:])\n"
+        "heavy = {'toppra', 'scipy.interpolate', 'scipy.linalg', 'matplotlib', 'numba',\n"
+        "         'pinocchio', 'planner.transfer'}\n"
+        "print(status, *sorted(heavy & set(sys.modules)))\n"
+        "print(out.getvalue(), end='')\n"
+    )
+    env = {**os.environ, "MOTION_TRANSFER_CACHE_DIR": cache}
+    done = subprocess.run(
+        [sys.executable, "-c", code, *argv], capture_output=True, text=True, timeout=120, env=env
+    )
+    head, out = done.stdout.split("\n", 1)
+    status, *loaded = head.split()
+    return int(status), loaded, out, done.stderr
+
+
+def _without_planning_times(text: str) -> str:
+    """A plan document's JSON with each ``planning_time_s`` (a wall time) blanked."""
+    return re.sub(r'"planning_time_s": [-0-9.e]+', '"planning_time_s": _', text)
+
+
+def test_the_same_plan_again_is_answered_from_the_cache_with_the_same_files(
+    tmp_path: Path,
 ) -> None:
-    """A second ``plan … --out --csv`` of the same instance (a new process) plans again but
-    reads the playback timing from the cache: no toppra, scipy.interpolate or scipy.linalg
-    is imported, and the JSON (but its planning times) and the CSV are the same."""
-    monkeypatch.setenv("MOTION_TRANSFER_CACHE_DIR", str(tmp_path / "cache"))
-    files = {}
-    for k in (1, 2):
+    """A second ``plan … --out --csv`` of the same request (a new process) is answered from
+    the disk cache: it imports none of the kinematics, kernels or TOPP-RA, prints the same and
+    writes byte for byte the same files; without the cache the files are the same too but for
+    the planning times (wall times of the run that planned)."""
+    cache, files = str(tmp_path / "cache"), {}
+    for k, where in ((1, cache), (2, cache), (3, "")):
         out, csv = tmp_path / f"{k}.json", tmp_path / f"{k}.csv"
         argv = [*PLAN.split(), "--method", "cframe", "--out", str(out), "--csv", str(csv)]
-        code = (
-            "import contextlib, io, sys\n"
-            "from app.cli import main\n"
-            "with contextlib.redirect_stdout(io.StringIO()):\n"
-            "    status = main(sys.argv[1:])\n"
-            "heavy = {'toppra', 'scipy.interpolate', 'scipy.linalg', 'matplotlib'}\n"
-            "print(status, sorted(heavy & set(sys.modules)))\n"
+        status, loaded, stdout, stderr = _plan_in_a_new_process(argv, where)
+        assert status == 0, stderr
+        files[k] = (loaded, stdout.replace(str(tmp_path / str(k)), "X"), out.read_text())
+        files[k] += (csv.read_text(),)
+    (loaded1, out1, doc1, csv1), (loaded2, out2, doc2, csv2) = files[1], files[2]
+    assert {"toppra", "numba", "pinocchio"} <= set(loaded1) and loaded2 == []
+    assert out2 == out1 and doc2 == doc1 and csv2 == csv1
+    loaded3, _, doc3, csv3 = files[3]
+    assert "numba" in loaded3 and csv3 == csv1
+    assert _without_planning_times(doc3) == _without_planning_times(doc1) != doc1
+
+
+def test_another_request_or_recording_is_planned_again(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The cached answer is the request's: another flag, or the same recording edited,
+    plans again (and a refused CSV is refused again, from the cache too)."""
+    from planner.data import DEMONSTRATIONS_DIR
+
+    cache = tmp_path / "cache"
+    monkeypatch.setenv("MOTION_TRANSFER_CACHE_DIR", str(cache))
+    folder = tmp_path / "demo"
+    folder.mkdir()
+    for name in ("joint_angles.csv", "object_poses.csv"):
+        (folder / name).write_bytes(
+            (DEMONSTRATIONS_DIR / "demo1_soup_can_bowl" / name).read_bytes()
         )
-        done = subprocess.run(
-            [sys.executable, "-c", code, *argv], capture_output=True, text=True, timeout=120
-        )
-        assert done.returncode == 0, done.stderr
-        doc = json.loads(out.read_text())
-        doc["report"].pop("planning_time_s")
-        files[k] = (done.stdout.split(" ", 1), doc, csv.read_text())
-    (status1, loaded1), doc1, csv1 = files[1]
-    (status2, loaded2), doc2, csv2 = files[2]
-    assert status1 == status2 == "0"
-    assert "toppra" in loaded1 and loaded2.strip() == "[]"
-    assert doc1 == doc2 and csv1 == csv2
+    out = tmp_path / "plan.json"
+    argv = ["plan", str(folder), "--x", "0.85", "--out", str(out)]
+
+    def entries() -> int:  # a request planned (not answered) writes new entries
+        return len(list(cache.glob("*.pickle")))
+
+    assert main(argv) == 0
+    first, made = out.read_text(), entries()
+    assert main(argv) == 0 and out.read_text() == first and entries() == made
+    assert main([*argv[:3], "0.87", *argv[4:]]) == 0 and entries() > made
+    assert json.loads(out.read_text())["instance"]["T_world_passive"][0][3] == 0.87
+    made = entries()
+    lines = (folder / "joint_angles.csv").read_text().splitlines()
+    (folder / "joint_angles.csv").write_text("\n".join(lines[:-5]) + "\n")  # a shorter take
+    assert main(argv) == 0 and entries() > made
+    capsys.readouterr()
+    for _ in range(2):
+        csv = tmp_path / "refused.csv"
+        assert main([*COLLIDING, "--csv", str(csv)]) == EXIT_FAILED_CHECKS
+        err = capsys.readouterr().err
+        assert "not exportable" in err and not csv.exists()
 
 
 def test_demo_inspect_says_the_task_and_how_it_was_found(

@@ -6,6 +6,7 @@ import argparse
 import json
 import sys
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -18,7 +19,7 @@ from planner.files import write_text_atomic
 
 if TYPE_CHECKING:  # the planner loads pinocchio: import it only when a command plans
     from planner.demonstration import Demonstration
-    from planner.library import LibraryAttempt
+    from planner.library import LibraryAttempt, LibraryPlan
     from planner.options import InvalidOptionError, PassivePlacement, PlanningOptions
     from planner.transfer import Method, Plan, TaskInstance
 
@@ -178,73 +179,85 @@ def _library_instance(args: argparse.Namespace) -> TaskInstance:
     return placement.instance(primary, passive, tool=tool)
 
 
-def _print_attempts(attempts: Sequence[LibraryAttempt]) -> None:
+def _attempt_lines(attempts: Sequence[LibraryAttempt]) -> list[str]:
+    lines = []
     for a in attempts:
         mark = "→" if a.taken else " "
-        print(f"{mark} {a.ranking.rank + 1}. {a.demonstration}: {a.outcome.value}: {a.reason}")
+        lines.append(
+            f"{mark} {a.ranking.rank + 1}. {a.demonstration}: {a.outcome.value}: {a.reason}"
+        )
+    return lines
 
 
-def _cmd_plan(args: argparse.Namespace) -> int:
-    preload_numba_blas()  # before the planner loads the kernels (app.cli.startup)
+@dataclass(frozen=True)
+class _Outcome:
+    """What ``plan`` prints and writes, but the files' names: made by planning, or read from
+    the disk cache when the same request was answered before (:func:`_request`).
+
+    Attributes:
+        summary: The lines printed before any file is written (the report table …).
+        refusals: Each plan's export refusal, ``None`` for a plan that passed every check
+            (the first is the CSV's).
+        document: The JSON written with ``--out``, else ``None``.
+        playback: The CSV written with ``--csv`` (the first plan's), else ``None``; also
+            ``None`` for a refused plan without ``--force`` (nothing is written then).
+    """
+
+    summary: str
+    refusals: tuple[str | None, ...]
+    document: str | None
+    playback: str | None
+
+
+# A request's answer is cached with the code of the command line too (the planner's code is
+# in every key of planner.prepared_cache): the size and mtime of each module of app/cli.
+_CLI_DIR = Path(__file__).resolve().parent
+
+
+def _cli_code() -> tuple[str, ...]:
+    return tuple(
+        f"{path.name}|{st.st_size}|{st.st_mtime_ns}"
+        for path in sorted(_CLI_DIR.glob("*.py"))
+        for st in (path.stat(),)
+    )
+
+
+def _request(args: argparse.Namespace, demo: Demonstration, speed: float) -> tuple[object, ...]:
+    """What the answer of ``plan <folder>`` follows from: the recording's content and name,
+    every flag but the output files' names, and the command line's code. Flags as given:
+    a bad one never made an answer, so it misses and fails as it would."""
+    flags = (
+        args.primary,
+        args.passive,
+        args.tool,
+        args.x,
+        args.y,
+        args.yaw,
+        args.method,
+        args.task,
+        args.tilt_threshold,
+        args.no_reroute,
+        args.lip_rule,
+        args.no_search,
+        args.allow_non_pour,
+        speed,
+        args.out is not None,
+        args.csv is not None,
+        args.force,
+    )
+    recorded = (demo.name, demo.recording, demo.T_world_passive, demo.task)
+    return ("plan-command-v1", recorded, flags, _cli_code())
+
+
+def _summary(plans: Sequence[Plan], refusals: Sequence[str | None]) -> list[str]:
+    """The report table and, per plan, why it is refused and what the C-frame changed."""
     from planner.cframes import PassiveHeading
-    from planner.demonstration import format_joint_angles, read_demonstration
-    from planner.document import plan_to_dict
-    from planner.errors import InvalidInputError
-    from planner.export import export_refusal, recording_from_timing
-    from planner.prepared_cache import prepare_cached
-    from planner.timing import time_parametrize_cached
-    from planner.transfer import plan_transfer
 
-    if (args.demo_dir is None) == (args.library is None):
-        raise CliError("give a demonstration folder or --library PATTERN (one of the two)")
-    if args.coverage and args.library is None:
-        raise CliError("--coverage ranks the recordings of a --library; give --library too")
-    methods = parse_methods(args.method)
-    speed = PLAYBACK_SPEED_FRACTION if args.speed_fraction is None else args.speed_fraction
-    if args.speed_fraction is not None:  # planner.timing loads toppra: only when it is needed
-        from planner.timing import scaled_limits
-
-        try:
-            scaled_limits(speed)  # a bad one fails before any planning
-        except InvalidInputError as exc:
-            raise CliError(f"--speed-fraction: {exc}") from None
-    if args.csv and len(methods) > 1:
-        raise CliError("--csv needs a single --method (cframe or baseline)")
-    if args.library is not None and len(methods) > 1:
-        raise CliError("--library plans with one --method (cframe or baseline)")
-    task = parse_task(args.task)
-    options = planning_options(args).transfer_options()
-    library_doc: dict[str, object] | None = None
-    if args.library is not None:
-        from app.cli.library import library_folders
-        from planner.library import DemonstrationLibrary, LibraryBudget, plan_from_library
-        from planner.library.coverage import read_coverage
-        from planner.library.document import library_plan_to_dict
-
-        instance = _library_instance(args)
-        budget = LibraryBudget(args.max_recordings, args.max_plans)
-        prior = read_coverage(args.coverage) if args.coverage else None
-        library = DemonstrationLibrary.read(library_folders(args.library), options)
-        lp = plan_from_library(library, instance, methods[0], options, budget, prior)
-        demo = library.get(lp.demonstration).demo
-        plans = [lp.plan]
-        library_doc = library_plan_to_dict(lp, include_path=False)["library"]
-    else:
-        demo = read_demonstration(resolve_demo_dir(args.demo_dir))
-        instance = _instance(args, demo)
-        prepared = prepare_cached(demo, options, task)
-        plans = [plan_transfer(prepared, instance, m, options) for m in methods]
-        if prepared.tool is not None:  # as held: a preset is held as the recording's tool
-            print(f"tool: {plans[0].report.tool}")
-    print(report_table(plans))
-    if library_doc is not None:
-        print(f"library: planned with {demo.name}")
-        _print_attempts(lp.attempts)
-    refusals = [export_refusal(plan.report) for plan in plans]
+    lines = [report_table(plans)]
     for plan, refusal in zip(plans, refusals, strict=True):
         r = plan.report
         if refusal is not None:
-            print(f"{plan.method.value}: {refusal}")
+            lines.append(f"{plan.method.value}: {refusal}")
         if plan.method.value == "cframe":
             changes = (
                 [f"lip {r.lip_label} ({r.lip_angle_deg:.0f}°, {r.lip_rule} rule)"]
@@ -260,49 +273,142 @@ def _cmd_plan(args: argparse.Namespace) -> int:
                 changes.append(f"lifted up to {r.lift_m * 100:.1f} cm")
             if r.pour_scale < 1:
                 changes.append(f"{r.task} narrowed to {r.pour_scale:.2f}×")
-            print(f"cframe: {', '.join(changes)}; {r.candidates_tried} candidate(s) planned")
-    if args.csv and refusals[0] is not None and not args.force:
+            lines.append(f"cframe: {', '.join(changes)}; {r.candidates_tried} candidate(s) planned")
+    return lines
+
+
+def _planned(args: argparse.Namespace, speed: float, demo: Demonstration | None) -> _Outcome:
+    """Plan what the command line asks (from ``demo``, or from the ``--library``), time the
+    plans the files need and render what is printed and written."""
+    preload_numba_blas()  # before the planner loads the kernels (app.cli.startup)
+    from planner.demonstration import format_joint_angles
+    from planner.document import plan_to_dict
+    from planner.export import export_refusal, recording_from_timing
+    from planner.prepared_cache import prepare_cached
+    from planner.timing import time_parametrize_cached
+    from planner.transfer import plan_transfer
+
+    methods = parse_methods(args.method)
+    task = parse_task(args.task)
+    options = planning_options(args).transfer_options()
+    lines: list[str] = []
+    lp: LibraryPlan | None = None
+    if demo is None:
+        from app.cli.library import library_folders
+        from planner.library import DemonstrationLibrary, LibraryBudget, plan_from_library
+        from planner.library.coverage import read_coverage
+
+        instance = _library_instance(args)
+        budget = LibraryBudget(args.max_recordings, args.max_plans)
+        prior = read_coverage(args.coverage) if args.coverage else None
+        library = DemonstrationLibrary.read(library_folders(args.library), options)
+        lp = plan_from_library(library, instance, methods[0], options, budget, prior)
+        demo = library.get(lp.demonstration).demo
+        plans = [lp.plan]
+    else:
+        instance = _instance(args, demo)
+        prepared = prepare_cached(demo, options, task)
+        plans = [plan_transfer(prepared, instance, m, options) for m in methods]
+        if prepared.tool is not None:  # as held: a preset is held as the recording's tool
+            lines.append(f"tool: {plans[0].report.tool}")
+    refusals = tuple(export_refusal(plan.report) for plan in plans)
+    lines += _summary(plans, refusals)
+    if lp is not None:
+        lines.append(f"library: planned with {demo.name}")
+        lines += _attempt_lines(lp.attempts)
+    # A refused CSV without --force writes nothing (not the JSON either): nothing is timed.
+    written = args.csv is None or refusals[0] is None or args.force
+    exported = written and args.csv is not None
+    # Timed once for the JSON and the CSV, and by content (planner.timing); the CSV is the
+    # first plan's only: with --csv alone the others need no timing.
+    timed = plans if args.out and written else plans[:1] if exported else []
+    timings = [time_parametrize_cached(p.q, speed) for p in timed]
+    document = None
+    if args.out and written:
+        docs = [plan_to_dict(p, True, speed, t) for p, t in zip(plans, timings, strict=True)]
+        doc: dict[str, object] = docs[0] if len(plans) == 1 else {"plans": docs}
+        if len(plans) > 1:
+            doc["report"] = {p.method.value: d["report"] for p, d in zip(plans, docs, strict=True)}
+        doc["demonstration"] = demo.name
+        if lp is not None:
+            from planner.library.document import library_plan_to_dict
+
+            whole = library_plan_to_dict(lp, False, speed, timings[0])
+            doc["library"] = whole["library"]
+        document = json.dumps(doc, indent=1)
+    playback = None
+    if exported:  # plan_to_csv(force=True) of the timing at hand
+        playback = format_joint_angles(recording_from_timing(timings[0], demo.recording))
+    return _Outcome("\n".join(lines), refusals, document, playback)
+
+
+def _cmd_plan(args: argparse.Namespace) -> int:
+    if (args.demo_dir is None) == (args.library is None):
+        raise CliError("give a demonstration folder or --library PATTERN (one of the two)")
+    if args.coverage and args.library is None:
+        raise CliError("--coverage ranks the recordings of a --library; give --library too")
+    speed = PLAYBACK_SPEED_FRACTION if args.speed_fraction is None else args.speed_fraction
+    if args.speed_fraction is not None:  # planner.timing loads no toppra (planner.topp does)
+        from planner.errors import InvalidInputError
+        from planner.timing import scaled_limits
+
+        try:
+            scaled_limits(speed)  # a bad one fails before any planning
+        except InvalidInputError as exc:
+            raise CliError(f"--speed-fraction: {exc}") from None
+    if args.csv and args.method == BOTH:
+        raise CliError("--csv needs a single --method (cframe or baseline)")
+    if args.library is not None and args.method == BOTH:
+        raise CliError("--library plans with one --method (cframe or baseline)")
+    if args.library is not None:
+        outcome = _planned(args, speed, None)
+    else:
+        # The same request again (the same recording's content, flags and code) is answered
+        # from the disk cache of planner.prepared_cache: no kinematics, kernels nor TOPP-RA.
+        from planner.demonstration import read_demonstration
+        from planner.prepared_cache import value_cached
+
+        demo = read_demonstration(resolve_demo_dir(args.demo_dir))
+        outcome = value_cached(
+            "plan-command",
+            _Outcome,
+            lambda: _planned(args, speed, demo),
+            _request(args, demo, speed),
+        )
+    return _emit(args, outcome)
+
+
+def _emit(args: argparse.Namespace, outcome: _Outcome) -> int:
+    """Print the outcome and write its files; the exit status."""
+    print(outcome.summary)
+    refusal = outcome.refusals[0]
+    if args.csv and refusal is not None and not args.force:
         # Nothing is written: a failed plan must not end up on the robot by accident.
         print(
-            f"motion-transfer: plan not exportable to the robot: {refusals[0]}; nothing "
+            f"motion-transfer: plan not exportable to the robot: {refusal}; nothing "
             "written (--force writes the CSV anyway, with a .UNCHECKED.txt file beside it)",
             file=sys.stderr,
         )
         return EXIT_FAILED_CHECKS
-    # Timed once for the JSON and the CSV, and by content: the same plan again needs no
-    # TOPP-RA (planner.timing.time_parametrize_cached).
-    # The CSV is the first plan's only: with --csv alone the others need no timing.
-    timed = plans if args.out else plans[:1] if args.csv else []
-    timings = [time_parametrize_cached(p.q, speed) for p in timed]
-    if args.out:
-        if len(plans) == 1:
-            doc: dict[str, object] = plan_to_dict(plans[0], True, speed, timings[0])
-        else:
-            docs = [plan_to_dict(p, True, speed, t) for p, t in zip(plans, timings, strict=True)]
-            doc = {"plans": docs}
-            doc["report"] = {p.method.value: d["report"] for p, d in zip(plans, docs, strict=True)}
-        doc["demonstration"] = demo.name
-        if library_doc is not None:
-            doc["library"] = library_doc
-        _write_output(Path(args.out), json.dumps(doc, indent=1))
+    if args.out and outcome.document is not None:
+        _write_output(Path(args.out), outcome.document)
         print(f"wrote {args.out}")
-    if args.csv:
+    if args.csv and outcome.playback is not None:
         csv_path = Path(args.csv)
-        playback = recording_from_timing(timings[0], demo.recording)  # plan_to_csv(force=True)
-        _write_output(csv_path, format_joint_angles(playback))
+        _write_output(csv_path, outcome.playback)
         print(f"wrote {args.csv}")
         # The CSV cannot carry the mark (a comment line breaks Rethink's playback reader).
         marker = unchecked_marker_path(csv_path)
-        if refusals[0] is not None:
+        if refusal is not None:
             _write_output(
                 marker,
                 f"UNCHECKED: {csv_path.name} was written with --force from a plan that did not "
-                f"pass the planner's checks:\n{refusals[0]}\n",
+                f"pass the planner's checks:\n{refusal}\n",
             )
             print(f"wrote {marker} (the plan failed its checks)")
         else:
             marker.unlink(missing_ok=True)  # an old mark must not stay beside a checked file
-    return EXIT_FAILED_CHECKS if any(r is not None for r in refusals) else 0
+    return EXIT_FAILED_CHECKS if any(r is not None for r in outcome.refusals) else 0
 
 
 def unchecked_marker_path(csv_path: Path) -> Path:

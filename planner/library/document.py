@@ -7,11 +7,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from planner.defaults import PLAYBACK_SPEED_FRACTION
 from planner.document import AttemptSection, LibrarySection, PlanDocument, plan_document
 from planner.library.plan import LibraryAttempt, LibraryPlan
+
+if TYPE_CHECKING:
+    from planner.timing import Timing
 
 __all__ = [
     "attempt_section",
@@ -43,11 +46,13 @@ def library_plan_document(
     lp: LibraryPlan,
     include_path: bool = True,
     speed_fraction: float = PLAYBACK_SPEED_FRACTION,
+    timing: Timing | None = None,
 ) -> PlanDocument:
     """The plan's document, ``demonstration`` = the recording used, plus ``library``:
     ``passed``, ``reason`` (``None`` when it passed), ``plans_computed``,
-    ``planning_time_s`` and ``attempts`` (:func:`attempt_section`, in rank order)."""
-    doc = plan_document(lp.plan, include_path=include_path, speed_fraction=speed_fraction)
+    ``planning_time_s`` and ``attempts`` (:func:`attempt_section`, in rank order).
+    ``timing`` is the plan's path timed at ``speed_fraction``, if the caller has it."""
+    doc = plan_document(lp.plan, include_path, speed_fraction, timing)
     library = LibrarySection(
         passed=lp.passed,
         reason=lp.reason,
@@ -62,6 +67,7 @@ def library_plan_to_dict(
     lp: LibraryPlan,
     include_path: bool = True,
     speed_fraction: float = PLAYBACK_SPEED_FRACTION,
+    timing: Timing | None = None,
 ) -> dict[str, Any]:
     """:meth:`~planner.document.PlanDocument.to_json_dict` of :func:`library_plan_document`."""
-    return library_plan_document(lp, include_path, speed_fraction).to_json_dict()
+    return library_plan_document(lp, include_path, speed_fraction, timing).to_json_dict()

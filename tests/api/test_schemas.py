@@ -169,7 +169,7 @@ def test_tilt_threshold_and_wall_defaults_come_from_one_place() -> None:
 def test_importing_the_schemas_reads_no_preset_file() -> None:
     code = (
         "import app.api.schemas, planner.presets\n"
-        "print(planner.presets._cached_presets.cache_info().currsize)\n"
+        "print(planner.presets._objects_file.cache_info().currsize)\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "0"

@@ -21,6 +21,7 @@ from planner.library import (
 from planner.library.document import library_plan_to_dict
 from planner.presets import parse_container
 from planner.tasks import TaskKind
+from planner.timing import time_parametrize
 from planner.transfer import TaskInstance, plan_transfer
 
 # Found by a seeded search over the shipped library: the nearest recording (demo4) fails
@@ -86,6 +87,11 @@ def test_library_plan_takes_a_passing_recording_when_the_first_fails(
     assert read.to_json_dict() == doc and read.library is not None
     assert read.demonstration == lp.demonstration
     assert [a.report for a in read.library.attempts] == [a.report for a in lp.attempts]
+    # The caller's timing is the document's (the CLI's, timed once for the JSON and the CSV).
+    timing = time_parametrize(lp.plan.q, 1.0)
+    given = library_plan_to_dict(lp, False, 1.0, timing)
+    assert given == library_plan_to_dict(lp, False, 1.0) != doc
+    assert given["timing"]["duration_s"] == timing.duration_s
 
 
 @pytest.mark.parametrize("where", [(0.75, 0.6), (0.9, 0.0), HARD[:2], (1.05, 0.7)])
