@@ -36,7 +36,7 @@ from planner.export import export_refusal
 from planner.se3 import quat_wxyz
 from planner.transfer import Plan, PlanReport
 
-if TYPE_CHECKING:  # planner.timing loads toppra (~0.6 s): only when a document is built
+if TYPE_CHECKING:  # planner.timing imports toppra when it times a path: only if a document is built
     from planner.timing import Timing
 
 __all__ = [

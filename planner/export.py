@@ -26,7 +26,7 @@ from planner.errors import NotExportableError
 from planner.tasks.rules import rules_for
 from planner.transfer import Plan, PlanReport
 
-if TYPE_CHECKING:  # planner.timing loads toppra (and matplotlib, ~0.6 s): only when timing
+if TYPE_CHECKING:  # planner.timing imports toppra when it times a path: only when timing
     from planner.timing import Timing
 
 __all__ = [

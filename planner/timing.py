@@ -35,7 +35,7 @@ from planner.defaults import PLAYBACK_RATE_HZ, PLAYBACK_SPEED_FRACTION
 from planner.errors import InvalidInputError, PlannerError
 from planner.robot import ACCELERATION_LIMIT, JOINT_LOWER, JOINT_UPPER, VELOCITY_LIMIT
 
-if TYPE_CHECKING:  # planner.topp imports toppra and scipy.interpolate (~0.3 s): on first use
+if TYPE_CHECKING:  # planner.topp imports toppra (~0.05 s, planner.topp says why): on first use
     from pathlib import Path
 
     from toppra.interpolator import AbstractGeometricPath
@@ -199,7 +199,7 @@ def time_parametrize_cached(
 ) -> Timing:
     """:func:`time_parametrize`, from the disk cache of :mod:`planner.prepared_cache` when
     the same path was timed at the same speed by the same code (a command line planning the
-    same instance again then needs neither TOPP-RA nor its ~0.3 s of imports). For one-off
+    same instance again then needs no TOPP-RA: ~0.05 s of imports and ~0.05 s a path). For one-off
     callers: every distinct path is an entry of the cache (~0.1 MB for a 20 s playback)."""
     from planner.prepared_cache import value_cached
 

@@ -12,7 +12,7 @@ say where its start-up goes. Two costs are outside the planner's own code:
   ``scipy.linalg`` (~0.15 s: its array-API layer clones numpy, f2py and numpy.testing
   included). The kernels need only the two Cython modules' function pointers.
   :func:`preload_numba_blas` loads those two extension modules alone, so that numba finds
-  them; a later ``import scipy.linalg`` (toppra's, for the playback timing) works as ever.
+  them; a later ``import scipy.linalg`` works as ever.
 """
 
 from __future__ import annotations
