@@ -1,25 +1,26 @@
 """The command line's wall time on one recording, each command a new process (issue 24).
 
-Figures beside their targets (an idle machine) and the figures before this work:
+Figures beside their targets (an idle machine) and the figures before this session's work:
 
 - ``demo inspect <folder>``, first look (an empty content cache: it prepares the recording
   and probes its quality) and second look (the values shown are read from the cache);
-- ``plan <folder> --method both --out f.json`` of a new instance (the recording prepared,
-  the two plans' playback timed: TOPP-RA and its scipy imports) and of the same instance
-  again (planned again, the timing read from the cache).
+- ``plan <folder> --method both --out f.json`` of a new instance (the prepared recording read
+  from the cache; the kernels loaded, two plans made and their playback timed by TOPP-RA) and
+  of the same request again (answered from the disk cache of plan requests, app.cli.plan).
 
 Wall time is the median over ``--repeat`` runs, the child's CPU time (user + system) beside
 it; the load average before and after is printed (on a shared machine compare CPU times, and
 runs of the same session). ``--compare DIR`` runs the same commands, interleaved, with
 another checkout of the project first on the path (e.g. ``git archive`` of the base commit
 unpacked in /tmp): before and after in one run. ``--imports`` adds ``python -X importtime``'s
-top-level table of the second look and of the repeated plan. numba's kernel cache is used as
-it is (compiled once after an install; a checkout without one compiles for ~20 s on its first
-plan, which the first warm-up run absorbs).
+top-level table of the second look and of the repeated plan; ``--phases`` where a new
+instance's plan goes (imports, numba's start and kernel loads, planning, TOPP-RA), for each
+tree. numba's kernel cache is used as it is (compiled once after an install; a checkout
+without one compiles for ~20 s on its first plan, which the first warm-up run absorbs).
 
     python bench/cli_bench.py                                # /work/real/pour/d3
     python bench/cli_bench.py --recording assets/demonstrations/demo1_soup_can_bowl
-    python bench/cli_bench.py --compare /tmp/base --imports
+    python bench/cli_bench.py --compare /tmp/base --imports --phases
 
 A measurement that fails prints a one-line note; the others are still measured.
 """
@@ -28,52 +29,42 @@ from __future__ import annotations
 
 import argparse
 import functools
+import json
 import os
 import re
-import resource
 import statistics
 import subprocess
 import sys
 import tempfile
-import time
 from collections.abc import Callable
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_RECORDING = Path("/work/real/pour/d3")
 FALLBACK_RECORDING = ROOT / "assets" / "demonstrations" / "demo1_soup_can_bowl"
-# (figure, label, target [s], before this work [s]: idle machine, 2026-12-20 and issue 24)
+# (figure, label, target [s], before this work [s]: idle machine, real pour d3, main 52b2f4c
+# as the second session of 2026-12-20 measured it; the first look as issue 24 gives it)
 FIGURES = (
     ("inspect_first", "demo inspect, first look", None, "1.8–2.3"),
-    ("inspect_second", "demo inspect, second look", 0.5, "0.70–0.99"),
-    ("plan_new", "plan --method both --out, new instance", 1.0, "2.54"),
-    ("plan_again", "plan --method both --out, same again", 1.0, "2.54"),
+    ("inspect_second", "demo inspect, second look", 0.5, "0.25"),
+    ("plan_new", "plan --method both --out, new instance", 1.0, "2.11"),
+    ("plan_again", "plan --method both --out, same again", 1.0, "1.34"),
 )
 # Passive x positions of the "new instance" plans, one per run (inside the lab's workspace).
 NEW_X_M = (0.80, 0.82, 0.84, 0.86, 0.88, 0.90, 0.92, 0.94, 0.96, 0.98)
 
 
 def run(tree: Path, argv: list[str], env: dict[str, str]) -> tuple[float, float]:
-    """Wall and CPU time [s] of ``python -m app.cli argv`` with ``tree`` first on the path."""
-    code = "import sys; from app.cli import main; sys.exit(main(sys.argv[1:]))"
-    full = {**env, "PYTHONPATH": str(tree)}
-    before = resource.getrusage(resource.RUSAGE_CHILDREN)
-    started = time.perf_counter()
-    done = subprocess.run(
-        [sys.executable, "-c", code, *argv],
-        capture_output=True,
-        text=True,
-        cwd=tree,
-        env=full,
-        timeout=600,
-    )
-    wall = time.perf_counter() - started
-    after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    if done.returncode not in (0, 1):  # 1: a plan that failed a check is still a plan
-        last = (done.stderr.strip().splitlines() or ["no output"])[-1]
-        raise RuntimeError(f"exit {done.returncode}: {last}")
-    cpu = after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime
-    return wall, cpu
+    """Wall and CPU time [s] of ``motion-transfer argv`` with ``tree`` first on the path: the
+    runner of bench/bench_planner.py (imported here only: it loads the planner), one run.
+
+    Raises:
+        subprocess.CalledProcessError: The command exited with a non-zero status (a plan that
+            failed a check exits 1: the default recording's pass).
+    """
+    from bench_planner import _cli
+
+    return _cli(argv, 1, {**env, "PYTHONPATH": str(tree)})
 
 
 def measure(
@@ -181,6 +172,111 @@ def imports(trees: dict[str, Path], recording: Path, work: Path) -> None:
                 print(f"note: {name}: {label}: import times not measured: {exc}")
 
 
+# A child process that runs ``plan`` itself with timers around its phases: the imports first,
+# in the order the command makes them, then the command with the planner's steps wrapped.
+# numba's share is its import and the time inside each kernel's first call (the compiler
+# target's start and loading the kernel from the on-disk cache), outermost calls only.
+_PHASES_CODE = """
+import json, sys, time
+def clock():
+    return time.perf_counter(), time.process_time()
+start = clock()
+spent, depth = {}, {}
+def add(name, t0):
+    t1 = clock()
+    wall, cpu = spent.get(name, (0.0, 0.0))
+    spent[name] = (wall + t1[0] - t0[0], cpu + t1[1] - t0[1])
+def imported(name, modules):
+    t0 = clock()
+    for module in modules:
+        __import__(module)
+    add(name, t0)
+def timed(owner, attr, name):
+    fn = getattr(owner, attr)
+    def wrapper(*args, **kwargs):
+        if depth.get(name):  # an inner call (a kernel compiling the kernels it calls)
+            return fn(*args, **kwargs)
+        depth[name] = 1
+        t0 = clock()
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            depth[name] = 0
+            add(name, t0)
+    setattr(owner, attr, wrapper)
+imported("import numpy", ["numpy"])
+imported("import app.cli (the parser's modules)", ["app.cli"])
+imported("import planner.demonstration", ["planner.demonstration"])
+from app.cli.startup import preload_numba_blas
+preload_numba_blas()
+imported("import planner.transfer (pinocchio, coal, the planner)",
+         ["planner.transfer", "planner.options", "planner.document", "planner.export"])
+imported("import planner.topp (toppra)", ["planner.topp"])
+imported("import numba", ["numba", "numba.core.dispatcher"])
+import numba.core.dispatcher, planner.prepared_cache, planner.timing, planner.transfer.search
+timed(numba.core.dispatcher.Dispatcher, "_compile_for_args", "kernels' first calls")
+timed(planner.prepared_cache, "prepare_cached", "prepare_cached")
+timed(planner.transfer.search, "plan_transfer", "plan_transfer")
+planner.transfer.plan_transfer = planner.transfer.search.plan_transfer
+timed(planner.timing, "time_parametrize", "TOPP-RA (time_parametrize)")
+from app.cli import main
+t0 = clock()
+status = main(sys.argv[1:])
+add("command", t0)
+end = clock()
+print(json.dumps({"status": status, "spent": spent, "all": [end[0] - start[0], end[1] - start[1]]}))
+"""
+# The phases printed, in order; the command's share is what its wrapped steps leave.
+_IMPORTS = (
+    "import numpy",
+    "import app.cli (the parser's modules)",
+    "import planner.demonstration",
+    "import planner.transfer (pinocchio, coal, the planner)",
+    "import planner.topp (toppra)",
+    "import numba",
+)
+
+
+def phases(tree: Path, recording: Path, work: Path) -> None:
+    """Where ``plan --method both --out`` of a new instance goes, phase by phase (wall and
+    CPU), in a child with ``tree`` first on the path and the prepared recording in the cache
+    (as after an inspect; the kernels still load, as in any plan of a new instance)."""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    env.update(PYTHONPATH=str(tree), MOTION_TRANSFER_CACHE_DIR=str(work / "phases"))
+    argv = ["plan", str(recording), "--method", "both", "--out", str(work / "phases.json")]
+    for x in ("0.81", "0.83"):  # the first fills the prepared recording's entry
+        child = [sys.executable, "-c", _PHASES_CODE, *argv, "--x", x]
+        done = subprocess.run(child, capture_output=True, text=True, cwd=tree, env=env, timeout=600)
+        if done.returncode != 0:
+            last = (done.stderr.strip().splitlines() or ["no output"])[-1]
+            raise RuntimeError(f"exit {done.returncode}: {last}")
+    got = json.loads(done.stdout.strip().splitlines()[-1])
+    spent = {k: (float(w), float(c)) for k, (w, c) in got["spent"].items()}
+
+    def minus(a: tuple[float, float], *others: tuple[float, float]) -> tuple[float, float]:
+        return a[0] - sum(o[0] for o in others), a[1] - sum(o[1] for o in others)
+
+    none = (0.0, 0.0)
+    kernels = spent.get("kernels' first calls", none)
+    prepare, plans = spent.get("prepare_cached", none), spent.get("plan_transfer", none)
+    topp = spent.get("TOPP-RA (time_parametrize)", none)
+    rows = [(name, spent.get(name, none)) for name in _IMPORTS]
+    rows += [
+        ("prepare_cached (read from the disk cache)", prepare),
+        ("the kernels' first calls (numba's target, cache loads)", kernels),
+        ("plan_transfer × 2 without the kernels' first calls", minus(plans, kernels)),
+        ("TOPP-RA × 2 (time_parametrize)", topp),
+        ("the rest of the command", minus(spent.get("command", none), prepare, plans, topp)),
+    ]
+    print(f"where a new instance's plan goes ({tree}, load {os.getloadavg()[0]:.2f}):")
+    for name, (wall, cpu) in rows:
+        print(f"    {1000 * wall:7.0f} ms wall {1000 * cpu:7.0f} ms CPU  {name}")
+    wall, cpu = got["all"]
+    print(
+        f"    {1000 * wall:7.0f} ms wall {1000 * cpu:7.0f} ms CPU  all but the interpreter's start"
+    )
+
+
 def notes(trees: dict[str, Path]) -> None:
     """What makes these figures differ between machines and runs."""
     if os.environ.get("PYTHONDONTWRITEBYTECODE"):
@@ -202,6 +298,9 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=5, help="runs per figure (median)")
     parser.add_argument("--compare", type=Path, default=None, help="another checkout")
     parser.add_argument("--imports", action="store_true", help="python -X importtime tables")
+    parser.add_argument(
+        "--phases", action="store_true", help="where a new instance's plan goes, phase by phase"
+    )
     args = parser.parse_args()
     recording = args.recording
     if recording is None:
@@ -223,6 +322,12 @@ def main() -> None:
         report(results)
         if args.imports:
             imports(trees, recording, work)
+        if args.phases:
+            for name, tree in trees.items():
+                try:
+                    phases(tree, recording, work / name)
+                except Exception as exc:
+                    print(f"note: {name}: phases not measured: {type(exc).__name__}: {exc}")
     print(f"load at the end {os.getloadavg()}")
 
 
