@@ -373,7 +373,7 @@ def _plan_in_a_new_process(argv: list[str], cache: str) -> tuple[int, list[str],
         "with contextlib.redirect_stdout(io.StringIO()) as out:\n"
         "    status = main(sys.argv[1:])\n"
         "heavy = {'toppra', 'scipy.interpolate', 'scipy.linalg', 'matplotlib', 'numba',\n"
-        "         'pinocchio', 'planner.transfer'}\n"
+        "         'pinocchio', 'planner.transfer', 'numpy'}\n"
         "print(status, *sorted(heavy & set(sys.modules)))\n"
         "print(out.getvalue(), end='')\n"
     )
@@ -395,9 +395,10 @@ def test_the_same_plan_again_is_answered_from_the_cache_with_the_same_files(
     tmp_path: Path,
 ) -> None:
     """A second ``plan … --out --csv`` of the same request (a new process) is answered from
-    the disk cache: it imports none of the kinematics, kernels or TOPP-RA, prints the same and
-    writes byte for byte the same files; without the cache the files are the same too but for
-    the planning times (wall times of the run that planned)."""
+    the disk cache: it imports none of numpy, the kinematics, kernels or TOPP-RA (the key is
+    the folder's files, not the parsed recording), prints the same and writes byte for byte
+    the same files; without the cache the files are the same too but for the planning times
+    (wall times of the run that planned)."""
     cache, files = str(tmp_path / "cache"), {}
     for k, where in ((1, cache), (2, cache), (3, "")):
         out, csv = tmp_path / f"{k}.json", tmp_path / f"{k}.csv"

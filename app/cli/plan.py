@@ -222,10 +222,17 @@ def _cli_code() -> tuple[str, ...]:
     )
 
 
-def _request(args: argparse.Namespace, demo: Demonstration, speed: float) -> tuple[object, ...]:
-    """What the answer of ``plan <folder>`` follows from: the recording's content and name,
-    every flag but the output files' names, and the command line's code. Flags as given:
-    a bad one never made an answer, so it misses and fails as it would."""
+def _folder_texts(folder: Path) -> tuple[tuple[str, bytes], ...]:
+    """Each file of a demonstration folder (not its subfolders) by name with its bytes: what
+    reading the recording reads (its three files), known without parsing it (numpy's import
+    alone is ~0.1 s). Raises OSError when the folder cannot be listed or read."""
+    return tuple((p.name, p.read_bytes()) for p in sorted(folder.iterdir()) if p.is_file())
+
+
+def _request(args: argparse.Namespace, folder: Path, speed: float) -> tuple[object, ...]:
+    """What the answer of ``plan <folder>`` follows from: the folder's name and files, every
+    flag but the output files' names, and the command line's code. Flags as given: a bad one
+    never made an answer, so it misses and fails as it would."""
     flags = (
         args.primary,
         args.passive,
@@ -245,8 +252,8 @@ def _request(args: argparse.Namespace, demo: Demonstration, speed: float) -> tup
         args.csv is not None,
         args.force,
     )
-    recorded = (demo.name, demo.recording, demo.T_world_passive, demo.task)
-    return ("plan-command-v1", recorded, flags, _cli_code())
+    recorded = (folder.resolve().name, _folder_texts(folder))
+    return ("plan-command-v2", recorded, flags, _cli_code())
 
 
 def _summary(plans: Sequence[Plan], refusals: Sequence[str | None]) -> list[str]:
@@ -277,11 +284,11 @@ def _summary(plans: Sequence[Plan], refusals: Sequence[str | None]) -> list[str]
     return lines
 
 
-def _planned(args: argparse.Namespace, speed: float, demo: Demonstration | None) -> _Outcome:
-    """Plan what the command line asks (from ``demo``, or from the ``--library``), time the
-    plans the files need and render what is printed and written."""
+def _planned(args: argparse.Namespace, speed: float, folder: Path | None) -> _Outcome:
+    """Plan what the command line asks (from the recording in ``folder``, or from the
+    ``--library``), time the plans the files need and render what is printed and written."""
     preload_numba_blas()  # before the planner loads the kernels (app.cli.startup)
-    from planner.demonstration import format_joint_angles
+    from planner.demonstration import format_joint_angles, read_demonstration
     from planner.document import plan_to_dict
     from planner.export import export_refusal, recording_from_timing
     from planner.prepared_cache import prepare_cached
@@ -293,7 +300,7 @@ def _planned(args: argparse.Namespace, speed: float, demo: Demonstration | None)
     options = planning_options(args).transfer_options()
     lines: list[str] = []
     lp: LibraryPlan | None = None
-    if demo is None:
+    if folder is None:
         from app.cli.library import library_folders
         from planner.library import DemonstrationLibrary, LibraryBudget, plan_from_library
         from planner.library.coverage import read_coverage
@@ -306,6 +313,7 @@ def _planned(args: argparse.Namespace, speed: float, demo: Demonstration | None)
         demo = library.get(lp.demonstration).demo
         plans = [lp.plan]
     else:
+        demo = read_demonstration(folder)
         instance = _instance(args, demo)
         prepared = prepare_cached(demo, options, task)
         plans = [plan_transfer(prepared, instance, m, options) for m in methods]
@@ -360,20 +368,17 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         raise CliError("--csv needs a single --method (cframe or baseline)")
     if args.library is not None and args.method == BOTH:
         raise CliError("--library plans with one --method (cframe or baseline)")
-    if args.library is not None:
-        outcome = _planned(args, speed, None)
+    folder = None if args.library is not None else resolve_demo_dir(args.demo_dir)
+    if folder is None or not folder.is_dir():  # a missing folder: read_demonstration says so
+        outcome = _planned(args, speed, folder)
     else:
-        # The same request again (the same recording's content, flags and code) is answered
-        # from the disk cache of planner.prepared_cache: no kinematics, kernels nor TOPP-RA.
-        from planner.demonstration import read_demonstration
+        # The same request again (the same folder's files, flags and code) is answered from
+        # the disk cache of planner.prepared_cache: no numpy, kinematics, kernels nor TOPP-RA.
         from planner.prepared_cache import value_cached
 
-        demo = read_demonstration(resolve_demo_dir(args.demo_dir))
+        request = _request(args, folder, speed)
         outcome = value_cached(
-            "plan-command",
-            _Outcome,
-            lambda: _planned(args, speed, demo),
-            _request(args, demo, speed),
+            "plan-command", _Outcome, lambda: _planned(args, speed, folder), request
         )
     return _emit(args, outcome)
 
