@@ -11,7 +11,9 @@ The paths are this module's, in numpy: :class:`_CubicPath` is scipy's not-a-knot
 ``CubicSpline`` (what ``toppra.SplineInterpolator`` wraps) and :class:`_ShapePreservingPath`
 scipy's ``PchipInterpolator``, computed with the same floating-point operations in the same
 order (the tridiagonal solve as LAPACK's ``dgtsv``, which scipy calls), so the timings are
-those of scipy's paths to the last bit (``tests/test_timing.py`` holds them equal).
+those of scipy's paths to the last bit (``tests/test_topp.py`` holds them equal). The solved
+trajectory is sampled all at once (:class:`_ConstantAcceleration`, toppra's expressions), not
+point by point as toppra does.
 """
 
 from __future__ import annotations
@@ -316,4 +318,27 @@ def rest_to_rest(
     trajectory = problem.compute_trajectory(0.0, 0.0)
     if trajectory is None:
         return None
-    return trajectory, np.asarray(problem.problem_data.sd_vec, dtype=float)
+    return _ConstantAcceleration(trajectory), np.asarray(problem.problem_data.sd_vec, dtype=float)
+
+
+class _ConstantAcceleration:
+    """TOPP-RA's trajectory (toppra's ``ParametrizeConstAccel``: constant path acceleration
+    between grid points) evaluated at many times at once, with toppra's expressions in its
+    order (toppra evaluates point by point in Python: ~10 ms for a playback of 2 000 rows)."""
+
+    def __init__(self, trajectory: Any) -> None:
+        # toppra 0.6.10's (pinned) parametrisation: knot times, path positions, ṡ, s̈.
+        self._path = trajectory._path
+        self._t = np.asarray(trajectory._ts, dtype=float)
+        self._s = np.asarray(trajectory._ss, dtype=float)
+        self._sd = np.asarray(trajectory._velocities, dtype=float)
+        self._sdd = np.asarray(trajectory._us, dtype=float)
+        self.duration = float(trajectory.duration)
+
+    def __call__(self, times: np.ndarray) -> np.ndarray:
+        """The joint rows (N, 7) [rad] at ``times`` (N,) [s] from the start."""
+        i = np.searchsorted(self._t, times, side="right") - 1
+        i[i == len(self._sdd)] -= 1  # at or past the end: the last piece
+        dt = times - self._t[i]
+        s = self._s[i] + dt * self._sd[i] + 0.5 * dt**2 * self._sdd[i]
+        return np.asarray(self._path(s))

@@ -112,3 +112,28 @@ def test_toppra_takes_the_real_modules_when_they_are_imported_already() -> None:
         "print(e.scipy.sparse is scipy.sparse)\n"
     )
     assert _run(code)[:2] == ["True", "True"]
+
+
+def test_the_trajectory_is_toppras_at_every_sample_time() -> None:
+    """The vectorised evaluation equals toppra's own (point by point), sample for sample."""
+    import toppra
+    import toppra.algorithm
+    import toppra.constraint
+
+    s, q = _path(7, 60)
+    path = topp.spline_path(s, q)
+    limits = np.column_stack([-np.ones(7), np.ones(7)])
+    problem = toppra.algorithm.TOPPRA(
+        [
+            toppra.constraint.JointVelocityConstraint(limits),
+            toppra.constraint.JointAccelerationConstraint(2 * limits),
+        ],
+        path,
+        gridpoints=np.linspace(0.0, s[-1], 300),
+        parametrizer="ParametrizeConstAccel",
+    )
+    toppras = problem.compute_trajectory(0.0, 0.0)
+    ours = topp._ConstantAcceleration(toppras)
+    assert ours.duration == toppras.duration > 0
+    times = np.r_[np.arange(0.0, ours.duration, 0.01), ours.duration, ours.duration + 0.5]
+    assert np.array_equal(ours(times), toppras(times))
