@@ -204,6 +204,10 @@ class PlanningService:
                 except Exception:  # a broken demonstration answers on use, not here
                     log.exception("preparing demonstration %s failed", demo_id)
 
+        # toppra is imported with stand-ins for scipy.interpolate, scipy.sparse and matplotlib
+        # in sys.modules for a moment (planner.topp): here, before other threads import.
+        import planner.topp  # noqa: F401
+
         thread = threading.Thread(target=work, name="warm-up", daemon=True)
         self._threads.append(thread)
         thread.start()
