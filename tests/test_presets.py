@@ -167,3 +167,24 @@ def test_a_broken_objects_file_names_file_key_and_problem(
     with pytest.raises(PlannerError) as info:
         _read_presets(path)
     assert str(info.value).startswith(f"{path}: ") and message in str(info.value)
+
+
+def test_the_objects_file_is_read_once_for_containers_and_tools(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import planner.presets as presets
+
+    reads: list[Path] = []
+
+    def counted(path: Path) -> Any:
+        reads.append(path)
+        return _read_presets(path)
+
+    monkeypatch.setattr(presets, "_read_presets", counted)
+    presets._objects_file.cache_clear()
+    try:
+        assert "bowl" in presets.load_presets() and "spoon" in presets.load_tool_presets()
+        assert presets.get_tool_preset("spoon").name == "spoon"
+        assert reads == [OBJECTS_PATH]
+    finally:
+        presets._objects_file.cache_clear()  # the next test reads the real file again

@@ -114,3 +114,27 @@ def test_plan_from_a_library_names_the_recording_it_used(tmp_path: Path) -> None
     assert taken["demonstration"] == doc["demonstration"]
     assert (doc["report"]["export_refusal"] is None) == doc["library"]["passed"]
     assert doc["library"]["passed"] == (taken["outcome"] == "passed")
+
+
+def test_plan_from_a_library_times_its_plan_once(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The JSON's timing and its library section come from one TOPP-RA of the plan (the
+    library document is given the timing), and without --out nothing is timed."""
+    import planner.timing
+
+    monkeypatch.setenv("MOTION_TRANSFER_CACHE_DIR", "")  # every timing computed
+    timed: list[int] = []
+    time_parametrize = planner.timing.time_parametrize
+
+    def counted(q: object, speed: float = 0.3) -> planner.timing.Timing:
+        timed.append(1)
+        return time_parametrize(q, speed)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(planner.timing, "time_parametrize", counted)
+    argv = ["plan", "--library", "demo1_soup_can_bowl", "--primary", "tomato_soup_can"]
+    argv += ["--passive", "bowl", "--x", "0.8", "--y", "0.3"]
+    assert main([*argv, "--out", str(tmp_path / "plan.json")]) in (0, 1)
+    assert len(timed) == 1
+    assert "library" in json.loads((tmp_path / "plan.json").read_text())
+    assert main(argv) in (0, 1) and len(timed) == 1
