@@ -9,9 +9,10 @@ the result on disk, keyed by what the preparation reads:
 - the recording, the passive's pose and the task (their pickled bytes, so the same recording
   under another folder or name hits, and an edited file misses),
 - the declared task kind and the options,
-- the code: the size and modification time of every file of ``planner/`` and of numpy's and
-  pinocchio's installed entry files, and Python's version (a changed planner or library never
-  reads an old result).
+- the code: the size and modification time of every file of ``planner/`` and of the installed
+  entry files of the libraries results depend on (:data:`_LIBRARIES`: numpy, pinocchio, numba,
+  FCL, toppra, scipy, trimesh), and Python's version (a changed planner or library never reads
+  an old result).
 
 Entries live under ``$MOTION_TRANSFER_CACHE_DIR`` if set (empty: no disk cache), else
 ``$XDG_CACHE_HOME/motion-transfer/prepared`` (``~/.cache/…``), as pickles in a folder made
@@ -60,6 +61,9 @@ _PLANNER_DIR = Path(__file__).resolve().parent
 _memory: OrderedDict[str, PreparedDemonstration] = OrderedDict()
 _T = TypeVar("_T")
 _code: bytes | None = None
+# The libraries whose code the cached values depend on: the kinematics, the compiled kernels,
+# the collision checks, the playback timing, the containers' meshes and fits.
+_LIBRARIES = ("numpy", "pinocchio", "numba", "fcl", "toppra", "scipy", "trimesh")
 _last_key: tuple[tuple[object, ...], str] | None = None
 
 
@@ -97,11 +101,11 @@ def _installed(package: str) -> str:
 
 def _code_fingerprint() -> bytes:
     """Size and mtime of every file of ``planner/`` and of the installed packages the results
-    depend on (numpy, pinocchio), and Python's version."""
+    depend on (:data:`_LIBRARIES`), and Python's version."""
     global _code
     if _code is None:
         h = hashlib.sha256(_FORMAT)
-        h.update("|".join((sys.version, *map(_installed, ("numpy", "pinocchio")))).encode())
+        h.update("|".join((sys.version, *map(_installed, _LIBRARIES))).encode())
         for path in sorted(_PLANNER_DIR.rglob("*")):
             if path.suffix in (".py", ".json", ".urdf", ".csv") and "__pycache__" not in path.parts:
                 st = path.stat()
