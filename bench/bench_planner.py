@@ -232,7 +232,7 @@ def bench_recording(
     iterations = full_iterations = reached = passed = 0
     for inst in insts:
         best = [np.inf] * 4
-        for _ in range(repeat):
+        for rep in range(repeat):
             started = time.thread_time()
             moved = transfer_guiding_poses(prepared, inst, Method.CFRAME)
             goals = _goals(prepared, moved.T_world_gripper)
@@ -256,11 +256,15 @@ def bench_recording(
             started = time.thread_time()
             direct = plan_through_poses(arm, prepared.q_start, goals, direct_motion)
             best[2] = min(best[2], time.thread_time() - started)
-            with profile.active():
+            # The profile leaves out the first run (unless it is the only one): a process's
+            # first re-route imports scipy.optimize (~0.2–0.5 s), which is no plan's cost.
+            profiled = rep > 0 or repeat == 1
+            with profile.active() if profiled else contextlib.nullcontext():
                 started = time.thread_time()
                 report = plan_transfer(prepared, inst, Method.CFRAME).report
                 elapsed = time.thread_time() - started
-                profile.seconds["total"] += elapsed
+                if profiled:
+                    profile.seconds["total"] += elapsed
                 best[3] = min(best[3], elapsed)
         plan_s.append(best[0])
         checks_s.append(best[0] + best[1])
@@ -313,15 +317,25 @@ def bench_new_geometry(count: int, seed: int) -> float:
 
 def bench_batch(prepared: PreparedDemonstration, count: int, workers: int) -> dict[str, float]:
     """Full plans (candidate search and checks) per second of one recording, ``workers``
-    processes, pool start excluded; both methods as the study plans them."""
+    processes, pool start excluded; both methods as the study plans them. The figure is a
+    warm pool's (the second pass over the instances: every worker has built the collision
+    geometry of the 20 container pairs, as a feasibility map or a library evaluation does
+    after its first plans); the first pass's is ``first_pass_plans_per_s``."""
     insts = instances(count, 7)
+    rates = []
     with BatchPlanner(prepared, workers=workers) as planner:
-        planner.plan(insts[: 2 * workers])  # warm the workers
-        started = time.perf_counter()
-        planner.plan(insts, Method.CFRAME)
-        planner.plan(insts, Method.BASELINE)
-        wall = time.perf_counter() - started
-    return {"plans": 2 * count, "workers": workers, "plans_per_s": 2 * count / wall}
+        planner.plan(insts[: 2 * workers])  # the workers started
+        for _ in range(2):
+            started = time.perf_counter()
+            planner.plan(insts, Method.CFRAME)
+            planner.plan(insts, Method.BASELINE)
+            rates.append(2 * count / (time.perf_counter() - started))
+    return {
+        "plans": 2 * count,
+        "workers": workers,
+        "plans_per_s": rates[1],
+        "first_pass_plans_per_s": rates[0],
+    }
 
 
 def _cli(argv: list[str], repeat: int, env: dict[str, str]) -> tuple[float, float]:
@@ -499,6 +513,13 @@ def report(figures: dict[str, Any], base: dict[str, Any] | None) -> None:
         f"{now['plan_checked_ms']:.2f} ms median; new container's collision geometry "
         f"{figures['new_geometry_ms']:.1f} ms each)"
     )
+    if "batch" in figures:
+        b = figures["batch"]
+        print(
+            f"  (batch: {b['plans']} plans of the preset pairs, {b['workers']} processes, warm "
+            f"pool; the first pass, each worker building the pairs' geometry, "
+            f"{b.get('first_pass_plans_per_s', float('nan')):.0f} plans/s)"
+        )
     if "cli" in figures:
         c = figures["cli"]
         print(
@@ -586,7 +607,7 @@ def main() -> None:
         Q = Q[rng.choice(len(Q), size=min(len(Q), 20000), replace=False)]
         kinematics_us = attempt("the kinematics", _kinematics_us, np.ascontiguousarray(Q))
     now = headline(per, kinematics_us if kinematics_us is not None else float("nan"))
-    runs = sum(f["plans"] for f in per.values()) * args.repeat
+    runs = sum(f["plans"] for f in per.values()) * max(1, args.repeat - 1)  # profiled runs
     parts = {k: 1e3 * v / max(1, runs) for k, v in profile.seconds.items()}
     geometry_ms = attempt("the new container's geometry", bench_new_geometry, 20, 3)
     figures: dict[str, Any] = {

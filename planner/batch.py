@@ -9,12 +9,14 @@ returns in this process; only the wall time differs.
 
 from __future__ import annotations
 
+import importlib
 import multiprocessing as mp
 import os
 from collections.abc import Sequence
 from types import TracebackType
 from typing import Any
 
+from planner import cavity
 from planner.errors import InvalidInputError, PlannerError
 from planner.resolved_rate import warm_up
 from planner.robot import load_left_arm
@@ -40,7 +42,13 @@ def _init(prepared: PreparedDemonstration, options: TransferOptions) -> None:
     global _STATE
     _STATE = (prepared, options)
     load_left_arm()
-    warm_up()  # the kernels (numba loads on first call): at pool start, not in the first plans
+    # What the first plans would otherwise load, at pool start: the resolved-rate kernels and
+    # the cavity kernel (numba loads them on first call; a container's first FCL query
+    # builds its cavity), and scipy.optimize, imported by the rim radius of a squarish
+    # container (~0.5 s, most of a 300-plan batch's first chunk).
+    warm_up()
+    cavity.warm_up()
+    importlib.import_module("scipy.optimize")
 
 
 def _plan_chunk(jobs: list[tuple[TaskInstance, Method]]) -> list[PlanReport | PlannerError]:

@@ -52,6 +52,10 @@ class CheckOptions:
         as carried level [deg].
     contents_fraction: Scoops: the passive's contents fill its cavity to this fraction of
         its depth; the tip must reach below their surface.
+    list_hits: List every step that hits the passive and the table (``False``: each
+        swept check stops at its first hit, so ``colliding_steps`` and ``table_steps``
+        hold at most that step; the verdicts are the same. The candidate search checks
+        its candidates so and lists the hits of the plan it returns).
     """
 
     tilt_threshold_deg: float = TILT_THRESHOLD_DEG
@@ -59,6 +63,7 @@ class CheckOptions:
     table_z_m: float = TABLE_Z_M
     level_tolerance_deg: float = LEVEL_TOLERANCE_DEG
     contents_fraction: float = CONTENTS_FRACTION
+    list_hits: bool = True
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.level_tolerance_deg) and 0.0 < self.level_tolerance_deg < 90.0):
@@ -173,6 +178,8 @@ def swept_hits(
     Only the segments near the passive or the table are sub-sampled
     (:meth:`~planner.collision.PairChecker.unsure_segments`): the others' samples would all be
     cleared by the prefilters, so the hits are the same; ``checks`` counts the samples made.
+    Without ``options.list_hits`` only the first hit on the passive and on the table is
+    found (one FCL call per sample up to it, none after).
     """
     keep = pair.unsure_segments(T_world_held, table_z=options.table_z_m)
     if not keep.any():
@@ -183,8 +190,10 @@ def swept_hits(
     )
     # Only which steps are hit is kept: once a step is hit, its other samples are not asked.
     steps = _flagged_steps(step_of, len(T_world_held))
-    hits = np.asarray(pair.first_hits(dense, groups=steps), dtype=bool)
-    table = pair.table_hits(dense, table_z=options.table_z_m, groups=steps)
+    # One group for every sample: the first hit decides, the others are not asked.
+    groups = steps if options.list_hits else np.zeros(len(steps), dtype=np.intp)
+    hits = np.asarray(pair.first_hits(dense, groups=groups), dtype=bool)
+    table = pair.table_hits(dense, table_z=options.table_z_m, groups=groups)
     return SweptHits(_unique_steps(steps[hits]), _unique_steps(steps[table]), len(dense))
 
 

@@ -111,3 +111,24 @@ def test_small_cup_moved_through_the_wall_into_the_opening_collides_on_the_way()
     assert checks.colliding_steps == (1,)
     far = np.stack([beside(0.6), beside(0.7)])
     assert check_path(far, cframe, small, PASSIVE, T_WORLD_PASSIVE).collision_free
+
+
+def test_first_hits_only_gives_the_same_verdicts_and_the_first_step() -> None:
+    # The primary upright at mid height of the passive's wall, slid through it over several
+    # steps, then sunk into the table: hits at many steps of both kinds.
+    through = [_path([0], [(x, 0.0)], height=0.12)[0] for x in np.linspace(-0.25, 0.25, 11)]
+    sunk = list(_path([0, 0], [(0.5, 0.5), (0.55, 0.5)], height=0.05))
+    path = np.array(through + sunk)
+    listed = check_path(path, T_PRIMARY_CFRAME, PRIMARY, PASSIVE, T_WORLD_PASSIVE)
+    first = check_path(
+        path,
+        T_PRIMARY_CFRAME,
+        PRIMARY,
+        PASSIVE,
+        T_WORLD_PASSIVE,
+        CheckOptions(list_hits=False),
+    )
+    assert len(listed.colliding_steps) > 2 and len(listed.table_steps) > 1
+    assert first.colliding_steps == listed.colliding_steps[:1]
+    assert first.table_steps == listed.table_steps[:1]
+    assert first.collision_checks == listed.collision_checks

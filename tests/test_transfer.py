@@ -7,6 +7,7 @@ import pytest
 from helpers import assert_arrays_close, jumping_arm_texts
 
 from planner.cframes import heading_rad, primary_cframe
+from planner.checks import check_path
 from planner.containers import Container
 from planner.demonstration import load_demonstration_texts
 from planner.errors import InvalidInputError, ReplayBudgetError
@@ -206,6 +207,30 @@ def test_clearance_lift_repairs_a_tall_primary_over_a_short_bowl(prepared1) -> N
     repaired = plan_transfer(prepared1, instance, "cframe")
     assert _passes(repaired.report)
     assert repaired.report.lift_m > 0.05 and repaired.report.candidates_tried >= 2
+
+
+@pytest.mark.parametrize(
+    ("which", "where", "options"),
+    [
+        ("prepared1", (0.79, 0.07, 0.59), TransferOptions(candidate_search=False)),
+        ("prepared4", (0.94, 0.68, 0.43), TransferOptions(max_candidates=3)),  # none passes
+    ],
+)
+def test_a_returned_plan_that_hits_lists_every_hit(which, where, options, request) -> None:  # type: ignore[no-untyped-def]
+    """The search checks its candidates only up to their first hit: the plan it returns is
+    checked with every hit listed, as :func:`check_path` finds them."""
+    instance = TaskInstance.on_table(parse_container("chips_can"), parse_container("bowl"), *where)
+    plan = plan_transfer(request.getfixturevalue(which), instance, "cframe", options)
+    full = check_path(
+        plan.T_world_gripper @ plan.T_gripper_primary,
+        plan.T_primary_cframe,
+        instance.primary,
+        instance.passive,
+        np.asarray(instance.T_world_passive),
+    )
+    assert len(full.colliding_steps) + len(full.table_steps) > 1
+    assert plan.checks.colliding_steps == plan.report.colliding_steps == full.colliding_steps
+    assert plan.checks.table_steps == full.table_steps
 
 
 def test_narrowed_pour_fits_a_sloppy_plate_pour_into_a_narrow_can(prepared2) -> None:  # type: ignore[no-untyped-def]

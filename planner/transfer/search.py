@@ -5,6 +5,7 @@ differs between kinds (C-frames, checks, repairs' measures) comes from their rul
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from dataclasses import replace
@@ -85,7 +86,11 @@ def plan_transfer(
     if not arm.within_limits(q_start, tol=1e-6):
         raise InvalidInputError("start configuration is outside the joint limits")
     search = opt.candidate_search and method is Method.CFRAME
+    # The candidates' checks stop at their first hit (the search needs only the verdicts);
+    # the plan returned is checked again with every hit listed (:func:`_listed`).
+    quick = _first_hits_only(opt)
     best: Plan | None = None  # the best candidate that reached the goal, checked
+    best_of: tuple[Candidate, TaskInstance] | None = None  # what ``best`` was checked from
     first_miss: tuple[Candidate, TaskInstance] | None = None  # checked only if none reaches
     tried = 0
     headings = list(SEARCH_HEADINGS) if search else [PassiveHeading.TOWARDS_PRIMARY]
@@ -123,11 +128,13 @@ def plan_transfer(
                             continue
                     break  # other frames, if any
                 reached = True
-                plan = _checked(candidate, prepared, instance, method, opt, rules)
+                plan = _checked(candidate, prepared, instance, method, quick, rules)
                 if best is None or _rank(plan.report) > _rank(best.report):
-                    best = plan
+                    best, best_of = plan, (candidate, instance)
                 r = plan.report
                 if r.passed or tried >= opt.max_candidates or not search:
+                    assert best_of is not None
+                    best = _listed(best, best_of, prepared, method, opt, rules)
                     return _finish(best, tried, started)
                 clear = r.collision_free and r.table_collision_free
                 repairs = (
@@ -150,7 +157,33 @@ def plan_transfer(
     if best is None:
         assert first_miss is not None
         best = _checked(first_miss[0], prepared, first_miss[1], method, opt, rules)
+    else:
+        assert best_of is not None
+        best = _listed(best, best_of, prepared, method, opt, rules)
     return _finish(best, tried, started)
+
+
+@functools.lru_cache(maxsize=16)
+def _first_hits_only(opt: TransferOptions) -> TransferOptions:
+    """``opt`` with checks that stop at their first hit (:attr:`CheckOptions.list_hits`)."""
+    return replace(opt, checks=replace(opt.checks, list_hits=False))
+
+
+def _listed(
+    plan: Plan,
+    checked_from: tuple[Candidate, TaskInstance],
+    prepared: PreparedDemonstration,
+    method: Method,
+    opt: TransferOptions,
+    rules: TaskRules,
+) -> Plan:
+    """``plan``, checked with its first hits only, as :func:`_checked` with ``opt`` makes it:
+    the same when nothing was hit, else checked again with every hit listed."""
+    r = plan.report
+    if r.collision_free and r.table_collision_free:
+        return plan
+    candidate, instance = checked_from
+    return _checked(candidate, prepared, instance, method, opt, rules)
 
 
 def _frames(
