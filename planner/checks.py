@@ -281,14 +281,20 @@ def approach_clearance(
         T_world_primary = T_world_gripper @ T_gripper_primary
         if float(np.min(lowest_point_z(primary, T_world_primary))) < opt.table_z_m:
             return "the held container goes below the table top"
+        if not pairs:
+            pairs.append(PairChecker(primary, passive, T_world_passive))
+        pair = pairs[0]
+        # Only the segments near the passive or the table are sampled, as in swept_hits: the
+        # others' samples would all be cleared by the prefilters.
+        keep = pair.unsure_segments(T_world_primary, table_z=opt.table_z_m)
+        if not keep.any():
+            return None
         dense, _ = swept_samples(
             T_world_primary,
             max_point_step_m=opt.max_point_step_m,
             radius_m=primary.bounding_radius_m,
+            keep=keep,
         )
-        if not pairs:
-            pairs.append(PairChecker(primary, passive, T_world_passive))
-        pair = pairs[0]
         one = np.zeros(len(dense), dtype=np.intp)  # any hit decides: stop at the first
         if pair.table_hits(dense, table_z=opt.table_z_m, groups=one).any():
             return "the held container goes into the table"

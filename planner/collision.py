@@ -51,6 +51,10 @@ _ABOVE_RIM_MARGIN_M = 1e-3
 # Bounding spheres are inflated by this much before they may rule out a contact [m].
 _SPHERE_MARGIN_M = 1e-4
 
+# A plane must separate the two hulls by more than this before it rules out a contact [m]
+# (far beyond FCL's rounding in its triangle tests).
+_SEPARATION_MARGIN_M = 1e-4
+
 # A whole path segment is cleared (:meth:`PairChecker.unsure_segments`) only this far beyond
 # the bound on its motion [m], with the rotation angle (from the trace, whose arccos loses
 # ~1e-8 rad near 0) taken this much larger [rad]: rounding never clears a sample that the
@@ -316,8 +320,10 @@ class PairChecker:
         near = np.flatnonzero(self._within_reach(T_seq, 0.0))
         # A primary whose lowest hull vertex (along the passive's axis) is above the passive's
         # rim plane cannot touch it: the passive's mesh lies between its base and rim planes.
-        low = self._below_rim(T_seq[near], 0.0)
-        return self._ask(near[low], T_seq, groups, self._fcl_collides)
+        ask = near[self._below_rim(T_seq[near], 0.0)]
+        if len(ask):
+            ask = ask[~self._separated(T_seq[ask])]
+        return self._ask(ask, T_seq, groups, self._fcl_collides)
 
     def distance(self, T_world_primary: np.ndarray) -> float:
         """Minimum distance between the primary's and the passive's meshes [m], 0 if touching."""
@@ -412,6 +418,36 @@ class PairChecker:
                 hits[i] = True
                 hit_groups.add(group)
         return hits
+
+    @functools.cached_property
+    def _passive_hull_world(self) -> np.ndarray:
+        """The passive's hull points (:attr:`ContainerCollider.hull_points_m`) in the world
+        (P, 3) [m]."""
+        T = self.T_world_passive
+        return np.asarray(self.passive.hull_points_m @ T[:3, :3].T + T[:3, 3])
+
+    def _separated(self, T_seq: np.ndarray) -> np.ndarray:
+        """Poses of the primary (K, 4, 4) at which a plane separates its hull from the
+        passive's by more than :data:`_SEPARATION_MARGIN_M` → bool (K,): the plane normal to
+        the line from the passive's bounding-sphere centre to the primary's, or the vertical
+        one normal to that line's horizontal part. Each mesh lies inside its hull, so the two
+        cannot touch there (the hulls' extreme points along a direction are among their hull
+        points; most poses that reach FCL without a hit are beside the passive, below its rim).
+        """
+        d = self.primary.sphere_centres_world(T_seq) - self._passive_centre
+        apart = np.zeros(len(T_seq), dtype=bool)
+        for a in (d, d * np.array([1.0, 1.0, 0.0])):
+            norm = np.linalg.norm(a, axis=1)
+            ok = np.flatnonzero(norm > 1e-9)
+            u = a[ok] / norm[ok, None]
+            # The primary's lowest point along u: u·t + min over its hull of (Rᵀu)·p.
+            b = np.einsum("kji,kj->ki", T_seq[ok, :3, :3], u)
+            low = np.min(b @ self.primary.hull_points_m.T, axis=1) + np.einsum(
+                "ki,ki->k", u, T_seq[ok, :3, 3]
+            )
+            high = np.max(u @ self._passive_hull_world.T, axis=1)
+            apart[ok] |= low > high + _SEPARATION_MARGIN_M
+        return apart
 
     @functools.cached_property
     def _reach_m(self) -> float:

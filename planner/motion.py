@@ -374,7 +374,7 @@ class _Tracker:
         return Q, P
 
     def upright_move(
-        self, q: np.ndarray, q_goal: np.ndarray
+        self, q: np.ndarray, q_goal: np.ndarray, T_from: np.ndarray | None = None
     ) -> tuple[bool, np.ndarray, np.ndarray]:
         """Move the joints to ``q_goal`` keeping the tool's tilt with respect to gravity.
 
@@ -385,11 +385,12 @@ class _Tracker:
         tool-frame direction held vertical blends from the start's to the goal's. Returns
         whether ``q_goal`` was reached without the tilt leaving the blend by more than
         :data:`_REROUTE_MAX_TILT_RAD`, and the rows after ``q`` (joints (n, 7), tool poses
-        (n, 4, 4)).
+        (n, 4, 4)). ``T_from``: the tool pose at ``q`` (4, 4), if the caller has it.
         """
         arm = self.arm
         q_from = q
-        up0 = arm.fk(q_from)[:3, :3].T[:, 2]  # world +Z in tool coordinates, start …
+        T_from = arm.fk(q_from) if T_from is None else T_from
+        up0 = T_from[:3, :3].T[:, 2]  # world +Z in tool coordinates, start …
         up1 = arm.fk(q_goal)[:3, :3].T[:, 2]  # … and goal
         span = float(np.max(np.abs(q_goal - q_from)))
         ramp = max(1, math.ceil(span / _REROUTE_STEP_RAD))
@@ -468,11 +469,12 @@ def _reroute(
     destinations.sort(key=lambda d: float(np.max(np.abs(d - q_start))))
     rejected: list[str] = []
     tried = 0  # candidates whose approach was not rejected (those do not use up the budget)
+    T_start = arm.fk(q_start)  # the tool at the start, for every destination's move
     for q_goal in destinations:
         if tried >= _REROUTE_CANDIDATES:
             break
         tried += 1
-        moved, Q, Ts = tracker.upright_move(q_start, q_goal)
+        moved, Q, Ts = tracker.upright_move(q_start, q_goal, T_start)
         if not moved:
             continue
         rest = _plan_screws(tracker, Q[-1], goals)
@@ -480,7 +482,7 @@ def _reroute(
             continue
         # The approach's rows but its last (the screws' first row), from the start on.
         Q_approach = np.concatenate([q_start[None], Q[:-1]])
-        T_approach = np.concatenate([arm.fk(q_start)[None], Ts[:-1]])
+        T_approach = np.concatenate([T_start[None], Ts[:-1]])
         approach = len(Q_approach)
         # The approach as it will be driven: up to the first goal pose, screw included.
         first = rest.goal_rows[0]

@@ -382,3 +382,24 @@ def test_cheap_bounds_hold_the_exact_ones() -> None:
         assert inner <= collider.sphere_radius_m <= outer
         assert outer - inner <= 1e-7 * outer  # tight: the exact radius is rarely needed
         assert np.max(np.linalg.norm(hull, axis=1)) <= collider.body_radius_m
+
+
+def test_first_hits_beside_the_passive_are_clear_without_fcl(
+    checker: PairChecker, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # Upright primaries beside the passive's wall, below its rim: 5 mm away (a vertical
+    # plane separates the hulls), and 0.05 mm away (within the separation margin: FCL asks).
+    asked: list[np.ndarray] = []
+    fcl_collides = PairChecker._fcl_collides
+
+    def counted(self: PairChecker, T: np.ndarray) -> bool:
+        asked.append(T)
+        return fcl_collides(self, T)
+
+    monkeypatch.setattr(PairChecker, "_fcl_collides", counted)
+    beside = PASSIVE.a + PRIMARY.a
+    apart = above_passive(beside + 0.005, 0.0, 0.005)
+    close = above_passive(beside + 5e-5, 0.0, 0.005)
+    assert checker.first_hits(np.stack([apart, close])).tolist() == [False, False]
+    assert len(asked) == 1 and np.array_equal(asked[0], close)
+    assert checker.distance(apart) > 0.004

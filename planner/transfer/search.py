@@ -87,10 +87,12 @@ def plan_transfer(
         raise InvalidInputError("start configuration is outside the joint limits")
     search = opt.candidate_search and method is Method.CFRAME
     # The candidates' checks stop at their first hit (the search needs only the verdicts);
-    # the plan returned is checked again with every hit listed (:func:`_listed`).
+    # the last candidate's list every hit, and a plan returned that was not the last is
+    # checked again so (:func:`_listed`).
     quick = _first_hits_only(opt)
     best: Plan | None = None  # the best candidate that reached the goal, checked
-    best_of: tuple[Candidate, TaskInstance] | None = None  # what ``best`` was checked from
+    # what ``best`` was checked from, and whether its hits are listed
+    best_of: tuple[Candidate, TaskInstance, bool] | None = None
     first_miss: tuple[Candidate, TaskInstance] | None = None  # checked only if none reaches
     tried = 0
     headings = list(SEARCH_HEADINGS) if search else [PassiveHeading.TOWARDS_PRIMARY]
@@ -128,9 +130,12 @@ def plan_transfer(
                             continue
                     break  # other frames, if any
                 reached = True
-                plan = _checked(candidate, prepared, instance, method, quick, rules)
+                last = not search or tried >= opt.max_candidates
+                plan = _checked(
+                    candidate, prepared, instance, method, opt if last else quick, rules
+                )
                 if best is None or _rank(plan.report) > _rank(best.report):
-                    best, best_of = plan, (candidate, instance)
+                    best, best_of = plan, (candidate, instance, last)
                 r = plan.report
                 if r.passed or tried >= opt.max_candidates or not search:
                     assert best_of is not None
@@ -171,18 +176,18 @@ def _first_hits_only(opt: TransferOptions) -> TransferOptions:
 
 def _listed(
     plan: Plan,
-    checked_from: tuple[Candidate, TaskInstance],
+    checked_from: tuple[Candidate, TaskInstance, bool],
     prepared: PreparedDemonstration,
     method: Method,
     opt: TransferOptions,
     rules: TaskRules,
 ) -> Plan:
-    """``plan``, checked with its first hits only, as :func:`_checked` with ``opt`` makes it:
-    the same when nothing was hit, else checked again with every hit listed."""
+    """``plan`` as :func:`_checked` with ``opt`` makes it: itself when its hits were listed
+    (``checked_from[2]``) or it hit nothing, else checked again with every hit listed."""
+    candidate, instance, listed = checked_from
     r = plan.report
-    if r.collision_free and r.table_collision_free:
+    if listed or (r.collision_free and r.table_collision_free):
         return plan
-    candidate, instance = checked_from
     return _checked(candidate, prepared, instance, method, opt, rules)
 
 
