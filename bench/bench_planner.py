@@ -174,7 +174,8 @@ class Profile:
     (:class:`planner.collision.PairChecker`'s colliders, their hulls and spheres built when a
     prefilter first needs them, and the BVHs with their cavity outlines, built on the first
     FCL query of a container not seen before); the transfer
-    set-up (C-frames, lips, transferred poses, candidates) is the rest."""
+    set-up (C-frames, lips, transferred poses, candidates) is the rest. With more than one
+    run per plan the first is left out (a warm process, as a batch worker is)."""
 
     PARTS = ("total", "planning", "rerouting", "checks", "geometry")
 
@@ -542,7 +543,10 @@ def report(figures: dict[str, Any], base: dict[str, Any] | None) -> None:
             f"{st['cpu_s']:.1f} s CPU ({st['plans_per_cpu_s']:.1f} plans per CPU second)"
         )
     p = figures["profile_ms"]
-    print("\nwhere a full plan's time goes (mean per plan, thread CPU)")
+    print(
+        "\nwhere a full plan's time goes (mean per plan, thread CPU; with --repeat > 1 "
+        "each plan's first run left out)"
+    )
     for key, label in (
         ("total", "full plan (plan_transfer)"),
         ("setup", "  transfer set-up (C-frames, lips, poses, candidates)"),
