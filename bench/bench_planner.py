@@ -318,10 +318,11 @@ def bench_new_geometry(count: int, seed: int) -> float:
 
 def bench_batch(prepared: PreparedDemonstration, count: int, workers: int) -> dict[str, float]:
     """Full plans (candidate search and checks) per second of one recording, ``workers``
-    processes, pool start excluded; both methods as the study plans them. The figure is a
-    warm pool's (the second pass over the instances: every worker has built the collision
-    geometry of the 20 container pairs, as a feasibility map or a library evaluation does
-    after its first plans); the first pass's is ``first_pass_plans_per_s``."""
+    processes; both methods as the study plans them. The figure is a warm pool's (the second
+    pass over the instances: every worker has started and built the collision geometry of
+    the 20 container pairs, as in a feasibility map or a library evaluation after its first
+    plans); the first pass's is ``first_pass_plans_per_s`` (a worker's start-up — imports,
+    kernels — runs while the other already plans, so it is in there too)."""
     insts = instances(count, 7)
     rates = []
     with BatchPlanner(prepared, workers=workers) as planner:
@@ -518,7 +519,7 @@ def report(figures: dict[str, Any], base: dict[str, Any] | None) -> None:
         b = figures["batch"]
         print(
             f"  (batch: {b['plans']} plans of the preset pairs, {b['workers']} processes, warm "
-            f"pool; the first pass, each worker building the pairs' geometry, "
+            f"pool; the first pass, with the workers' start-up and the pairs' geometry, "
             f"{b.get('first_pass_plans_per_s', float('nan')):.0f} plans/s)"
         )
     if "cli" in figures:
