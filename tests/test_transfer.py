@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from helpers import assert_arrays_close, jumping_arm_texts
@@ -231,6 +233,17 @@ def test_a_returned_plan_that_hits_lists_every_hit(which, where, options, reques
     assert len(full.colliding_steps) + len(full.table_steps) > 1
     assert plan.checks.colliding_steps == plan.report.colliding_steps == full.colliding_steps
     assert plan.checks.table_steps == full.table_steps
+
+
+def test_options_that_do_not_hash_plan_as_their_tuple_form(prepared1) -> None:  # type: ignore[no-untyped-def]
+    instance = TaskInstance.on_table(
+        parse_container("chips_can"), parse_container("bowl"), 0.79, 0.07, 0.59
+    )
+    listed = plan_transfer(prepared1, instance, "cframe", TransferOptions(lifts_m=[0.02, 0.05]))
+    tupled = plan_transfer(prepared1, instance, "cframe", TransferOptions(lifts_m=(0.02, 0.05)))
+    assert replace(listed.report, planning_time_s=0.0) == replace(
+        tupled.report, planning_time_s=0.0
+    )
 
 
 def test_narrowed_pour_fits_a_sloppy_plate_pour_into_a_narrow_can(prepared2) -> None:  # type: ignore[no-untyped-def]

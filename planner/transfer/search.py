@@ -168,9 +168,16 @@ def plan_transfer(
     return _finish(best, tried, started)
 
 
-@functools.lru_cache(maxsize=16)
 def _first_hits_only(opt: TransferOptions) -> TransferOptions:
     """``opt`` with checks that stop at their first hit (:attr:`CheckOptions.list_hits`)."""
+    try:
+        return _first_hits_only_of(opt)
+    except TypeError:  # options that do not hash (lifts given as a list): made each time
+        return replace(opt, checks=replace(opt.checks, list_hits=False))
+
+
+@functools.lru_cache(maxsize=16)
+def _first_hits_only_of(opt: TransferOptions) -> TransferOptions:
     return replace(opt, checks=replace(opt.checks, list_hits=False))
 
 
