@@ -149,6 +149,11 @@ class FeasibilityJob:
         """Stop: queued chunks are dropped, running ones finish and are discarded."""
         self._cancelled.set()
 
+    def wait_done(self, timeout_s: float | None = None) -> bool:
+        """Whether it ended (done, cancelled or failed) within ``timeout_s`` [s] (``None``:
+        until it does); cheaper than :meth:`wait`, which sorts the cells."""
+        return self._done.wait(timeout_s)
+
     def wait(self, timeout_s: float | None = None) -> list[Cell]:
         """The cells in grid order, once done (raises what the computation raised).
 

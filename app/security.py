@@ -12,8 +12,8 @@
 * **Token**: with ``MOTION_TRANSFER_TOKEN`` set, every state-changing request needs
   ``Authorization: Bearer <token>`` (401 otherwise).
 * **The 3D scene's websocket**: viser has no hook for the handshake, so
-  :func:`guard_viser_handshake` puts the same Host and Origin checks in front of the handler
-  viser passes to its websockets server (403 for a foreign origin). With a token, the scene
+  :func:`handshake_check` is the same Host and Origin checks for the handler viser
+  passes to its websockets server (403 for a foreign origin). With a token, the scene
   (its page and its websocket, through which a tab plans, saves and uploads) needs the
   :data:`SCENE_COOKIE` cookie: ``/?token=<token>`` sets it and redirects to the page without
   the token; without it the page is a form asking for the token (401), and the websocket is
@@ -29,8 +29,7 @@ import html
 import ipaddress
 import json
 import logging
-import threading
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any
 from urllib.parse import urlsplit
@@ -43,7 +42,7 @@ __all__ = [
     "UNSAFE_METHODS",
     "HostPolicy",
     "SecurityMiddleware",
-    "guard_viser_handshake",
+    "handshake_check",
     "is_loopback",
     "split_host",
 ]
@@ -252,23 +251,18 @@ class SecurityMiddleware:
 
 # ------------------------------------------------------------------------------- viser
 
-_guard_lock = threading.Lock()
 
+def handshake_check(settings: Settings) -> Callable[[Any, Any], Any]:
+    """The Host and Origin checks of the 3D scene's websockets server, as a
+    ``process_request(connection, request)`` of ``websockets.asyncio.server.serve``: ``None``
+    lets the request through, else the response that refuses it (a handshake or page request
+    naming a foreign host 400, a websocket from a foreign origin 403, past twice
+    ``max_scene_tabs`` connections 503, without the token's cookie 401 or the token form).
 
-@contextlib.contextmanager
-def guard_viser_handshake(settings: Settings) -> Iterator[None]:
-    """While a ``viser.ViserServer`` is built inside this block, put the Host and Origin
-    checks in front of its websockets server: a handshake or page request naming a foreign
-    host gets 400, a websocket from a foreign origin 403.
-
-    viser (1.1) starts ``websockets.asyncio.server.serve`` in its own thread and returns once
-    it listens, so the wrapper is in place exactly while that call is made; it wraps the
-    ``process_request`` handler viser passes (its page server) and nothing else.
+    :func:`app.scene.viser_private.serve_hooks` puts it in front of the page server viser
+    passes to its websockets server (viser has no hook for the handshake).
     """
-    import websockets.asyncio.server as ws_server
-
     policy = HostPolicy.from_settings(settings)
-    original_serve = ws_server.serve
     gate = _SceneTokenGate(settings.token) if settings.token else None
     most_connections = 2 * settings.max_scene_tabs
 
@@ -297,24 +291,7 @@ def guard_viser_handshake(settings: Settings) -> Iterator[None]:
         log.warning("3D scene: refused a connection: %s", refusal)
         return _response(status, refusal)
 
-    def guarded_serve(*args: Any, **kwargs: Any) -> Any:
-        inner = kwargs.get("process_request")
-
-        def process_request(connection: Any, request: Any) -> Any:
-            refused = check(connection, request)
-            if refused is not None:
-                return refused
-            return inner(connection, request) if inner is not None else None
-
-        kwargs["process_request"] = process_request
-        return original_serve(*args, **kwargs)
-
-    with _guard_lock:
-        ws_server.serve = guarded_serve  # type: ignore[misc, assignment]
-        try:
-            yield
-        finally:
-            ws_server.serve = original_serve  # type: ignore[misc, assignment]
+    return check
 
 
 class _SceneTokenGate:

@@ -75,8 +75,17 @@ HOST = "127.0.0.1"
 QUIET_S = 0.6  # no message for this long after the answer: the answer is complete
 UNREACHABLE_XY = (1.08, 0.783)  # out of reach for the first demonstration
 TIMEOUT_S = 90.0
-# A map big enough to be still computing when Cancel is pressed (the scene goes to 40 × 40).
-CANCEL_GRID = 20
+# A map big enough to be still computing when Cancel is pressed (the scene goes to 40 × 40;
+# a warm 20 × 20 map was done in under 0.5 s, before the press), one row fewer per trial so
+# that every trial is a new map.
+CANCEL_GRID = 40
+
+
+def cancel_grid(trial: int) -> tuple[int, int]:
+    """The grid (nx, ny) of the ``trial``-th Cancel (from 0)."""
+    return CANCEL_GRID, CANCEL_GRID - trial
+
+
 EDIT_WAIT_S = 5.0
 UPLOAD_DIR = DEMONSTRATIONS_DIR / "demo1_soup_can_bowl"
 CLK_TCK = os.sysconf("SC_CLK_TCK")
@@ -249,15 +258,17 @@ def rest_figures(base: str, trials: int, grid: int, figures: list[Figure]) -> No
                 f.nbytes.append(len(r.content))
                 f.messages.append(1)
 
+        map_body = {
+            "demonstration_id": 1,
+            "primary": primary,
+            "passive": passive,
+            "yaw": yaw,
+            "method": "cframe",
+            "grid": {"nx": grid, "ny": grid},
+        }
+
         def feasibility(f: Figure) -> None:
-            body = {
-                "demonstration_id": 1,
-                "primary": primary,
-                "passive": passive,
-                "yaw": yaw,
-                "method": "cframe",
-                "grid": {"nx": grid, "ny": grid},
-            }
+            body = map_body
             for _ in range(max(1, trials - 1)):
                 t0 = time.perf_counter()
                 r = client.post("/api/feasibility", json=body)
@@ -273,9 +284,13 @@ def rest_figures(base: str, trials: int, grid: int, figures: list[Figure]) -> No
                 f.nbytes.append(n)
                 f.messages.append(1)
 
-        warm = Figure("REST", "warm-up plan")
+        warm = Figure("REST", "warm-up plan and map")
         try:
             plan(x, y)  # the worker prepares the demonstration once
+            # Every worker too (a map's chunks go to all): the first map on a fresh server
+            # took 1.1 s, later ones 0.17 s; the scene's maps, measured after, find the
+            # workers warm as well, so REST and the scene are compared in the same state.
+            client.post("/api/feasibility", json=map_body).raise_for_status()
         except Exception as exc:
             note(warm, exc)
             figures.append(warm)
@@ -509,7 +524,6 @@ class BareTab:
 def bare_figures(url: str, api: str, trials: int, grid: int, figures: list[Figure]) -> None:
     _, _, (_, y, _) = demo_instance()
     cells = grid * grid
-    cancel_cells = CANCEL_GRID * CANCEL_GRID
 
     def first_load(f: Figure) -> None:
         for _ in range(trials):
@@ -594,19 +608,21 @@ def bare_figures(url: str, api: str, trials: int, grid: int, figures: list[Figur
             )
             tab.edit("Show feasibility map", False)
 
-    def set_grid(n: int) -> None:
+    def set_grid(n: int, ny: int | None = None) -> None:
         tab.edit("Map cells x", n)
-        tab.edit("Map cells y", n)
+        tab.edit("Map cells y", n if ny is None else ny)
 
     def cancel(f: Figure) -> None:
-        # A map still computing (a new one: re-ticking the box plans every cell again):
-        # Cancel is pressed as soon as its progress shows, not once the tab is quiet.
-        for _ in range(max(1, trials - 1)):
-            set_grid(CANCEL_GRID)
+        # A map still computing (a new grid each trial): Cancel is pressed as soon as its
+        # progress shows, not once the tab is quiet.
+        for i in range(max(1, trials - 1)):
+            nx, ny = cancel_grid(i)
+            set_grid(nx, ny)
             mark = len(tab.frames)
             tab.set_value("Show feasibility map", True)
-            tab.wait(lambda m=mark: tab.arrived(m, f"of {cancel_cells} cells…"), "the map started")
-            if tab.arrived(mark, f"map: {cancel_cells} cells."):
+            started = f"of {nx * ny} cells…"
+            tab.wait(lambda m=mark, t=started: tab.arrived(m, t), "the map started")
+            if tab.arrived(mark, f"map: {nx * ny} cells."):
                 raise NoAnswerError("the map was done before Cancel was pressed")
             tab.measure(
                 f,
@@ -661,7 +677,7 @@ def bare_figures(url: str, api: str, trials: int, grid: int, figures: list[Figur
             (Figure("bare", "CSV download"), csv),
             (Figure("bare", "plan (unreachable)"), fails),
             (Figure("bare", f"map {grid} × {grid}"), feasibility),
-            (Figure("bare", f"map cancel ({CANCEL_GRID} × {CANCEL_GRID})"), cancel),
+            (Figure("bare", f"map cancel ({CANCEL_GRID} × ≤{CANCEL_GRID})"), cancel),
             (Figure("bare", "map cell click"), cell_click),
             (Figure("bare", "upload → in a tab"), upload),
         ],
@@ -963,7 +979,6 @@ def browser_figures(
 
     timeout_ms = TIMEOUT_S * 1000
     cells = grid * grid
-    cancel_cells = CANCEL_GRID * CANCEL_GRID
     _, _, (_, y, _) = demo_instance()
     with sync_playwright() as pw:
         browser = launch(pw)
@@ -1030,12 +1045,31 @@ def browser_figures(
                 )
 
         def csv(f: Figure) -> None:
+            # First change: the note's "Preparing the CSV…" (looked for at every change of
+            # the page, so a short-lived one is seen); answer: the download started.
+            preparing = tab.page.wait_for_function(
+                "() => { window.__benchCsv = false; new MutationObserver(() => {"
+                "  if (document.body.innerText.includes('Preparing the CSV…'))"
+                "    window.__benchCsv = true; }).observe(document.body,"
+                "  {subtree: true, childList: true, characterData: true}); return true; }"
+            )
+            assert preparing
+
             def download() -> None:
+                tab.page.evaluate("() => { window.__benchCsv = false; }")
                 with tab.page.expect_download(timeout=timeout_ms):
                     tab.button("Download plan CSV").click()
+                    tab.page.wait_for_function("() => window.__benchCsv", polling="raf")
+                    f.first_s.append(time.perf_counter() - t0[0])
+
+            t0 = [0.0]
+
+            def act() -> None:
+                t0[0] = time.perf_counter()
+                download()
 
             for _ in range(trials):
-                tab.measure(f, download, None, lambda: None)
+                tab.measure(f, act, None, lambda: None)
 
         def fails(f: Figure) -> None:
             tab.set_number("Passive x [m]", UNREACHABLE_XY[0])
@@ -1049,9 +1083,9 @@ def browser_figures(
                     lambda: tab.text("does not pass").wait_for(),
                 )
 
-        def set_grid(n: int) -> None:
+        def set_grid(n: int, ny: int | None = None) -> None:
             tab.set_number("Map cells x", n)
-            tab.set_number("Map cells y", n)
+            tab.set_number("Map cells y", n if ny is None else ny)
             tab.settle()
 
         def feasibility(f: Figure) -> None:
@@ -1073,12 +1107,14 @@ def browser_figures(
             tab.idle(extra, " with the map")
 
         def cancel(f: Figure) -> None:
-            for _ in range(max(1, trials - 1)):
+            # From the click to the map visibly stopped ("… map cancelled after k of N").
+            for i in range(max(1, trials - 1)):
                 if box.is_checked():
                     box.uncheck()
-                set_grid(CANCEL_GRID)
+                nx, ny = cancel_grid(i)
+                set_grid(nx, ny)
                 box.check()
-                tab.text(f"of {cancel_cells} cells…").wait_for()
+                tab.text(f"of {nx * ny} cells…").wait_for()
 
                 def press() -> None:
                     try:
@@ -1120,7 +1156,7 @@ def browser_figures(
                 (Figure("browser", "CSV download"), csv),
                 (Figure("browser", "plan (unreachable)"), fails),
                 (Figure("browser", f"map {grid} × {grid}"), feasibility),
-                (Figure("browser", f"map cancel ({CANCEL_GRID} × {CANCEL_GRID})"), cancel),
+                (Figure("browser", f"map cancel ({CANCEL_GRID} × ≤{CANCEL_GRID})"), cancel),
                 (Figure("browser", "upload → in a tab"), upload),
             ],
         )

@@ -5,7 +5,7 @@ lifespan) and returns a :class:`SceneHandle`. What every tab shares — the tabl
 the lights, the camera's first view — lives on the server's scene; everything a user can
 change is per tab (:class:`~app.scene.session.SceneSession`). At most ``max_scene_tabs``
 tabs have a session; one more is told in its page that the scene is full (and the handshake
-refuses websockets past twice that, :func:`app.security.guard_viser_handshake`).
+refuses websockets past twice that, :func:`app.security.handshake_check`).
 
 Conventions: world = Baxter's ``base`` frame, +Z up, metres and radians inside (container
 sizes are shown in cm), quaternions (w, x, y, z), ``T_a_b`` = pose of b in a.
@@ -29,8 +29,8 @@ from app.scene.session import SceneSession
 from app.scene.software_gl import PAGE_SCRIPT
 from app.scene.state import ClientState
 from app.scene.table import add_shared_geometry
-from app.scene.viser_private import page_head_script
-from app.security import guard_viser_handshake
+from app.scene.viser_private import serve_hooks
+from app.security import handshake_check
 from app.service import PlanningService
 from app.settings import Settings
 
@@ -226,7 +226,7 @@ def start_scene(service: PlanningService, settings: Settings) -> SceneHandle:
     # The Baxter meshes take ~5 s CPU to load and slim: start now so the first tab does not wait.
     threading.Thread(target=load_baxter_urdf, name="scene-urdf-load", daemon=True).start()
     # Host and Origin checks of app.security; the page's software-WebGL settings.
-    with guard_viser_handshake(settings), page_head_script(PAGE_SCRIPT):
+    with serve_hooks(check=handshake_check(settings), head_script=PAGE_SCRIPT):
         server = viser.ViserServer(host=host, port=port, label="motion-transfer", verbose=False)
     if port != 0 and server.get_port() != port:  # lost a race for the port
         server.stop()

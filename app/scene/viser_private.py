@@ -9,9 +9,10 @@ itself, so the scene reaches past its public API here:
   browser tab sends, for clients without a browser (the token test, ``make load``'s soak);
 - :data:`LOCAL_STORAGE_PREFIX` is the prefix viser's browser client puts before every key of
   ``client.local_storage`` (a script that writes there directly must use it);
-- :func:`page_head_script` puts a script at the top of the page viser serves (its
-  ``index.html``, answered from the ``process_request`` hook viser passes to
-  ``websockets.asyncio.server.serve``), to run before viser's client starts;
+- :func:`serve_hooks` puts a check in front of every request to viser's websockets server (the
+  handshake guard of :mod:`app.security`) and a script at the top of the page viser serves
+  (its ``index.html``), both through the ``process_request`` hook viser passes to
+  ``websockets.asyncio.server.serve``;
 - :func:`urdf_joint_frames` and :func:`urdf_meshes` read a ``ViserUrdf``'s joint frames and
   mesh handles (its ``_joint_map_values``, ``_joint_frames``, ``_meshes``), to send only the
   frames that moved and to hide links.
@@ -27,7 +28,7 @@ from __future__ import annotations
 import contextlib
 import gzip
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import viser
@@ -38,8 +39,8 @@ __all__ = [
     "UntestedViserError",
     "camera_message",
     "check_viser_version",
-    "page_head_script",
     "run_javascript",
+    "serve_hooks",
     "urdf_joint_frames",
     "urdf_meshes",
 ]
@@ -106,24 +107,28 @@ def camera_message() -> bytes:
     return msgspec.msgpack.encode(message.as_serializable_dict())
 
 
+ProcessRequest = Callable[[Any, Any], Any]  # (connection, request) → a response or None
 _SERVE_LOCK = threading.Lock()
 
 
 @contextlib.contextmanager
-def page_head_script(source: str) -> Iterator[None]:
-    """While a ``viser.ViserServer`` is built inside this block, its page (``/``,
-    ``/index.html``) gets ``<script>source</script>`` first in its ``<head>``: it runs before
-    viser's client creates its WebGL canvas. Other files and websockets are left alone.
+def serve_hooks(check: ProcessRequest | None = None, head_script: str = "") -> Iterator[None]:
+    """While a ``viser.ViserServer`` is built inside this block, every request to its
+    websockets server (page files and the websocket's handshake) goes first to ``check``
+    (a response refuses it, ``None`` lets it through: e.g. :func:`app.security.handshake_check`),
+    then to viser's page server; and its page (``/``, ``/index.html``) gets
+    ``<script>head_script</script>`` first in its ``<head>`` (run before viser's client creates
+    its WebGL canvas). Other files and websockets are left alone.
 
     viser 1.1.1 starts ``websockets.asyncio.server.serve`` in its own thread, with its page
-    server as ``process_request``, and returns once it listens (as
-    :func:`app.security.guard_viser_handshake` relies on too; either may be entered first).
+    server as ``process_request``, and returns once it listens: ``serve`` is patched exactly
+    while that call is made, once, under one lock (hooks do not nest).
     """
     import websockets.asyncio.server as ws_server
     from websockets.datastructures import Headers
     from websockets.http11 import Response
 
-    tag = f"<script>{source}</script>".encode()
+    tag = f"<script>{head_script}</script>".encode()
     original_serve = ws_server.serve
     pages: dict[bytes, bytes] = {}  # viser's payload (plain or gzip) → with the script
 
@@ -136,23 +141,30 @@ def page_head_script(source: str) -> Iterator[None]:
             pages[payload] = gzip.compress(html) if gzipped else html
         return pages[payload]
 
+    def page(inner: ProcessRequest | None, connection: Any, request: Any) -> Any:
+        response = inner(connection, request) if inner is not None else None
+        path = request.path.partition("?")[0]
+        if (
+            not head_script
+            or response is None
+            or response.status_code != 200
+            or path not in ("/", "/index.html")
+        ):
+            return response
+        gzipped = response.headers.get("Content-Encoding") == "gzip"
+        body = with_script(bytes(response.body), gzipped)
+        headers = Headers(
+            [(k, v) for k, v in response.headers.raw_items() if k.lower() != "content-length"]
+        )
+        headers["Content-Length"] = str(len(body))
+        return Response(response.status_code, response.reason_phrase, headers, body)
+
     def serve(*args: Any, **kwargs: Any) -> Any:
         inner = kwargs.get("process_request")
-        if inner is None:
-            return original_serve(*args, **kwargs)
 
         def process_request(connection: Any, request: Any) -> Any:
-            response = inner(connection, request)
-            path = request.path.partition("?")[0]
-            if response is None or response.status_code != 200 or path not in ("/", "/index.html"):
-                return response
-            gzipped = response.headers.get("Content-Encoding") == "gzip"
-            body = with_script(bytes(response.body), gzipped)
-            headers = Headers(
-                [(k, v) for k, v in response.headers.raw_items() if k.lower() != "content-length"]
-            )
-            headers["Content-Length"] = str(len(body))
-            return Response(response.status_code, response.reason_phrase, headers, body)
+            refused = check(connection, request) if check is not None else None
+            return refused if refused is not None else page(inner, connection, request)
 
         kwargs["process_request"] = process_request
         return original_serve(*args, **kwargs)

@@ -282,10 +282,11 @@ def test_a_doubled_host_or_origin_on_the_scene_handshake_is_400(tmp_path: Path) 
     import viser
 
     from api.support import free_port, make_settings
-    from app.security import guard_viser_handshake
+    from app.scene.viser_private import serve_hooks
+    from app.security import handshake_check
 
     port = free_port()
-    with guard_viser_handshake(make_settings(tmp_path)):
+    with serve_hooks(check=handshake_check(make_settings(tmp_path))):
         scene = viser.ViserServer(host="127.0.0.1", port=port, verbose=False)
     try:
         upgrade = (

@@ -171,9 +171,17 @@ class ScenePage:
         """The verdict table's column of a method (headed by its colour swatch and title)."""
         return self.page.get_by_role("columnheader", name=re.compile(rf"^\W*{re.escape(title)}$"))
 
+    def canvas_size(self) -> tuple[float, float]:
+        """The scene canvas's width and height on the page [CSS px] (the camera's
+        ``image_width``/``image_height`` are its drawing buffer's: × the pixel ratio, which
+        the page fixes below 1 on a software renderer)."""
+        box = self.page.locator("canvas").first.bounding_box()
+        assert box is not None, "the scene's canvas is not on the page"
+        return float(box["width"]), float(box["height"])
+
     def pixel(self, point: Any) -> tuple[float, float]:
         """Where a world point (3,) [m] is on the page, from the tab's camera as it reports
-        it (x right, y down from the canvas' top left) [px]."""
+        it (x right, y down from the canvas' top left) [CSS px]."""
         cam = self.scene.server.get_clients()[self.client_id].camera
         pos, target = np.asarray(cam.position), np.asarray(cam.look_at)
         forward = (target - pos) / np.linalg.norm(target - pos)
@@ -183,7 +191,7 @@ class ScenePage:
         d = np.asarray(point, dtype=float) - pos
         depth = d @ forward
         half = np.tan(cam.fov / 2.0)
-        w, h = cam.image_width, cam.image_height
+        w, h = self.canvas_size()
         x_ndc = (d @ right) / (depth * half * (w / h))
         y_ndc = (d @ up) / (depth * half)
         return (x_ndc + 1.0) / 2.0 * w, (1.0 - y_ndc) / 2.0 * h

@@ -224,7 +224,7 @@ def test_top_view_keeps_the_table_left_of_the_panel_and_follow_frames_the_contai
     (x0, x1), (y0, y1) = PASSIVE_WORKSPACE_X_M, PASSIVE_WORKSPACE_Y_M
     corners = [(x, y, TABLE_Z_M) for x in (x0, x1) for y in (y0, y1)]
     pixels = [tab.pixel(np.array(c)) for c in corners]
-    height = tab.scene.server.get_clients()[tab.client_id].camera.image_height
+    _, height = tab.canvas_size()
     for c, (px, py) in zip(corners, pixels, strict=True):
         assert 0 < px < panel_x and 0 < py < height, (c, px, py, panel_x)
 
@@ -239,8 +239,7 @@ def test_top_view_keeps_the_table_left_of_the_panel_and_follow_frames_the_contai
         return tab.pixel(centre) if close else None
 
     px, py = wait_until(framed, what="the camera close to the held container")
-    cam = tab.scene.server.get_clients()[tab.client_id].camera
-    w, h = cam.image_width, cam.image_height
+    w, h = tab.canvas_size()
     # In the middle of the canvas (neither at its top nor bottom edge), clear of the panel.
     assert abs(py - h / 2) < 0.15 * h and abs(px - w / 2) < 0.15 * w, (px, py, w, h)
     assert px < tab.panel_left_px()

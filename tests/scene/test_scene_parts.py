@@ -411,20 +411,23 @@ def test_a_cancelled_map_is_watched_until_its_job_ends() -> None:
 
     class Job:  # cancelled already; its running chunk still finishing
         cancelled = True
-        done = False
 
-        def wait(self, timeout_s: float) -> list[object]:
-            time.sleep(timeout_s)
-            if not self.done:
-                raise TimeoutError
-            return []
+        def __init__(self) -> None:
+            self.ended = threading.Event()
+
+        @property
+        def done(self) -> bool:
+            return self.ended.is_set()
+
+        def wait_done(self, timeout_s: float) -> bool:
+            return self.ended.wait(timeout_s)
 
     job = Job()
     seen: list[bool] = []
     drawing = MapDrawing(typing.cast(typing.Any, None), lambda x, y: None)
     drawing.watch(typing.cast(typing.Any, job), lambda j: seen.append(j.done), threading.Event())
     time.sleep(2.0 / REDRAW_HZ)
-    job.done = True
+    job.ended.set()
     for watcher in [t for t in threading.enumerate() if t.name == "scene-map"]:
         watcher.join(10.0)
     assert seen and seen[-1] is True, seen

@@ -22,8 +22,8 @@ from app.scene.viser_private import (
     TESTED_VISER_VERSION,
     UntestedViserError,
     check_viser_version,
-    page_head_script,
     run_javascript,
+    serve_hooks,
 )
 
 from .conftest import CONNECT_TIMEOUT_S
@@ -102,7 +102,7 @@ def test_the_page_gets_the_head_script_plain_and_gzipped() -> None:
     import httpx
 
     script = "window.__headScriptTest = 7;"
-    with page_head_script(script):
+    with serve_hooks(head_script=script):
         server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     plain_server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     try:
@@ -122,13 +122,49 @@ def test_the_page_gets_the_head_script_plain_and_gzipped() -> None:
         plain_server.stop()
 
 
+def test_one_hook_checks_every_request_first_and_puts_the_script_in_the_page() -> None:
+    """The handshake's check and the page script are one chained hook: a request the check
+    refuses gets the check's response (the page server never sees it), the rest get viser's
+    page with the script; the check sees the websocket's handshake too."""
+    import httpx
+    from websockets.datastructures import Headers
+    from websockets.http11 import Response
+    from websockets.sync.client import connect
+    from websockets.typing import Subprotocol
+
+    seen: list[str] = []
+
+    def check(connection: object, request: Any) -> Any:
+        seen.append(request.path)
+        if request.path.startswith("/refused"):
+            return Response(418, "Teapot", Headers([("Content-Length", "2")]), b"no")
+        return None
+
+    script = "window.__chained = 1;"
+    with serve_hooks(check=check, head_script=script):
+        server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        base = f"http://127.0.0.1:{server.get_port()}"
+        refused = httpx.get(base + "/refused")
+        assert (refused.status_code, refused.text) == (418, "no")
+        page = httpx.get(base + "/")
+        assert page.status_code == 200 and page.text.count(f"<script>{script}</script>") == 1
+        protocol = Subprotocol(f"viser-v{viser.__version__}")
+        with connect(base.replace("http", "ws") + "/?ws=1", subprotocols=[protocol]):
+            pass
+        assert seen == ["/refused", "/", "/?ws=1"]  # the websocket's handshake too
+    finally:
+        server.stop()
+
+
 @pytest.mark.browser
 def test_software_webgl_pages_draw_without_multisampling(browser: Any) -> None:
     """The scene's page script, before viser's canvas is made: SwiftShader (the test
-    browser) is recognised and the scene's WebGL context has no multisampling."""
-    from app.scene.software_gl import PAGE_SCRIPT
+    browser) is recognised, the scene's WebGL context has no multisampling, and its pixel
+    ratio is fixed (viser's ``?fixedDpr``) at the software one unless the address gives one."""
+    from app.scene.software_gl import PAGE_SCRIPT, SOFTWARE_DPR
 
-    with page_head_script(PAGE_SCRIPT):
+    with serve_hooks(head_script=PAGE_SCRIPT):
         server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     context = browser.new_context()
     try:
@@ -144,6 +180,17 @@ def test_software_webgl_pages_draw_without_multisampling(browser: Any) -> None:
                 .map((gl) => gl.getContextAttributes().antialias)"""
         )
         assert attributes and not any(attributes), attributes
+        assert found["fixedDpr"] == SOFTWARE_DPR and f"fixedDpr={SOFTWARE_DPR}" in page.url
+        canvas_widths = """() => [...document.querySelectorAll("canvas")]
+            .filter((c) => c.getContext("webgl2") !== null)
+            .map((c) => [c.width, c.clientWidth])"""
+        page.wait_for_function(f"({canvas_widths})().some(([w, css]) => w > 0 && css > 0)")
+        width, css = max(page.evaluate(canvas_widths))  # the scene's (others: 0 wide)
+        assert width == pytest.approx(SOFTWARE_DPR * css, abs=1)
+        # The address's own ratio is kept, as are its other parameters.
+        page.goto(f"http://127.0.0.1:{server.get_port()}/?plan=3&fixedDpr=1")
+        assert page.evaluate("window.motionTransferWebGL.fixedDpr") == 1
+        assert "plan=3" in page.url and "fixedDpr=1" in page.url
     finally:
         context.close()
         server.stop()

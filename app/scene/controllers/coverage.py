@@ -5,6 +5,7 @@ a clicked region's figures."""
 
 from __future__ import annotations
 
+import contextlib
 import threading
 from dataclasses import replace
 from pathlib import Path
@@ -22,6 +23,13 @@ from planner.errors import InvalidInputError
 __all__ = ["SHIPPED_COVERAGE", "CoverageController", "bind"]
 
 SHIPPED_COVERAGE = ASSETS_DIR / "libraries" / "shipped" / "coverage.json"
+
+
+def _ended(job: EvaluationJob, timeout_s: float) -> None:
+    """Return once ``job`` has finished or after ``timeout_s`` [s] (the watcher's last update
+    then follows the end at once, not a redraw period later)."""
+    with contextlib.suppress(TimeoutError):  # not finished yet: the next tick comes
+        job.wait(timeout_s)
 
 
 class CoverageController:
@@ -93,7 +101,11 @@ class CoverageController:
                 f"recording(s){note}: {job.total} instances."
             )
         self._watcher = watch(
-            lambda: job.done, lambda: self._progress(job), tab.closed, "scene-coverage"
+            lambda: job.done,
+            lambda: self._progress(job),
+            tab.closed,
+            "scene-coverage",
+            lambda t: _ended(job, t),
         )
         return job
 

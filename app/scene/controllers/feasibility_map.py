@@ -49,6 +49,12 @@ class MapController:
             state = tab.state
             method = MAP_METHODS[folder.method.value]
             grid = (int(folder.nx.value), int(folder.ny.value))
+            # The first thing the page gets (before the job's checks, its cells, the cells'
+            # drawing): what it is doing.
+            cells = grid[0] * grid[1]
+            folder.progress.content = (
+                f"Computing the {METHOD_TITLES[method]} map: 0 of {cells} cells…"
+            )
             request = FeasibilityRequest(
                 demonstration_id=state.demonstration_id,
                 primary=state.primary,
@@ -59,7 +65,11 @@ class MapController:
                 options=tab.options(),
                 q_start=state.q_start,
             )
-            job = start_feasibility(tab.service, request)
+            try:
+                job = start_feasibility(tab.service, request)
+            except Exception:
+                folder.progress.content = ""  # the status line says why
+                raise
             self.drawing.lay_out(grid)
             tab.state = replace(
                 state,
@@ -70,7 +80,6 @@ class MapController:
                 map_generation=tab.generation,
             )
             folder.cancel.disabled = False
-            folder.progress.content = f"Planning 0 of {job.total} cells…"
             self.drawing.watch(job, self._progress, tab.closed)
             tab.update_legend()
             return job
@@ -162,8 +171,8 @@ class MapController:
             if tab.closed.is_set() or self.drawing.job is not job:
                 return
             cells = job.cells
-            self.drawing.paint(cells)
             done = job.done
+            self.drawing.paint(cells, ended=done)
             tab.state = replace(
                 tab.state, map_cells=tuple(cells), map_total=job.total, map_done=done
             )

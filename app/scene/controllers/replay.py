@@ -17,7 +17,9 @@ from app.scene.replay import Replay
 from app.scene.tab import Tab
 from app.scene.verdict import failure_words
 
-__all__ = ["ReplayController", "bind"]
+__all__ = ["PREPARING_CSV", "ReplayController", "bind"]
+
+PREPARING_CSV = "Preparing the CSV…"
 
 
 class ReplayController:
@@ -148,16 +150,28 @@ class ReplayController:
             self.scrub(0)
 
     def _download_csv(self) -> None:
-        tab = self._tab
-        if any(v.plan_id is None for v in tab.state.plans.values()):
-            tab.save()  # a CSV that leaves for the robot belongs to a stored plan
-        for view in tab.state.plans.values():
-            if view.export_refusal is not None or view.plan_id is None:
-                continue  # only plans that passed their checks leave for the robot
-            csv = tab.service.plan_csv(view.plan_id)
-            tab.client.send_file_download(
-                f"plan-{view.plan_id}-{view.method}.csv", csv.encode(), save_immediately=True
-            )
+        tab, note = self._tab, self._folder.csv_note
+        with tab.lock:
+            before = note.content
+            # The click's answer at once: storing the plan and timing its rows come first.
+            preparing = "\n\n".join(p for p in (PREPARING_CSV, before) if p)
+            note.content = preparing
+        sent: list[str] = []
+        try:
+            if any(v.plan_id is None for v in tab.state.plans.values()):
+                tab.save()  # a CSV that leaves for the robot belongs to a stored plan
+            for view in tab.state.plans.values():
+                if view.export_refusal is not None or view.plan_id is None:
+                    continue  # only plans that passed their checks leave for the robot
+                csv = tab.service.plan_csv(view.plan_id)
+                name = f"plan-{view.plan_id}-{view.method}.csv"
+                tab.client.send_file_download(name, csv.encode(), save_immediately=True)
+                sent.append(name)
+        finally:
+            with tab.lock:
+                if note.content == preparing:  # not replaced by a new plan's note meanwhile
+                    done = f"CSV sent: {', '.join(sent)}." if sent else ""
+                    note.content = "\n\n".join(p for p in (done, before) if p)
 
 
 def bind(
