@@ -66,6 +66,7 @@ from viser import _messages as vm
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
+from app.scene.controllers.replay import PREPARING_CSV  # noqa: E402
 from app.scene.headless import CHROMIUM, VIEWPORT, control_row_xpath, launch  # noqa: E402
 from planner.data import DEMONSTRATIONS_DIR  # noqa: E402
 from planner.demonstration import read_demonstration  # noqa: E402
@@ -149,6 +150,10 @@ class Figure:
 
 class NoAnswerError(Exception):
     """One interaction did not give its answer (a timeout, a missing control)."""
+
+
+class _NotSeenError(NoAnswerError):
+    """The first change of an interaction was not seen (its answer may still come)."""
 
 
 def note(figure: Figure, exc: BaseException) -> None:
@@ -878,6 +883,15 @@ class BrowserTab:
             # Playwright's sync API delivers the websocket events only inside its own calls.
             self.page.wait_for_timeout(5)
 
+    def wait_until(self, predicate: Callable[[], bool], what: str) -> None:
+        """Until ``predicate()`` (on what Playwright's events set) holds."""
+        deadline = time.monotonic() + TIMEOUT_S
+        while not predicate():
+            if time.monotonic() > deadline:
+                raise NoAnswerError(f"no {what} within {TIMEOUT_S:g} s")
+            # Playwright's sync API delivers its events only inside its own calls.
+            self.page.wait_for_timeout(5)
+
     def wait_drawn(self) -> None:
         """Until the page drew a WebGL frame from now on."""
         self.page.wait_for_function(
@@ -918,6 +932,40 @@ class BrowserTab:
     def text(self, text: str) -> Any:
         return self.page.get_by_text(text, exact=False).first
 
+    def arm(self, text: str) -> None:
+        """From now on, note when ``text`` is on the page (checked at every change of the
+        page, so words replaced within one frame are seen too): for :meth:`saw`."""
+        self.page.evaluate(
+            """(text) => {
+              window.__benchSeen = window.__benchSeen || {};
+              window.__benchSeen[text] = false;
+              if (!window.__benchObserver) {
+                window.__benchObserver = new MutationObserver(() => {
+                  const page = document.body.textContent;
+                  for (const t in window.__benchSeen)
+                    if (!window.__benchSeen[t] && page.includes(t)) window.__benchSeen[t] = true;
+                });
+                window.__benchObserver.observe(document.body,
+                  { subtree: true, childList: true, characterData: true });
+              }
+            }""",
+            text,
+        )
+
+    def saw(self, text: str, figure: Figure, timeout_s: float = 10.0) -> None:
+        """Until ``text`` (armed with :meth:`arm`) was on the page; after ``timeout_s`` a note
+        on ``figure`` instead (the page applied the next words in the same change: no first
+        change is recorded for this trial)."""
+        try:
+            self.page.wait_for_function(
+                "(t) => window.__benchSeen && window.__benchSeen[t]",
+                arg=text,
+                polling="raf",
+                timeout=timeout_s * 1000,
+            )
+        except Exception as exc:
+            raise _NotSeenError(f"{text!r} was not seen within {timeout_s:g} s") from exc
+
     def settle(self) -> None:
         """Until no websocket frame came for :data:`QUIET_S` and the page drew a frame."""
         while True:
@@ -946,8 +994,11 @@ class BrowserTab:
             t0 = time.perf_counter()
             act()
             if first is not None:
-                first()
-                figure.first_s.append(time.perf_counter() - t0)
+                try:
+                    first()
+                    figure.first_s.append(time.perf_counter() - t0)
+                except _NotSeenError as exc:
+                    note(figure, exc)
             done()
             # The answer drawn: a frame rendered after the last message of it arrived.
             self.page.evaluate("() => new Promise((r) => requestAnimationFrame(() => r(0)))")
@@ -1022,10 +1073,11 @@ def browser_figures(
             for i in range(trials):
                 tab.set_number("Passive y [m]", y + 0.005 * (i % 2))
                 tab.settle()
+                tab.arm("Planning…")
                 tab.measure(
                     f,
                     lambda: tab.button("Plan").click(),
-                    lambda: tab.text("Planning…").wait_for(),
+                    lambda: tab.saw("Planning…", f),
                     lambda: status.first.wait_for(),
                 )
             tab.idle(extra, " after a plan")
@@ -1045,42 +1097,34 @@ def browser_figures(
                 )
 
         def csv(f: Figure) -> None:
-            # First change: the note's "Preparing the CSV…" (looked for at every change of
-            # the page, so a short-lived one is seen); answer: the download started.
-            preparing = tab.page.wait_for_function(
-                "() => { window.__benchCsv = false; new MutationObserver(() => {"
-                "  if (document.body.innerText.includes('Preparing the CSV…'))"
-                "    window.__benchCsv = true; }).observe(document.body,"
-                "  {subtree: true, childList: true, characterData: true}); return true; }"
-            )
-            assert preparing
-
-            def download() -> None:
-                tab.page.evaluate("() => { window.__benchCsv = false; }")
-                with tab.page.expect_download(timeout=timeout_ms):
-                    tab.button("Download plan CSV").click()
-                    tab.page.wait_for_function("() => window.__benchCsv", polling="raf")
-                    f.first_s.append(time.perf_counter() - t0[0])
-
-            t0 = [0.0]
-
-            def act() -> None:
-                t0[0] = time.perf_counter()
-                download()
-
+            # First change: the note's "Preparing the CSV…"; answer: the download started.
             for _ in range(trials):
-                tab.measure(f, act, None, lambda: None)
+                started: list[Any] = []
+                tab.page.once("download", started.append)
+                tab.arm(PREPARING_CSV)
+                tab.measure(
+                    f,
+                    lambda: tab.button("Download plan CSV").click(),
+                    lambda: tab.saw(PREPARING_CSV, f),
+                    lambda s=started: tab.wait_until(lambda: bool(s), "the download"),
+                )
 
         def fails(f: Figure) -> None:
             tab.set_number("Passive x [m]", UNREACHABLE_XY[0])
             for i in range(trials):
                 tab.set_number("Passive y [m]", UNREACHABLE_XY[1] - 0.005 * (i % 2))
                 tab.settle()
+                tab.arm("Planning…")
                 tab.measure(
                     f,
                     lambda: tab.button("Plan").click(),
-                    lambda: tab.text("Planning…").wait_for(),
-                    lambda: tab.text("does not pass").wait_for(),
+                    lambda: tab.saw("Planning…", f),
+                    # The status of this plan: the one before said the same.
+                    lambda: tab.page.wait_for_function(
+                        "() => !document.body.textContent.includes('Planning…')"
+                        " && document.body.textContent.includes('does not pass')",
+                        polling="raf",
+                    ),
                 )
 
         def set_grid(n: int, ny: int | None = None) -> None:
@@ -1123,7 +1167,15 @@ def browser_figures(
                         raise NoAnswerError("the map was done before Cancel was pressed") from exc
 
                 tab.measure(
-                    f, press, None, lambda: tab.text("map cancelled").wait_for(), settle=False
+                    f,
+                    press,
+                    # First change: the click's own "Cancelling the … map after k of N cells…"
+                    # (or the end, if it came first); answer: the map visibly stopped.
+                    lambda: tab.page.get_by_text(
+                        re.compile("Cancelling the|map cancelled")
+                    ).first.wait_for(),
+                    lambda: tab.text("map cancelled").wait_for(),
+                    settle=False,
                 )
                 box.uncheck()
             set_grid(grid)

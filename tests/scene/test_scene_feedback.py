@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 from playwright.sync_api import expect
 
+from app import feasibility
 from app.scene.controllers import feasibility_map
 from app.scene.controllers.replay import PREPARING_CSV
 from app.scene.feasibility_map import CELL_FILL
@@ -98,3 +99,26 @@ def test_the_csv_says_it_is_being_prepared_then_what_was_sent(
     assert name.startswith("plan-") and name.endswith("-cframe.csv")
     tab.page.get_by_text(f"CSV sent: {name}.", exact=False).wait_for()
     expect(tab.page.get_by_text(PREPARING_CSV, exact=False)).to_have_count(0)
+
+
+@pytest.mark.usefixtures("no_errors_logged")
+def test_cancel_says_so_at_once_and_the_end_once_the_running_cells_finish(
+    open_tab: OpenTab, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    release = threading.Event()
+    monkeypatch.setattr(feasibility, "_plan_cells", _held_until(release, feasibility._plan_cells))
+    tab = open_tab()
+    tab.open_folder("Feasibility map")
+    tab.set_number("Map cells x", 5)
+    tab.set_number("Map cells y", 5)
+    tab.page.get_by_label("Show feasibility map").check()
+    tab.page.get_by_text("0 of 25 cells…", exact=False).wait_for()
+    tab.button("Cancel map").click()
+    # Its running cells are held: only the click can have written this.
+    tab.page.get_by_text("Cancelling the C-frame map after 0 of 25 cells…").wait_for()
+    expect(tab.button("Cancel map")).to_be_disabled()
+    release.set()
+    tab.page.get_by_text("C-frame map cancelled after", exact=False).wait_for()
+    state = tab.wait_state(lambda s: s.map_done, "the cancelled map ended")
+    assert len(state.map_cells) < 25
+    expect(tab.page.get_by_text("Cancelling the", exact=False)).to_have_count(0)

@@ -26,6 +26,11 @@ __all__ = ["REDRAW_DELAY_S", "MapController", "bind"]
 REDRAW_DELAY_S = 0.5
 
 
+def _cancelling(title: str, done: int, total: int) -> str:
+    """The progress from a click on **Cancel map** until the job's running chunks end."""
+    return f"Cancelling the {title} map after {done} of {total} cells…"
+
+
 class MapController:
     def __init__(self, folder: MapFolder, tab: Tab) -> None:
         self._folder = folder
@@ -196,8 +201,22 @@ class MapController:
                 )
                 self.point_to_nearest()
                 self.finished()
+            elif job.cancelled:  # its running chunks are finishing
+                folder.progress.content = _cancelling(title, len(cells), job.total)
             else:
                 folder.progress.content = f"{title} map: {len(cells)} of {job.total} cells… {tally}"
+
+    def cancel(self) -> None:
+        """Stop the map being computed; said at once (its running chunks finish first)."""
+        tab, folder = self._tab, self._folder
+        with tab.lock:
+            job = self.drawing.job
+            if job is None or job.done:
+                return
+            self.drawing.cancel()
+            folder.cancel.disabled = True
+            title = METHOD_TITLES[job.request.method]
+            folder.progress.content = _cancelling(title, len(job.cells), job.total)
 
 
 def bind(folder: MapFolder, tab: Tab) -> MapController:
@@ -209,5 +228,5 @@ def bind(folder: MapFolder, tab: Tab) -> MapController:
     tab.on(folder.show, toggle)
     for control in (folder.method, folder.nx, folder.ny):
         tab.on(control, controller.settings_changed)
-    folder.cancel.on_click(lambda _: tab.guarded(controller.drawing.cancel))
+    folder.cancel.on_click(lambda _: tab.guarded(controller.cancel))
     return controller
