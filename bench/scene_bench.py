@@ -42,7 +42,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import re
 import socket
 import statistics
 import subprocess
@@ -934,16 +933,29 @@ class BrowserTab:
 
     def arm(self, text: str) -> None:
         """From now on, note when ``text`` is on the page (checked at every change of the
-        page, so words replaced within one frame are seen too): for :meth:`saw`."""
+        page, so words replaced within one frame are seen too) and when the user's next
+        click or key press reached the page: for :meth:`saw`."""
         self.page.evaluate(
             """(text) => {
               window.__benchSeen = window.__benchSeen || {};
-              window.__benchSeen[text] = false;
+              window.__benchSeen[text] = null;
+              window.__benchInput = null;
               if (!window.__benchObserver) {
+                const input = () => {
+                  if (window.__benchInput === null) window.__benchInput = performance.now();
+                };
+                window.addEventListener("pointerdown", input, true);
+                window.addEventListener("keydown", input, true);
                 window.__benchObserver = new MutationObserver(() => {
                   const page = document.body.textContent;
-                  for (const t in window.__benchSeen)
-                    if (!window.__benchSeen[t] && page.includes(t)) window.__benchSeen[t] = true;
+                  for (const t in window.__benchSeen) {
+                    if (window.__benchSeen[t] === null && page.includes(t)) {
+                      const seen = { at: performance.now(), painted: null };
+                      window.__benchSeen[t] = seen;
+                      // The frame that paints it (rAF runs before that frame's paint).
+                      requestAnimationFrame(() => { seen.painted = performance.now(); });
+                    }
+                  }
                 });
                 window.__benchObserver.observe(document.body,
                   { subtree: true, childList: true, characterData: true });
@@ -952,19 +964,30 @@ class BrowserTab:
             text,
         )
 
-    def saw(self, text: str, figure: Figure, timeout_s: float = 10.0) -> None:
-        """Until ``text`` (armed with :meth:`arm`) was on the page; after ``timeout_s`` a note
-        on ``figure`` instead (the page applied the next words in the same change: no first
-        change is recorded for this trial)."""
+    def saw(self, text: str, figure: Figure, timeout_s: float = 3.0) -> float | None:
+        """Until ``text`` (armed with :meth:`arm`) was on the page and a frame began after
+        it; the time [s] from the click (or key) reaching the page to that frame, by the
+        page's clock (what a user waits: not Playwright's checks before it clicks, two
+        frames or more). After ``timeout_s`` a note on ``figure`` instead (the page applied
+        the next words in the same change: no first change is recorded for this trial).
+        Asked after the answer (``measure(page_clock=True)``), the wait is for the frame
+        after the words, long past."""
         try:
             self.page.wait_for_function(
-                "(t) => window.__benchSeen && window.__benchSeen[t]",
+                "(t) => window.__benchSeen && window.__benchSeen[t]"
+                " && window.__benchSeen[t].painted !== null",
                 arg=text,
                 polling="raf",
                 timeout=timeout_s * 1000,
             )
         except Exception as exc:
             raise _NotSeenError(f"{text!r} was not seen within {timeout_s:g} s") from exc
+        ms = self.page.evaluate(
+            "(t) => window.__benchInput === null ? null"
+            " : window.__benchSeen[t].painted - window.__benchInput",
+            text,
+        )
+        return None if ms is None else float(ms) / 1000
 
     def settle(self) -> None:
         """Until no websocket frame came for :data:`QUIET_S` and the page drew a frame."""
@@ -983,26 +1006,33 @@ class BrowserTab:
         first: Callable[[], Any] | None,
         done: Callable[[], Any],
         settle: bool = True,
+        page_clock: bool = False,
     ) -> None:
         """Run ``act`` (once the page is quiet, unless not ``settle``); figure: to ``first()``
-        and ``done()`` returning (each waits for what the page shows) and a frame drawn after.
-        Raises what they raise (e.g. Playwright's timeout)."""
+        and ``done()`` returning (each waits for what the page shows) and a frame drawn
+        after. A ``first`` that returns seconds (:meth:`saw`: by the page's clock, so it is
+        asked after the answer and its wait adds nothing to it) gives the first change
+        instead. Raises what ``act`` and ``done`` raise (e.g. Playwright's timeout)."""
         if settle:
             self.settle()
         start = self.mark()
         with cpu_window(figure, self.drawn):
             t0 = time.perf_counter()
             act()
-            if first is not None:
-                try:
-                    first()
-                    figure.first_s.append(time.perf_counter() - t0)
-                except _NotSeenError as exc:
-                    note(figure, exc)
+            if first is not None and not page_clock:
+                first()
+                figure.first_s.append(time.perf_counter() - t0)
             done()
             # The answer drawn: a frame rendered after the last message of it arrived.
             self.page.evaluate("() => new Promise((r) => requestAnimationFrame(() => r(0)))")
             figure.seconds.append(time.perf_counter() - t0)
+        if first is not None and page_clock:
+            try:
+                page_s = first()
+                if isinstance(page_s, float):
+                    figure.first_s.append(page_s)
+            except _NotSeenError as exc:
+                note(figure, exc)
         n, b = self.since(start)
         figure.messages.append(n)
         figure.nbytes.append(b)
@@ -1079,6 +1109,7 @@ def browser_figures(
                     lambda: tab.button("Plan").click(),
                     lambda: tab.saw("Planning…", f),
                     lambda: status.first.wait_for(),
+                    page_clock=True,
                 )
             tab.idle(extra, " after a plan")
 
@@ -1107,6 +1138,7 @@ def browser_figures(
                     lambda: tab.button("Download plan CSV").click(),
                     lambda: tab.saw(PREPARING_CSV, f),
                     lambda s=started: tab.wait_until(lambda: bool(s), "the download"),
+                    page_clock=True,
                 )
 
         def fails(f: Figure) -> None:
@@ -1125,6 +1157,7 @@ def browser_figures(
                         " && document.body.textContent.includes('does not pass')",
                         polling="raf",
                     ),
+                    page_clock=True,
                 )
 
         def set_grid(n: int, ny: int | None = None) -> None:
@@ -1136,16 +1169,15 @@ def browser_figures(
             tab.page.get_by_text("Feasibility map", exact=True).click()
             for _ in range(max(1, trials - 1)):
                 set_grid(grid)
+                tab.arm(f"0 of {cells} cells…")
                 tab.measure(
                     f,
                     box.check,
-                    # The first progress the page shows (the watcher's first count replaces
-                    # "Planning 0 of N cells…" at once: the page may never draw that one; a
-                    # map done within one watcher period goes straight to its last words).
-                    lambda: tab.page.get_by_text(
-                        re.compile(rf"of {cells} cells…|map: {cells} cells\.")
-                    ).first.wait_for(),
+                    # The first progress: "Computing the … map: 0 of N cells…", sent before
+                    # the map's job starts.
+                    lambda: tab.saw(f"0 of {cells} cells…", f),
                     lambda: tab.text(f"map: {cells} cells.").wait_for(),
+                    page_clock=True,
                 )
                 box.uncheck()
             tab.idle(extra, " with the map")
@@ -1166,16 +1198,16 @@ def browser_figures(
                     except Exception as exc:  # disabled: the map was done already
                         raise NoAnswerError("the map was done before Cancel was pressed") from exc
 
+                tab.arm("Cancelling the")
                 tab.measure(
                     f,
                     press,
-                    # First change: the click's own "Cancelling the … map after k of N cells…"
-                    # (or the end, if it came first); answer: the map visibly stopped.
-                    lambda: tab.page.get_by_text(
-                        re.compile("Cancelling the|map cancelled")
-                    ).first.wait_for(),
+                    # First change: the click's own "Cancelling the … map after k of N
+                    # cells…"; answer: the map visibly stopped ("… map cancelled after …").
+                    lambda: tab.saw("Cancelling the", f),
                     lambda: tab.text("map cancelled").wait_for(),
                     settle=False,
+                    page_clock=True,
                 )
                 box.uncheck()
             set_grid(grid)
@@ -1422,7 +1454,9 @@ def main(argv: list[str] | None = None) -> int:
         f"load average after: {load_after[0]:.2f} {load_after[1]:.2f} {load_after[2]:.2f}; "
         "median (min–max) of the trials; answer: REST the response, bare the last message "
         "of the answer, browser the page showing it and one frame drawn; first change: bare "
-        "the first message, browser the first progress shown (upload: bare the upload's "
+        "the first message, browser the first words of the answer (plans, CSV, map, Cancel: "
+        "from the click reaching the page to the frame after those words, by the page's "
+        "clock; replay step: its message) (upload: bare the upload's "
         "response; answer: the tab's picker lists it); CPU share: the browser's renderer + "
         "GPU processes' CPU over the interaction's wall time"
     )
