@@ -13,7 +13,10 @@ directory, the 3D scene on), then runs the same interactions three ways in one r
   the browser's renderer and GPU processes used during the interaction (a share of one core:
   1.0 = one core busy all along; the renderer's alone beside it), the WebGL frames the page
   drew meanwhile (three.js's own counter, reached through its devtools hook) and the CPU
-  per frame;
+  per frame; the first change (the first words of the answer: "Planning…", the map's
+  progress, "Preparing the CSV…", "Cancelling the … map") by the page's clock, from the
+  click reaching the page to the frame after those words appeared (seen at any change of
+  the page, however short-lived);
 - **frames** — what one frame costs: frames drawn back to back by the page's own renderer
   (each read back), the renderer's and the GPU process's CPU per frame, on the page as
   served and on one forced to multisample (as before its software-WebGL script), under
@@ -21,11 +24,14 @@ directory, the 3D scene on), then runs the same interactions three ways in one r
   then a JS profile (CDP) of the renderer's main thread, 10 s idle and during a plan.
 
 The interactions: the first load, **Plan** (a placement that passes, one out of reach), a
-replay step, the CSV download, the 10 × 10 map (``--grid``), **Cancel** of a 20 × 20 map
-still computing, a click on a map cell (bare client: the ``SceneNodeClickMessage`` the page
-sends), and a demonstration uploaded over REST until a tab's picker lists it. An
+replay step, the CSV download, the 10 × 10 map (``--grid``), **Cancel** of a map still
+computing (40 × (40 − trial): a new map each trial), a click on a map cell (bare client:
+the ``SceneNodeClickMessage`` the page sends), and a demonstration uploaded over REST until
+a tab's picker lists it. An
 interaction that fails (a timeout, a control missing) is a printed note beside its row and
-the run goes on; the figures measured before it are kept.
+the run goes on; the figures measured before it are kept. A map over REST warms every
+worker before any map is timed (the first map of a fresh server is 5–8 × a later one), so
+REST and the scene are compared with warm workers.
 
 Also printed: the first load (websocket bytes and messages, time to the **Plan** button), the
 frames the page draws per second while nothing moves with each process's CPU share and the
