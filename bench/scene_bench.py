@@ -13,7 +13,10 @@ directory, the 3D scene on), then runs the same interactions three ways in one r
   the browser's renderer and GPU processes used during the interaction (a share of one core:
   1.0 = one core busy all along; the renderer's alone beside it), the WebGL frames the page
   drew meanwhile (three.js's own counter, reached through its devtools hook) and the CPU
-  per frame;
+  per frame; the first change (the first words of the answer: "Planning…", the map's
+  progress, "Preparing the CSV…", "Cancelling the … map") by the page's clock, from the
+  click reaching the page to the frame after those words appeared (seen at any change of
+  the page, however short-lived);
 - **frames** — what one frame costs: frames drawn back to back by the page's own renderer
   (each read back), the renderer's and the GPU process's CPU per frame, on the page as
   served and on one forced to multisample (as before its software-WebGL script), under
@@ -21,11 +24,14 @@ directory, the 3D scene on), then runs the same interactions three ways in one r
   then a JS profile (CDP) of the renderer's main thread, 10 s idle and during a plan.
 
 The interactions: the first load, **Plan** (a placement that passes, one out of reach), a
-replay step, the CSV download, the 10 × 10 map (``--grid``), **Cancel** of a 20 × 20 map
-still computing, a click on a map cell (bare client: the ``SceneNodeClickMessage`` the page
-sends), and a demonstration uploaded over REST until a tab's picker lists it. An
+replay step, the CSV download, the 10 × 10 map (``--grid``), **Cancel** of a map still
+computing (40 × (40 − trial): a new map each trial), a click on a map cell (bare client:
+the ``SceneNodeClickMessage`` the page sends), and a demonstration uploaded over REST until
+a tab's picker lists it. An
 interaction that fails (a timeout, a control missing) is a printed note beside its row and
-the run goes on; the figures measured before it are kept.
+the run goes on; the figures measured before it are kept. A map over REST warms every
+worker before any map is timed (the first map of a fresh server is 5–8 × a later one), so
+REST and the scene are compared with warm workers.
 
 Also printed: the first load (websocket bytes and messages, time to the **Plan** button), the
 frames the page draws per second while nothing moves with each process's CPU share and the
@@ -42,7 +48,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import re
 import socket
 import statistics
 import subprocess
@@ -66,6 +71,7 @@ from viser import _messages as vm
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
+from app.scene.controllers.replay import PREPARING_CSV  # noqa: E402
 from app.scene.headless import CHROMIUM, VIEWPORT, control_row_xpath, launch  # noqa: E402
 from planner.data import DEMONSTRATIONS_DIR  # noqa: E402
 from planner.demonstration import read_demonstration  # noqa: E402
@@ -75,8 +81,17 @@ HOST = "127.0.0.1"
 QUIET_S = 0.6  # no message for this long after the answer: the answer is complete
 UNREACHABLE_XY = (1.08, 0.783)  # out of reach for the first demonstration
 TIMEOUT_S = 90.0
-# A map big enough to be still computing when Cancel is pressed (the scene goes to 40 × 40).
-CANCEL_GRID = 20
+# A map big enough to be still computing when Cancel is pressed (the scene goes to 40 × 40;
+# a warm 20 × 20 map was done in under 0.5 s, before the press), one row fewer per trial so
+# that every trial is a new map.
+CANCEL_GRID = 40
+
+
+def cancel_grid(trial: int) -> tuple[int, int]:
+    """The grid (nx, ny) of the ``trial``-th Cancel (from 0)."""
+    return CANCEL_GRID, CANCEL_GRID - trial
+
+
 EDIT_WAIT_S = 5.0
 UPLOAD_DIR = DEMONSTRATIONS_DIR / "demo1_soup_can_bowl"
 CLK_TCK = os.sysconf("SC_CLK_TCK")
@@ -140,6 +155,10 @@ class Figure:
 
 class NoAnswerError(Exception):
     """One interaction did not give its answer (a timeout, a missing control)."""
+
+
+class _NotSeenError(NoAnswerError):
+    """The first change of an interaction was not seen (its answer may still come)."""
 
 
 def note(figure: Figure, exc: BaseException) -> None:
@@ -249,15 +268,17 @@ def rest_figures(base: str, trials: int, grid: int, figures: list[Figure]) -> No
                 f.nbytes.append(len(r.content))
                 f.messages.append(1)
 
+        map_body = {
+            "demonstration_id": 1,
+            "primary": primary,
+            "passive": passive,
+            "yaw": yaw,
+            "method": "cframe",
+            "grid": {"nx": grid, "ny": grid},
+        }
+
         def feasibility(f: Figure) -> None:
-            body = {
-                "demonstration_id": 1,
-                "primary": primary,
-                "passive": passive,
-                "yaw": yaw,
-                "method": "cframe",
-                "grid": {"nx": grid, "ny": grid},
-            }
+            body = map_body
             for _ in range(max(1, trials - 1)):
                 t0 = time.perf_counter()
                 r = client.post("/api/feasibility", json=body)
@@ -273,9 +294,13 @@ def rest_figures(base: str, trials: int, grid: int, figures: list[Figure]) -> No
                 f.nbytes.append(n)
                 f.messages.append(1)
 
-        warm = Figure("REST", "warm-up plan")
+        warm = Figure("REST", "warm-up plan and map")
         try:
             plan(x, y)  # the worker prepares the demonstration once
+            # Every worker too (a map's chunks go to all): the first map on a fresh server
+            # took 1.1 s, later ones 0.17 s; the scene's maps, measured after, find the
+            # workers warm as well, so REST and the scene are compared in the same state.
+            client.post("/api/feasibility", json=map_body).raise_for_status()
         except Exception as exc:
             note(warm, exc)
             figures.append(warm)
@@ -509,7 +534,6 @@ class BareTab:
 def bare_figures(url: str, api: str, trials: int, grid: int, figures: list[Figure]) -> None:
     _, _, (_, y, _) = demo_instance()
     cells = grid * grid
-    cancel_cells = CANCEL_GRID * CANCEL_GRID
 
     def first_load(f: Figure) -> None:
         for _ in range(trials):
@@ -594,19 +618,21 @@ def bare_figures(url: str, api: str, trials: int, grid: int, figures: list[Figur
             )
             tab.edit("Show feasibility map", False)
 
-    def set_grid(n: int) -> None:
+    def set_grid(n: int, ny: int | None = None) -> None:
         tab.edit("Map cells x", n)
-        tab.edit("Map cells y", n)
+        tab.edit("Map cells y", n if ny is None else ny)
 
     def cancel(f: Figure) -> None:
-        # A map still computing (a new one: re-ticking the box plans every cell again):
-        # Cancel is pressed as soon as its progress shows, not once the tab is quiet.
-        for _ in range(max(1, trials - 1)):
-            set_grid(CANCEL_GRID)
+        # A map still computing (a new grid each trial): Cancel is pressed as soon as its
+        # progress shows, not once the tab is quiet.
+        for i in range(max(1, trials - 1)):
+            nx, ny = cancel_grid(i)
+            set_grid(nx, ny)
             mark = len(tab.frames)
             tab.set_value("Show feasibility map", True)
-            tab.wait(lambda m=mark: tab.arrived(m, f"of {cancel_cells} cells…"), "the map started")
-            if tab.arrived(mark, f"map: {cancel_cells} cells."):
+            started = f"of {nx * ny} cells…"
+            tab.wait(lambda m=mark, t=started: tab.arrived(m, t), "the map started")
+            if tab.arrived(mark, f"map: {nx * ny} cells."):
                 raise NoAnswerError("the map was done before Cancel was pressed")
             tab.measure(
                 f,
@@ -661,7 +687,7 @@ def bare_figures(url: str, api: str, trials: int, grid: int, figures: list[Figur
             (Figure("bare", "CSV download"), csv),
             (Figure("bare", "plan (unreachable)"), fails),
             (Figure("bare", f"map {grid} × {grid}"), feasibility),
-            (Figure("bare", f"map cancel ({CANCEL_GRID} × {CANCEL_GRID})"), cancel),
+            (Figure("bare", f"map cancel ({CANCEL_GRID} × ≤{CANCEL_GRID})"), cancel),
             (Figure("bare", "map cell click"), cell_click),
             (Figure("bare", "upload → in a tab"), upload),
         ],
@@ -862,6 +888,15 @@ class BrowserTab:
             # Playwright's sync API delivers the websocket events only inside its own calls.
             self.page.wait_for_timeout(5)
 
+    def wait_until(self, predicate: Callable[[], bool], what: str) -> None:
+        """Until ``predicate()`` (on what Playwright's events set) holds."""
+        deadline = time.monotonic() + TIMEOUT_S
+        while not predicate():
+            if time.monotonic() > deadline:
+                raise NoAnswerError(f"no {what} within {TIMEOUT_S:g} s")
+            # Playwright's sync API delivers its events only inside its own calls.
+            self.page.wait_for_timeout(5)
+
     def wait_drawn(self) -> None:
         """Until the page drew a WebGL frame from now on."""
         self.page.wait_for_function(
@@ -902,6 +937,64 @@ class BrowserTab:
     def text(self, text: str) -> Any:
         return self.page.get_by_text(text, exact=False).first
 
+    def arm(self, text: str) -> None:
+        """From now on, note when ``text`` is on the page (checked at every change of the
+        page, so words replaced within one frame are seen too) and when the user's next
+        click or key press reached the page: for :meth:`saw`."""
+        self.page.evaluate(
+            """(text) => {
+              window.__benchSeen = window.__benchSeen || {};
+              window.__benchSeen[text] = null;
+              window.__benchInput = null;
+              if (!window.__benchObserver) {
+                const input = () => {
+                  if (window.__benchInput === null) window.__benchInput = performance.now();
+                };
+                window.addEventListener("pointerdown", input, true);
+                window.addEventListener("keydown", input, true);
+                window.__benchObserver = new MutationObserver(() => {
+                  const page = document.body.textContent;
+                  for (const t in window.__benchSeen) {
+                    if (window.__benchSeen[t] === null && page.includes(t)) {
+                      const seen = { at: performance.now(), painted: null };
+                      window.__benchSeen[t] = seen;
+                      // The frame that paints it (rAF runs before that frame's paint).
+                      requestAnimationFrame(() => { seen.painted = performance.now(); });
+                    }
+                  }
+                });
+                window.__benchObserver.observe(document.body,
+                  { subtree: true, childList: true, characterData: true });
+              }
+            }""",
+            text,
+        )
+
+    def saw(self, text: str, figure: Figure, timeout_s: float = 3.0) -> float | None:
+        """Until ``text`` (armed with :meth:`arm`) was on the page and a frame began after
+        it; the time [s] from the click (or key) reaching the page to that frame, by the
+        page's clock (what a user waits: not Playwright's checks before it clicks, two
+        frames or more). After ``timeout_s`` a note on ``figure`` instead (the page applied
+        the next words in the same change: no first change is recorded for this trial).
+        Asked after the answer (``measure(page_clock=True)``), the wait is for the frame
+        after the words, long past."""
+        try:
+            self.page.wait_for_function(
+                "(t) => window.__benchSeen && window.__benchSeen[t]"
+                " && window.__benchSeen[t].painted !== null",
+                arg=text,
+                polling="raf",
+                timeout=timeout_s * 1000,
+            )
+        except Exception as exc:
+            raise _NotSeenError(f"{text!r} was not seen within {timeout_s:g} s") from exc
+        ms = self.page.evaluate(
+            "(t) => window.__benchInput === null ? null"
+            " : window.__benchSeen[t].painted - window.__benchInput",
+            text,
+        )
+        return None if ms is None else float(ms) / 1000
+
     def settle(self) -> None:
         """Until no websocket frame came for :data:`QUIET_S` and the page drew a frame."""
         while True:
@@ -919,23 +1012,33 @@ class BrowserTab:
         first: Callable[[], Any] | None,
         done: Callable[[], Any],
         settle: bool = True,
+        page_clock: bool = False,
     ) -> None:
         """Run ``act`` (once the page is quiet, unless not ``settle``); figure: to ``first()``
-        and ``done()`` returning (each waits for what the page shows) and a frame drawn after.
-        Raises what they raise (e.g. Playwright's timeout)."""
+        and ``done()`` returning (each waits for what the page shows) and a frame drawn
+        after. A ``first`` that returns seconds (:meth:`saw`: by the page's clock, so it is
+        asked after the answer and its wait adds nothing to it) gives the first change
+        instead. Raises what ``act`` and ``done`` raise (e.g. Playwright's timeout)."""
         if settle:
             self.settle()
         start = self.mark()
         with cpu_window(figure, self.drawn):
             t0 = time.perf_counter()
             act()
-            if first is not None:
+            if first is not None and not page_clock:
                 first()
                 figure.first_s.append(time.perf_counter() - t0)
             done()
             # The answer drawn: a frame rendered after the last message of it arrived.
             self.page.evaluate("() => new Promise((r) => requestAnimationFrame(() => r(0)))")
             figure.seconds.append(time.perf_counter() - t0)
+        if first is not None and page_clock:
+            try:
+                page_s = first()
+                if isinstance(page_s, float):
+                    figure.first_s.append(page_s)
+            except _NotSeenError as exc:
+                note(figure, exc)
         n, b = self.since(start)
         figure.messages.append(n)
         figure.nbytes.append(b)
@@ -963,7 +1066,6 @@ def browser_figures(
 
     timeout_ms = TIMEOUT_S * 1000
     cells = grid * grid
-    cancel_cells = CANCEL_GRID * CANCEL_GRID
     _, _, (_, y, _) = demo_instance()
     with sync_playwright() as pw:
         browser = launch(pw)
@@ -1007,11 +1109,13 @@ def browser_figures(
             for i in range(trials):
                 tab.set_number("Passive y [m]", y + 0.005 * (i % 2))
                 tab.settle()
+                tab.arm("Planning…")
                 tab.measure(
                     f,
                     lambda: tab.button("Plan").click(),
-                    lambda: tab.text("Planning…").wait_for(),
+                    lambda: tab.saw("Planning…", f),
                     lambda: status.first.wait_for(),
+                    page_clock=True,
                 )
             tab.idle(extra, " after a plan")
 
@@ -1030,55 +1134,69 @@ def browser_figures(
                 )
 
         def csv(f: Figure) -> None:
-            def download() -> None:
-                with tab.page.expect_download(timeout=timeout_ms):
-                    tab.button("Download plan CSV").click()
-
+            # First change: the note's "Preparing the CSV…"; answer: the download started.
             for _ in range(trials):
-                tab.measure(f, download, None, lambda: None)
+                started: list[Any] = []
+                tab.page.once("download", started.append)
+                tab.arm(PREPARING_CSV)
+                tab.measure(
+                    f,
+                    lambda: tab.button("Download plan CSV").click(),
+                    lambda: tab.saw(PREPARING_CSV, f),
+                    lambda s=started: tab.wait_until(lambda: bool(s), "the download"),
+                    page_clock=True,
+                )
 
         def fails(f: Figure) -> None:
             tab.set_number("Passive x [m]", UNREACHABLE_XY[0])
             for i in range(trials):
                 tab.set_number("Passive y [m]", UNREACHABLE_XY[1] - 0.005 * (i % 2))
                 tab.settle()
+                tab.arm("Planning…")
                 tab.measure(
                     f,
                     lambda: tab.button("Plan").click(),
-                    lambda: tab.text("Planning…").wait_for(),
-                    lambda: tab.text("does not pass").wait_for(),
+                    lambda: tab.saw("Planning…", f),
+                    # The status of this plan: the one before said the same.
+                    lambda: tab.page.wait_for_function(
+                        "() => !document.body.textContent.includes('Planning…')"
+                        " && document.body.textContent.includes('does not pass')",
+                        polling="raf",
+                    ),
+                    page_clock=True,
                 )
 
-        def set_grid(n: int) -> None:
+        def set_grid(n: int, ny: int | None = None) -> None:
             tab.set_number("Map cells x", n)
-            tab.set_number("Map cells y", n)
+            tab.set_number("Map cells y", n if ny is None else ny)
             tab.settle()
 
         def feasibility(f: Figure) -> None:
             tab.page.get_by_text("Feasibility map", exact=True).click()
             for _ in range(max(1, trials - 1)):
                 set_grid(grid)
+                tab.arm(f"0 of {cells} cells…")
                 tab.measure(
                     f,
                     box.check,
-                    # The first progress the page shows (the watcher's first count replaces
-                    # "Planning 0 of N cells…" at once: the page may never draw that one; a
-                    # map done within one watcher period goes straight to its last words).
-                    lambda: tab.page.get_by_text(
-                        re.compile(rf"of {cells} cells…|map: {cells} cells\.")
-                    ).first.wait_for(),
+                    # The first progress: "Computing the … map: 0 of N cells…", sent before
+                    # the map's job starts.
+                    lambda: tab.saw(f"0 of {cells} cells…", f),
                     lambda: tab.text(f"map: {cells} cells.").wait_for(),
+                    page_clock=True,
                 )
                 box.uncheck()
             tab.idle(extra, " with the map")
 
         def cancel(f: Figure) -> None:
-            for _ in range(max(1, trials - 1)):
+            # From the click to the map visibly stopped ("… map cancelled after k of N").
+            for i in range(max(1, trials - 1)):
                 if box.is_checked():
                     box.uncheck()
-                set_grid(CANCEL_GRID)
+                nx, ny = cancel_grid(i)
+                set_grid(nx, ny)
                 box.check()
-                tab.text(f"of {cancel_cells} cells…").wait_for()
+                tab.text(f"of {nx * ny} cells…").wait_for()
 
                 def press() -> None:
                     try:
@@ -1086,8 +1204,16 @@ def browser_figures(
                     except Exception as exc:  # disabled: the map was done already
                         raise NoAnswerError("the map was done before Cancel was pressed") from exc
 
+                tab.arm("Cancelling the")
                 tab.measure(
-                    f, press, None, lambda: tab.text("map cancelled").wait_for(), settle=False
+                    f,
+                    press,
+                    # First change: the click's own "Cancelling the … map after k of N
+                    # cells…"; answer: the map visibly stopped ("… map cancelled after …").
+                    lambda: tab.saw("Cancelling the", f),
+                    lambda: tab.text("map cancelled").wait_for(),
+                    settle=False,
+                    page_clock=True,
                 )
                 box.uncheck()
             set_grid(grid)
@@ -1120,7 +1246,7 @@ def browser_figures(
                 (Figure("browser", "CSV download"), csv),
                 (Figure("browser", "plan (unreachable)"), fails),
                 (Figure("browser", f"map {grid} × {grid}"), feasibility),
-                (Figure("browser", f"map cancel ({CANCEL_GRID} × {CANCEL_GRID})"), cancel),
+                (Figure("browser", f"map cancel ({CANCEL_GRID} × ≤{CANCEL_GRID})"), cancel),
                 (Figure("browser", "upload → in a tab"), upload),
             ],
         )
@@ -1334,7 +1460,9 @@ def main(argv: list[str] | None = None) -> int:
         f"load average after: {load_after[0]:.2f} {load_after[1]:.2f} {load_after[2]:.2f}; "
         "median (min–max) of the trials; answer: REST the response, bare the last message "
         "of the answer, browser the page showing it and one frame drawn; first change: bare "
-        "the first message, browser the first progress shown (upload: bare the upload's "
+        "the first message, browser the first words of the answer (plans, CSV, map, Cancel: "
+        "from the click reaching the page to the frame after those words, by the page's "
+        "clock; replay step: its message) (upload: bare the upload's "
         "response; answer: the tab's picker lists it); CPU share: the browser's renderer + "
         "GPU processes' CPU over the interaction's wall time"
     )

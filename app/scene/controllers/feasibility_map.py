@@ -26,6 +26,11 @@ __all__ = ["REDRAW_DELAY_S", "MapController", "bind"]
 REDRAW_DELAY_S = 0.5
 
 
+def _cancelling(title: str, done: int, total: int) -> str:
+    """The progress from a click on **Cancel map** until the job's running chunks end."""
+    return f"Cancelling the {title} map after {done} of {total} cells…"
+
+
 class MapController:
     def __init__(self, folder: MapFolder, tab: Tab) -> None:
         self._folder = folder
@@ -49,6 +54,12 @@ class MapController:
             state = tab.state
             method = MAP_METHODS[folder.method.value]
             grid = (int(folder.nx.value), int(folder.ny.value))
+            # The first thing the page gets (before the job's checks, its cells, the cells'
+            # drawing): what it is doing.
+            cells = grid[0] * grid[1]
+            folder.progress.content = (
+                f"Computing the {METHOD_TITLES[method]} map: 0 of {cells} cells…"
+            )
             request = FeasibilityRequest(
                 demonstration_id=state.demonstration_id,
                 primary=state.primary,
@@ -59,7 +70,11 @@ class MapController:
                 options=tab.options(),
                 q_start=state.q_start,
             )
-            job = start_feasibility(tab.service, request)
+            try:
+                job = start_feasibility(tab.service, request)
+            except Exception:
+                folder.progress.content = ""  # the status line says why
+                raise
             self.drawing.lay_out(grid)
             tab.state = replace(
                 state,
@@ -70,7 +85,6 @@ class MapController:
                 map_generation=tab.generation,
             )
             folder.cancel.disabled = False
-            folder.progress.content = f"Planning 0 of {job.total} cells…"
             self.drawing.watch(job, self._progress, tab.closed)
             tab.update_legend()
             return job
@@ -162,8 +176,8 @@ class MapController:
             if tab.closed.is_set() or self.drawing.job is not job:
                 return
             cells = job.cells
-            self.drawing.paint(cells)
             done = job.done
+            self.drawing.paint(cells, ended=done)
             tab.state = replace(
                 tab.state, map_cells=tuple(cells), map_total=job.total, map_done=done
             )
@@ -187,8 +201,22 @@ class MapController:
                 )
                 self.point_to_nearest()
                 self.finished()
+            elif job.cancelled:  # its running chunks are finishing
+                folder.progress.content = _cancelling(title, len(cells), job.total)
             else:
                 folder.progress.content = f"{title} map: {len(cells)} of {job.total} cells… {tally}"
+
+    def cancel(self) -> None:
+        """Stop the map being computed; said at once (its running chunks finish first)."""
+        tab, folder = self._tab, self._folder
+        with tab.lock:
+            job = self.drawing.job
+            if job is None or job.done:
+                return
+            self.drawing.cancel()
+            folder.cancel.disabled = True
+            title = METHOD_TITLES[job.request.method]
+            folder.progress.content = _cancelling(title, len(job.cells), job.total)
 
 
 def bind(folder: MapFolder, tab: Tab) -> MapController:
@@ -200,5 +228,5 @@ def bind(folder: MapFolder, tab: Tab) -> MapController:
     tab.on(folder.show, toggle)
     for control in (folder.method, folder.nx, folder.ny):
         tab.on(control, controller.settings_changed)
-    folder.cancel.on_click(lambda _: tab.guarded(controller.drawing.cancel))
+    folder.cancel.on_click(lambda _: tab.guarded(controller.cancel))
     return controller
