@@ -51,6 +51,8 @@ from typing import Any
 import httpx
 import numpy as np
 
+from app.scene.page_query import QUERY_TOKEN_PREFIX
+
 REPO = Path(__file__).resolve().parents[1]
 HOST = "127.0.0.1"
 HEALTH_TARGET_P99_MS = 50.0
@@ -288,7 +290,7 @@ class TabOutcome:
 ZSTD_MAGIC = b"\x28\xb5\x2f\xfd"
 # The last thing a session sends when it is built: the script that asks for the page's
 # ``?plan=`` (app/scene/page_query.py); or the note a tab past the cap gets.
-SESSION_BUILT = b"motion-transfer-query-"
+SESSION_BUILT = QUERY_TOKEN_PREFIX.encode()
 SCENE_FULL = b"scene is full"
 
 

@@ -15,6 +15,8 @@ __all__ = ["read_page_query"]
 # How long one request for the page's answer waits before it is sent again (the tab being
 # still open) [s]. Not a limit on the page: a busy page answers whenever it gets to it.
 ASK_AGAIN_S = 30.0
+# What every page-query token starts with (bench/load.py spots a built session by it).
+QUERY_TOKEN_PREFIX = "motion-transfer-query-"
 
 
 def read_page_query(
@@ -34,7 +36,7 @@ def read_page_query(
     deadline dropped the linked plan of a page slower than it. Call it from a thread of its
     own, not from viser's callback pool.
     """
-    token = f"motion-transfer-query-{uuid.uuid4().hex}"
+    token = f"{QUERY_TOKEN_PREFIX}{uuid.uuid4().hex}"
     script = (
         "try { localStorage.setItem("
         f"{json.dumps(LOCAL_STORAGE_PREFIX + token)}, "
