@@ -89,8 +89,12 @@ HEADLINE: tuple[tuple[str, str, str, str, int], ...] = (
     ("study_s", "paper's study (6 400 counted plans), wall", "s", "≤ 30", 1),
     ("inspect_s", "demo inspect <recording>, second look, wall", "s", "≤ 0.5", 2),
     ("inspect_first_s", "demo inspect <recording>, first look, wall", "s", "—", 2),
-    ("plan_cli_s", "plan <recording> --method both --out, wall", "s", "≤ 1.0", 2),
+    ("plan_cli_s", "plan <rec> --method both --out, new instance", "s", "≤ 1.0", 2),
+    ("plan_again_s", "plan <rec> …, the same request again (cached)", "s", "≤ 1.0", 2),
 )
+# Passive x positions of the command line's "new instance" plans, one per run (inside the
+# lab's workspace): each run plans and times an instance no run before it asked for.
+NEW_X_M = (0.80, 0.82, 0.84, 0.86, 0.88, 0.90, 0.92, 0.94, 0.96, 0.98)
 
 
 def recording_folders(dirs: list[Path] | None) -> list[Path]:
@@ -359,8 +363,10 @@ def _cli(argv: list[str], repeat: int, env: dict[str, str]) -> tuple[float, floa
 def bench_cli(recording: Path, repeat: int) -> dict[str, float]:
     """The command line on one recording, each a new process: ``--help``; ``demo inspect``
     with an empty prepared-recording cache (first look) and again (second look); ``plan …
-    --method both --out f.json`` with the cache filled. numba's kernel cache stays as it is
-    (compiled once after an install)."""
+    --method both --out f.json`` with the prepared recording cached, each run a new instance
+    (another passive x: planned and timed afresh), then one request again (answered from the
+    plan requests' cache, app.cli.plan). numba's kernel cache stays as it is (compiled once
+    after an install)."""
     import tempfile
 
     figures: dict[str, float] = {}
@@ -379,7 +385,13 @@ def bench_cli(recording: Path, repeat: int) -> dict[str, float]:
         _cli(inspect, 1, env)  # fills the cache
         figures["inspect_s"], figures["inspect_cpu_s"] = _cli(inspect, repeat, env)
         plan = ["plan", str(recording), "--method", "both", "--out", str(Path(tmp) / "f.json")]
-        figures["plan_s"], figures["plan_cpu_s"] = _cli(plan, repeat, env)
+        new = [
+            _cli([*plan, "--x", f"{NEW_X_M[k % len(NEW_X_M)]:.2f}"], 1, env) for k in range(repeat)
+        ]
+        figures["plan_s"] = statistics.median(w for w, _ in new)
+        figures["plan_cpu_s"] = statistics.median(c for _, c in new)
+        _cli(plan, 1, env)  # fills the plan requests' cache
+        figures["plan_again_s"], figures["plan_again_cpu_s"] = _cli(plan, repeat, env)
     return figures
 
 
@@ -526,7 +538,8 @@ def report(figures: dict[str, Any], base: dict[str, Any] | None) -> None:
         c = figures["cli"]
         print(
             f"  (CLI CPU time: inspect second look {c['inspect_cpu_s']:.2f} s, first look "
-            f"{c['inspect_first_cpu_s']:.2f} s, plan {c['plan_cpu_s']:.2f} s, --help "
+            f"{c['inspect_first_cpu_s']:.2f} s, plan {c['plan_cpu_s']:.2f} s, again "
+            f"{c['plan_again_cpu_s']:.2f} s, --help "
             f"{c['help_cpu_s']:.2f} s; recording {figures['cli_recording']})"
         )
     print(f"\n{'recording':<36}{'prepare':>9}{'plan':>8}{'+checks':>9}{'full':>8}  reached/passed")
@@ -651,6 +664,7 @@ def main() -> None:
             now["inspect_s"] = cli["inspect_s"]
             now["inspect_first_s"] = cli["inspect_first_s"]
             now["plan_cli_s"] = cli["plan_s"]
+            now["plan_again_s"] = cli["plan_again_s"]
     base = attempt(f"the previous figures ({BASELINE.name})", _baseline)
     if base is not None:
         print(f"previous: {base.get('label', BASELINE.name)}")

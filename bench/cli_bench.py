@@ -50,8 +50,6 @@ FIGURES = (
     ("plan_new", "plan --method both --out, new instance", 1.0, "2.11"),
     ("plan_again", "plan --method both --out, same again", 1.0, "1.34"),
 )
-# Passive x positions of the "new instance" plans, one per run (inside the lab's workspace).
-NEW_X_M = (0.80, 0.82, 0.84, 0.86, 0.88, 0.90, 0.92, 0.94, 0.96, 0.98)
 
 
 def run(tree: Path, argv: list[str], env: dict[str, str]) -> tuple[float, float]:
@@ -71,6 +69,8 @@ def measure(
     trees: dict[str, Path], recording: Path, repeat: int, work: Path
 ) -> dict[str, dict[str, list[tuple[float, float]]]]:
     """Every figure for every tree, the trees interleaved run by run."""
+    from bench_planner import NEW_X_M  # the passive x of each run's new instance
+
     base_env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     results: dict[str, dict[str, list[tuple[float, float]]]] = {
         name: {f[0]: [] for f in FIGURES} for name in trees
