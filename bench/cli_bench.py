@@ -15,7 +15,9 @@ another checkout of the project first on the path (e.g. ``git archive`` of the b
 unpacked in /tmp): before and after in one run. ``--imports`` adds ``python -X importtime``'s
 top-level table of the second look and of the repeated plan; ``--phases`` where a new
 instance's plan goes (imports, numba's start and kernel loads, planning, TOPP-RA), for each
-tree. numba's kernel cache is used as it is (compiled once after an install; a checkout
+tree (a tree whose ``plan`` runs the kernels interpreted, planner.resolved_rate's ``auto``,
+shows their CPU time and whether numba was imported at all; ``MOTION_TRANSFER_KERNELS`` in the
+environment reaches every child). numba's kernel cache is used as it is (compiled once after an install; a checkout
 without one compiles for ~20 s on its first plan, which the first warm-up run absorbs).
 
     python bench/cli_bench.py                                # /work/real/pour/d3
@@ -30,6 +32,7 @@ from __future__ import annotations
 import argparse
 import functools
 import json
+import math
 import os
 import re
 import statistics
@@ -43,11 +46,12 @@ ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_RECORDING = Path("/work/real/pour/d3")
 FALLBACK_RECORDING = ROOT / "assets" / "demonstrations" / "demo1_soup_can_bowl"
 # (figure, label, target [s], before this work [s]: idle machine, real pour d3, main 52b2f4c
-# as the second session of 2026-12-20 measured it; the first look as issue 24 gives it)
+# as the second session of 2026-12-20 measured it, a new instance's plan main a90d6d7 as the
+# third measured it; the first look as issue 24 gives it)
 FIGURES = (
     ("inspect_first", "demo inspect, first look", None, "1.8–2.3"),
     ("inspect_second", "demo inspect, second look", 0.5, "0.25"),
-    ("plan_new", "plan --method both --out, new instance", 1.0, "2.11"),
+    ("plan_new", "plan --method both --out, new instance", 1.0, "1.35"),
     ("plan_again", "plan --method both --out, same again", 1.0, "1.34"),
 )
 
@@ -212,9 +216,18 @@ preload_numba_blas()
 imported("import planner.transfer (pinocchio, coal, the planner)",
          ["planner.transfer", "planner.options", "planner.document", "planner.export"])
 imported("import planner.topp (toppra)", ["planner.topp"])
-imported("import numba", ["numba", "numba.core.dispatcher"])
-import numba.core.dispatcher, planner.prepared_cache, planner.timing, planner.transfer.search
-timed(numba.core.dispatcher.Dispatcher, "_compile_for_args", "kernels' first calls")
+import os, planner.resolved_rate as rr
+# A tree whose plan command runs the kernels interpreted (auto or python) imports numba only if
+# auto switches to the compiled kernels; a tree that compiles them imports numba here.
+kernels = os.environ.get("MOTION_TRANSFER_KERNELS", "").strip().lower()
+interpreted = hasattr(rr, "prefer_kernels") and kernels in ("", "auto", "python")
+if interpreted:
+    timed(rr, "_compile_kernels", "auto's switch to compiled")
+else:
+    imported("import numba", ["numba", "numba.core.dispatcher"])
+    import numba.core.dispatcher
+    timed(numba.core.dispatcher.Dispatcher, "_compile_for_args", "kernels' first calls")
+import planner.prepared_cache, planner.timing, planner.transfer.search
 timed(planner.prepared_cache, "prepare_cached", "prepare_cached")
 timed(planner.transfer.search, "plan_transfer", "plan_transfer")
 planner.transfer.plan_transfer = planner.transfer.search.plan_transfer
@@ -224,6 +237,9 @@ t0 = clock()
 status = main(sys.argv[1:])
 add("command", t0)
 end = clock()
+if interpreted:  # thread CPU time of the interpreted kernels under auto (no wall time kept)
+    spent["kernels interpreted"] = (float("nan"), getattr(rr, "_interpreted_s", float("nan")))
+    spent["numba loaded"] = (float("nan"), float("numba" in sys.modules))
 print(json.dumps({"status": status, "spent": spent, "all": [end[0] - start[0], end[1] - start[1]]}))
 """
 # The phases printed, in order; the command's share is what its wrapped steps leave.
@@ -252,6 +268,8 @@ def phases(tree: Path, recording: Path, work: Path) -> None:
             raise RuntimeError(f"exit {done.returncode}: {last}")
     got = json.loads(done.stdout.strip().splitlines()[-1])
     spent = {k: (float(w), float(c)) for k, (w, c) in got["spent"].items()}
+    interpreted = spent.pop("kernels interpreted", None)
+    numba_loaded = spent.pop("numba loaded", (0.0, 1.0))[1] > 0
 
     def minus(a: tuple[float, float], *others: tuple[float, float]) -> tuple[float, float]:
         return a[0] - sum(o[0] for o in others), a[1] - sum(o[1] for o in others)
@@ -260,17 +278,23 @@ def phases(tree: Path, recording: Path, work: Path) -> None:
     kernels = spent.get("kernels' first calls", none)
     prepare, plans = spent.get("prepare_cached", none), spent.get("plan_transfer", none)
     topp = spent.get("TOPP-RA (time_parametrize)", none)
+    switch = spent.get("auto's switch to compiled", none)  # inside plan_transfer
     rows = [(name, spent.get(name, none)) for name in _IMPORTS]
     rows += [
         ("prepare_cached (read from the disk cache)", prepare),
         ("the kernels' first calls (numba's target, cache loads)", kernels),
-        ("plan_transfer × 2 without the kernels' first calls", minus(plans, kernels)),
+        ("auto's switch to compiled (numba's import)", switch),
+        ("plan_transfer × 2 without the kernels' first calls", minus(plans, kernels, switch)),
         ("TOPP-RA × 2 (time_parametrize)", topp),
         ("the rest of the command", minus(spent.get("command", none), prepare, plans, topp)),
     ]
+    if interpreted is not None:
+        rows.append(("  of plan_transfer: the kernels interpreted (auto)", interpreted))
     print(f"where a new instance's plan goes ({tree}, load {os.getloadavg()[0]:.2f}):")
     for name, (wall, cpu) in rows:
-        print(f"    {1000 * wall:7.0f} ms wall {1000 * cpu:7.0f} ms CPU  {name}")
+        walls = "      — ms" if math.isnan(wall) else f"{1000 * wall:7.0f} ms"
+        print(f"    {walls} wall {1000 * cpu:7.0f} ms CPU  {name}")
+    print(f"    numba imported: {'yes' if numba_loaded else 'no'}")
     wall, cpu = got["all"]
     print(
         f"    {1000 * wall:7.0f} ms wall {1000 * cpu:7.0f} ms CPU  all but the interpreter's start"

@@ -30,13 +30,24 @@ Functions are compiled on first use and cached on disk (numba ``cache=True``; th
 in a fresh install compiles for a few seconds, later processes load the cache). numba itself
 is imported then too, not with this module (~0.35 s CPU): a process that only reads prepared
 results (a cached ``demo inspect``, the API's catalogue) never loads it.
+
+The same functions also run interpreted, to the same bits (tested): ~40× slower per call, but
+without numba's start (its import and the kernels' cache loads, ~0.75 s CPU), which is more
+than a single ``plan`` request's kernels take interpreted. :func:`use_kernels` chooses
+(``"compiled"``, the default; ``"python"``; ``"auto"``: interpreted until they have used
+:data:`INTERPRETED_BUDGET_S` of CPU, then compiled for the rest of the process), and so does
+the environment variable ``MOTION_TRANSFER_KERNELS`` (the same names), which wins over a
+command's preference (:func:`prefer_kernels`: the ``plan`` command prefers ``"auto"``).
 """
 
 from __future__ import annotations
 
 import functools
 import math
+import os
 import threading
+import time
+import types
 from collections.abc import Callable
 from typing import Any, TypeVar
 
@@ -136,6 +147,9 @@ __all__ = [
     "CONVERGED",
     "DLS_LAYOUT",
     "GOAL_STALL",
+    "INTERPRETED_BUDGET_S",
+    "KERNELS_ENV",
+    "KERNEL_MODES",
     "LAG_STALL",
     "NO_ROOM",
     "SEGMENT_INFO",
@@ -150,11 +164,13 @@ __all__ = [
     "ik_iteration",
     "ik_solve",
     "ik_starts",
+    "kernels_in_use",
     "limit_gradient",
     "limits_table",
     "log3",
     "new_context",
     "parameters",
+    "prefer_kernels",
     "screw_twist_into",
     "start_ik",
     "start_screw",
@@ -164,6 +180,7 @@ __all__ = [
     "track_screws",
     "upright_iteration",
     "upright_run",
+    "use_kernels",
     "warm_up",
 ]
 
@@ -195,37 +212,144 @@ if context_digest() != CONTEXT_DIGEST:
 
 
 _F = TypeVar("_F", bound=Callable[..., Any])
-_PYTHON_KERNELS: dict[str, Callable[..., Any]] = {}
-_compile_lock = threading.Lock()
+KERNELS_ENV = "MOTION_TRANSFER_KERNELS"
+KERNEL_MODES = ("compiled", "python", "auto")
+# CPU time [s] the interpreted kernels of ``auto`` may use before the compiled ones take over:
+# about half of what numba's start costs a new process (its import and the kernels' cache
+# loads, ~0.75 s), so a process that plans much more than one request pays at most that half
+# more than with compiled kernels from the start.
+INTERPRETED_BUDGET_S = 0.4
+_PYTHON_KERNELS: dict[str, Callable[..., Any]] = {}  # name -> the function as written
+_dispatchers: dict[str, Callable[..., Any]] = {}  # name -> numba's, once made
+_interpreted: dict[str, Callable[..., Any]] = {}  # name -> a copy calling the others' copies
+_compile_lock = threading.RLock()
+_mode: str | None = None  # the mode chosen, None until the first kernel call
+_installed = ""  # what this module's kernel names are bound to now: "compiled", "python", "auto"
+_interpreted_s = 0.0  # thread CPU time spent in interpreted kernels under "auto" [s]
 
 
 def _kernel(fn: _F) -> _F:
     """Mark ``fn`` as a kernel: on the first call of any kernel, every one is replaced in this
-    module's namespace by its numba dispatcher (:func:`_compile_kernels`), so ``rr.<kernel>``
-    is the compiled function from then on."""
+    module's namespace by the kernels of the chosen mode (:func:`use_kernels`), so
+    ``rr.<kernel>`` is the compiled function (or the interpreted one) from then on."""
     _PYTHON_KERNELS[fn.__name__] = fn
 
     @functools.wraps(fn)
     def first_call(*args: Any) -> Any:
-        _compile_kernels()
+        with _compile_lock:
+            if _mode is None:
+                use_kernels(_mode_from_environment() or "compiled")
         return globals()[fn.__name__](*args)
 
     return first_call  # type: ignore[return-value]
 
 
-def _compile_kernels() -> None:
-    """Replace every kernel by ``numba.njit(cache=True)`` of it (compiled, or loaded from the
-    on-disk cache, when first called). Kernels calling kernels find the dispatchers as
-    globals when numba compiles them."""
-    with _compile_lock:
-        if not _PYTHON_KERNELS:
-            return
-        from numba import njit
+def _mode_from_environment() -> str | None:
+    """``MOTION_TRANSFER_KERNELS`` if set (not empty).
 
-        namespace = globals()
+    Raises:
+        InvalidInputError: It is set to something but one of :data:`KERNEL_MODES`.
+    """
+    value = os.environ.get(KERNELS_ENV, "").strip().lower()
+    if not value:
+        return None
+    if value not in KERNEL_MODES:
+        from planner.errors import InvalidInputError
+
+        modes = ", ".join(KERNEL_MODES)
+        raise InvalidInputError(f"{KERNELS_ENV} must be one of {modes}, got {value!r}")
+    return value
+
+
+def use_kernels(mode: str) -> None:
+    """Run the kernels ``"compiled"`` (numba, loaded from its on-disk cache or compiled; the
+    default), ``"python"`` (interpreted: no numba import, ~30–50× slower per call) or
+    ``"auto"`` (interpreted until they have used :data:`INTERPRETED_BUDGET_S` of CPU, then
+    compiled) from now on in this process. The results are the same to the bit in every mode
+    (``tests/test_resolved_rate.py``): the choice is one of speed.
+
+    Raises:
+        InvalidInputError: ``mode`` is not one of :data:`KERNEL_MODES`.
+    """
+    global _mode, _interpreted_s
+    if mode not in KERNEL_MODES:
+        from planner.errors import InvalidInputError
+
+        raise InvalidInputError(f"kernel mode must be one of {', '.join(KERNEL_MODES)}: {mode!r}")
+    with _compile_lock:
+        _mode, _interpreted_s = mode, 0.0
+        if mode == "compiled":
+            _compile_kernels()
+        else:
+            _install("python" if mode == "python" else "auto")
+
+
+def prefer_kernels(mode: str) -> None:
+    """``mode`` for this process unless ``MOTION_TRANSFER_KERNELS`` chooses or the kernels are
+    in use already (a short command's choice: :mod:`app.cli.plan` prefers ``"auto"``).
+
+    Raises:
+        InvalidInputError: ``MOTION_TRANSFER_KERNELS`` or ``mode`` is not a mode.
+    """
+    chosen = _mode_from_environment()
+    with _compile_lock:
+        if _mode is None:
+            use_kernels(chosen or mode)
+
+
+def kernels_in_use() -> str:
+    """What the kernel names are bound to now: ``"compiled"``, ``"python"``, ``"auto"`` (the
+    interpreted kernels under their budget), or ``""`` before the first kernel call."""
+    return _installed
+
+
+def _install(kind: str) -> None:
+    """Bind every kernel name of this module to the interpreted kernels (``"python"``) or to
+    them with their CPU time counted against the budget (``"auto"``). The copies call each
+    other directly (in a namespace of their own), so only calls from outside are counted."""
+    global _installed
+    if not _interpreted:
+        namespace = dict(globals())
         for name, fn in _PYTHON_KERNELS.items():
-            namespace[name] = njit(cache=True)(fn)
-        _PYTHON_KERNELS.clear()
+            copy = types.FunctionType(fn.__code__, namespace, name, fn.__defaults__, fn.__closure__)
+            copy.__kwdefaults__ = fn.__kwdefaults__
+            _interpreted[name] = namespace[name] = copy
+    module = globals()
+    for name, fn in _interpreted.items():
+        module[name] = fn if kind == "python" else _budgeted(fn)
+    _installed = kind
+
+
+def _budgeted(fn: Callable[..., Any]) -> Callable[..., Any]:
+    @functools.wraps(fn)
+    def call(*args: Any) -> Any:
+        global _interpreted_s
+        started = time.thread_time()
+        try:
+            return fn(*args)
+        finally:
+            _interpreted_s += time.thread_time() - started
+            if _interpreted_s > INTERPRETED_BUDGET_S:
+                with _compile_lock:
+                    if _installed == "auto":
+                        _compile_kernels()
+
+    return call
+
+
+def _compile_kernels() -> None:
+    """Bind every kernel name to its ``numba.njit(cache=True)`` dispatcher (compiled, or loaded
+    from the on-disk cache, when first called). Kernels calling kernels find the dispatchers
+    as globals when numba compiles them."""
+    global _installed
+    with _compile_lock:
+        if not _dispatchers:
+            from numba import njit
+
+            for name, fn in _PYTHON_KERNELS.items():
+                _dispatchers[name] = njit(cache=True)(fn)
+        globals().update(_dispatchers)
+        _installed = "compiled"
 
 
 @_kernel

@@ -343,8 +343,9 @@ def test_the_kernels_load_with_scipys_blas_alone_and_scipy_linalg_still_imports(
         "print(np.array_equal(scipy.linalg.blas.dgemm(1.0, np.eye(2), two), two))\n"
         "print(out.getvalue(), end='')\n"
     )
-    # No disk cache: the same plan answered from it would load no kernels at all.
-    env = {**os.environ, "MOTION_TRANSFER_CACHE_DIR": ""}
+    # No disk cache: the same plan answered from it would load no kernels at all; the
+    # compiled kernels asked for (a plan's default runs them interpreted: no numba).
+    env = {**os.environ, "MOTION_TRANSFER_CACHE_DIR": "", "MOTION_TRANSFER_KERNELS": "compiled"}
     done = subprocess.run(
         [sys.executable, "-c", code],
         capture_output=True,
@@ -364,9 +365,12 @@ def test_the_kernels_load_with_scipys_blas_alone_and_scipy_linalg_still_imports(
     assert without_times(table) == without_times(capsys.readouterr().out)
 
 
-def _plan_in_a_new_process(argv: list[str], cache: str) -> tuple[int, list[str], str, str]:
+def _plan_in_a_new_process(
+    argv: list[str], cache: str, kernels: str = ""
+) -> tuple[int, list[str], str, str]:
     """``motion-transfer <argv>`` in a new process with the disk cache at ``cache`` (empty:
-    none): its exit status, the heavy modules it imported, its stdout and its stderr."""
+    none) and ``MOTION_TRANSFER_KERNELS=kernels``: its exit status, the heavy modules it
+    imported, its stdout and its stderr."""
     code = (
         "import contextlib, io, sys\n"
         "from app.cli import main\n"
@@ -377,7 +381,7 @@ def _plan_in_a_new_process(argv: list[str], cache: str) -> tuple[int, list[str],
         "print(status, *sorted(heavy & set(sys.modules)))\n"
         "print(out.getvalue(), end='')\n"
     )
-    env = {**os.environ, "MOTION_TRANSFER_CACHE_DIR": cache}
+    env = {**os.environ, "MOTION_TRANSFER_CACHE_DIR": cache, "MOTION_TRANSFER_KERNELS": kernels}
     done = subprocess.run(
         [sys.executable, "-c", code, *argv], capture_output=True, text=True, timeout=120, env=env
     )
@@ -398,17 +402,18 @@ def test_the_same_plan_again_is_answered_from_the_cache_with_the_same_files(
     the disk cache: it imports none of numpy, the kinematics, kernels or TOPP-RA (the key is
     the folder's files, not the parsed recording), prints the same and writes byte for byte
     the same files; without the cache the files are the same too but for the planning times
-    (wall times of the run that planned)."""
+    (wall times of the run that planned). The command runs the kernels interpreted (no
+    numba) unless MOTION_TRANSFER_KERNELS asks for the compiled ones: the same plan."""
     cache, files = str(tmp_path / "cache"), {}
-    for k, where in ((1, cache), (2, cache), (3, "")):
+    for k, where, kernels in ((1, cache, ""), (2, cache, ""), (3, "", "compiled")):
         out, csv = tmp_path / f"{k}.json", tmp_path / f"{k}.csv"
         argv = [*PLAN.split(), "--method", "cframe", "--out", str(out), "--csv", str(csv)]
-        status, loaded, stdout, stderr = _plan_in_a_new_process(argv, where)
+        status, loaded, stdout, stderr = _plan_in_a_new_process(argv, where, kernels)
         assert status == 0, stderr
         files[k] = (loaded, stdout.replace(str(tmp_path / str(k)), "X"), out.read_text())
         files[k] += (csv.read_text(),)
     (loaded1, out1, doc1, csv1), (loaded2, out2, doc2, csv2) = files[1], files[2]
-    assert {"toppra", "numba", "pinocchio"} <= set(loaded1) and loaded2 == []
+    assert {"toppra", "pinocchio"} <= set(loaded1) and "numba" not in loaded1 and loaded2 == []
     assert out2 == out1 and doc2 == doc1 and csv2 == csv1
     loaded3, _, doc3, csv3 = files[3]
     assert "numba" in loaded3 and csv3 == csv1
@@ -496,3 +501,14 @@ def test_a_bad_task_or_tool_is_one_line_and_exit_2(
     assert main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and message in err[0]
+
+
+def test_a_bad_kernel_choice_is_one_line_and_exit_2(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.setenv("MOTION_TRANSFER_CACHE_DIR", "")  # planned, not answered from a cache
+    monkeypatch.setenv("MOTION_TRANSFER_KERNELS", "fast")
+    assert main(PLAN.split()) == 2
+    err = capsys.readouterr().err
+    assert "MOTION_TRANSFER_KERNELS must be one of compiled, python, auto, got 'fast'" in err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 import sys
+from collections.abc import Iterator
 
 import numpy as np
 import pinocchio as pin
@@ -14,8 +16,10 @@ from scipy.spatial.transform import Rotation
 
 import planner.resolved_rate as rr
 import planner.resolved_rate_context as rrc
+from planner.errors import InvalidInputError
 from planner.motion import _IK_STALL_STEPS, MotionOptions, _rows, _Tracker
 from planner.robot import START_CONFIGURATION, BaxterLeftArm, SerialChain, serial_chain
+from planner.transfer import PreparedDemonstration
 
 
 @pytest.fixture(scope="module")
@@ -413,3 +417,79 @@ def test_the_context_digest_follows_every_constant_the_kernels_freeze(
     monkeypatch.setattr(rrc, "W_STEP", rrc.W_STEP - 1)
     monkeypatch.setattr(rrc, "UPRIGHT_LAYOUT", (*rrc.UPRIGHT_LAYOUT, ("extra", 1)))
     assert rr.context_digest() != rr.CONTEXT_DIGEST
+
+
+@pytest.fixture
+def kernels_restored() -> Iterator[None]:
+    """The compiled kernels again after a test that chose others (the session's default)."""
+    yield
+    rr.use_kernels("compiled")
+
+
+def _plan_bytes(value: object) -> bytes:
+    """Every field of a plan (arrays as their bytes) but its planning time, a wall time."""
+    if isinstance(value, np.ndarray):
+        return f"{value.dtype}{value.shape}".encode() + np.ascontiguousarray(value).tobytes()
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return b"".join(
+            f.name.encode() + _plan_bytes(getattr(value, f.name))
+            for f in dataclasses.fields(value)
+            if f.name != "planning_time_s"
+        )
+    if isinstance(value, list | tuple):
+        return b"[" + b",".join(_plan_bytes(v) for v in value) + b"]"
+    return repr(value).encode()
+
+
+def test_interpreted_kernels_plan_to_the_bit_as_the_compiled_ones(
+    prepared1: PreparedDemonstration, kernels_restored: None
+) -> None:
+    """The kernels interpreted (no numba) and compiled give the same plans, bit for bit: a
+    shipped demonstration's own instance, and one whose approach is re-routed (the IK starts
+    of the re-routing run interpreted too)."""
+    from plan_fixture import fixture_instances
+
+    from planner.transfer import Method, plan_transfer
+
+    instances = fixture_instances(0)  # demo1's in tests/data/plans_before.npz
+    cases = [(instances[0], Method.CFRAME), (instances[2], Method.BASELINE)]  # the 2nd re-routed
+    plans = {}
+    for mode in ("compiled", "python"):
+        rr.use_kernels(mode)
+        assert rr.kernels_in_use() == mode
+        plans[mode] = [plan_transfer(prepared1, inst, method) for inst, method in cases]
+    assert plans["python"][1].report.rerouted
+    for compiled, interpreted in zip(plans["compiled"], plans["python"], strict=True):
+        assert _plan_bytes(interpreted) == _plan_bytes(compiled)
+
+
+def test_auto_kernels_switch_to_compiled_once_over_their_budget(
+    monkeypatch: pytest.MonkeyPatch, kernels_restored: None
+) -> None:
+    """``auto``: interpreted (the same values) until the budget of CPU time is used, then the
+    compiled kernels for the rest of the process."""
+    R = Rotation.from_rotvec([0.3, -0.2, 0.5]).as_matrix()
+    expected = rr.log3(R)
+    rr.use_kernels("auto")
+    assert rr.kernels_in_use() == "auto" and not hasattr(rr.log3, "py_func")
+    np.testing.assert_array_equal(rr.log3(R), expected)
+    assert rr.kernels_in_use() == "auto"  # far under the budget
+    monkeypatch.setattr(rr, "INTERPRETED_BUDGET_S", 0.0)
+    np.testing.assert_array_equal(rr.log3(R), expected)
+    assert rr.kernels_in_use() == "compiled" and hasattr(rr.log3, "py_func")
+
+
+def test_the_environment_chooses_the_kernels_over_a_commands_preference(
+    monkeypatch: pytest.MonkeyPatch, kernels_restored: None
+) -> None:
+    monkeypatch.setattr(rr, "_mode", None)  # as in a new process, before any kernel call
+    monkeypatch.setenv(rr.KERNELS_ENV, "python")
+    rr.prefer_kernels("auto")
+    assert rr.kernels_in_use() == "python"
+    rr.prefer_kernels("compiled")  # chosen already: kept
+    assert rr.kernels_in_use() == "python"
+    monkeypatch.setenv(rr.KERNELS_ENV, "numba")
+    with pytest.raises(InvalidInputError, match="MOTION_TRANSFER_KERNELS must be one of"):
+        rr.prefer_kernels("auto")
+    with pytest.raises(InvalidInputError, match="kernel mode"):
+        rr.use_kernels("fast")

@@ -289,6 +289,11 @@ def _planned(args: argparse.Namespace, speed: float, folder: Path | None) -> _Ou
     ``--library``), time the plans the files need and render what is printed and written."""
     preload_numba_blas()  # before the planner loads the kernels (app.cli.startup)
     from planner.demonstration import format_joint_angles, read_demonstration
+    from planner.resolved_rate import prefer_kernels
+
+    # One request's kernels take less interpreted than numba's start (~0.75 s); a --library
+    # search that plans on and on switches to the compiled ones (planner.resolved_rate).
+    prefer_kernels("auto")
     from planner.document import plan_to_dict
     from planner.export import export_refusal, recording_from_timing
     from planner.prepared_cache import prepare_cached
@@ -423,7 +428,13 @@ def unchecked_marker_path(csv_path: Path) -> Path:
 
 def add_parser(subparsers: Any) -> None:
     """Register ``plan``."""
-    plan = subparsers.add_parser("plan", help="plan a demonstration for new containers")
+    plan = subparsers.add_parser(
+        "plan",
+        help="plan a demonstration for new containers",
+        epilog="The planner's kernels run interpreted while a request is short (no numba "
+        "start-up) and compiled after; MOTION_TRANSFER_KERNELS=compiled|python|auto chooses "
+        "(the plans are the same to the bit).",
+    )
     plan.add_argument(
         "demo_dir",
         nargs="?",
