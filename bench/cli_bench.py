@@ -16,9 +16,10 @@ unpacked in /tmp): before and after in one run. ``--imports`` adds ``python -X i
 top-level table of the second look and of the repeated plan; ``--phases`` where a new
 instance's plan goes (imports, numba's start and kernel loads, planning, TOPP-RA), for each
 tree (a tree whose ``plan`` runs the kernels interpreted, planner.resolved_rate's ``auto``,
-shows their CPU time and whether numba was imported at all; ``MOTION_TRANSFER_KERNELS`` in the
-environment reaches every child). numba's kernel cache is used as it is (compiled once after an install; a checkout
-without one compiles for ~20 s on its first plan, which the first warm-up run absorbs).
+shows their CPU time and whether numba was imported at all; ``MOTION_TRANSFER_KERNELS`` in
+the environment reaches every child). numba's kernel cache is used as it is (compiled once
+after an install; a checkout without one compiles for ~20 s on its first plan, which the
+first warm-up run absorbs).
 
     python bench/cli_bench.py                                # /work/real/pour/d3
     python bench/cli_bench.py --recording assets/demonstrations/demo1_soup_can_bowl
@@ -211,16 +212,18 @@ def timed(owner, attr, name):
 imported("import numpy", ["numpy"])
 imported("import app.cli (the parser's modules)", ["app.cli"])
 imported("import planner.demonstration", ["planner.demonstration"])
-from app.cli.startup import preload_numba_blas
-preload_numba_blas()
+import os, planner.resolved_rate as rr
+# A tree whose plan command runs the kernels interpreted (auto or python) imports numba only if
+# auto switches to the compiled kernels (scipy's BLAS loaded then); a tree that compiles them
+# loads scipy's BLAS and imports numba here.
+kernels = os.environ.get("MOTION_TRANSFER_KERNELS", "").strip().lower()
+interpreted = hasattr(rr, "prefer_kernels") and kernels in ("", "auto", "python")
+if not interpreted:
+    from app.cli.startup import preload_numba_blas
+    preload_numba_blas()
 imported("import planner.transfer (pinocchio, coal, the planner)",
          ["planner.transfer", "planner.options", "planner.document", "planner.export"])
 imported("import planner.topp (toppra)", ["planner.topp"])
-import os, planner.resolved_rate as rr
-# A tree whose plan command runs the kernels interpreted (auto or python) imports numba only if
-# auto switches to the compiled kernels; a tree that compiles them imports numba here.
-kernels = os.environ.get("MOTION_TRANSFER_KERNELS", "").strip().lower()
-interpreted = hasattr(rr, "prefer_kernels") and kernels in ("", "auto", "python")
 if interpreted:
     timed(rr, "_compile_kernels", "auto's switch to compiled")
 else:
@@ -283,12 +286,12 @@ def phases(tree: Path, recording: Path, work: Path) -> None:
     rows += [
         ("prepare_cached (read from the disk cache)", prepare),
         ("the kernels' first calls (numba's target, cache loads)", kernels),
-        ("auto's switch to compiled (numba's import)", switch),
         ("plan_transfer × 2 without the kernels' first calls", minus(plans, kernels, switch)),
         ("TOPP-RA × 2 (time_parametrize)", topp),
         ("the rest of the command", minus(spent.get("command", none), prepare, plans, topp)),
     ]
-    if interpreted is not None:
+    if interpreted is not None:  # a tree that runs them interpreted (see _PHASES_CODE)
+        rows.insert(-3, ("auto's switch to compiled (numba's import), if any", switch))
         rows.append(("  of plan_transfer: the kernels interpreted (auto)", interpreted))
     print(f"where a new instance's plan goes ({tree}, load {os.getloadavg()[0]:.2f}):")
     for name, (wall, cpu) in rows:

@@ -226,6 +226,7 @@ _compile_lock = threading.RLock()
 _mode: str | None = None  # the mode chosen, None until the first kernel call
 _installed = ""  # what this module's kernel names are bound to now: "compiled", "python", "auto"
 _interpreted_s = 0.0  # thread CPU time spent in interpreted kernels under "auto" [s]
+_before_compiling: Callable[[], None] | None = None  # run once, before numba is imported
 
 
 def _kernel(fn: _F) -> _F:
@@ -284,15 +285,20 @@ def use_kernels(mode: str) -> None:
             _install("python" if mode == "python" else "auto")
 
 
-def prefer_kernels(mode: str) -> None:
+def prefer_kernels(mode: str, before_compiling: Callable[[], None] | None = None) -> None:
     """``mode`` for this process unless ``MOTION_TRANSFER_KERNELS`` chooses or the kernels are
-    in use already (a short command's choice: :mod:`app.cli.plan` prefers ``"auto"``).
+    in use already (a short command's choice: :mod:`app.cli.plan` prefers ``"auto"``), and
+    ``before_compiling`` to run just before numba is imported, if it ever is (the command
+    line's start-up work for numba: only when numba is needed).
 
     Raises:
         InvalidInputError: ``MOTION_TRANSFER_KERNELS`` or ``mode`` is not a mode.
     """
+    global _before_compiling
     chosen = _mode_from_environment()
     with _compile_lock:
+        if not _dispatchers:
+            _before_compiling = before_compiling
         if _mode is None:
             use_kernels(chosen or mode)
 
@@ -341,9 +347,12 @@ def _compile_kernels() -> None:
     """Bind every kernel name to its ``numba.njit(cache=True)`` dispatcher (compiled, or loaded
     from the on-disk cache, when first called). Kernels calling kernels find the dispatchers
     as globals when numba compiles them."""
-    global _installed
+    global _installed, _before_compiling
     with _compile_lock:
         if not _dispatchers:
+            hook, _before_compiling = _before_compiling, None
+            if hook is not None:
+                hook()
             from numba import njit
 
             for name, fn in _PYTHON_KERNELS.items():

@@ -467,16 +467,24 @@ def test_auto_kernels_switch_to_compiled_once_over_their_budget(
     monkeypatch: pytest.MonkeyPatch, kernels_restored: None
 ) -> None:
     """``auto``: interpreted (the same values) until the budget of CPU time is used, then the
-    compiled kernels for the rest of the process."""
+    compiled kernels for the rest of the process, the command's hook run once just before."""
     R = Rotation.from_rotvec([0.3, -0.2, 0.5]).as_matrix()
     expected = rr.log3(R)
-    rr.use_kernels("auto")
+    monkeypatch.setattr(rr, "_mode", None)  # as in a new process, before any kernel call
+    monkeypatch.setattr(rr, "_dispatchers", {})  # numba's not made yet
+    monkeypatch.delenv(rr.KERNELS_ENV, raising=False)
+    hooked: list[str] = []
+    rr.prefer_kernels("auto", before_compiling=lambda: hooked.append(rr.kernels_in_use()))
     assert rr.kernels_in_use() == "auto" and not hasattr(rr.log3, "py_func")
     np.testing.assert_array_equal(rr.log3(R), expected)
-    assert rr.kernels_in_use() == "auto"  # far under the budget
+    assert rr.kernels_in_use() == "auto" and hooked == []  # far under the budget
     monkeypatch.setattr(rr, "INTERPRETED_BUDGET_S", 0.0)
     np.testing.assert_array_equal(rr.log3(R), expected)
     assert rr.kernels_in_use() == "compiled" and hasattr(rr.log3, "py_func")
+    np.testing.assert_array_equal(rr.log3(R), expected)
+    rr.use_kernels("python")
+    rr.use_kernels("compiled")
+    assert hooked == ["auto"]
 
 
 def test_the_environment_chooses_the_kernels_over_a_commands_preference(

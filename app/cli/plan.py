@@ -287,13 +287,13 @@ def _summary(plans: Sequence[Plan], refusals: Sequence[str | None]) -> list[str]
 def _planned(args: argparse.Namespace, speed: float, folder: Path | None) -> _Outcome:
     """Plan what the command line asks (from the recording in ``folder``, or from the
     ``--library``), time the plans the files need and render what is printed and written."""
-    preload_numba_blas()  # before the planner loads the kernels (app.cli.startup)
     from planner.demonstration import format_joint_angles, read_demonstration
     from planner.resolved_rate import prefer_kernels
 
     # One request's kernels take less interpreted than numba's start (~0.75 s); a --library
-    # search that plans on and on switches to the compiled ones (planner.resolved_rate).
-    prefer_kernels("auto")
+    # search that plans on and on switches to the compiled ones (planner.resolved_rate),
+    # scipy's BLAS loaded alone before numba then (app.cli.startup), not in every plan.
+    prefer_kernels("auto", before_compiling=preload_numba_blas)
     from planner.document import plan_to_dict
     from planner.export import export_refusal, recording_from_timing
     from planner.prepared_cache import prepare_cached
