@@ -12,7 +12,8 @@ say where its start-up goes. Two costs are outside the planner's own code:
   ``scipy.linalg`` (~0.15 s: its array-API layer clones numpy, f2py and numpy.testing
   included). The kernels need only the two Cython modules' function pointers.
   :func:`preload_numba_blas` loads those two extension modules alone, so that numba finds
-  them; a later ``import scipy.linalg`` works as ever.
+  them; a later ``import scipy.linalg`` works as ever. ``plan`` runs it only if numba is
+  imported at all (its kernels run interpreted first: :func:`planner.resolved_rate.prefer_kernels`).
 """
 
 from __future__ import annotations
