@@ -13,7 +13,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from planner.collision import PairChecker, swept_samples
+from planner.collision import PairChecker, segment_turns_and_shifts, swept_samples
 from planner.containers import Container
 from planner.defaults import CONTENTS_FRACTION, LEVEL_TOLERANCE_DEG, TILT_THRESHOLD_DEG
 from planner.errors import InvalidInputError
@@ -181,12 +181,19 @@ def swept_hits(
     Without ``options.list_hits`` only the first hit on the passive and on the table is
     found (one FCL call per sample up to it, none after).
     """
-    keep = pair.unsure_segments(T_world_held, table_z=options.table_z_m)
+    # The turn and shift of each segment, made once for both (the same arrays, so the same
+    # samples as each would make).
+    turns = segment_turns_and_shifts(T_world_held)
+    keep = pair.unsure_segments(T_world_held, table_z=options.table_z_m, turns=turns)
     if not keep.any():
         return SweptHits((), (), 0)
     radius = pair.primary.container.bounding_radius_m if radius_m is None else radius_m
     dense, step_of = swept_samples(
-        T_world_held, max_point_step_m=options.max_point_step_m, radius_m=radius, keep=keep
+        T_world_held,
+        max_point_step_m=options.max_point_step_m,
+        radius_m=radius,
+        keep=keep,
+        turns=turns,
     )
     # Only which steps are hit is kept: once a step is hit, its other samples are not asked.
     steps = _flagged_steps(step_of, len(T_world_held))

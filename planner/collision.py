@@ -32,6 +32,7 @@ __all__ = [
     "TABLE_Z_M",
     "ContainerCollider",
     "PairChecker",
+    "segment_turns_and_shifts",
     "swept_samples",
 ]
 
@@ -61,6 +62,11 @@ _SEPARATION_MARGIN_M = 1e-4
 # prefilters would send to FCL.
 _SLACK_MARGIN_M = 1e-6
 _ANGLE_MARGIN_RAD = 1e-6
+# Hull points the lowest-point prefilter asks before the whole hull (one in this many), and
+# how far below the limit their lowest must be to decide without the others [m]: far more
+# than the rounding of one 3-term dot product (~1e-17 m), far less than any margin.
+_PROBE_STRIDE = 12
+_PROBE_HAIR_M = 1e-12
 
 
 def _mesh_arrays(body: Container | Tool, sections: int) -> tuple[np.ndarray, np.ndarray]:
@@ -111,6 +117,14 @@ def _support_points(container: Container | Tool, sections: int) -> np.ndarray:
 def _hull_points(container: Container | Tool, sections: int) -> np.ndarray:
     """:func:`_support_points`, built once per (container, sections) and shared."""
     return _support_points(container, sections)
+
+
+@functools.lru_cache(maxsize=256)
+def _hull_probe_points(container: Container | Tool, sections: int) -> np.ndarray:
+    """Every :data:`_PROBE_STRIDE`-th of :func:`_hull_points`, built once and shared."""
+    points = np.ascontiguousarray(_hull_points(container, sections)[::_PROBE_STRIDE])
+    points.flags.writeable = False
+    return points
 
 
 @functools.lru_cache(maxsize=256)
@@ -222,6 +236,12 @@ class ContainerCollider:
         """Outer-wall vertices of the mesh in the base frame (P, 3) [m], made on first use;
         the mesh's extreme point along any direction is one of them."""
         return _hull_points(self.container, self._sections)
+
+    @property
+    def hull_probe_points_m(self) -> np.ndarray:
+        """Every :data:`_PROBE_STRIDE`-th of :attr:`hull_points_m` (P', 3) [m]: a few points of
+        the hull whose lowest bounds the hull's lowest from above."""
+        return _hull_probe_points(self.container, self._sections)
 
     @property
     def sphere_radius_m(self) -> float:
@@ -368,7 +388,10 @@ class PairChecker:
     # ------------------------------------------------------------------ whole segments
 
     def unsure_segments(
-        self, T_world_primary_seq: np.ndarray, table_z: float = TABLE_Z_M
+        self,
+        T_world_primary_seq: np.ndarray,
+        table_z: float = TABLE_Z_M,
+        turns: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> np.ndarray:
         """Which segments of a path (M, 4, 4) may hold a sub-sampled pose
         (:func:`swept_samples`) that a prefilter of :meth:`first_hits` or :meth:`table_hits`
@@ -380,10 +403,11 @@ class PairChecker:
         segment whose pose j is farther than that from every prefilter's threshold has only
         samples the prefilters clear, so it need not be sub-sampled at all (the flags of the
         other samples do not change; most of a path is far from the passive and the table).
+        ``turns``: :func:`segment_turns_and_shifts` of these poses, when the caller has them.
         """
         T = _pose_stack(T_world_primary_seq, "T_world_primary_seq")
         slack = np.full(len(T), _SLACK_MARGIN_M)
-        theta, shift = _segment_turns_and_shifts(T)
+        theta, shift = segment_turns_and_shifts(T) if turns is None else turns
         # Beyond 0.5 rad the bound on ‖v‖ does not hold: such a segment is always sampled.
         slack[:-1] += np.where(
             theta <= 0.5,
@@ -485,13 +509,25 @@ class PairChecker:
         with ``along`` (M, 3) a direction in the primary's frame and ``offset`` (M,) [m] →
         bool (M,). The box holding the hull (whose lowest corner is never above the hull's
         lowest point) clears most poses; the hull is made and asked only for the others."""
-        bound = np.broadcast_to(limit + slack, offset.shape)
+        bound = limit + slack
+        if not isinstance(bound, np.ndarray):
+            bound = np.full(len(offset), bound)
         box_low = np.min(along @ self.primary.box_points_m.T, axis=1) + offset
         maybe = np.flatnonzero(box_low <= bound)
         out = np.zeros(len(along), dtype=bool)
         if len(maybe):
-            lowest = np.min(along[maybe] @ self.primary.hull_points_m.T, axis=1) + offset[maybe]
-            out[maybe] = lowest <= bound[maybe]
+            # A few hull points first: the lowest point is at most any of them, so a pose one
+            # of them puts below the bound (by more than any rounding) is below; only the
+            # others (a pose near the limit, or above it) ask the whole hull. Most poses the
+            # box cannot clear are well below the limit.
+            probe = self.primary.hull_probe_points_m
+            low = np.min(along[maybe] @ probe.T, axis=1) + offset[maybe]
+            below = low <= bound[maybe] - _PROBE_HAIR_M
+            out[maybe[below]] = True
+            rest = maybe[~below]
+            if len(rest):
+                lowest = np.min(along[rest] @ self.primary.hull_points_m.T, axis=1) + offset[rest]
+                out[rest] = lowest <= bound[rest]
         return out
 
     def _spheres_apart(self, T: np.ndarray) -> bool:
@@ -523,8 +559,9 @@ class PairChecker:
         return contacts > 0
 
 
-def _segment_turns_and_shifts(T_all: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def segment_turns_and_shifts(T_all: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Rotation angle [rad] and origin shift [m] from each pose (M, 4, 4) to the next (M − 1,)."""
+    T_all = _pose_stack(T_all, "T_all")
     R0, R1 = T_all[:-1, :3, :3], T_all[1:, :3, :3]
     cos_theta = np.clip((np.einsum("mij,mij->m", R0, R1) - 1.0) / 2.0, -1.0, 1.0)
     theta = np.arccos(cos_theta)
@@ -538,6 +575,7 @@ def swept_samples(
     *,
     radius_m: float,
     keep: np.ndarray | None = None,
+    turns: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Dense poses along the SE(3) geodesics between consecutive poses.
 
@@ -555,6 +593,7 @@ def swept_samples(
             pose is its own), default all; the samples of a kept segment are those it has
             when all are kept, to the bit (:meth:`PairChecker.unsure_segments` leaves out the
             segments no prefilter needs).
+        turns: :func:`segment_turns_and_shifts` of ``T_seq``, when the caller has them.
 
     Returns:
         ``(dense, segment)``: poses (K, 4, 4) and, for each, the index j of the original pose
@@ -573,7 +612,7 @@ def swept_samples(
     # the logarithm. For a rotation angle θ ≤ 0.5 rad the body twist's ‖v‖ ≤ 1.1 ‖Δt‖ (the
     # inverse of the SE(3) left Jacobian differs from the identity by O(θ), < 5 % there), so
     # 1.1 ‖Δt‖ + θ·radius ≤ step proves k = 1 exactly as the bound below would.
-    theta, shift = _segment_turns_and_shifts(T_all)
+    theta, shift = segment_turns_and_shifts(T_all) if turns is None else turns
     single = (theta <= 0.5) & (1.1 * shift + theta * radius_m <= max_point_step_m)
     split = np.flatnonzero(~single & kept[:-1])
     counts = kept.astype(np.intp)  # samples per segment; the last pose is one sample

@@ -403,3 +403,27 @@ def test_first_hits_beside_the_passive_are_clear_without_fcl(
     assert checker.first_hits(np.stack([apart, close])).tolist() == [False, False]
     assert len(asked) == 1 and np.array_equal(asked[0], close)
     assert checker.distance(apart) > 0.004
+
+
+@pytest.mark.parametrize("n", [0.5, 2.0, 5.0])
+def test_lowest_point_prefilter_is_the_whole_hulls_answer(n: float) -> None:
+    # The box, then a few hull points, then the whole hull: the same verdict as the whole
+    # hull asked alone, for limits on both sides of each pose's lowest point (down to a hair
+    # away), with one slack for all or one per pose.
+    primary = Container(0.03, 0.045, n, 0.09)
+    pair = PairChecker(primary, PASSIVE, T_WORLD_PASSIVE)
+    rng = np.random.default_rng(int(10 * n))
+    along = Rotation.random(400, random_state=rng).as_matrix()[:, 2]
+    offset = rng.uniform(-0.1, 0.1, 400)
+    lowest = np.min(along @ pair.primary.hull_points_m.T, axis=1) + offset
+    gap = rng.choice([-1e-2, -1e-6, -1e-11, 0.0, 1e-11, 1e-6, 1e-2], 400)
+    slack = rng.uniform(0.0, 0.01, 400)
+    limit = lowest + gap
+    for i in range(0, 400, 40):  # one limit and slack for a block of poses
+        rows = slice(i, i + 40)
+        got = pair._lowest_at_most(along[rows], offset[rows], float(limit[i]))
+        assert np.array_equal(got, lowest[rows] <= limit[i])
+        got = pair._lowest_at_most(along[rows], offset[rows], float(limit[i]), slack[rows])
+        assert np.array_equal(got, lowest[rows] <= limit[i] + slack[rows])
+    # both verdicts occur, some decided by the few points alone
+    assert 0 < np.count_nonzero(lowest <= limit) < 400
