@@ -461,7 +461,7 @@ class PairChecker:
         d = self.primary.sphere_centres_world(T_seq) - self._passive_centre
         apart = np.zeros(len(T_seq), dtype=bool)
         for a in (d, d * np.array([1.0, 1.0, 0.0])):
-            norm = np.linalg.norm(a, axis=1)
+            norm = _row_norms(a)
             ok = np.flatnonzero(norm > 1e-9)
             u = a[ok] / norm[ok, None]
             # The primary's lowest point along u: u·t + min over its hull of (Rᵀu)·p.
@@ -482,10 +482,10 @@ class PairChecker:
         """Bounding-sphere centres of the primary at poses (M, 4, 4) within the reach +
         ``slack`` [m] of the passive's → bool (M,); the exact reach is made only for poses
         between its bounds."""
-        d = np.linalg.norm(self.primary.sphere_centres_world(T_seq) - self._passive_centre, axis=1)
+        d = _row_norms(self.primary.sphere_centres_world(T_seq) - self._passive_centre)
         inner, outer = self._reach_bounds_m
         sure, maybe = d <= inner + slack, d <= outer + slack
-        if np.array_equal(sure, maybe):
+        if (sure == maybe).all():
             return np.asarray(sure)
         return np.asarray(d <= self._reach_m + slack)
 
@@ -559,13 +559,19 @@ class PairChecker:
         return contacts > 0
 
 
+def _row_norms(x: np.ndarray) -> np.ndarray:
+    """``np.linalg.norm(x, axis=1)`` of a real (N, k) array, its very arithmetic (the square
+    root of the sum of squares along the row) without its per-call checks (hot path)."""
+    return np.asarray(np.sqrt(np.add.reduce(x * x, axis=1)))
+
+
 def segment_turns_and_shifts(T_all: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Rotation angle [rad] and origin shift [m] from each pose (M, 4, 4) to the next (M − 1,)."""
     T_all = _pose_stack(T_all, "T_all")
     R0, R1 = T_all[:-1, :3, :3], T_all[1:, :3, :3]
-    cos_theta = np.clip((np.einsum("mij,mij->m", R0, R1) - 1.0) / 2.0, -1.0, 1.0)
+    cos_theta = np.minimum(np.maximum((np.einsum("mij,mij->m", R0, R1) - 1.0) / 2.0, -1.0), 1.0)
     theta = np.arccos(cos_theta)
-    shift = np.linalg.norm(T_all[1:, :3, 3] - T_all[:-1, :3, 3], axis=1)
+    shift = _row_norms(T_all[1:, :3, 3] - T_all[:-1, :3, 3])
     return theta, shift
 
 
@@ -623,7 +629,7 @@ def swept_samples(
         T_rel = invert(T_all[split]) @ T_all[split + 1]
         for i, T in enumerate(T_rel):
             xis[i] = log6(T)
-        bound_m = np.linalg.norm(xis[:, :3], axis=1) + np.linalg.norm(xis[:, 3:], axis=1) * radius_m
+        bound_m = _row_norms(xis[:, :3]) + _row_norms(xis[:, 3:]) * radius_m
         counts[split] = np.maximum(1, np.ceil(bound_m / max_point_step_m)).astype(np.intp)
     segment = np.repeat(np.arange(M, dtype=np.intp), counts)
     dense = T_all[segment]  # the first sample of every segment is its pose, exactly
