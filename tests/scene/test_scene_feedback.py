@@ -23,11 +23,21 @@ from app.scene.feasibility_map import CELL_FILL
 from app.service import PlanningService
 from planner.robot import PASSIVE_WORKSPACE_X_M
 
-from .conftest import STEP_TIMEOUT_S, ScenePage
+from .conftest import STEP_TIMEOUT_S, ScenePage, wait_until
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
 
 OpenTab = Callable[..., ScenePage]
+
+
+def _set_grid(tab: ScenePage, nx: int, ny: int) -> None:
+    """Set the map's grid and wait until the server has it: viser runs a tab's callbacks in
+    a pool, so a value typed just before the map is ticked may otherwise arrive after it (the
+    map then computed for the old grid and recomputed, racing what a test clicks next)."""
+    tab.set_number("Map cells x", nx)
+    tab.set_number("Map cells y", ny)
+    folder = tab.session._map._folder
+    wait_until(lambda: (int(folder.nx.value), int(folder.ny.value)) == (nx, ny), what="the grid")
 
 
 def _held_until(release: threading.Event, fn: Callable[..., Any]) -> Callable[..., Any]:
@@ -53,8 +63,7 @@ def test_the_map_says_it_is_computing_before_its_job_starts_and_keeps_one_node(
     )
     tab = open_tab()
     tab.open_folder("Feasibility map")
-    tab.set_number("Map cells x", 3)
-    tab.set_number("Map cells y", 3)
+    _set_grid(tab, 3, 3)
     box = tab.page.get_by_label("Show feasibility map")
     box.check()
     # Shown while the job is not even started.
@@ -109,8 +118,7 @@ def test_cancel_says_so_at_once_and_the_end_once_the_running_cells_finish(
     monkeypatch.setattr(feasibility, "_plan_cells", _held_until(release, feasibility._plan_cells))
     tab = open_tab()
     tab.open_folder("Feasibility map")
-    tab.set_number("Map cells x", 5)
-    tab.set_number("Map cells y", 5)
+    _set_grid(tab, 5, 5)
     tab.page.get_by_label("Show feasibility map").check()
     tab.page.get_by_text("0 of 25 cells…", exact=False).wait_for()
     tab.button("Cancel map").click()

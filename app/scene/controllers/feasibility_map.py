@@ -143,6 +143,10 @@ class MapController:
         tab, folder = self._tab, self._folder
         if not self.drawing.shown:
             return
+        job = self.drawing.job
+        pending = self._redraw_timer is not None and not self._redraw_timer.finished.is_set()
+        if not pending and job is not None and self._asked(job):
+            return  # a late event of a value the map already has: nothing changed
         if self._redraw_timer is not None:
             self._redraw_timer.cancel()
         grid = f"{int(folder.nx.value)} × {int(folder.ny.value)}"
@@ -157,6 +161,12 @@ class MapController:
         self._redraw_timer = threading.Timer(REDRAW_DELAY_S, lambda: tab.guarded(redraw))
         self._redraw_timer.daemon = True
         self._redraw_timer.start()
+
+    def _asked(self, job: FeasibilityJob) -> bool:
+        """The folder's grid and method are those ``job`` computes."""
+        folder = self._folder
+        grid = (int(folder.nx.value), int(folder.ny.value))
+        return job.request.grid == grid and job.request.method == MAP_METHODS[folder.method.value]
 
     def _on_pick(self, x: float, y: float) -> None:
         tab = self._tab
@@ -211,6 +221,8 @@ class MapController:
         tab, folder = self._tab, self._folder
         with tab.lock:
             job = self.drawing.job
+            if self._redraw_timer is not None:  # nor recomputed after the click
+                self._redraw_timer.cancel()
             if job is None or job.done:
                 return
             self.drawing.cancel()
